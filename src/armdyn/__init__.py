@@ -1,0 +1,23 @@
+"""armdyn: robot-arm dynamics in Khatib's explicit form, built on Pinocchio.
+
+    M(q) q̈ + B(q) [q̇q̇] + C(q) [q̇²] + G(q) = τ
+"""
+
+from armdyn.errors import ArmdynError
+from armdyn.explicit import ExplicitForm, explicit_form
+from armdyn.model import Robot, load
+from armdyn.params import Arm, Link, read_params
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Arm",
+    "ArmdynError",
+    "ExplicitForm",
+    "Link",
+    "Robot",
+    "__version__",
+    "explicit_form",
+    "load",
+    "read_params",
+]

@@ -1,0 +1,90 @@
+"""The ``armdyn`` command line (DESIGN.md): one module per subcommand.
+
+Each subcommand module has ``HELP`` (one line), ``EXAMPLES`` (for ``--help``),
+``add_arguments(parser)`` and ``run(args) -> int``; heavy imports happen inside ``run``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from armdyn.errors import ArmdynError
+
+COMMANDS = ("urdf", "explicit", "derive", "check", "view", "bench")
+_MODULES = {"urdf": "urdf_cmd", "explicit": "explicit_cmd", "derive": "derive_cmd",
+            "check": "check_cmd", "view": "view_cmd", "bench": "bench_cmd"}
+EPILOG = """\
+ROBOT is a parameters file (.toml/.yaml/.yml/.json), a .urdf file or erd:NAME
+(example-robot-data, e.g. erd:ur5, erd:panda, erd:double_pendulum); omitted, the
+default 3-link arm. Every output states the gravity used.
+
+examples:
+  armdyn                                  the main job on the default arm
+  armdyn urdf urdf/three_link.toml -o arm.urdf
+  armdyn explicit --q 0.1,0.2,0.3
+  armdyn explicit erd:ur5 --q 0,0,0,0,0,0 --json
+  armdyn explicit arm.toml --q 0,1.57 --gravity 0,0,-9.81
+"""
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line ``armdyn: error: …`` and exit 2."""
+
+    def error(self, message: str) -> None:  # noqa: D102 - argparse's own contract
+        self.exit(2, f"armdyn: error: {message}\n")
+
+
+def _module(name: str):
+    return importlib.import_module(f"armdyn.cli.{_MODULES[name]}")
+
+
+def available_commands() -> list[str]:
+    """Return the subcommands whose modules are installed (all of COMMANDS when complete)."""
+    import importlib.util
+
+    return [name for name in COMMANDS
+            if importlib.util.find_spec(f"armdyn.cli.{_MODULES[name]}") is not None]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the parser of ``armdyn`` and all its subcommands."""
+    from armdyn import __version__
+
+    parser = _Parser(prog="armdyn", description="Robot-arm dynamics in Khatib's explicit "
+                     "form: M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ, on Pinocchio.",
+                     epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"armdyn {__version__}")
+    from armdyn.cli import main_job
+
+    main_job.add_arguments(parser)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in available_commands():
+        mod = _module(name)
+        p = sub.add_parser(name, help=mod.HELP, description=mod.HELP,
+                           epilog=getattr(mod, "EXAMPLES", None),
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``armdyn``; return the exit status (0 ok, 1 mismatch, 2 bad input)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command is None:
+            from armdyn.cli import main_job
+
+            return main_job.run(args)
+        return args._run(args)
+    except ArmdynError as exc:
+        print(f"armdyn: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:
+        return 0

@@ -1,0 +1,38 @@
+"""``armdyn explicit ROBOT --q Q1,Q2,… [--json]``: M, B, C, G at one configuration."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from armdyn.cli.common import add_robot, load_robot, q_of
+
+HELP = "print M, B, C, G of ROBOT at the configuration --q (radians)"
+EXAMPLES = """\
+examples:
+  armdyn explicit --q 0.1,0.2,0.3
+  armdyn explicit urdf/three_link.toml --q 0,0,0 --json
+  armdyn explicit erd:ur5 --q 0,-1.57,1.57,0,0,0
+"""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ROBOT, --q, --gravity and --json."""
+    add_robot(parser)
+    parser.add_argument("--q", required=True, metavar="Q1,Q2,…",
+                        help="joint configuration, one number per joint [rad or m]")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the explicit form; return 0."""
+    from armdyn.explicit import explicit_form
+    from armdyn.report import explicit_json, explicit_text
+
+    robot = load_robot(args)
+    form = explicit_form(robot, q_of(args, robot.n))
+    if args.json:
+        print(json.dumps(explicit_json(form, robot=robot.name)))
+    else:
+        print(explicit_text(form, robot=robot.name, source=robot.source))
+    return 0

@@ -1,0 +1,47 @@
+"""``armdyn`` with no subcommand: the main job on the default arm.
+
+Writes the default arm's URDF, prints M, B, C, G at a sample configuration, and (as the
+other subsystems land) runs the cross-check and writes the visualisation.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+SAMPLE_Q = (0.5, -0.4, 0.8)  # [rad], the sample configuration of the default arm
+DEFAULT_OUT = "armdyn-out"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the main job's options to the top-level parser."""
+    parser.add_argument("--out-dir", default=DEFAULT_OUT, metavar="DIR",
+                        help=f"where the main job writes its files (default: {DEFAULT_OUT})")
+
+
+def sample_configuration(n: int) -> list[float]:
+    """Return the main job's sample configuration for an n-joint arm [rad]."""
+    return [SAMPLE_Q[i % len(SAMPLE_Q)] for i in range(n)]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the main job; return its exit status."""
+    from armdyn.errors import InputFileError
+    from armdyn.explicit import explicit_form
+    from armdyn.model import load
+    from armdyn.report import explicit_text
+    from armdyn.urdf import write_urdf
+
+    out = Path(args.out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputFileError(f"--out-dir {out}: cannot create ({exc.strerror})",
+                             value=str(out)) from None
+    robot = load(None)
+    urdf_path = write_urdf(robot.arm, out / f"{robot.name}.urdf")
+    print(f"URDF: wrote {urdf_path}")
+    print()
+    form = explicit_form(robot, sample_configuration(robot.n))
+    print(explicit_text(form, robot=robot.name, source=robot.source))
+    return 0

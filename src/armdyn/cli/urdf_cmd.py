@@ -1,0 +1,45 @@
+"""``armdyn urdf ROBOT -o FILE``: the URDF of a parameters file."""
+
+from __future__ import annotations
+
+import argparse
+
+from armdyn.cli.common import add_robot
+
+HELP = "write the URDF of a parameters file"
+EXAMPLES = """\
+examples:
+  armdyn urdf urdf/three_link.toml -o three_link.urdf
+  armdyn urdf my_arm.yaml -o -          (to standard output)
+"""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ROBOT and -o."""
+    add_robot(parser)
+    parser.add_argument("-o", "--output", required=True, metavar="FILE",
+                        help="where to write the URDF ('-' for standard output)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write the URDF; return 0."""
+    from armdyn.errors import InputFileError
+    from armdyn.model import DEFAULT_PARAMS
+    from armdyn.params import EXTENSIONS, read_params
+    from armdyn.urdf import urdf_string, write_urdf
+
+    source = args.robot or str(DEFAULT_PARAMS)
+    if not source.lower().endswith(EXTENSIONS):
+        raise InputFileError(f"{source}: 'armdyn urdf' takes a parameters file ("
+                             + ", ".join(EXTENSIONS) + ")", value=source, allowed=EXTENSIONS)
+    arm = read_params(source)
+    if args.gravity is not None:
+        from armdyn.cli.common import gravity_of
+
+        gravity_of(args)  # validated; a URDF carries no gravity
+    if args.output == "-":
+        print(urdf_string(arm), end="")
+    else:
+        path = write_urdf(arm, args.output)
+        print(f"wrote {path} ({arm.n} links, {arm.name})")
+    return 0

@@ -1,0 +1,308 @@
+"""Link and arm parameters: frozen dataclasses, validated on construction, read from files.
+
+A parameters file (TOML, YAML or JSON, chosen by extension) holds an optional ``name``,
+an optional ``gravity`` and one ``links`` table per link, base to tip; see DESIGN.md.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from armdyn.errors import InputFileError, ParameterError, near_names
+
+MAX_LINKS = 64
+DEFAULT_GRAVITY = (0.0, -9.81, 0.0)  # [m/s²], y up: planar arms move in the x–y plane
+EXTENSIONS = (".toml", ".yaml", ".yml", ".json")
+_LINK_FIELDS = ("L", "r", "m", "Izz", "Ixx", "Iyy", "name", "limits", "visual")
+_LIMIT_FIELDS = ("lower", "upper", "effort", "velocity")
+_VISUAL_FIELDS = ("color", "width")
+_ARM_FIELDS = ("name", "gravity", "links")
+
+
+def _number(value: Any, *, source: str, link: int | None, name: str) -> float:
+    """Return ``value`` as a finite float, or raise a ParameterError naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(
+            f"{value!r} is not a number; a finite real number is allowed",
+            source=source, link=link, field=name, value=value, allowed="a finite number",
+        )
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(
+            f"{value} is not finite; a finite real number is allowed",
+            source=source, link=link, field=name, value=value, allowed="a finite number",
+        )
+    return value
+
+
+def _positive(value: Any, *, source: str, link: int | None, name: str, unit: str) -> float:
+    number = _number(value, source=source, link=link, name=name)
+    if number <= 0.0:
+        raise ParameterError(
+            f"{number:g} is not allowed; it must be > 0 {unit}",
+            source=source, link=link, field=name, value=number, allowed="> 0",
+        )
+    return number
+
+
+def _check_keys(data: Any, allowed: Sequence[str], *, source: str, link: int | None,
+                what: str, field_name: str | None = None) -> Mapping[str, Any]:
+    if not isinstance(data, Mapping):
+        raise ParameterError(
+            f"{what} must be a table of fields, not {type(data).__name__}",
+            source=source, link=link, field=field_name, value=data, allowed="a table",
+        )
+    for key in data:
+        if key not in allowed:
+            raise ParameterError(
+                f"unknown field '{key}'{near_names(str(key), allowed)}; allowed: "
+                + ", ".join(allowed),
+                source=source, link=link, field=str(key), value=key, allowed=list(allowed),
+            )
+    return data
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Limits of a revolute joint."""
+
+    lower: float = -math.pi  # [rad]
+    upper: float = math.pi  # [rad]
+    effort: float = 100.0  # [N·m]
+    velocity: float = 10.0  # [rad/s]
+    source: str = field(default="<python>", compare=False, repr=False)
+    link: int | None = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        """Validate: finite numbers, lower < upper, effort and velocity > 0."""
+        kw = {"source": self.source, "link": self.link}
+        for name in ("lower", "upper"):
+            object.__setattr__(self, name, _number(getattr(self, name), name=f"limits.{name}",
+                                                   **kw))
+        for name in ("effort", "velocity"):
+            object.__setattr__(self, name, _positive(getattr(self, name),
+                                                     name=f"limits.{name}", unit="", **kw))
+        if not self.lower < self.upper:
+            raise ParameterError(
+                f"lower {self.lower:g} is not below upper {self.upper:g}; lower < upper "
+                "is required", field="limits", value=(self.lower, self.upper),
+                allowed="lower < upper", **kw,
+            )
+
+
+@dataclass(frozen=True)
+class Link:
+    """One link of a planar arm, in the seed's notation (DESIGN.md frames).
+
+    Link i's frame sits at joint i with x along the link; joint i+1 is at (L, 0, 0) and
+    the centre of mass at (r, 0, 0). Inertias are about the centre of mass.
+    """
+
+    L: float  # [m], length: joint i to joint i+1
+    r: float  # [m], joint i to centre of mass, along the link
+    m: float  # [kg]
+    Izz: float  # [kg·m²], about the centre of mass (the seed's C_i I_zz)
+    Ixx: float | None = None  # [kg·m²]; default Izz
+    Iyy: float | None = None  # [kg·m²]; default Izz
+    name: str | None = None
+    limits: JointLimits = field(default_factory=JointLimits)
+    color: tuple[float, float, float, float] | None = None  # RGBA in [0, 1]
+    width: float | None = None  # [m], visual thickness; default from the arm's size
+    source: str = field(default="<python>", compare=False, repr=False)
+    index: int | None = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        """Validate every field; fill Ixx and Iyy so the inertia stays physical."""
+        kw = {"source": self.source, "link": self.index}
+        object.__setattr__(self, "L", _positive(self.L, name="L", unit="m", **kw))
+        object.__setattr__(self, "r", _number(self.r, name="r", **kw))
+        object.__setattr__(self, "m", _positive(self.m, name="m", unit="kg", **kw))
+        object.__setattr__(self, "Izz", _positive(self.Izz, name="Izz", unit="kg·m²", **kw))
+        for name in ("Ixx", "Iyy"):
+            value = getattr(self, name)
+            value = self.Izz if value is None else _positive(value, name=name,
+                                                             unit="kg·m²", **kw)
+            object.__setattr__(self, name, value)
+        moments = {"Ixx": self.Ixx, "Iyy": self.Iyy, "Izz": self.Izz}
+        for name, value in moments.items():
+            others = sum(v for k, v in moments.items() if k != name)
+            if value > others * (1.0 + 1e-12):
+                raise ParameterError(
+                    f"{value:g} exceeds the sum of the other two moments ({others:g}); "
+                    "the triangle inequality Ixx + Iyy >= Izz (and cyclic) is required",
+                    field=name, value=value, allowed=f"<= {others:g}", **kw,
+                )
+        if self.name is not None and (not isinstance(self.name, str) or not self.name):
+            raise ParameterError(f"{self.name!r} is not a non-empty string", field="name",
+                                 value=self.name, allowed="a non-empty string", **kw)
+        if not isinstance(self.limits, JointLimits):
+            raise ParameterError("must be a JointLimits", field="limits", value=self.limits,
+                                 allowed="JointLimits", **kw)
+        if self.color is not None:
+            rgba = tuple(_number(c, name="visual.color", **kw) for c in self.color)
+            if len(rgba) == 3:
+                rgba += (1.0,)
+            if len(rgba) != 4 or not all(0.0 <= c <= 1.0 for c in rgba):
+                raise ParameterError(f"{list(self.color)} is not 3 or 4 numbers in [0, 1]",
+                                     field="visual.color", value=self.color,
+                                     allowed="[r, g, b] or [r, g, b, a] in [0, 1]", **kw)
+            object.__setattr__(self, "color", rgba)
+        if self.width is not None:
+            object.__setattr__(self, "width", _positive(self.width, name="visual.width",
+                                                        unit="m", **kw))
+
+
+@dataclass(frozen=True)
+class Arm:
+    """A serial planar arm: links base to tip, revolute joints about z."""
+
+    links: tuple[Link, ...]
+    name: str = "arm"
+    gravity: tuple[float, float, float] = DEFAULT_GRAVITY  # [m/s²], base frame
+    source: str = field(default="<python>", compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        """Validate the number of links, the name and the gravity vector."""
+        links = tuple(self.links) if isinstance(self.links, (list, tuple)) else None
+        if links is None or not 1 <= len(links) <= MAX_LINKS:
+            count = len(links) if links is not None else self.links
+            raise ParameterError(f"{count} links given; 1 to {MAX_LINKS} links are allowed",
+                                 source=self.source, field="links", value=count,
+                                 allowed=f"1..{MAX_LINKS}")
+        for i, link in enumerate(links, start=1):
+            if not isinstance(link, Link):
+                raise ParameterError("is not a Link", source=self.source, link=i,
+                                     value=link, allowed="Link")
+        object.__setattr__(self, "links", links)
+        if not isinstance(self.name, str) or not self.name:
+            raise ParameterError(f"{self.name!r} is not a non-empty string",
+                                 source=self.source, field="name", value=self.name,
+                                 allowed="a non-empty string")
+        object.__setattr__(self, "gravity", parse_gravity(self.gravity, source=self.source))
+
+    @property
+    def n(self) -> int:
+        """Number of links (and joints)."""
+        return len(self.links)
+
+    def link_names(self) -> list[str]:
+        """Return each link's name, ``link1`` … where none was given."""
+        return [link.name or f"link{i}" for i, link in enumerate(self.links, start=1)]
+
+
+def parse_gravity(value: Any, *, source: str = "<python>") -> tuple[float, float, float]:
+    """Return a gravity 3-vector of finite floats or raise a ParameterError."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or len(value) != 3:
+        raise ParameterError(f"{value!r} is not 3 numbers; [gx, gy, gz] in m/s² is allowed",
+                             source=source, field="gravity", value=value,
+                             allowed="[gx, gy, gz]")
+    return tuple(_number(v, source=source, link=None, name="gravity") for v in value)
+
+
+def arm_from_dict(data: Any, *, source: str = "<python>") -> Arm:
+    """Build an :class:`Arm` from the parsed contents of a parameters file."""
+    data = _check_keys(data, _ARM_FIELDS, source=source, link=None, what="the file")
+    if "links" not in data:
+        raise ParameterError("missing; one [[links]] table per link is required",
+                             source=source, field="links", allowed="1 or more links")
+    raw_links = data["links"]
+    if not isinstance(raw_links, list):
+        raise ParameterError("must be a list of link tables", source=source, field="links",
+                             value=raw_links, allowed="a list of tables")
+    links = [_link_from_dict(raw, source, i) for i, raw in enumerate(raw_links, start=1)]
+    kwargs: dict[str, Any] = {}
+    if "name" in data:
+        kwargs["name"] = data["name"]
+    if "gravity" in data:
+        kwargs["gravity"] = data["gravity"]
+    return Arm(links=tuple(links), source=source, **kwargs)
+
+
+def _link_from_dict(raw: Any, source: str, index: int) -> Link:
+    raw = _check_keys(raw, _LINK_FIELDS, source=source, link=index, what="a link")
+    for required in ("L", "r", "m", "Izz"):
+        if required not in raw:
+            raise ParameterError("missing; every link needs L, r, m and Izz", source=source,
+                                 link=index, field=required, allowed=["L", "r", "m", "Izz"])
+    kwargs = {k: raw[k] for k in ("L", "r", "m", "Izz", "Ixx", "Iyy", "name") if k in raw}
+    if "limits" in raw:
+        limits = _check_keys(raw["limits"], _LIMIT_FIELDS, source=source, link=index,
+                             what="limits", field_name="limits")
+        kwargs["limits"] = JointLimits(**limits, source=source, link=index)
+    if "visual" in raw:
+        visual = _check_keys(raw["visual"], _VISUAL_FIELDS, source=source, link=index,
+                             what="visual", field_name="visual")
+        if "color" in visual:
+            color = visual["color"]
+            if isinstance(color, (str, bytes)) or not isinstance(color, Sequence):
+                raise ParameterError(f"{color!r} is not a list of numbers", source=source,
+                                     link=index, field="visual.color", value=color,
+                                     allowed="[r, g, b] or [r, g, b, a] in [0, 1]")
+            kwargs["color"] = tuple(color)
+        if "width" in visual:
+            kwargs["width"] = visual["width"]
+    return Link(**kwargs, source=source, index=index)
+
+
+def read_params(path: str | os.PathLike[str]) -> Arm:
+    """Read a parameters file (.toml, .yaml/.yml or .json) into an :class:`Arm`.
+
+    Raises:
+        InputFileError: The file is missing, of an unknown kind or malformed.
+        ParameterError: A field is missing, unknown or invalid.
+    """
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext not in EXTENSIONS:
+        raise InputFileError(f"{path}: unknown extension '{path.suffix}'; allowed: "
+                             + ", ".join(EXTENSIONS), value=path.suffix, allowed=EXTENSIONS)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputFileError(f"{path}: no such file", value=str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputFileError(f"{path}: cannot be read ({exc})", value=str(path)) from None
+    try:
+        if ext == ".toml":
+            data = tomllib.loads(text)
+        elif ext == ".json":
+            data = json.loads(text)
+        else:
+            import yaml
+
+            data = yaml.safe_load(text)
+    except Exception as exc:  # noqa: BLE001 - each parser has its own error types
+        detail = " ".join(str(exc).split())
+        kind = {".toml": "TOML", ".json": "JSON"}.get(ext, "YAML")
+        raise InputFileError(f"{path}: malformed {kind}: {detail}", value=str(path)) from None
+    return arm_from_dict(data, source=str(path))
+
+
+def planar_arm(n: int, *, L: float = 1.0, r: float | None = None, m: float = 1.0,
+               Izz: float | None = None, name: str | None = None) -> Arm:
+    """Return an n-link arm of identical uniform rods (r = L/2, Izz = m L²/12 by default)."""
+    r = L / 2 if r is None else r
+    Izz = m * L * L / 12 if Izz is None else Izz
+    links = tuple(Link(L=L, r=r, m=m, Izz=Izz) for _ in range(n))
+    return Arm(links=links, name=name or f"planar_{n}")
+
+
+def random_arm(n: int, seed: int) -> Arm:
+    """Return an n-link arm with random physical parameters (reproducible from ``seed``)."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    links = []
+    for _ in range(n):
+        L = float(rng.uniform(0.2, 1.5))
+        m = float(rng.uniform(0.5, 5.0))
+        links.append(Link(L=L, r=float(rng.uniform(0.1, 0.9)) * L, m=m,
+                          Izz=float(rng.uniform(0.02, 0.2)) * m * L * L))
+    return Arm(links=tuple(links), name=f"random_{n}_{seed}")

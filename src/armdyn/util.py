@@ -1,0 +1,73 @@
+"""Small shared helpers: atomic file writing and silencing of C-level stderr."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+from armdyn.errors import InputFileError
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
+    """Write ``text`` to ``path`` through a temporary file and a rename.
+
+    No half-written file is ever left at ``path``: either the old contents (or nothing)
+    or the whole new text.
+
+    Raises:
+        InputFileError: The folder does not exist or is not writable.
+    """
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (see :func:`atomic_write_text`)."""
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise InputFileError(f"{path}: is a folder; a file path is required", value=str(path))
+    if not folder.is_dir():
+        raise InputFileError(f"{path}: folder '{folder}' does not exist", value=str(path))
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    except OSError as exc:
+        raise InputFileError(f"{path}: cannot write ({exc.strerror})", value=str(path)) from None
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise InputFileError(f"{path}: cannot write ({exc.strerror})",
+                                 value=str(path)) from None
+        raise
+    return path
+
+
+@contextlib.contextmanager
+def captured_stderr_fd() -> Iterator[list[str]]:
+    """Capture what C++ code writes to file descriptor 2 (e.g. urdfdom's parser noise).
+
+    Yields a list that holds the captured text once the block has ended.
+    """
+    out: list[str] = []
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        try:
+            saved = os.dup(2)
+        except OSError:  # no stderr at all
+            yield out
+            return
+        try:
+            os.dup2(sink.fileno(), 2)
+            yield out
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            out.append(sink.read().decode("utf-8", "replace"))
