@@ -1,6 +1,7 @@
 """armdyn: robot-arm dynamics in Khatib's explicit form, built on Pinocchio.
 
-    M(q) q̈ + B(q) [q̇q̇] + C(q) [q̇²] + G(q) = τ
+M(q) q̈ + B(q) [q̇q̇] + C(q) [q̇²] + G(q) = τ, with M from CRBA, B and C from the Christoffel
+symbols and G from the generalized gravity of Pinocchio.
 """
 
 from armdyn.errors import ArmdynError

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -74,14 +75,13 @@ def _parse_xml(text: str | bytes, where: str) -> etree._ElementTree:
     parser = etree.XMLParser(resolve_entities=False, load_dtd=False, no_network=True,
                              dtd_validation=False, huge_tree=False)
     data = text.encode("utf-8") if isinstance(text, str) else text
+    if re.search(rb"<!\s*(DOCTYPE|ENTITY)", data):
+        raise ModelError(f"{where}: URDF declares a DOCTYPE or XML entities; entities are "
+                         "never expanded, remove the declaration", value=where)
     try:
         tree = etree.ElementTree(etree.fromstring(data, parser))
     except etree.XMLSyntaxError as exc:
         raise ModelError(f"{where}: malformed URDF: {exc}", value=where) from None
-    doc = tree.docinfo
-    if doc.internalDTD is not None or doc.doctype:
-        raise ModelError(f"{where}: URDF declares a DOCTYPE or XML entities; entities are "
-                         "never expanded, remove the declaration", value=where)
     if tree.getroot().tag != "robot":
         raise ModelError(f"{where}: malformed URDF: root element is <{tree.getroot().tag}>, "
                          "<robot> is required", value=where)
@@ -120,8 +120,9 @@ def robot_from_urdf(text: str | bytes, *, source: str, gravity: Any = None,
             model = None
             error = " ".join(str(exc).split())
     if model is None:
-        detail = " ".join(" ".join(noise).split())[:200]
-        raise ModelError(f"{source}: malformed URDF: {error or detail}", value=source)
+        lines = [line.strip() for line in "".join(noise).splitlines() if line.strip()]
+        detail = f" ({lines[0][:200]})" if lines else ""
+        raise ModelError(f"{source}: malformed URDF: {error}{detail}", value=source)
     for joint, jname in zip(model.joints[1:], model.names[1:]):
         if joint.nq != joint.nv:
             raise ModelError(
