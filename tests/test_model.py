@@ -157,3 +157,25 @@ def test_bad_robot_argument(tmp_path, robot, needle):
 def test_load_refuses_other_objects():
     with pytest.raises(armdyn.ArmdynError, match="is not a robot"):
         load(42)
+
+
+@pytest.mark.parametrize("n", [1, 3, 6])
+def test_direct_model_is_the_urdf_model(n):
+    """Arms from parameters skip the URDF writer; the model must be the URDF's exactly."""
+    arm = random_arm(n, seed=40 + n)
+    direct = load(arm).model
+    parsed = pin.buildModelFromXML(urdf_string(arm))
+    case = f"n={n}"
+    assert list(direct.names) == list(parsed.names), f"{case}: joint names"
+    assert [j.shortname() for j in direct.joints] == [j.shortname() for j in parsed.joints], case
+    assert [(f.name, f.type, f.parentJoint, f.parentFrame) for f in direct.frames] == [
+        (f.name, f.type, f.parentJoint, f.parentFrame) for f in parsed.frames], f"{case}: frames"
+    for a, b in zip(direct.frames, parsed.frames):
+        assert a.placement.isApprox(b.placement, 1e-15), f"{case}: frame {a.name} placement"
+    for i in range(n + 1):
+        assert direct.jointPlacements[i].isApprox(parsed.jointPlacements[i], 1e-15), (
+            f"{case}: joint {i} placement")
+        assert direct.inertias[i].isApprox(parsed.inertias[i], 1e-15), f"{case}: inertia {i}"
+    for attr in ("lowerPositionLimit", "upperPositionLimit", "effortLimit", "velocityLimit"):
+        assert np.array_equal(getattr(direct, attr), getattr(parsed, attr)), f"{case}: {attr}"
+    assert load(arm).urdf == urdf_string(arm), f"{case}: Robot.urdf is the generated URDF"

@@ -20,6 +20,8 @@ from armdyn.errors import InputFileError, ParameterError, near_names
 MAX_LINKS = 64
 DEFAULT_GRAVITY = (0.0, -9.81, 0.0)  # [m/s²], y up: planar arms move in the x–y plane
 EXTENSIONS = (".toml", ".yaml", ".yml", ".json")
+BASE_LINK = "base_link"  # frame names of generated arms: the base, link1…, the end effector
+TIP_LINK = "tip"
 _LINK_FIELDS = ("L", "r", "m", "Izz", "Ixx", "Iyy", "name", "limits", "visual")
 _LIMIT_FIELDS = ("lower", "upper", "effort", "velocity")
 _VISUAL_FIELDS = ("color", "width")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import unicodedata
 from typing import Any
 
 import numpy as np
@@ -34,6 +35,15 @@ def column_labels(term: str, n: int) -> list[str]:
     return [f"q̇{j + 1}²" for j in range(n)]
 
 
+def _width(text: str) -> int:
+    """Return the display width of text (combining dots over q take no column)."""
+    return sum(not unicodedata.combining(ch) for ch in text)
+
+
+def _pad(text: str, width: int) -> str:
+    return text + " " * (width - _width(text))
+
+
 def _fmt(x: float) -> str:
     return f"{x: .10g}" if x != 0 else " 0"
 
@@ -43,10 +53,10 @@ def _matrix(term: str, title: str, mat: np.ndarray) -> list[str]:
     labels = column_labels(term, n)
     cells = [[f"{entry_name(term, i, c, n)} = {_fmt(mat[i, c])}" for c in range(mat.shape[1])]
              for i in range(n)]
-    width = max([len(x) for row in cells for x in row] + [len(x) for x in labels]) + 2
-    lines = [title, "       " + "".join(f"{label:<{width}}" for label in labels)]
+    width = max([len(x) for row in cells for x in row] + [_width(x) for x in labels]) + 2
+    lines = [title, "       " + "".join(_pad(label, width) for label in labels).rstrip()]
     for i, row in enumerate(cells):
-        lines.append(f"  τ{i + 1:<3} " + "".join(f"{cell:<{width}}" for cell in row).rstrip())
+        lines.append(f"  τ{i + 1:<3} " + "".join(_pad(cell, width) for cell in row).rstrip())
     return lines
 
 

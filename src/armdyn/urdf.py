@@ -15,11 +15,9 @@ from pathlib import Path
 import numpy as np
 import yourdfpy
 
-from armdyn.params import Arm
+from armdyn.params import BASE_LINK, TIP_LINK, Arm
 from armdyn.util import atomic_write_text
 
-BASE_LINK = "base_link"
-TIP_LINK = "tip"
 BASE_COLOR = (0.35, 0.35, 0.38, 1.0)
 # Saturated, well separated hues (first the matplotlib tab10 family), so a test can find
 # each link's colour in a screenshot.
