@@ -10,7 +10,7 @@ import pytest
 
 import armdyn
 from armdyn.errors import InputFileError, ModelError, RobotNotFoundError
-from armdyn.model import DEFAULT_PARAMS, erd_names, erd_urdf_path, load
+from armdyn.model import DEFAULT_SOURCE, erd_names, erd_urdf_path, load
 from armdyn.params import random_arm
 from armdyn.urdf import urdf_string
 
@@ -28,7 +28,7 @@ def test_default_robot():
     robot = load()
     assert (robot.name, robot.n, robot.model.nq) == ("three_link", 3, 3), "default arm"
     assert np.array_equal(robot.gravity, [0.0, -9.81, 0.0]), "parameter files: y down"
-    assert robot.arm is not None and robot.source == str(DEFAULT_PARAMS), "source"
+    assert robot.arm is not None and robot.source == DEFAULT_SOURCE, "source"
 
 
 @pytest.mark.parametrize("form", ["toml", "urdf", "arm", "robot"])

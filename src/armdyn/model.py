@@ -27,6 +27,7 @@ from armdyn.util import captured_stderr_fd
 URDF_GRAVITY = (0.0, 0.0, -9.81)  # [m/s²], default for URDF files and erd: robots
 _DATA_DIR = Path(__file__).parent / "data"
 DEFAULT_PARAMS = _DATA_DIR / "three_link.toml"
+DEFAULT_SOURCE = "default arm, urdf/three_link.toml"
 
 
 @dataclass(frozen=True, eq=False)
@@ -239,7 +240,8 @@ def load(robot: Any = None, gravity: Any = None) -> Robot:
     if isinstance(robot, Arm):
         return robot_from_arm(robot, gravity=gravity)
     if robot is None:
-        robot = DEFAULT_PARAMS
+        return robot_from_arm(read_params(DEFAULT_PARAMS), gravity=gravity,
+                              source=DEFAULT_SOURCE)
     if not isinstance(robot, (str, os.PathLike)):
         raise ArmdynError(f"{robot!r} is not a robot; a parameters file, a .urdf file, "
                           "erd:NAME or an Arm is allowed", value=robot)
