@@ -12,7 +12,8 @@ import yourdfpy
 
 import armdyn
 from armdyn.model import DEFAULT_PARAMS
-from armdyn.params import random_arm, read_params
+from armdyn.paramfile import read_params
+from armdyn.params import random_arm
 from armdyn.urdf import link_color, urdf_string, write_urdf
 
 REPO = Path(__file__).resolve().parents[1]

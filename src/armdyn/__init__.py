@@ -7,7 +7,8 @@ symbols and G from the generalized gravity of Pinocchio.
 from armdyn.errors import ArmdynError
 from armdyn.explicit import ExplicitForm, explicit_form
 from armdyn.model import Robot, load
-from armdyn.params import Arm, Link, read_params
+from armdyn.paramfile import read_params
+from armdyn.params import Arm, Link
 
 __version__ = "0.1.0"
 

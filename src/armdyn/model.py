@@ -21,7 +21,8 @@ import pinocchio as pin
 from lxml import etree
 
 from armdyn.errors import ArmdynError, InputFileError, ModelError, RobotNotFoundError
-from armdyn.params import BASE_LINK, EXTENSIONS, TIP_LINK, Arm, parse_gravity, read_params
+from armdyn.paramfile import read_params
+from armdyn.params import BASE_LINK, EXTENSIONS, TIP_LINK, Arm, parse_gravity
 from armdyn.util import captured_stderr_fd
 
 URDF_GRAVITY = (0.0, 0.0, -9.81)  # [m/s²], default for URDF files and erd: robots

@@ -1,31 +1,23 @@
-"""Link and arm parameters: frozen dataclasses, validated on construction, read from files.
+"""Link and arm parameters: frozen dataclasses, validated on construction.
 
-A parameters file (TOML, YAML or JSON, chosen by extension) holds an optional ``name``,
-an optional ``gravity`` and one ``links`` table per link, base to tip; see DESIGN.md.
+Files are read by :mod:`armdyn.paramfile`; :func:`planar_arm` and :func:`random_arm` build
+arms in Python.
 """
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
-from armdyn.errors import InputFileError, ParameterError, near_names
+from armdyn.errors import ParameterError
 
 MAX_LINKS = 64
 DEFAULT_GRAVITY = (0.0, -9.81, 0.0)  # [m/s²], y up: planar arms move in the x–y plane
 EXTENSIONS = (".toml", ".yaml", ".yml", ".json")
 BASE_LINK = "base_link"  # frame names of generated arms: the base, link1…, the end effector
 TIP_LINK = "tip"
-_LINK_FIELDS = ("L", "r", "m", "Izz", "Ixx", "Iyy", "name", "limits", "visual")
-_LIMIT_FIELDS = ("lower", "upper", "effort", "velocity")
-_VISUAL_FIELDS = ("color", "width")
-_ARM_FIELDS = ("name", "gravity", "links")
 
 
 def _number(value: Any, *, source: str, link: int | None, name: str) -> float:
@@ -52,23 +44,6 @@ def _positive(value: Any, *, source: str, link: int | None, name: str, unit: str
             source=source, link=link, field=name, value=number, allowed="> 0",
         )
     return number
-
-
-def _check_keys(data: Any, allowed: Sequence[str], *, source: str, link: int | None,
-                what: str, field_name: str | None = None) -> Mapping[str, Any]:
-    if not isinstance(data, Mapping):
-        raise ParameterError(
-            f"{what} must be a table of fields, not {type(data).__name__}",
-            source=source, link=link, field=field_name, value=data, allowed="a table",
-        )
-    for key in data:
-        if key not in allowed:
-            raise ParameterError(
-                f"unknown field '{key}'{near_names(str(key), allowed)}; allowed: "
-                + ", ".join(allowed),
-                source=source, link=link, field=str(key), value=key, allowed=list(allowed),
-            )
-    return data
 
 
 @dataclass(frozen=True)
@@ -206,85 +181,6 @@ def parse_gravity(value: Any, *, source: str = "<python>") -> tuple[float, float
                              source=source, field="gravity", value=value,
                              allowed="[gx, gy, gz]")
     return tuple(_number(v, source=source, link=None, name="gravity") for v in value)
-
-
-def arm_from_dict(data: Any, *, source: str = "<python>") -> Arm:
-    """Build an :class:`Arm` from the parsed contents of a parameters file."""
-    data = _check_keys(data, _ARM_FIELDS, source=source, link=None, what="the file")
-    if "links" not in data:
-        raise ParameterError("missing; one [[links]] table per link is required",
-                             source=source, field="links", allowed="1 or more links")
-    raw_links = data["links"]
-    if not isinstance(raw_links, list):
-        raise ParameterError("must be a list of link tables", source=source, field="links",
-                             value=raw_links, allowed="a list of tables")
-    links = [_link_from_dict(raw, source, i) for i, raw in enumerate(raw_links, start=1)]
-    kwargs: dict[str, Any] = {}
-    if "name" in data:
-        kwargs["name"] = data["name"]
-    if "gravity" in data:
-        kwargs["gravity"] = data["gravity"]
-    return Arm(links=tuple(links), source=source, **kwargs)
-
-
-def _link_from_dict(raw: Any, source: str, index: int) -> Link:
-    raw = _check_keys(raw, _LINK_FIELDS, source=source, link=index, what="a link")
-    for required in ("L", "r", "m", "Izz"):
-        if required not in raw:
-            raise ParameterError("missing; every link needs L, r, m and Izz", source=source,
-                                 link=index, field=required, allowed=["L", "r", "m", "Izz"])
-    kwargs = {k: raw[k] for k in ("L", "r", "m", "Izz", "Ixx", "Iyy", "name") if k in raw}
-    if "limits" in raw:
-        limits = _check_keys(raw["limits"], _LIMIT_FIELDS, source=source, link=index,
-                             what="limits", field_name="limits")
-        kwargs["limits"] = JointLimits(**limits, source=source, link=index)
-    if "visual" in raw:
-        visual = _check_keys(raw["visual"], _VISUAL_FIELDS, source=source, link=index,
-                             what="visual", field_name="visual")
-        if "color" in visual:
-            color = visual["color"]
-            if isinstance(color, (str, bytes)) or not isinstance(color, Sequence):
-                raise ParameterError(f"{color!r} is not a list of numbers", source=source,
-                                     link=index, field="visual.color", value=color,
-                                     allowed="[r, g, b] or [r, g, b, a] in [0, 1]")
-            kwargs["color"] = tuple(color)
-        if "width" in visual:
-            kwargs["width"] = visual["width"]
-    return Link(**kwargs, source=source, index=index)
-
-
-def read_params(path: str | os.PathLike[str]) -> Arm:
-    """Read a parameters file (.toml, .yaml/.yml or .json) into an :class:`Arm`.
-
-    Raises:
-        InputFileError: The file is missing, of an unknown kind or malformed.
-        ParameterError: A field is missing, unknown or invalid.
-    """
-    path = Path(path)
-    ext = path.suffix.lower()
-    if ext not in EXTENSIONS:
-        raise InputFileError(f"{path}: unknown extension '{path.suffix}'; allowed: "
-                             + ", ".join(EXTENSIONS), value=path.suffix, allowed=EXTENSIONS)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputFileError(f"{path}: no such file", value=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputFileError(f"{path}: cannot be read ({exc})", value=str(path)) from None
-    try:
-        if ext == ".toml":
-            data = tomllib.loads(text)
-        elif ext == ".json":
-            data = json.loads(text)
-        else:
-            import yaml
-
-            data = yaml.safe_load(text)
-    except Exception as exc:  # noqa: BLE001 - each parser has its own error types
-        detail = " ".join(str(exc).split())
-        kind = {".toml": "TOML", ".json": "JSON"}.get(ext, "YAML")
-        raise InputFileError(f"{path}: malformed {kind}: {detail}", value=str(path)) from None
-    return arm_from_dict(data, source=str(path))
 
 
 def planar_arm(n: int, *, L: float = 1.0, r: float | None = None, m: float = 1.0,

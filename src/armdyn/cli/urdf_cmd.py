@@ -25,7 +25,8 @@ def run(args: argparse.Namespace) -> int:
     """Write the URDF; return 0."""
     from armdyn.errors import InputFileError
     from armdyn.model import DEFAULT_PARAMS
-    from armdyn.params import EXTENSIONS, read_params
+    from armdyn.paramfile import read_params
+    from armdyn.params import EXTENSIONS
     from armdyn.urdf import urdf_string, write_urdf
 
     source = args.robot or str(DEFAULT_PARAMS)
