@@ -1,0 +1,257 @@
+"""The symbolic closed form M, B, C, G of a robot, derived with sympy from first principles.
+
+Arms from parameters get symbolic L, r, m, Izz (armdyn.notation) and g, the y-component
+of gravity, ``g = [0 g 0]ᵀ`` as in the seed; when the gravity given has an x or z
+component the G terms carry the numeric vector instead (no ``g`` symbol). Every centre
+of mass is ``P_Ck = Σ_{l<k} L_l (c_{1…l}, s_{1…l}) + r_k (c_{1…k}, s_{1…k})``; its
+Jacobian J_vk gives ``M = Σ m_k J_vkᵀ J_vk + J_ωkᵀ R_k I_k R_kᵀ J_ωk`` and
+``G = −Σ m_k J_vkᵀ g``, products of sines and cosines turned into cosines of joint-angle
+sums (the seed's c23 …). URDF and erd: robots keep the URDF's numbers
+(:mod:`armdyn.treeform`). B and C come from the Christoffel symbols
+``b_ijk = ½(∂m_ij/∂q_k + ∂m_ik/∂q_j − ∂m_jk/∂q_i)``: B[i,(j,k)] = 2 b_ijk, C[i,j] = b_ijj.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from itertools import accumulate
+
+import numpy as np
+import sympy as sp
+from sympy.simplify.fu import TR8
+
+from armdyn.errors import ModelError
+from armdyn.explicit import pairs
+from armdyn.model import Robot, load
+from armdyn.notation import parameter_symbols, q_symbols, symbol
+
+Progress = Callable[[str], None] | None
+
+
+@dataclass(frozen=True, eq=False)
+class Derivation:
+    """The closed form of one robot.
+
+    Attributes:
+        n: Number of joints.
+        q: Joint symbols (q1, …, qn).
+        M: Kinetic energy matrix, n × n.
+        B: Coriolis matrix, n × n(n−1)/2, B[i, (j,k)] = 2 b_ijk (pairs of explicit.pairs).
+        C: Centrifugal matrix, n × n, C[i, j] = b_ijj.
+        G: Gravity vector, n × 1.
+        parameters: {symbol: value} of the symbolic parameters ({} for URDF robots).
+        symbolic: Whether the robot's parameters are symbols.
+        robot_name: The robot's name.
+        gravity: Gravity used [m/s²].
+        source: Where the robot came from.
+    """
+
+    n: int
+    q: tuple[sp.Symbol, ...]
+    M: sp.Matrix
+    B: sp.Matrix
+    C: sp.Matrix
+    G: sp.Matrix
+    parameters: dict
+    symbolic: bool
+    robot_name: str
+    gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    source: str = ""
+
+    @property
+    def g_symbolic(self) -> bool:
+        """Whether G is written with the seed's symbol g (gravity along y)."""
+        return symbol("g") in self.parameters
+
+
+def gravity_along_y(gravity: object) -> bool:
+    """Return whether a gravity vector has no x and z component (the seed's [0 g 0]ᵀ)."""
+    gx, _, gz = (float(x) for x in gravity)
+    return gx == 0.0 and gz == 0.0
+
+
+def _number(x: float) -> sp.Expr:
+    return sp.Integer(int(x)) if float(x).is_integer() else sp.Float(float(x))
+
+
+def _trig_sums(expr: sp.Expr) -> sp.Expr:
+    """Rewrite products of sin/cos of angle sums as cosines/sines of differences."""
+    return sp.expand(TR8(sp.expand(expr)))
+
+
+def _group_by_mass(expr: sp.Expr, masses: tuple[sp.Symbol, ...]) -> sp.Expr:
+    """Return expr as Σ m_k (…) + rest, each group's common factors pulled out."""
+    parts = sp.collect(sp.expand(expr), masses, evaluate=False)
+    total = sum((m * sp.factor_terms(parts[m]) for m in masses if m in parts), sp.Integer(0))
+    return sp.factor_terms(total + parts.get(sp.Integer(1), 0))
+
+
+def _planar(n: int, gravity: tuple[float, float, float]):
+    """Return (M, G, parameters-without-values) of the planar arm (DESIGN.md frames)."""
+    q = q_symbols(n)
+    ps = parameter_symbols(n)
+    L, r, m, Izz = ps["L"], ps["r"], ps["m"], ps["Izz"]
+    theta = list(accumulate(q))
+    if gravity_along_y(gravity):
+        gvec = sp.Matrix([0, symbol("g"), 0])
+    else:
+        gvec = sp.Matrix([_number(x) for x in gravity])
+    M = sp.zeros(n, n)
+    G = sp.zeros(n, 1)
+    for k in range(n):
+        pc = sp.Matrix([sum((L[a] * sp.cos(theta[a]) for a in range(k)), r[k] * sp.cos(theta[k])),
+                        sum((L[a] * sp.sin(theta[a]) for a in range(k)), r[k] * sp.sin(theta[k])),
+                        0])
+        jv = pc.jacobian(q)
+        jw = sp.zeros(3, n)
+        jw[2, : k + 1] = sp.ones(1, k + 1)
+        rot = sp.rot_ccw_axis3(theta[k])  # base-from-link rotation about z by θ_1…k
+        inertia = sp.diag(sp.Symbol(f"_Ixx{k + 1}"), sp.Symbol(f"_Iyy{k + 1}"), Izz[k])
+        jtj = jv.T * jv
+        rotational = jw.T * rot * inertia * rot.T * jw
+        for i in range(n):
+            for j in range(i, n):
+                term = m[k] * _trig_sums(jtj[i, j]) + _trig_sums(rotational[i, j])
+                M[i, j] += term
+        G += -m[k] * (jv.T * gvec).applyfunc(sp.expand)
+    for i in range(n):
+        for j in range(i):
+            M[i, j] = M[j, i]
+    G = G.applyfunc(lambda e: _group_by_mass(e, m))
+    return M, G
+
+
+def christoffel(M: sp.Matrix, q: tuple[sp.Symbol, ...], tidy: Callable[[sp.Expr], sp.Expr]):
+    """Return (B, C) of M: B[i,(j,k)] = 2 b_ijk, C[i,j] = b_ijj, each entry tidied."""
+    n = len(q)
+    dm = [M.diff(qk) for qk in q]
+
+    def b(i: int, j: int, k: int) -> sp.Expr:
+        return (dm[k][i, j] + dm[j][i, k] - dm[i][j, k]) / 2
+
+    B = sp.Matrix(n, len(pairs(n)), lambda i, p: tidy(2 * b(i, *pairs(n)[p])))
+    C = sp.Matrix(n, n, lambda i, j: tidy(b(i, j, j)))
+    return B, C
+
+
+def _derive_arm(robot: Robot) -> Derivation:
+    arm = robot.arm
+    n = arm.n
+    gravity = tuple(float(x) for x in robot.gravity)
+    M, G = _planar(n, gravity)
+    masses = parameter_symbols(n)["m"]
+    B, C = christoffel(M, q_symbols(n), lambda e: _group_by_mass(e, masses))
+    ps = parameter_symbols(n)
+    values = {}
+    for kind, attr in (("L", "L"), ("r", "r"), ("m", "m"), ("Izz", "Izz")):
+        values.update({s: float(getattr(link, attr)) for s, link in zip(ps[kind], arm.links)})
+    if gravity_along_y(gravity):
+        values[symbol("g")] = gravity[1]
+    return Derivation(n=n, q=q_symbols(n), M=M, B=B, C=C, G=G, parameters=values,
+                      symbolic=True, robot_name=robot.name, gravity=gravity,
+                      source=robot.source)
+
+
+def _derive_urdf(robot: Robot, progress: Progress) -> Derivation:
+    from armdyn.treeform import tree_form
+
+    n = robot.n
+    q = q_symbols(n)
+    _, mpoly, gpoly, _ = tree_form(robot, progress)
+    zero = None
+    for p in list(mpoly.values()) + gpoly:
+        zero = p.space.const(0.0)
+        break
+    scale = max((p.max_coef() for p in mpoly.values()), default=0.0)
+    tol_m, tol_g = 1e-14 * scale, 1e-14 * max(p.max_coef() for p in gpoly)
+
+    def m_of(i: int, j: int):
+        return mpoly.get((min(i, j), max(i, j)), zero)
+
+    if progress is not None:
+        progress("differentiating M (Christoffel symbols)")
+    dm = {}
+    for k in range(n):
+        for (i, j), p in mpoly.items():
+            dm[(k, i, j)] = dm[(k, j, i)] = p.diff(k)
+
+    def b(i: int, j: int, k: int):
+        z = zero
+        return ((dm.get((k, i, j), z) + dm.get((j, i, k), z) - dm.get((i, j, k), z))
+                .scale(0.5).chop(tol_m))
+
+    if progress is not None:
+        progress("converting to sympy")
+    M = sp.Matrix(n, n, lambda i, j: m_of(i, j).chop(tol_m).to_sympy(q))
+    B = sp.Matrix(n, len(pairs(n)),
+                  lambda i, p: b(i, *pairs(n)[p]).scale(2.0).to_sympy(q))
+    C = sp.Matrix(n, n, lambda i, j: b(i, j, j).to_sympy(q))
+    G = sp.Matrix([p.chop(tol_g).to_sympy(q) for p in gpoly])
+    return Derivation(n=n, q=q, M=M, B=B, C=C, G=G, parameters={}, symbolic=False,
+                      robot_name=robot.name, gravity=tuple(float(x) for x in robot.gravity),
+                      source=robot.source)
+
+
+def derive(robot: object, *, symbolic: bool | None = None,
+           progress: Progress = None) -> Derivation:
+    """Derive the closed form of ``robot`` (cached on disk, see :mod:`armdyn.derive_cache`).
+
+    Args:
+        robot: A Robot or anything :func:`armdyn.load` takes.
+        symbolic: Symbolic L, r, m, Izz, g (only for arms from parameters); ``None``: symbolic
+            when the robot has parameters, the URDF's numbers otherwise.
+        progress: Called with a message at each step of a long derivation.
+
+    Raises:
+        ModelError: ``symbolic=True`` for a robot without parameters, or an unsupported joint.
+    """
+    from armdyn import derive_cache
+
+    robot = robot if isinstance(robot, Robot) else load(robot)
+    if symbolic is None:
+        symbolic = robot.arm is not None
+    if symbolic and robot.arm is None:
+        raise ModelError(f"{robot.source}: symbolic parameters need an arm from a parameters "
+                         "file; a URDF robot derives with its own numbers",
+                         value=robot.source, allowed="a parameters file (.toml/.yaml/.json)")
+    key = derive_cache.key(robot, symbolic)
+    cached = derive_cache.load(key)
+    if cached is not None:
+        if progress is not None:
+            progress(f"read the derivation of {robot.name} from the cache")
+        return replace(cached, robot_name=robot.name, source=robot.source)
+    if progress is not None:
+        progress(f"deriving the closed form of {robot.name} (n = {robot.n})")
+    result = _derive_arm(robot) if symbolic else _derive_urdf(robot, progress)
+    derive_cache.store(key, result)
+    return result
+
+
+def numeric(derivation: Derivation) -> Callable[[np.ndarray], tuple[np.ndarray, ...]]:
+    """Return f(q) -> (M, B, C, G) evaluating the derivation with numpy at its parameters.
+
+    q of shape (n,) gives (n, n), (n, npairs), (n, n), (n,); q of shape (N, n) a leading N
+    axis on each.
+    """
+    d = derivation
+    n, npairs = d.n, len(pairs(d.n))
+    names = list(d.parameters)
+    values = [d.parameters[s] for s in names]
+    exprs = list(d.M) + list(d.B) + list(d.C) + list(d.G)
+    func = sp.lambdify(list(d.q) + names, exprs, modules="numpy", cse=True)
+    cut = np.cumsum([n * n, n * npairs, n * n])
+
+    def evaluate(q: np.ndarray) -> tuple[np.ndarray, ...]:
+        q = np.asarray(q, dtype=float)
+        qs = q.reshape(-1, n)
+        count = qs.shape[0]
+        vals = func(*qs.T, *values)
+        flat = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (count,)) for v in vals],
+                        axis=-1) if vals else np.zeros((count, 0))
+        m, b, c, g = np.split(flat, cut, axis=-1)
+        out = (m.reshape(count, n, n), b.reshape(count, n, npairs), c.reshape(count, n, n),
+               g.reshape(count, n))
+        return tuple(x[0] for x in out) if q.ndim == 1 else out
+
+    return evaluate

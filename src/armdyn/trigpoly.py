@@ -1,0 +1,192 @@
+"""Polynomials in cos q_i, sin q_i (revolute joints) and q_i (prismatic joints).
+
+The closed form of a URDF robot has float coefficients (the URDF's numbers) and is a
+polynomial in c_i = cos q_i, s_i = sin q_i and prismatic q_i. Sympy's expand/simplify on
+such expressions is slow; this module keeps them as dicts {monomial: coefficient} in a
+canonical form (sin q_i appears at most to the first power: s_i² = 1 − c_i²), so exact
+cancellations happen as they are computed and float round-off is chopped.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import sympy as sp
+
+Monomial = tuple[int, ...]
+
+
+class Space:
+    """The variables of one robot: slots of c_i, s_i (revolute) or q_i (prismatic).
+
+    Args:
+        revolute: For each joint (0-based), whether it is revolute (else prismatic).
+    """
+
+    def __init__(self, revolute: Sequence[bool]) -> None:
+        """Lay out the slots joint by joint."""
+        self.revolute = tuple(bool(r) for r in revolute)
+        self.slots: list[tuple[int, ...]] = []
+        size = 0
+        for rev in self.revolute:
+            self.slots.append((size, size + 1) if rev else (size,))
+            size += 2 if rev else 1
+        self.size = size
+        self.sin_slots = tuple(s[1] for s in self.slots if len(s) == 2)
+        self.zero_mono: Monomial = (0,) * size
+
+    def const(self, value: float) -> TrigPoly:
+        """Return the constant polynomial ``value``."""
+        return TrigPoly(self, {self.zero_mono: float(value)} if value else {})
+
+    def var(self, slot: int) -> TrigPoly:
+        """Return the polynomial of one variable slot."""
+        mono = [0] * self.size
+        mono[slot] = 1
+        return TrigPoly(self, {tuple(mono): 1.0})
+
+
+def _add_reduced(space: Space, mono: list[int], coef: float, out: dict) -> None:
+    """Add coef·mono to ``out`` with every sin power ≥ 2 rewritten by s² = 1 − c²."""
+    for s in space.sin_slots:
+        if mono[s] >= 2:
+            mono[s] -= 2
+            _add_reduced(space, mono.copy(), coef, out)
+            mono[s - 1] += 2
+            _add_reduced(space, mono, -coef, out)
+            return
+    key = tuple(mono)
+    out[key] = out.get(key, 0.0) + coef
+
+
+class TrigPoly:
+    """A canonical polynomial in the variables of a :class:`Space` with float coefficients."""
+
+    __slots__ = ("space", "terms")
+
+    def __init__(self, space: Space, terms: dict[Monomial, float]) -> None:
+        """Wrap ``terms`` (already canonical)."""
+        self.space = space
+        self.terms = terms
+
+    def __add__(self, other: TrigPoly) -> TrigPoly:
+        """Return self + other."""
+        out = dict(self.terms)
+        for mono, coef in other.terms.items():
+            out[mono] = out.get(mono, 0.0) + coef
+        return TrigPoly(self.space, out)
+
+    def __sub__(self, other: TrigPoly) -> TrigPoly:
+        """Return self − other."""
+        return self + other.scale(-1.0)
+
+    def scale(self, factor: float) -> TrigPoly:
+        """Return factor · self."""
+        if factor == 0.0:
+            return TrigPoly(self.space, {})
+        return TrigPoly(self.space, {m: c * factor for m, c in self.terms.items()})
+
+    def __mul__(self, other: TrigPoly) -> TrigPoly:
+        """Return self · other, reduced to canonical form."""
+        space = self.space
+        out: dict[Monomial, float] = {}
+        sin_slots = space.sin_slots
+        for m1, c1 in self.terms.items():
+            for m2, c2 in other.terms.items():
+                mono = [a + b for a, b in zip(m1, m2)]
+                if any(mono[s] >= 2 for s in sin_slots):
+                    _add_reduced(space, mono, c1 * c2, out)
+                else:
+                    key = tuple(mono)
+                    out[key] = out.get(key, 0.0) + c1 * c2
+        return TrigPoly(space, out)
+
+    def chop(self, tol: float) -> TrigPoly:
+        """Return self without the terms of magnitude ≤ ``tol`` (round-off)."""
+        return TrigPoly(self.space, {m: c for m, c in self.terms.items() if abs(c) > tol})
+
+    def max_coef(self) -> float:
+        """Return the largest coefficient magnitude (0 for the zero polynomial)."""
+        return max((abs(c) for c in self.terms.values()), default=0.0)
+
+    def diff(self, joint: int) -> TrigPoly:
+        """Return ∂/∂q_joint (d c = −s dq, d s = c dq for revolute joints)."""
+        space = self.space
+        slots = space.slots[joint]
+        out: dict[Monomial, float] = {}
+        for mono, coef in self.terms.items():
+            if len(slots) == 1:
+                e = mono[slots[0]]
+                if e:
+                    m = list(mono)
+                    m[slots[0]] -= 1
+                    _add_reduced(space, m, coef * e, out)
+                continue
+            ci, si = slots
+            a, b = mono[ci], mono[si]
+            if a:
+                m = list(mono)
+                m[ci] -= 1
+                m[si] += 1
+                _add_reduced(space, m, -coef * a, out)
+            if b:
+                m = list(mono)
+                m[si] -= 1
+                m[ci] += 1
+                _add_reduced(space, m, coef * b, out)
+        return TrigPoly(space, out)
+
+    def to_sympy(self, q: Sequence[sp.Symbol]) -> sp.Expr:
+        """Return the sympy expression in cos(q_i), sin(q_i) and q_i."""
+        factors = []
+        for j, slots in enumerate(self.space.slots):
+            if len(slots) == 2:
+                factors += [(slots[0], sp.cos(q[j])), (slots[1], sp.sin(q[j]))]
+            else:
+                factors.append((slots[0], q[j]))
+        terms = []
+        for mono, coef in sorted(self.terms.items(), reverse=True):
+            if coef == 0.0:
+                continue
+            number = sp.Integer(int(coef)) if float(coef).is_integer() else sp.Float(coef)
+            terms.append(sp.Mul(number, *[f ** mono[s] for s, f in factors if mono[s]]))
+        return sp.Add(*terms)
+
+
+# 3-vectors and 3×3 matrices of TrigPoly: lists (rows).
+
+def mat_mul(a: list[list[TrigPoly]], b: list[list[TrigPoly]]) -> list[list[TrigPoly]]:
+    """Return the matrix product a·b."""
+    return [[_sum([a[i][k] * b[k][j] for k in range(3)]) for j in range(3)] for i in range(3)]
+
+
+def mat_vec(a: list[list[TrigPoly]], v: list[TrigPoly]) -> list[TrigPoly]:
+    """Return a·v."""
+    return [_sum([a[i][k] * v[k] for k in range(3)]) for i in range(3)]
+
+
+def transpose(a: list[list[TrigPoly]]) -> list[list[TrigPoly]]:
+    """Return aᵀ."""
+    return [[a[j][i] for j in range(3)] for i in range(3)]
+
+
+def dot(u: list[TrigPoly], v: list[TrigPoly]) -> TrigPoly:
+    """Return u·v."""
+    return _sum([u[i] * v[i] for i in range(3)])
+
+
+def cross(u: list[TrigPoly], v: list[TrigPoly]) -> list[TrigPoly]:
+    """Return u × v."""
+    return [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+
+
+def vec_add(u: list[TrigPoly], v: list[TrigPoly]) -> list[TrigPoly]:
+    """Return u + v."""
+    return [u[i] + v[i] for i in range(3)]
+
+
+def _sum(polys: list[TrigPoly]) -> TrigPoly:
+    out = polys[0]
+    for p in polys[1:]:
+        out = out + p
+    return out
