@@ -16,7 +16,6 @@ from armdyn.notation import q_symbols, symbol
 from armdyn.seed import SeedParameters, seed_explicit
 from armdyn.solution import (
     MAX_ENTRY_CHARS,
-    expanded_size,
     parse_expression,
     read_solution,
     solution_from_dict,
@@ -195,14 +194,3 @@ def test_read_solution_file_errors(tmp_path):
     bad.write_text("M = [[\n", encoding="utf-8")
     with pytest.raises(InputFileError, match="malformed TOML"):
         read_solution(bad, 3)
-
-
-@pytest.mark.parametrize("text", ["(q1 + q2 + L1)**3 * (c1 + s1)", "m1*(r1 + L2)**2 + 3",
-                                  "(q1 + 1)**4 - sin(q1 + q2) * (L1 - L2)"])
-def test_expanded_size_bounds_expand(text):
-    expr = parse_expression(text, 3)
-    actual = len(sp.Add.make_args(sp.expand(expr)))
-    assert expanded_size(expr) >= actual, f"{text}: bound {expanded_size(expr)} < {actual}"
-    names = [f"{k}{i}" for k in ("q", "L", "r", "m", "Izz") for i in (1, 2, 3)]
-    big = parse_expression("(" + " + ".join(names) + ")**16", 3)
-    assert expanded_size(big) > 10**6, "a huge expansion is recognised as huge"

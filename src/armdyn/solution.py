@@ -36,21 +36,12 @@ _BINARY = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**
 
 @dataclass(frozen=True)
 class SolutionEntry:
-    """One entry of a solution file.
+    """One entry of a solution file, as written (``text``) and parsed (``expr``)."""
 
-    Attributes:
-        term: ``"M"``, ``"B"``, ``"C"`` or ``"G"``.
-        row: 0-based row.
-        col: 0-based column (0 for G).
-        name: The seed's name (``m12``, ``2b_312``, ``b_122``, ``G3``).
-        text: The entry as written in the file.
-        expr: The parsed sympy expression.
-    """
-
-    term: str
-    row: int
-    col: int
-    name: str
+    term: str  # "M", "B", "C" or "G"
+    row: int  # 0-based
+    col: int  # 0-based (0 for G)
+    name: str  # the seed's name: m12, 2b_312, b_122, G3
     text: str
     expr: sp.Expr
 
@@ -184,12 +175,8 @@ def _describe(node: ast.AST) -> str:
         return f"'{node.id}'"
     if isinstance(node, ast.Attribute):
         return f"attribute access '.{node.attr}'"
-    if isinstance(node, ast.BinOp):
+    if isinstance(node, (ast.BinOp, ast.UnaryOp)):
         return f"operator {type(node.op).__name__}"
-    if isinstance(node, ast.UnaryOp):
-        return f"unary operator {type(node.op).__name__}"
-    if isinstance(node, ast.Constant):
-        return f"constant {node.value!r}"
     return f"Python {type(node).__name__}"
 
 
@@ -314,23 +301,3 @@ def read_solution(path: str | os.PathLike[str], n: int) -> Solution:
         raise InputFileError(f"{path}: malformed TOML: {exc}", value=str(path)) from None
     return solution_from_dict(data, n, source=str(path))
 
-
-def expanded_size(expr: sp.Expr) -> int:
-    """Return an upper bound on the number of terms of ``sp.expand(expr)``.
-
-    Used to refuse expanding expressions such as ``(a + b + …)**16`` whose expansion
-    would take too long.
-    """
-    if expr.is_Atom:
-        return 1
-    if expr.is_Add:
-        return sum(expanded_size(a) for a in expr.args)
-    if expr.is_Mul:
-        return math.prod(expanded_size(a) for a in expr.args)
-    if expr.is_Pow:
-        base, exp = expr.args
-        size = expanded_size(base)
-        if exp.is_Integer and exp > 0:
-            return math.comb(size + int(exp) - 1, int(exp))
-        return size
-    return 1 + sum(expanded_size(a) for a in expr.args)
