@@ -44,4 +44,11 @@ def run(args: argparse.Namespace) -> int:
     print()
     form = explicit_form(robot, sample_configuration(robot.n))
     print(explicit_text(form, robot=robot.name, source=robot.source))
-    return 0
+    from armdyn.cli.check_cmd import crosscheck_text
+    from armdyn.crosscheck import cross_check
+
+    check = cross_check(robot, samples=50)  # every independent solver vs Pinocchio
+    print()
+    print("cross-check (armdyn check):")
+    print(crosscheck_text(check))
+    return 0 if check.ok else 1
