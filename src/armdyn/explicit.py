@@ -4,15 +4,19 @@ M comes from CRBA, G from ``computeGeneralizedGravity`` and B, C from the Christ
 symbols b_ijk = ½(∂m_ij/∂q_k + ∂m_ik/∂q_j − ∂m_jk/∂q_i). Pinocchio's Coriolis matrix is
 Christoffel-consistent, C(q, q̇)[i, j] = Σ_k b_ijk q̇_k, so C(q, e_k)[i, j] = b_ijk.
 B[i, (j,k)] = 2 b_ijk for the pairs j < k in lexicographic order; C[i, j] = b_ijj.
+
+Speed (issue 6): each robot gets one :class:`~armdyn.batch.Work` (its own Pinocchio Data
+and preallocated buffers). Arms built from parameters switch to generated closed-form
+code (:mod:`armdyn.fast`) once it pays; :mod:`armdyn.batch` evaluates batches in chunks.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-import pinocchio as pin
 
 from armdyn.errors import ConfigurationError
 from armdyn.model import Robot, load
@@ -50,6 +54,14 @@ class ExplicitForm:
     C: np.ndarray
     G: np.ndarray
     gravity: np.ndarray
+
+    @classmethod
+    def _make(cls, q: np.ndarray, M: np.ndarray, B: np.ndarray, C: np.ndarray,
+              G: np.ndarray, gravity: np.ndarray) -> ExplicitForm:
+        """Build without the frozen ``__init__``'s per-field ``object.__setattr__`` calls."""
+        self = object.__new__(cls)
+        self.__dict__.update(q=q, M=M, B=B, C=C, G=G, gravity=gravity)
+        return self
 
     @property
     def n(self) -> int:
@@ -122,42 +134,31 @@ def as_configuration(robot: Robot, q: object) -> np.ndarray:
     return arr
 
 
-def _single(model: pin.Model, data: pin.Data, q: np.ndarray, eye: np.ndarray,
-            b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Fill b[:, :, k] = C(q, e_k); return (M, G)."""
-    M = pin.crba(model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T
-    for k in range(model.nv):
-        b[:, :, k] = pin.computeCoriolisMatrix(model, data, q, eye[k])
-    G = pin.computeGeneralizedGravity(model, data, q).copy()
-    return M, G
+_F64 = np.dtype(np.float64)
+_work_of = None  # armdyn.batch.work_of, imported on first use (batch imports this module)
 
 
 def explicit_form(robot: object, q: object) -> ExplicitForm:
     """Return M, B, C, G of ``robot`` at ``q`` (one configuration (n,) or a batch (N, n)).
 
+    One configuration costs the Pinocchio calls it needs (CRBA, n Coriolis matrices,
+    gravity) plus little else; a batch is evaluated in chunks of bounded memory, with
+    generated closed-form code for arms built from parameters (see :mod:`armdyn.fast`).
+
     Args:
         robot: A :class:`~armdyn.model.Robot` or anything :func:`armdyn.load` takes.
         q: Joint configuration(s) [rad for revolute, m for prismatic joints].
     """
-    robot = robot if isinstance(robot, Robot) else load(robot)
+    global _work_of
+    if type(robot) is not Robot:
+        robot = robot if isinstance(robot, Robot) else load(robot)
+    if _work_of is None:
+        from armdyn.batch import work_of as _work_of
+    work = _work_of(robot)
+    if (type(q) is np.ndarray and q.dtype is _F64 and q.shape == work.shape1
+            and math.isfinite(sum(qs := q.tolist()))):
+        return work.single(q.copy(), qs)
     q = as_configuration(robot, q)
-    n = robot.n
-    model, data = robot.model, robot.data
-    eye = np.eye(n)
-    j, k = _pair_index(n)
-    diag = np.arange(n)
-    qs = q.reshape(-1, n)
-    N = qs.shape[0]
-    M = np.empty((N, n, n))
-    B = np.empty((N, n, len(j)))
-    C = np.empty((N, n, n))
-    G = np.empty((N, n))
-    b = np.empty((n, n, n))
-    for s in range(N):
-        M[s], G[s] = _single(model, data, qs[s], eye, b)
-        B[s] = 2.0 * b[:, j, k]
-        C[s] = b[:, diag, diag]
     if q.ndim == 1:
-        M, B, C, G = M[0], B[0], C[0], G[0]
-    return ExplicitForm(q=q.copy(), M=M, B=B, C=C, G=G, gravity=robot.gravity)
+        return work.single(q.copy(), q.tolist())
+    return work.batch(q)

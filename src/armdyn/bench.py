@@ -1,0 +1,253 @@
+"""The benchmark of ``armdyn bench``: every figure against a baseline run in this process.
+
+Each case times armdyn and its baseline alternately (so both see the same machine
+load), several repetitions each, and reports the medians per configuration [µs] and
+their ratio armdyn / baseline. Baselines: the Pinocchio calls that give the same
+information, called directly (one configuration, or a Python loop over a batch), the
+seed's closed form written by hand in vectorised numpy, robotics-toolbox-python (when it
+is importable; never a dependency), a warm-cache derivation, and a bare ``import armdyn``.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pinocchio as pin
+
+
+@dataclass(frozen=True)
+class Result:
+    """One case's figures (per configuration, medians of the repetitions)."""
+
+    case: str
+    n: int
+    armdyn_us: float  # [µs]
+    baseline: str
+    baseline_us: float  # [µs]
+    ratio: float  # armdyn_us / baseline_us
+
+    def as_dict(self) -> dict:
+        """Return the JSON object of this result."""
+        return asdict(self)
+
+
+def _median_us(fn: Callable[[], object], count: int, reps: int,
+               other: Callable[[], object] | None = None, other_count: int = 1,
+               ) -> tuple[float, float]:
+    """Time fn (and other, alternately) reps times; return the medians per call [µs]."""
+    a, b = [], []
+    fn()
+    if other is not None:
+        other()
+    for _ in range(reps):
+        t = time.perf_counter()
+        for _ in range(count):
+            fn()
+        a.append((time.perf_counter() - t) / count * 1e6)
+        if other is not None:
+            t = time.perf_counter()
+            for _ in range(other_count):
+                other()
+            b.append((time.perf_counter() - t) / other_count * 1e6)
+    return statistics.median(a), (statistics.median(b) if b else float("nan"))
+
+
+def _result(case: str, n: int, armdyn_us: float, baseline: str, base_us: float) -> Result:
+    return Result(case, n, armdyn_us, baseline, base_us, armdyn_us / base_us)
+
+
+def direct_calls(robot, unit_velocities: bool) -> Callable[[np.ndarray], None]:
+    """Return f(q): CRBA, Coriolis matrix (once, or n times at unit velocities), gravity."""
+    model, data, n = robot.model, robot.model.createData(), robot.n
+    units = list(np.eye(n)) if unit_velocities else [np.ones(n)]
+
+    def calls(q: np.ndarray) -> None:
+        pin.crba(model, data, q)
+        for e in units:
+            pin.computeCoriolisMatrix(model, data, q, e)
+        pin.computeGeneralizedGravity(model, data, q)
+
+    return calls
+
+
+def _single(case: str, robot, unit_velocities: bool, count: int, reps: int) -> Result:
+    from armdyn.explicit import explicit_form
+
+    q = np.random.default_rng(1).uniform(-np.pi, np.pi, robot.n)
+    base = direct_calls(robot, unit_velocities)
+    us, base_us = _median_us(lambda: explicit_form(robot, q), count, reps,
+                             lambda: base(q), count)
+    name = "crba + coriolis×" + ("n" if unit_velocities else "1") + " + gravity (direct)"
+    return _result(case, robot.n, us, name, base_us)
+
+
+def _batch(case: str, robot, unit_velocities: bool, N: int, reps: int) -> list[Result]:
+    from armdyn.explicit import explicit_form
+
+    Q = np.random.default_rng(2).uniform(-np.pi, np.pi, (N, robot.n))
+    base = direct_calls(robot, unit_velocities)
+    loop_rows = Q[: max(1, N // 10)]
+
+    def loop() -> None:
+        for q in loop_rows:
+            base(q)
+
+    us, loop_us = _median_us(lambda: explicit_form(robot, Q), 1, reps, loop, 1)
+    us, loop_us = us / N, loop_us / len(loop_rows)
+    name = "crba + coriolis×" + ("n" if unit_velocities else "1") + " + gravity, Python loop"
+    results = [_result(case, robot.n, us, name, loop_us)]
+    if robot.arm is not None and robot.n == 3:
+        from armdyn.seed import SeedParameters, seed_explicit
+
+        p = SeedParameters.from_arm(robot.arm, robot.gravity)
+        us, seed_us = _median_us(lambda: explicit_form(robot, Q), 1, reps,
+                                 lambda: seed_explicit(p, Q), 1)
+        results.append(_result(case, robot.n, us / N, "seed closed form, numpy (by hand)",
+                               seed_us / N))
+    return results
+
+
+def _derive(case: str, n: int, reps: int) -> Result:
+    """Cold-cache symbolic derivation (a fresh cache folder each time) vs a warm one."""
+    from armdyn.model import load
+    from armdyn.params import planar_arm
+    from armdyn.symbolic import derive
+
+    old = os.environ.get("ARMDYN_CACHE_DIR")
+    cold, warm = [], []
+    try:
+        for _ in range(reps):
+            with tempfile.TemporaryDirectory(prefix="armdyn-bench-") as tmp:
+                os.environ["ARMDYN_CACHE_DIR"] = tmp
+                robot = load(planar_arm(n))
+                t = time.perf_counter()
+                derive(robot)
+                cold.append((time.perf_counter() - t) * 1e6)
+                t = time.perf_counter()
+                derive(robot)
+                warm.append((time.perf_counter() - t) * 1e6)
+    finally:
+        if old is None:
+            os.environ.pop("ARMDYN_CACHE_DIR", None)
+        else:
+            os.environ["ARMDYN_CACHE_DIR"] = old
+    return _result(case, n, statistics.median(cold), "derive, warm cache",
+                   statistics.median(warm))
+
+
+def _wall_us(argv: list[str], reps: int) -> float:
+    times = []
+    for _ in range(reps):
+        t = time.perf_counter()
+        subprocess.run(argv, capture_output=True, check=False, timeout=600)
+        times.append((time.perf_counter() - t) * 1e6)
+    return statistics.median(times)
+
+
+def _main_job(reps: int) -> Result:
+    with tempfile.TemporaryDirectory(prefix="armdyn-bench-out-") as tmp:
+        us = _wall_us([sys.executable, "-m", "armdyn", "--out-dir", tmp], reps)
+    base = _wall_us([sys.executable, "-c", "import armdyn"], reps)
+    return _result("main-job", 3, us, "python -c 'import armdyn' (start-up)", base)
+
+
+def _rtb(robot, count: int, reps: int) -> Result | None:
+    """robotics-toolbox-python's inertia + coriolis + gravload on the same planar arm."""
+    try:
+        import roboticstoolbox as rtb
+    except Exception:  # noqa: BLE001 - optional: any import failure skips the case
+        return None
+    from armdyn.explicit import explicit_form
+
+    g = robot.gravity
+    links = [rtb.RevoluteDH(a=lk.L, m=lk.m, r=[lk.r - lk.L, 0, 0],
+                            I=[lk.Ixx, lk.Iyy, lk.Izz, 0, 0, 0]) for lk in robot.arm.links]
+    arm = rtb.DHRobot(links, gravity=[float(x) for x in g])
+    q = np.random.default_rng(3).uniform(-np.pi, np.pi, robot.n)
+    qd = np.zeros(robot.n)
+
+    def baseline() -> None:
+        arm.inertia(q)
+        arm.coriolis(q, qd)
+        arm.gravload(q)
+
+    us, base_us = _median_us(lambda: explicit_form(robot, q), count, reps, baseline,
+                             max(1, count // 20))
+    return _result("rtb-3link", robot.n, us, "roboticstoolbox inertia + coriolis + gravload",
+                   base_us)
+
+
+def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) -> list[Result]:
+    """Run every case; ``quick``: smaller N and fewer repetitions (for tests)."""
+    from armdyn import fast
+    from armdyn.batch import work_of
+    from armdyn.model import load
+    from armdyn.params import planar_arm
+
+    count, reps = (200, 3) if quick else (3000, 9)
+    big_n, erd_n, breps = (2000, 100, 3) if quick else (100_000, 2000, 5)
+    say = progress or (lambda _msg: None)
+    three = load(None)
+
+    def warm(robot):
+        # what a hot robot gets after its first calls: its compiled closed form
+        work_of(robot).closed = fast.closed_form(robot, build=True)
+        return robot
+
+    results = []
+    say("single-3link")
+    results.append(_single("single-3link", warm(three), False, count, reps))
+    say("batch-3link")
+    results += _batch("batch-3link", three, False, big_n, breps)
+    for n in (6, 12, 24):
+        say(f"planar-{n}")
+        results.append(_single(f"planar-{n}", warm(load(planar_arm(n))), False,
+                               max(20, count // n), reps))
+    for name in ("ur5", "panda"):
+        robot = load(f"erd:{name}")
+        say(f"{name}-single")
+        results.append(_single(f"{name}-single", robot, True, max(20, count // 10), reps))
+        say(f"{name}-batch")
+        results += _batch(f"{name}-batch", robot, True, erd_n, breps)
+    for n in (3, 6):
+        say(f"derive-{n}link")
+        results.append(_derive(f"derive-{n}link", n, 1 if quick else 3))
+    say("main-job")
+    results.append(_main_job(1 if quick else 3))
+    rtb_result = _rtb(three, count, reps)
+    if rtb_result is not None:
+        results.append(rtb_result)
+    return results
+
+
+def table(results: list[Result]) -> str:
+    """Return the results as a readable text table."""
+    head = f"{'case':<14} {'n':>3} {'armdyn µs':>12} {'baseline µs':>12} {'ratio':>7}  baseline"
+    rows = [head, "-" * len(head)]
+    for r in results:
+        rows.append(f"{r.case:<14} {r.n:>3} {r.armdyn_us:>12.3f} {r.baseline_us:>12.3f} "
+                    f"{r.ratio:>7.3f}  {r.baseline}")
+    return "\n".join(rows)
+
+
+def machine() -> str:
+    """Return one line naming this machine: cores, CPU model, Python, pin, numpy."""
+    cpu = "unknown CPU"
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as handle:
+            for line in handle:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return (f"{os.cpu_count()} cores (nproc), {cpu}; Python {sys.version.split()[0]}, "
+            f"pin {pin.__version__}, numpy {np.__version__}")

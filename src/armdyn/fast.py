@@ -1,0 +1,187 @@
+"""Compiled closed forms: generated code for arms from parameters, cached on disk.
+
+For an arm built from parameters with at most :data:`MAX_LINKS` links, the closed form of
+:func:`armdyn.symbolic.derive` is turned into Python source by :mod:`armdyn.codegen`,
+written once to ``<cache dir>/fast/<key>.py`` and imported with importlib (and kept in
+memory per robot). The key is a SHA-256 of the arm's parameters, the robot's gravity,
+armdyn's version and the sources of the modules that derive and print the code, so a
+changed arm, gravity or generator never reuses old code. The symbolic (seed-like, angle
+sums) and the numeric (per-joint sines and cosines) derivation are both printed and the
+one with fewer operations is kept.
+
+The generated code is never used when it could be wrong: after import it is compared
+with Pinocchio at several configurations (1e-11 relative per term, single and batch); any
+failure — derivation, generation, import, mismatch — leaves the robot on Pinocchio. A
+batch also checks that the model's gravity is still the one the code was made for.
+Measured derivation times (cold cache, this machine): 0.1 s (3 links), 1.9 s (6 links
+symbolic, 0.4 s numeric), 4 s (8 links numeric) — hence the limit of 6 links.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import json
+import os
+import weakref
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FORMAT = 1  # of the generated source (armdyn.codegen); bump when it changes
+MAX_LINKS = 6  # arms with more links stay on Pinocchio
+CHECK_SAMPLES = 5  # configurations the generated code is checked at
+RTOL = 1e-11  # relative tolerance of that check (per term, against its largest entry)
+
+_MEMORY: weakref.WeakKeyDictionary[Any, ClosedForm | None] = weakref.WeakKeyDictionary()
+_SOURCES = ("codegen.py", "symbolic.py", "treeform.py", "trigpoly.py", "fast.py")
+
+
+class ClosedForm:
+    """A robot's imported, checked generated code."""
+
+    def __init__(self, module: Any, n: int, gravity: np.ndarray, path: Path) -> None:
+        """Wrap the generated ``module`` of an ``n``-joint arm made for ``gravity``."""
+        self.module, self.n, self.path = module, n, path
+        self.gravity = tuple(float(x) for x in gravity)
+        self.values = module.single  # values(q1, …, qn) -> flat tuple M, B, C, G
+        self._batch = module.batch
+        self.temps = int(module.N_TEMPS)
+        self.total = n * n * 2 + n * (n * (n - 1) // 2) + n
+
+    def single(self, qs: list[float]) -> np.ndarray:
+        """Return the flat array M (row-major), B, C, G at one configuration."""
+        return np.fromiter(self.values(*qs), float, self.total)
+
+    def batch_into(self, Q: np.ndarray, M: np.ndarray, B: np.ndarray, C: np.ndarray,
+                   G: np.ndarray) -> None:
+        """Fill the chunk views M, B, C, G at the rows of ``Q``."""
+        self._batch(Q, M, B, C, G)
+
+    def chunk(self, temp_bytes: int) -> int:
+        """Return the rows per chunk that keep the temporaries under ``temp_bytes`` [B]."""
+        per_row = 8 * (self.temps + 4 * self.n + 8)  # [B], temporaries of one row
+        return int(max(256, min(16384, temp_bytes // per_row)))
+
+    def gravity_matches(self, model: Any) -> bool:
+        """Return whether ``model``'s gravity is the one this code was generated for."""
+        return tuple(float(x) for x in model.gravity.linear) == self.gravity
+
+
+def cache_folder() -> Path:
+    """Return the folder of generated code: ``fast/`` in the derivation cache folder.
+
+    That is ``$ARMDYN_CACHE_DIR``, else ``$XDG_CACHE_HOME/armdyn``, else ``~/.cache/armdyn``
+    (the rule of :mod:`armdyn.derive_cache`, repeated here so that looking up generated
+    code never imports sympy).
+    """
+    if os.environ.get("ARMDYN_CACHE_DIR"):
+        return Path(os.environ["ARMDYN_CACHE_DIR"]) / "fast"
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(Path.home(), ".cache")
+    return Path(base) / "armdyn" / "fast"
+
+
+def eligible(robot: Any) -> bool:
+    """Return whether ``robot`` may get generated code (an arm of ≤ MAX_LINKS links)."""
+    return robot.arm is not None and 1 <= robot.n <= MAX_LINKS
+
+
+def key(robot: Any) -> str:
+    """Return the cache key of a robot's generated code (see the module docstring)."""
+    from armdyn import __version__
+
+    here = Path(__file__).parent
+    sources = [hashlib.sha256((here / name).read_bytes()).hexdigest() for name in _SOURCES]
+    text = json.dumps({"arm": repr(robot.arm), "n": robot.n,
+                       "gravity": [float(x) for x in robot.gravity], "version": __version__,
+                       "format": FORMAT, "sources": sources})
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _import(path: Path, name: str) -> Any:
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _generate(robot: Any) -> str:
+    """Derive both forms, print both, return the source with fewer operations."""
+    from armdyn.codegen import generate
+    from armdyn.symbolic import derive
+
+    best = None
+    for symbolic in (True, False):
+        source = generate(derive(robot, symbolic=symbolic),
+                          header=f"{'symbolic' if symbolic else 'numeric'} derivation; "
+                          f"gravity {[float(x) for x in robot.gravity]} m/s².")
+        body = source.split("def batch", 1)[0]
+        cost = sum(body.count(op) for op in ("*", "+", "-", "cos(", "sin("))
+        if best is None or cost < best[0]:
+            best = (cost, source)
+    return best[1]
+
+
+def _check(robot: Any, form: ClosedForm) -> bool:
+    """Compare the generated code with Pinocchio at CHECK_SAMPLES configurations."""
+    import pinocchio as pin
+
+    model, data, n = robot.model, robot.model.createData(), robot.n
+    rng = np.random.default_rng(12345)
+    Q = np.vstack([np.zeros(n), rng.uniform(-np.pi, np.pi, (CHECK_SAMPLES - 1, n))])
+    p = n * (n - 1) // 2
+    M, B = np.empty((len(Q), n, n)), np.empty((len(Q), n, p))
+    C, G = np.empty((len(Q), n, n)), np.empty((len(Q), n))
+    form.batch_into(Q, M, B, C, G)
+    for s, q in enumerate(Q):
+        ref_m = pin.crba(model, data, q)
+        ref_m = np.triu(ref_m) + np.triu(ref_m, 1).T
+        b = np.stack([pin.computeCoriolisMatrix(model, data, q, e) for e in np.eye(n)], -1)
+        ref = (ref_m, np.array([[2 * b[i, j, k] for j in range(n) for k in range(j + 1, n)]
+                                for i in range(n)]).reshape(n, p),
+               np.array([[b[i, j, j] for j in range(n)] for i in range(n)]),
+               pin.computeGeneralizedGravity(model, data, q))
+        flat = form.single(q.tolist())
+        got_single = np.split(flat, np.cumsum([n * n, n * p, n * n]))
+        for got_b, got_s, exp in zip((M[s], B[s], C[s], G[s]), got_single, ref):
+            tol = RTOL * max(np.abs(exp).max(initial=0.0), 1e-9)
+            if (np.abs(got_b - exp).max(initial=0.0) > tol
+                    or np.abs(got_s.reshape(exp.shape) - exp).max(initial=0.0) > tol):
+                return False
+    return True
+
+
+def closed_form(robot: Any, *, build: bool) -> ClosedForm | None:
+    """Return the robot's checked generated code, or None (then Pinocchio is used).
+
+    Args:
+        robot: A :class:`~armdyn.model.Robot`.
+        build: Derive and generate when the code is not on disk yet (about 0.1–2 s);
+            otherwise only the memory and disk caches are looked at.
+    """
+    if robot in _MEMORY:
+        return _MEMORY[robot]
+    if not eligible(robot):
+        _MEMORY[robot] = None
+        return None
+    try:
+        k = key(robot)
+        path = cache_folder() / f"{k}.py"
+        if not path.is_file():
+            if not build:
+                return None
+            from armdyn.util import atomic_write_text
+
+            source = _generate(robot)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(path, source)
+        module = _import(path, f"armdyn_generated_{k[:20]}")
+        form = ClosedForm(module, robot.n, robot.gravity, path)
+        if module.N_JOINTS != robot.n or not _check(robot, form):
+            form = None
+            path.unlink(missing_ok=True)  # a later build derives it again
+    except Exception:  # noqa: BLE001 - any failure keeps the robot on Pinocchio
+        form = None
+    _MEMORY[robot] = form
+    return form

@@ -1,0 +1,146 @@
+"""Generated closed-form code (armdyn.fast) against plain Pinocchio calls, and its cache."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import armdyn
+from armdyn import batch, fast
+from armdyn.params import planar_arm, random_arm
+
+GRAVITIES = [None, (0.0, 9.81, 0.0), (3.0, -7.0, 2.0), (0.0, 0.0, -9.81)]
+
+
+def reference(robot, q):
+    """M, B, C, G at one q from CRBA, C(q, e_k) and the gravity, written out plainly."""
+    model, data, n = robot.model, robot.model.createData(), robot.n
+    M = pin.crba(model, data, q).copy()
+    for i in range(n):
+        for j in range(i):
+            M[i, j] = M[j, i]
+    b = np.zeros((n, n, n))
+    for k in range(n):
+        v = np.zeros(n)
+        v[k] = 1.0
+        b[:, :, k] = pin.computeCoriolisMatrix(model, data, q, v)
+    B = np.array([[2 * b[i, j, k] for j in range(n) for k in range(j + 1, n)]
+                  for i in range(n)]).reshape(n, n * (n - 1) // 2)
+    C = np.array([[b[i, j, j] for j in range(n)] for i in range(n)])
+    return M, B, C, pin.computeGeneralizedGravity(model, data, q).copy()
+
+
+def close(got, expected, case, rtol=1e-10):
+    scale = max(np.abs(expected).max(initial=0.0), 1e-12)
+    err = np.abs(np.asarray(got) - expected).max(initial=0.0)
+    assert got.shape == expected.shape, f"{case}: shape {got.shape} != {expected.shape}"
+    assert err <= rtol * scale, f"{case}: error {err:.3e} > {rtol:g} × {scale:.3e}"
+
+
+def assert_matches_pinocchio(robot, form, Q, case):
+    for s, q in enumerate(Q):
+        for name, got, exp in zip("MBCG", (form.M[s], form.B[s], form.C[s], form.G[s]),
+                                  reference(robot, q)):
+            close(got, exp, f"{case}, sample {s}, {name}")
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("ARMDYN_CACHE_DIR", str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+def compiled(robot):
+    """The robot with its closed form built and in use (as a hot robot gets it)."""
+    form = fast.closed_form(robot, build=True)
+    assert form is not None, f"{robot.name}: closed form was not built"
+    batch.work_of(robot).closed = form
+    return robot
+
+
+@pytest.mark.parametrize("gravity", GRAVITIES, ids=str)
+def test_default_arm_batch_and_single_equal_pinocchio(gravity):
+    robot = compiled(armdyn.load(gravity=gravity))
+    Q = np.random.default_rng(4).uniform(-np.pi, np.pi, (40, 3))
+    case = f"default arm, gravity {robot.gravity}"
+    assert_matches_pinocchio(robot, armdyn.explicit_form(robot, Q), Q, f"{case}, batch")
+    for s, q in enumerate(Q[:10]):
+        one = armdyn.explicit_form(robot, q)
+        for name, got, exp in zip("MBCG", (one.M, one.B, one.C, one.G), reference(robot, q)):
+            close(got, exp, f"{case}, single {s}, {name}")
+        assert np.array_equal(one.gravity, robot.gravity), f"{case}: gravity reported"
+
+
+@pytest.mark.parametrize("n", range(1, 7))
+def test_random_arms_equal_pinocchio(n):
+    gravity = tuple(float(x) for x in np.random.default_rng(n).uniform(-12, 12, 3))
+    robot = compiled(armdyn.load(random_arm(n, seed=300 + n), gravity=gravity))
+    Q = np.random.default_rng(n + 9).uniform(-np.pi, np.pi, (12, n))
+    assert_matches_pinocchio(robot, armdyn.explicit_form(robot, Q), Q, f"random{n}, batch")
+    for s, q in enumerate(Q[:4]):
+        one = armdyn.explicit_form(robot, q)
+        for name, got, exp in zip("MBCG", (one.M, one.B, one.C, one.G), reference(robot, q)):
+            close(got, exp, f"random{n}, single {s}, {name}")
+
+
+def test_code_is_cached_on_disk_and_reused_without_deriving(private_cache, monkeypatch):
+    arm = random_arm(3, seed=7)
+    first = fast.closed_form(armdyn.load(arm), build=True)
+    files = list((private_cache / "fast").glob("*.py"))
+    assert first is not None and len(files) == 1, f"one generated module on disk: {files}"
+
+    def no_derivation(*_args, **_kwargs):
+        raise AssertionError("derived again although the code was cached")
+
+    monkeypatch.setattr("armdyn.symbolic.derive", no_derivation)
+    again = fast.closed_form(armdyn.load(arm), build=False)  # a new Robot object
+    assert again is not None and again.path == first.path, "the cached module is imported"
+
+
+def test_gravity_and_parameters_key_the_cache():
+    arm = random_arm(3, seed=8)
+    keys = {fast.key(armdyn.load(arm)), fast.key(armdyn.load(arm, gravity=(0, 0, -9.81))),
+            fast.key(armdyn.load(random_arm(3, seed=9)))}
+    assert len(keys) == 3, "gravity and parameters give different keys"
+    assert fast.key(armdyn.load(arm)) in keys, "the key is reproducible"
+
+
+def test_wrong_cached_code_is_refused_and_removed(private_cache):
+    arm = random_arm(3, seed=10)
+    form = fast.closed_form(armdyn.load(arm), build=True)
+    text = form.path.read_text()
+    form.path.write_text(text.replace("def single(q1, q2, q3):",
+                                      "def single(q1, q2, q3):\n    q1 = q1 + 1e-3", 1))
+    robot = armdyn.load(arm)
+    assert fast.closed_form(robot, build=False) is None, "tampered code is not used"
+    assert not form.path.exists(), "the wrong module is removed so it is generated again"
+    Q = np.random.default_rng(5).uniform(-np.pi, np.pi, (6, 3))
+    assert_matches_pinocchio(robot, armdyn.explicit_form(robot, Q), Q, "after refusal")
+
+
+def test_generation_failure_falls_back_to_pinocchio(monkeypatch):
+    def broken(*_args, **_kwargs):
+        raise RuntimeError("generator broke")
+
+    monkeypatch.setattr("armdyn.codegen.generate", broken)
+    robot = armdyn.load(random_arm(2, seed=11))
+    assert fast.closed_form(robot, build=True) is None, "no closed form when generation fails"
+    monkeypatch.setattr(batch, "BATCH_BUILD_N", 1)
+    Q = np.random.default_rng(6).uniform(-np.pi, np.pi, (5, 2))
+    assert_matches_pinocchio(robot, armdyn.explicit_form(robot, Q), Q, "fallback")
+
+
+def test_only_arms_up_to_max_links_are_eligible():
+    assert fast.closed_form(armdyn.load("erd:ur5"), build=True) is None, "URDF robot"
+    big = armdyn.load(planar_arm(fast.MAX_LINKS + 1))
+    assert fast.closed_form(big, build=True) is None, f"{fast.MAX_LINKS + 1} links"
+    assert fast.eligible(armdyn.load(planar_arm(fast.MAX_LINKS))), "MAX_LINKS links"
+
+
+def test_changed_model_gravity_is_noticed_by_a_batch():
+    robot = compiled(armdyn.load(random_arm(3, seed=12)))
+    robot.model.gravity.linear = np.array([1.0, -3.0, 0.5])
+    assert not batch.work_of(robot).closed.gravity_matches(robot.model), "gravity changed"
+    Q = np.random.default_rng(7).uniform(-np.pi, np.pi, (8, 3))
+    assert_matches_pinocchio(robot, armdyn.explicit_form(robot, Q), Q, "changed gravity")
