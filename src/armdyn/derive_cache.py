@@ -40,8 +40,16 @@ def key(robot: Any, symbolic: bool) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def encode(expr: sp.Expr) -> Any:
+def encode(expr: sp.Expr, memo: dict | None = None) -> Any:
     """Return a JSON tree of ``expr``; raise ValueError for a node kind it does not know."""
+    if memo is not None:
+        if expr not in memo:
+            memo[expr] = _encode(expr, memo)
+        return memo[expr]
+    return _encode(expr, None)
+
+
+def _encode(expr: sp.Expr, memo: dict | None) -> Any:
     if isinstance(expr, sp.Symbol):
         return ["S", expr.name]
     if isinstance(expr, sp.Integer):
@@ -54,19 +62,28 @@ def encode(expr: sp.Expr) -> Any:
         return ["pi"]
     for name, op in _OPS.items():
         if isinstance(expr, op):
-            return [name, *[encode(a) for a in expr.args]]
+            return [name, *[encode(a, memo) for a in expr.args]]
     for name, func in _FUNCS.items():
         if isinstance(expr, func):
-            return [name, encode(expr.args[0])]
+            return [name, encode(expr.args[0], memo)]
     raise ValueError(f"cannot cache {type(expr).__name__}")
 
 
-def decode(tree: Any) -> sp.Expr:
+def decode(tree: Any, memo: dict | None = None) -> sp.Expr:
     """Rebuild an expression from :func:`encode`'s tree; raise ValueError on anything else."""
-    from armdyn.notation import symbol
-
     if not isinstance(tree, list) or not tree or not isinstance(tree[0], str):
         raise ValueError("malformed cache node")
+    if memo is None or tree[0] in ("Add", "Mul"):
+        return _decode(tree, memo)
+    leaf = json.dumps(tree)
+    if leaf not in memo:
+        memo[leaf] = _decode(tree, memo)
+    return memo[leaf]
+
+
+def _decode(tree: list, memo: dict | None) -> sp.Expr:
+    from armdyn.notation import symbol
+
     kind, args = tree[0], tree[1:]
     if kind == "S" and len(args) == 1 and isinstance(args[0], str):
         try:
@@ -81,26 +98,30 @@ def decode(tree: Any) -> sp.Expr:
         return sp.Float(float(args[0]))
     if kind == "pi" and not args:
         return sp.pi
-    if kind in _OPS:
-        return _OPS[kind](*[decode(a) for a in args])
+    if kind in ("Add", "Mul") and len(args) >= 2:
+        # Written by encode in sympy's canonical order: rebuilt as is, not re-evaluated.
+        return _OPS[kind]._from_args([decode(a, memo) for a in args])
+    if kind == "Pow" and len(args) == 2:
+        return sp.Pow(decode(args[0], memo), decode(args[1], memo))
     if kind in _FUNCS and len(args) == 1:
-        return _FUNCS[kind](decode(args[0]))
+        return _FUNCS[kind](decode(args[0], memo))
     raise ValueError(f"unknown cache node {kind!r}")
 
 
-def _matrix(rows: list[list[Any]], cols: int) -> sp.Matrix:
-    return sp.Matrix(len(rows), cols, [decode(x) for row in rows for x in row])
+def _matrix(rows: list[list[Any]], cols: int, memo: dict) -> sp.Matrix:
+    return sp.Matrix(len(rows), cols, [decode(x, memo) for row in rows for x in row])
 
 
 def store(cache_key: str, d: Any) -> None:
     """Write a derivation to the cache (silently skipped when it cannot be written)."""
     from armdyn.util import atomic_write_text
 
+    memo: dict = {}
     try:
         data = {"format": FORMAT, "n": d.n, "symbolic": d.symbolic, "robot": d.robot_name,
                 "source": d.source, "gravity": list(d.gravity),
                 "parameters": [[s.name, v] for s, v in d.parameters.items()],
-                **{name: [[encode(x) for x in getattr(d, name).row(i)]
+                **{name: [[encode(x, memo) for x in getattr(d, name).row(i)]
                           for i in range(d.n)] for name in ("M", "B", "C", "G")}}
         folder = cache_dir()
         folder.mkdir(parents=True, exist_ok=True)
@@ -121,12 +142,13 @@ def load(cache_key: str) -> Any:
         if data.get("format") != FORMAT:
             return None
         n = int(data["n"])
+        memo: dict = {}
         params = {}
         for name, value in data["parameters"]:
             params[symbol(name)] = float(value)
         return Derivation(
-            n=n, q=q_symbols(n), M=_matrix(data["M"], n), B=_matrix(data["B"], len(pairs(n))),
-            C=_matrix(data["C"], n), G=_matrix(data["G"], 1), parameters=params,
+            n=n, q=q_symbols(n), M=_matrix(data["M"], n, memo), B=_matrix(data["B"], len(pairs(n)), memo),
+            C=_matrix(data["C"], n, memo), G=_matrix(data["G"], 1, memo), parameters=params,
             symbolic=bool(data["symbolic"]), robot_name=str(data["robot"]),
             gravity=tuple(float(x) for x in data["gravity"]), source=str(data["source"]))
     except (OSError, ValueError, KeyError, TypeError, RecursionError):

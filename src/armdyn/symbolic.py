@@ -232,26 +232,8 @@ def numeric(derivation: Derivation) -> Callable[[np.ndarray], tuple[np.ndarray, 
     """Return f(q) -> (M, B, C, G) evaluating the derivation with numpy at its parameters.
 
     q of shape (n,) gives (n, n), (n, npairs), (n, n), (n,); q of shape (N, n) a leading N
-    axis on each.
+    axis on each. The code is :func:`armdyn.formats.to_python`'s module, compiled in memory.
     """
-    d = derivation
-    n, npairs = d.n, len(pairs(d.n))
-    names = list(d.parameters)
-    values = [d.parameters[s] for s in names]
-    exprs = list(d.M) + list(d.B) + list(d.C) + list(d.G)
-    func = sp.lambdify(list(d.q) + names, exprs, modules="numpy", cse=True)
-    cut = np.cumsum([n * n, n * npairs, n * n])
+    from armdyn.pymodule import compile_module
 
-    def evaluate(q: np.ndarray) -> tuple[np.ndarray, ...]:
-        q = np.asarray(q, dtype=float)
-        qs = q.reshape(-1, n)
-        count = qs.shape[0]
-        vals = func(*qs.T, *values)
-        flat = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (count,)) for v in vals],
-                        axis=-1) if vals else np.zeros((count, 0))
-        m, b, c, g = np.split(flat, cut, axis=-1)
-        out = (m.reshape(count, n, n), b.reshape(count, n, npairs), c.reshape(count, n, n),
-               g.reshape(count, n))
-        return tuple(x[0] for x in out) if q.ndim == 1 else out
-
-    return evaluate
+    return compile_module(derivation)["explicit_form"]

@@ -12,6 +12,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import sympy as sp
+from sympy.core.add import _addsort
+from sympy.core.mul import _mulsort
 
 Monomial = tuple[int, ...]
 
@@ -34,10 +36,12 @@ class Space:
         self.size = size
         self.sin_slots = tuple(s[1] for s in self.slots if len(s) == 2)
         self.zero_mono: Monomial = (0,) * size
+        self.factor_cache: dict[Monomial, list] = {}  # monomial -> sorted sympy factors
 
     def const(self, value: float) -> TrigPoly:
         """Return the constant polynomial ``value``."""
-        return TrigPoly(self, {self.zero_mono: float(value)} if value else {})
+        value = float(value)
+        return TrigPoly(self, {self.zero_mono: value} if value else {})
 
     def var(self, slot: int) -> TrigPoly:
         """Return the polynomial of one variable slot."""
@@ -84,6 +88,7 @@ class TrigPoly:
         """Return factor · self."""
         if factor == 0.0:
             return TrigPoly(self.space, {})
+        factor = float(factor)
         return TrigPoly(self.space, {m: c * factor for m, c in self.terms.items()})
 
     def __mul__(self, other: TrigPoly) -> TrigPoly:
@@ -137,7 +142,11 @@ class TrigPoly:
         return TrigPoly(space, out)
 
     def to_sympy(self, q: Sequence[sp.Symbol]) -> sp.Expr:
-        """Return the sympy expression in cos(q_i), sin(q_i) and q_i."""
+        """Return the sympy expression in cos(q_i), sin(q_i) and q_i.
+
+        Built directly in sympy's canonical form (the argument order sympy itself would
+        choose), which is many times faster than evaluating Add and Mul on large sums.
+        """
         factors = []
         for j, slots in enumerate(self.space.slots):
             if len(slots) == 2:
@@ -145,12 +154,25 @@ class TrigPoly:
             else:
                 factors.append((slots[0], q[j]))
         terms = []
-        for mono, coef in sorted(self.terms.items(), reverse=True):
+        cache = self.space.factor_cache
+        for mono, coef in self.terms.items():
             if coef == 0.0:
                 continue
+            if mono not in cache:
+                args = [f if mono[s] == 1 else sp.Pow(f, mono[s]) for s, f in factors
+                        if mono[s]]
+                _mulsort(args)
+                cache[mono] = args
+            args = list(cache[mono])
+            coef = float(coef)
             number = sp.Integer(int(coef)) if float(coef).is_integer() else sp.Float(coef)
-            terms.append(sp.Mul(number, *[f ** mono[s] for s, f in factors if mono[s]]))
-        return sp.Add(*terms)
+            if number != 1 or not args:
+                args.insert(0, number)
+            terms.append(args[0] if len(args) == 1 else sp.Mul._from_args(args))
+        if not terms:
+            return sp.Integer(0)
+        _addsort(terms)
+        return terms[0] if len(terms) == 1 else sp.Add._from_args(terms)
 
 
 # 3-vectors and 3×3 matrices of TrigPoly: lists (rows).

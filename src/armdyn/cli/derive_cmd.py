@@ -1,0 +1,60 @@
+"""``armdyn derive ROBOT [--format …] [-o FILE]``: the symbolic closed form M, B, C, G."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from armdyn.cli.common import add_robot, load_robot
+
+HELP = "derive the closed form M, B, C, G of ROBOT symbolically (sympy)"
+FORMATS = ("markdown", "latex", "python", "json", "toml")
+EXAMPLES = """\
+Arms from parameters files get symbolic L, r, m, Izz and g (the y-component of gravity);
+URDF and erd: robots keep the URDF's numbers. Results are cached (ARMDYN_CACHE_DIR,
+default ~/.cache/armdyn), so a second call is fast.
+
+examples:
+  armdyn derive                                   the default 3-link arm, markdown
+  armdyn derive urdf/three_link.toml --format json -o solution.json
+  armdyn derive urdf/three_link.toml --format toml -o solution.toml
+  armdyn derive erd:ur5 --format python -o ur5_explicit.py
+"""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ROBOT, --gravity, --format, -o and --quiet."""
+    add_robot(parser)
+    parser.add_argument("--format", choices=FORMATS, default="markdown",
+                        help="output format (default: markdown)")
+    parser.add_argument("-o", "--output", metavar="FILE", default=None,
+                        help="write to FILE (atomically) instead of standard output")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress messages on standard error")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Derive, render and print or write; return 0."""
+    from armdyn import formats
+    from armdyn.symbolic import derive
+    from armdyn.util import atomic_write_text
+
+    robot = load_robot(args)
+
+    def progress(message: str) -> None:
+        print(f"armdyn: {message}", file=sys.stderr, flush=True)
+
+    d = derive(robot, progress=None if args.quiet else progress)
+    if args.format == "json":
+        text = json.dumps(formats.to_json(d), indent=1) + "\n"
+    else:
+        render = {"markdown": formats.to_markdown, "latex": formats.to_latex,
+                  "python": formats.to_python, "toml": formats.to_toml}[args.format]
+        text = render(d)
+        text = text if text.endswith("\n") else text + "\n"
+    if args.output:
+        atomic_write_text(args.output, text)
+    else:
+        sys.stdout.write(text)
+    return 0

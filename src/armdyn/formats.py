@@ -1,0 +1,203 @@
+"""Renderings of a derivation: markdown, LaTeX, Python, JSON, TOML and solution syntax.
+
+The solution syntax (DESIGN.md) writes cos/sin of joint-angle sums with the seed's
+shorthands (c1 = cos(q1), s23 = sin(q2 + q3), c123 = cos(q1 + q2 + q3)), numbers (floats
+with every digit, so they read back exactly), + − * / ** and parentheses.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import sympy as sp
+from sympy.printing.latex import LatexPrinter
+from sympy.printing.precedence import PRECEDENCE
+from sympy.printing.str import StrPrinter
+
+from armdyn.explicit import pairs
+from armdyn.report import entry_name
+
+_TERMS = (("M", "(c) Kinetic energy matrix M(q), entries m_ij [kg·m²]"),
+          ("B", "(d) Coriolis matrix B(q), entries 2b_ijk (j < k) [kg·m²]"),
+          ("C", "(e) Centrifugal matrix C(q), entries b_ijj [kg·m²]"),
+          ("G", "(f) Gravity vector G(q), entries G_i [N·m]"))
+
+
+def shorthand_name(func: sp.Function, n: int) -> str | None:
+    """Return ``c12``/``s3`` when func is cos/sin of a sum of distinct q's (n ≤ 9), else None."""
+    from armdyn.notation import q_symbols
+
+    if n > 9 or not isinstance(func, (sp.cos, sp.sin)):
+        return None
+    q = q_symbols(n)
+    terms = sp.Add.make_args(func.args[0])
+    if not all(t in q for t in terms) or len(set(terms)) != len(terms):
+        return None
+    digits = "".join(str(i) for i in sorted(q.index(t) + 1 for t in terms))
+    return ("c" if isinstance(func, sp.cos) else "s") + digits
+
+
+class SolutionPrinter(StrPrinter):
+    """Prints the solution syntax: shorthands, exact floats, ``**`` powers."""
+
+    def __init__(self, n: int, order: str | None = None) -> None:
+        """Print for an n-joint robot (``order="none"``: as stored, fast for huge sums)."""
+        super().__init__({"order": order} if order else {})
+        self.n = n
+
+    def _print_Float(self, expr: sp.Float) -> str:
+        return repr(float(expr))
+
+    def _print_Function(self, expr: sp.Function) -> str:
+        name = shorthand_name(expr, self.n)
+        return name if name else super()._print_Function(expr)
+
+    _print_cos = _print_Function
+    _print_sin = _print_Function
+
+    def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
+        if expr.exp.is_Rational and not expr.exp.is_Integer:  # no sqrt(): not in the syntax
+            base = self.parenthesize(expr.base, PRECEDENCE["Pow"], strict=True)
+            return f"{base}**({expr.exp.p}/{expr.exp.q})"
+        return super()._print_Pow(expr, rational)
+
+
+LARGE = 200  # sums with more terms are printed in stored order (sorting them is slow)
+
+
+def to_solution_syntax(expr: sp.Expr, n: int) -> str:
+    """Return ``expr`` in the solution-file syntax with the seed's shorthands."""
+    expr = sp.sympify(expr)
+    return SolutionPrinter(n, "none" if len(expr.args) > LARGE else None).doprint(expr)
+
+
+def _header(d: Any) -> list[str]:
+    gravity = "(" + ", ".join(f"{g:g}" for g in d.gravity) + ") m/s²"
+    lines = [f"robot: {d.robot_name} ({d.source}), n = {d.n}", f"gravity: {gravity}"]
+    if d.g_symbolic:
+        lines.append(f"G uses g = [0 g 0]ᵀ with g = {d.gravity[1]:g} m/s² (the y-component)")
+    if d.parameters:
+        lines.append("parameters: " + ", ".join(f"{s} = {v:g}" for s, v in d.parameters.items()))
+    else:
+        lines.append("parameters: the URDF's numbers")
+    return lines
+
+
+def _entries(d: Any, term: str):
+    """Yield (name, expr or None for symmetric duplicates, alias) of one term's entries."""
+    mat = getattr(d, term)
+    for i in range(d.n):
+        for c in range(mat.shape[1] if term != "G" else 1):
+            name = entry_name(term, i, c, d.n)
+            if term == "M" and c < i:
+                yield name, None, entry_name("M", c, i, d.n)
+            else:
+                yield name, mat[i, c], None
+
+
+def to_markdown(d: Any) -> str:
+    """Return the closed form as markdown in the order of the seed's parts (c)–(f)."""
+    lines = [f"# Explicit form of {d.robot_name}", ""] + [f"- {x}" for x in _header(d)]
+    lines += ["", "M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ, "
+              "[q̇q̇] = (" + ", ".join(f"q̇{j + 1}q̇{k + 1}" for j, k in pairs(d.n)) + ")", "",
+              "Shorthands: c1 = cos(q1), s12 = sin(q1 + q2), c123 = cos(q1 + q2 + q3) …", ""]
+    for term, title in _TERMS:
+        lines += [f"## {title}", ""]
+        if term == "B" and d.n == 1:
+            lines += ["B is empty: one joint has no pairs j < k.", ""]
+            continue
+        lines.append("```text")
+        for name, expr, alias in _entries(d, term):
+            text = alias if expr is None else to_solution_syntax(expr, d.n)
+            lines.append(f"{name} = {text}")
+        lines += ["```", ""]
+    return "\n".join(lines)
+
+
+class _Latex(LatexPrinter):
+    def __init__(self, n: int) -> None:
+        super().__init__()
+        self.n = n
+
+    def _print_Symbol(self, expr: sp.Symbol, style: str = "plain") -> str:
+        name = expr.name
+        for kind in ("Izz", "L", "r", "m", "q"):
+            if name.startswith(kind) and name[len(kind):].isdigit():
+                index = name[len(kind):]
+                return f"I_{{zz_{{{index}}}}}" if kind == "Izz" else f"{kind}_{{{index}}}"
+        return super()._print_Symbol(expr)
+
+    def _print_Function(self, expr: sp.Function, exp: str | None = None) -> str:
+        name = shorthand_name(expr, self.n)
+        if name is None:
+            return super()._print_Function(expr, exp)
+        text = f"{name[0]}_{{{name[1:]}}}"
+        return f"{text}^{{{exp}}}" if exp else text
+
+    _print_cos = _print_Function
+    _print_sin = _print_Function
+
+    def _print_Float(self, expr: sp.Float) -> str:
+        mantissa, _, exponent = repr(float(expr)).partition("e")
+        return rf"{mantissa} \cdot 10^{{{int(exponent)}}}" if exponent else mantissa
+
+
+def to_latex(d: Any) -> str:
+    """Return LaTeX fragments (amsmath ``align*``) of the closed form."""
+    printer = _Latex(d.n)
+    lines = [f"% {x}" for x in _header(d)]
+    for term, title in _TERMS:
+        lines += ["", f"% {title}"]
+        if term == "B" and d.n == 1:
+            lines.append("% B is empty: one joint has no pairs j < k.")
+            continue
+        lines.append(r"\begin{align*}")
+        rows = []
+        for name, expr, alias in _entries(d, term):
+            label = _latex_name(name)
+            rhs = _latex_name(alias) if expr is None else printer.doprint(expr)
+            rows.append(f"{label} &= {rhs}")
+        lines.append(" \\\\\n".join(rows))
+        lines.append(r"\end{align*}")
+    return "\n".join(lines) + "\n"
+
+
+def _latex_name(name: str) -> str:
+    """Return m_{12}, 2b_{123}, b_{122}, G_{1} for an entry name."""
+    if name.startswith("2b_"):
+        return f"2b_{{{name[3:]}}}"
+    if name.startswith("b_"):
+        return f"b_{{{name[2:]}}}"
+    return f"{name[0]}_{{{name[1:]}}}"
+
+
+def to_json(d: Any) -> dict[str, Any]:
+    """Return {"robot", "gravity", "parameters", "M", "B", "C", "G"} in solution syntax."""
+    def rows(mat: sp.Matrix) -> list[list[str]]:
+        return [[to_solution_syntax(mat[i, j], d.n) for j in range(mat.shape[1])]
+                for i in range(mat.shape[0])]
+
+    return {"robot": d.robot_name, "gravity": list(d.gravity),
+            "parameters": {s.name: v for s, v in d.parameters.items()},
+            "M": rows(d.M), "B": rows(d.B), "C": rows(d.C),
+            "G": [to_solution_syntax(x, d.n) for x in d.G]}
+
+
+def to_toml(d: Any) -> str:
+    """Return a solution file (TOML) of the closed form, for ``armdyn check --solution``."""
+    data = to_json(d)
+    lines = [f"# {x}" for x in _header(d)]
+    for term in ("M", "B", "C"):
+        body = ",\n".join("  [" + ", ".join(json.dumps(x) for x in row) + "]"
+                          for row in data[term])
+        lines.append(f"{term} = [\n{body},\n]" if body else f"{term} = []")
+    lines.append("G = [" + ", ".join(json.dumps(x) for x in data["G"]) + "]")
+    return "\n".join(lines) + "\n"
+
+
+def to_python(d: Any) -> str:
+    """Return a self-contained numpy module defining PARAMETERS and explicit_form(q)."""
+    from armdyn.pymodule import python_source
+
+    return python_source(d)
