@@ -78,10 +78,16 @@ def test_parameter_symbol_on_urdf_robot_refused():
     sol = solution_from_dict({"M": [["L1", "0"], ["0", "1"]], "B": [["0"], ["0"]],
                               "C": [["0", "0"], ["0", "0"]], "G": ["0", "0"]}, 2,
                              source="u.toml")
+    pendulum = armdyn.load("erd:double_pendulum")
     with pytest.raises(SolutionError) as info:
-        check_solution(armdyn.load("erd:double_pendulum"), sol, samples=2)
+        check_solution(pendulum, sol, samples=2)
     assert "u.toml: M[1][1] (m11): symbol 'L1' has no value" in str(info.value), (
         f"URDF robot with L1: {info.value}")
+    sol = solution_from_dict({"M": [["1", "0"], ["0", "1"]], "B": [["0"], ["0"]],
+                              "C": [["0", "0"], ["0", "0"]], "G": ["0", "0"]}, 2)
+    result = check_solution(pendulum, sol, samples=2)
+    assert not result.ok and all(e.difference is None for e in result.wrong), "URDF: wrong"
+    assert "only for arms from parameters" in result.notes[0], f"URDF: notes {result.notes}"
 
 
 @pytest.mark.parametrize("robot", [random_arm(1, 5), random_arm(2, 6), random_arm(4, 7),
@@ -89,7 +95,6 @@ def test_parameter_symbol_on_urdf_robot_refused():
 def test_derivation_round_trip_passes(robot):
     """The symbolic derivation written in solution syntax passes the check."""
     from armdyn.formats import to_solution_syntax
-
     from armdyn.symbolic import derive
 
     robot = armdyn.load(robot)

@@ -31,7 +31,7 @@ MAX_DEPTH = 100  # nesting levels (chains of + − and of * / count as one level
 MAX_EXPONENT = 16  # |exponent| of a power; exponents must be numbers
 MAX_INTEGER_BITS = 1024  # size of an exact integer power such as 2**10
 _FUNCTIONS = {"sin": sp.sin, "cos": sp.cos}
-_BINARY = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
+_BINARY = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow)
 
 
 @dataclass(frozen=True)
@@ -93,7 +93,7 @@ class _Builder:
             raise self.fail(f"nesting deeper than {MAX_DEPTH} levels")
         if isinstance(node, ast.Expression):
             return self.build(node.body, depth)
-        if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
+        if isinstance(node, ast.BinOp) and isinstance(node.op, _BINARY):
             return self._binop(node, depth)
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
             value = self.build(node.operand, depth + 1)
@@ -275,7 +275,7 @@ def solution_from_dict(data: Any, n: int, *, source: str = "<python>") -> Soluti
 
 
 def read_solution(path: str | os.PathLike[str], n: int) -> Solution:
-    """Read and parse a solution file (TOML) for an n-joint arm.
+    """Read and parse a solution file (TOML, at most MAX_FILE_BYTES) for an n-joint arm.
 
     Raises:
         InputFileError: The file is missing, unreadable, too large or malformed TOML.
@@ -290,9 +290,6 @@ def read_solution(path: str | os.PathLike[str], n: int) -> Solution:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputFileError(f"{path}: no such file", value=str(path)) from None
-    except IsADirectoryError:
-        raise InputFileError(f"{path}: is a folder; a TOML file is required",
-                             value=str(path)) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputFileError(f"{path}: cannot be read ({exc})", value=str(path)) from None
     try:

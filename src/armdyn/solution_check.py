@@ -164,6 +164,11 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
         results.append(EntryCheck(e.name, e.position, e.term, ok, float(got[worst]),
                                   float(expected[worst]), tuple(float(x) for x in
                                                                 smp.q[worst]), diff))
+    if any(not r.ok for r in results) and not differences:
+        notes.append("yours − expected is given symbolically only for arms from parameters "
+                     f"of up to {SYMBOLIC_MAX_DOF} joints")
+    elif any(not r.ok and r.difference is None for r in results):
+        notes.append("yours − expected is not given where its expansion would be too large")
     return SolutionCheck(robot=robot.name, source=str(robot.source), solution=solution.source,
                          n=robot.n, gravity=tuple(float(g) for g in robot.gravity),
                          samples=smp, entries=tuple(results), notes=tuple(notes))
