@@ -139,7 +139,7 @@ def load(cache_key: str) -> Any:
     path = cache_dir() / f"{cache_key}.json"
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-        if data.get("format") != FORMAT:
+        if not isinstance(data, dict) or data.get("format") != FORMAT:
             return None
         n = int(data["n"])
         memo: dict = {}
@@ -147,9 +147,10 @@ def load(cache_key: str) -> Any:
         for name, value in data["parameters"]:
             params[symbol(name)] = float(value)
         return Derivation(
-            n=n, q=q_symbols(n), M=_matrix(data["M"], n, memo), B=_matrix(data["B"], len(pairs(n)), memo),
+            n=n, q=q_symbols(n), M=_matrix(data["M"], n, memo),
+            B=_matrix(data["B"], len(pairs(n)), memo),
             C=_matrix(data["C"], n, memo), G=_matrix(data["G"], 1, memo), parameters=params,
             symbolic=bool(data["symbolic"]), robot_name=str(data["robot"]),
             gravity=tuple(float(x) for x in data["gravity"]), source=str(data["source"]))
-    except (OSError, ValueError, KeyError, TypeError, RecursionError):
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError):
         return None
