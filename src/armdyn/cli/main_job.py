@@ -51,4 +51,8 @@ def run(args: argparse.Namespace) -> int:
     print()
     print("cross-check (armdyn check):")
     print(crosscheck_text(check))
+    from armdyn.visualise import write_free_fall
+
+    print(f"visualisation: wrote {write_free_fall(robot, out)} (free fall from rest, 5 s; "
+          "open it in a browser, no server needed)")
     return 0 if check.ok else 1

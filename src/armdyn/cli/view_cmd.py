@@ -1,0 +1,82 @@
+"""``armdyn view ROBOT (--html FILE | --serve) [--animate MOTION]``: the robot in meshcat."""
+
+from __future__ import annotations
+
+import argparse
+
+from armdyn.cli.common import add_robot, load_robot, q_of
+from armdyn.errors import ConfigurationError
+
+HELP = "show ROBOT in the browser with meshcat: a self-contained HTML file or a local server"
+EXAMPLES = """\
+examples:
+  armdyn view --html arm.html                          the default arm at rest
+  armdyn view --html fall.html --animate free-fall     released at rest under gravity
+  armdyn view erd:ur5 --html ur5.html --animate sweep --frames
+  armdyn view --serve --port 7000 --animate hold --com  (Ctrl-C to stop)
+
+motions: free-fall (no torque, from --q), sweep (each joint through its range),
+hold (τ = G(q): the arm stays at --q). The HTML file needs no server or network.
+"""
+MOTIONS = ("free-fall", "sweep", "hold")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ROBOT, --html/--serve, --port, --animate, --q, --duration, --dt and markers."""
+    add_robot(parser)
+    out = parser.add_mutually_exclusive_group(required=True)
+    out.add_argument("--html", metavar="FILE", help="write one self-contained HTML file")
+    out.add_argument("--serve", action="store_true",
+                     help="serve the scene live on 127.0.0.1 until Ctrl-C")
+    parser.add_argument("--port", type=int, default=7000,
+                        help="first port to try with --serve (default 7000; busy ports "
+                        "are skipped)")
+    parser.add_argument("--animate", metavar="MOTION", default=None,
+                        help="animate a motion: " + ", ".join(MOTIONS))
+    parser.add_argument("--q", metavar="Q1,Q2,…", default=None,
+                        help="pose, or start of the motion [rad or m] (default: zero, "
+                        "inside the joint limits)")
+    parser.add_argument("--duration", type=float, default=5.0, help="motion length [s] "
+                        "(default 5)")
+    parser.add_argument("--dt", type=float, default=1 / 240, help="integration step [s] "
+                        "(default 1/240; frames are subsampled to 30 per second)")
+    parser.add_argument("--frames", action="store_true", help="draw the joint frames")
+    parser.add_argument("--com", action="store_true",
+                        help="mark each body's centre of mass with a sphere")
+    parser.add_argument("--allow-outside-meshes", action="store_true",
+                        help="also load URDF meshes outside the robot's package folder")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write the HTML file or serve the scene; return 0."""
+    from armdyn.simulate import simulate
+    from armdyn.visualise import make_scene, serve, write_html
+
+    if args.animate is not None and args.animate not in MOTIONS:
+        from armdyn.errors import near_names
+
+        raise ConfigurationError(f"--animate '{args.animate}' is unknown"
+                                 f"{near_names(args.animate, MOTIONS)}; allowed: "
+                                 + ", ".join(MOTIONS), value=args.animate, allowed=MOTIONS)
+    if args.serve and not 1 <= args.port <= 65535:
+        raise ConfigurationError(f"--port {args.port}: 1…65535 is allowed", value=args.port)
+    robot = load_robot(args)
+    q = None if args.q is None else q_of(args, robot.n)
+    trajectory = None
+    if args.animate:
+        trajectory = simulate(robot, args.animate, q, duration=args.duration, dt=args.dt)
+    scene = make_scene(robot, q, trajectory, frames=args.frames, com=args.com,
+                       allow_outside_meshes=args.allow_outside_meshes)
+    what = f"{robot.name}, " + (f"{args.animate} {args.duration:g} s" if args.animate
+                                else "at rest") + f", gravity {robot.gravity_text()}"
+    if args.html:
+        path = write_html(args.html, scene)
+        print(f"visualisation: wrote {path} ({what})")
+        return 0
+
+    def ready(url: str) -> None:
+        print(f"meshcat: serving {what} at {url} (Ctrl-C to stop)", flush=True)
+
+    serve(scene, args.port, ready)
+    print("meshcat: stopped", flush=True)
+    return 0

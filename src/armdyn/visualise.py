@@ -1,0 +1,300 @@
+"""The robot in the browser with meshcat: scene, static HTML export and a local server.
+
+The scene is kept in this process by meshcat's own scene tree (:class:`SceneWindow`, a
+meshcat window without a server), so exporting static HTML needs no subprocess and no
+socket. :func:`serve` serves the same scene with meshcat's web server bound to 127.0.0.1.
+Mesh paths of a URDF are resolved inside the robot's own package folder only.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import signal
+import sys
+import types
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from lxml import etree
+
+from armdyn.errors import ModelError
+from armdyn.model import Robot
+from armdyn.simulate import Trajectory
+from armdyn.util import atomic_write_text
+
+HOST = "127.0.0.1"
+DEFAULT_PORT = 7000
+MAX_PORT_TRIES = 100
+FPS = 30.0  # [1/s], animation frame rate
+ROOT = "armdyn"  # meshcat node of the whole robot (turned so that gravity points down)
+COM_COLOR = 0x141414  # near-black: no hue, unlike the links
+BACKGROUND = ([0.93, 0.93, 0.93], [0.70, 0.70, 0.72])  # top, bottom (neutral greys)
+
+
+def _mesh_file(name: str, package_dir: Path | None, allow_outside: bool) -> Path:
+    """Resolve one URDF mesh ``filename`` and check it lies inside ``package_dir``."""
+    base = package_dir.resolve() if package_dir is not None else None
+    if name.startswith("package://"):
+        pkg, _, rest = name[len("package://"):].partition("/")
+        roots = [] if base is None else [base, *base.parents]
+        found = [r if r.name == pkg else r / pkg for r in roots
+                 if r.name == pkg or (r / pkg).is_dir()]
+        path = (found[0] / rest) if found else Path(name)
+    else:
+        path = Path(name[len("file://"):] if name.startswith("file://") else name)
+        if not path.is_absolute() and base is not None:
+            path = base / path
+    path = path.resolve()
+    if not allow_outside and (base is None or not path.is_relative_to(base)):
+        raise ModelError(f"mesh '{name}' resolves to {path}, outside the robot's package "
+                         f"folder {base}; only meshes inside it are loaded (pass "
+                         "--allow-outside-meshes to allow it)", value=name, allowed=str(base))
+    if not path.is_file():
+        raise ModelError(f"mesh '{name}': no such file {path}", value=name)
+    return path
+
+
+def visual_model(robot: Robot, *, allow_outside_meshes: bool = False) -> pin.GeometryModel:
+    """Return the visual GeometryModel of ``robot``, mesh paths checked and made absolute."""
+    root = etree.fromstring(robot.urdf.encode("utf-8"),
+                            etree.XMLParser(resolve_entities=False, no_network=True))
+    for mesh in root.iterfind("link/visual/geometry/mesh"):
+        mesh.set("filename", str(_mesh_file(mesh.get("filename", ""), robot.package_dir,
+                                            allow_outside_meshes)))
+    xml = etree.tostring(root, encoding="unicode")
+    try:
+        return pin.buildGeomFromUrdfString(robot.model, xml, pin.GeometryType.VISUAL,
+                                           package_dirs=[])
+    except (ValueError, RuntimeError) as exc:
+        raise ModelError(f"{robot.source}: visual model: {' '.join(str(exc).split())}",
+                         value=robot.source) from None
+
+
+def _meshcat():
+    """Import meshcat without pyzmq's DeprecationWarning about zmq.eventloop."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import meshcat
+        import meshcat.servers.zmqserver  # noqa: F401
+    return meshcat
+
+
+class SceneWindow:
+    """A meshcat window that keeps the scene in this process: no server, no socket.
+
+    It drives meshcat's own ZMQWebSocketBridge scene logic directly, so
+    :meth:`get_scene` returns exactly meshcat's static HTML (its JS inline).
+    """
+
+    def __init__(self) -> None:
+        """Create an empty scene."""
+        _meshcat()
+        from meshcat.servers.tree import SceneTree
+        from meshcat.servers.zmqserver import ZMQWebSocketBridge
+
+        self.bridge = object.__new__(ZMQWebSocketBridge)
+        self.bridge.tree, self.bridge.websocket_pool = SceneTree(), set()
+        self._replies: list[bytes] = []  # stands in for the server's zmq socket
+        self.bridge.zmq_socket = types.SimpleNamespace(send=self._replies.append)
+        self.web_url = None
+
+    def _call(self, frames: list[bytes]) -> bytes:
+        self.bridge.handle_zmq(frames)
+        return self._replies.pop()
+
+    def send(self, command) -> None:
+        """Apply a meshcat command (SetObject, SetTransform …) to the scene."""
+        import umsgpack
+
+        data = command.lower()
+        reply = self._call([data["type"].encode(), data["path"].encode(), umsgpack.packb(data)])
+        if reply != b"ok":
+            raise RuntimeError(f"meshcat refused {data['type']}: {reply[:200]!r}")
+
+    def get_scene(self) -> str:
+        """Return the scene as meshcat's self-contained static HTML."""
+        return self._call([b"get_scene"]).decode("utf-8")
+
+
+def up_rotation(gravity: np.ndarray) -> np.ndarray:
+    """Return the 4×4 rotation turning −gravity into +z (identity without gravity)."""
+    T = np.eye(4)
+    norm = float(np.linalg.norm(gravity))
+    if norm == 0.0:
+        return T
+    up, z = -np.asarray(gravity, float) / norm, np.array([0.0, 0.0, 1.0])
+    c = float(up @ z)
+    if c < -1 + 1e-12:
+        T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+        return T
+    v = np.cross(up, z)
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    T[:3, :3] = np.eye(3) + vx + vx @ vx / (1 + c)
+    return T
+
+
+class Scene:
+    """A robot in a meshcat viewer: its visuals, optional joint frames and COM markers.
+
+    Attributes:
+        robot: The robot shown.
+        viewer: The meshcat Visualizer holding the scene.
+    """
+
+    def __init__(self, robot: Robot, *, frames: bool = False, com: bool = False,
+                 arm: bool = True, allow_outside_meshes: bool = False) -> None:
+        """Build the scene (``arm=False``: the same scene without the robot, a control)."""
+        meshcat = _meshcat()
+        import meshcat.geometry as mg
+        from pinocchio.visualize import MeshcatVisualizer
+
+        self.robot, self.frames, self.com = robot, frames, com
+        self.viewer = meshcat.Visualizer(window=SceneWindow())
+        self.viewer["/Axes"].set_property("visible", False)
+        self.viewer["/Background"].set_property("top_color", BACKGROUND[0])
+        self.viewer["/Background"].set_property("bottom_color", BACKGROUND[1])
+        self.viewer[ROOT].set_transform(up_rotation(robot.gravity))
+        self.data = robot.model.createData()
+        self.gmodel = visual_model(robot, allow_outside_meshes=allow_outside_meshes)
+        self.gdata = self.gmodel.createData()
+        offsets = [np.linalg.norm(p.translation) for p in robot.model.jointPlacements]
+        tip = [np.linalg.norm(f.placement.translation) for f in robot.model.frames]
+        self.reach = max(float(sum(offsets)) + max(tip, default=0.0), 0.2)  # [m], extent
+        d = 1.5 * self.reach / np.sqrt(2.64)  # [m]; meshcat's camera frame is y-up
+        self.viewer["/Cameras/default/rotated/<object>"].set_property(
+            "position", [1.0 * d, 0.8 * d, 1.0 * d])
+        self.joints = range(1, robot.model.njoints)
+        self.bodies = [j for j in self.joints if robot.model.inertias[j].mass > 0]
+        self.arm = arm
+        if not arm:
+            return
+        self.pv = MeshcatVisualizer(robot.model, None, self.gmodel)
+        self.pv.initViewer(viewer=self.viewer)
+        self.pv.loadViewerModel(rootNodeName=f"{ROOT}/robot")
+        size = 0.04 * self.reach  # [m]
+        for j in self.bodies if com else ():
+            self.viewer[f"{ROOT}/com/{j}"].set_object(
+                mg.Sphere(size), mg.MeshPhongMaterial(color=COM_COLOR))
+        for j in self.joints if frames else ():
+            self.viewer[f"{ROOT}/frames/{j}"].set_object(mg.triad(3 * size))
+
+    def placements(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """Return the 4×4 placement of every drawn node at ``q`` (in the ROOT frame)."""
+        from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform
+
+        if not self.arm:
+            return {}
+        model, data = self.robot.model, self.data
+        pin.forwardKinematics(model, data, np.asarray(q, float))
+        pin.updateGeometryPlacements(model, data, self.gmodel, self.gdata)
+        out = {}
+        for i, obj in enumerate(self.gmodel.geometryObjects):
+            out[self.pv.getViewerNodeName(obj, pin.GeometryType.VISUAL)] = (
+                applyScalingOnHomegeneousTransform(self.gdata.oMg[i].homogeneous,
+                                                   obj.meshScale))
+        for j in self.bodies if self.com else ():
+            T = np.eye(4)
+            T[:3, 3] = data.oMi[j].act(model.inertias[j].lever)
+            out[f"{ROOT}/com/{j}"] = T
+        for j in self.joints if self.frames else ():
+            out[f"{ROOT}/frames/{j}"] = data.oMi[j].homogeneous
+        return out
+
+    def display(self, q: object) -> None:
+        """Place the robot at configuration ``q``."""
+        for name, T in self.placements(np.asarray(q, float)).items():
+            self.viewer[name].set_transform(T)
+
+    def animate(self, trajectory: Trajectory, fps: float = FPS, play: bool = True) -> None:
+        """Add ``trajectory`` (subsampled to ``fps``) as a meshcat animation."""
+        from meshcat.animation import Animation
+
+        traj = trajectory.subsample(fps)
+        self.display(traj.q[0])
+        anim = Animation(default_framerate=fps)
+        for k, q in enumerate(traj.q):
+            with anim.at_frame(self.viewer, k) as frame:
+                for name, T in self.placements(q).items():
+                    frame[name].set_transform(T)
+        self.viewer.set_animation(anim, play=play, repetitions=1)
+
+    def static_html(self) -> str:
+        """Return meshcat's self-contained static HTML of the scene (JS inline)."""
+        return self.viewer.static_html()
+
+
+def make_scene(robot: Robot, q: object | None = None, trajectory: Trajectory | None = None,
+               **options) -> Scene:
+    """Return a :class:`Scene` of ``robot`` at ``q`` or animated along ``trajectory``."""
+    from armdyn.simulate import default_pose
+
+    scene = Scene(robot, **options)
+    if trajectory is not None:
+        scene.animate(trajectory)
+    else:
+        scene.display(default_pose(robot) if q is None else q)
+    return scene
+
+
+def write_html(path: str | os.PathLike[str], scene: Scene) -> Path:
+    """Write the scene's static HTML to ``path`` atomically; return the path."""
+    return atomic_write_text(path, scene.static_html())
+
+
+def write_free_fall(robot: Robot, folder: str | os.PathLike[str]) -> Path:
+    """Write ``<name>_free_fall.html``: ``robot`` released at rest from its default pose."""
+    from armdyn.simulate import simulate
+
+    scene = make_scene(robot, trajectory=simulate(robot, "free-fall"), com=True)
+    return write_html(Path(folder) / f"{robot.name}_free_fall.html", scene)
+
+
+def notebook_view(robot: object, q: object | None = None, motion: str | None = None,
+                  height: int = 400, **options):
+    """Return an IPython-displayable iframe (srcdoc: the static HTML) of ``robot``."""
+    from armdyn.model import load
+    from armdyn.simulate import simulate
+
+    robot = load(robot)
+    trajectory = simulate(robot, motion, q) if motion else None
+    return make_scene(robot, q, trajectory, **options).viewer.render_static(height=height)
+
+
+def serve(scene: Scene, port: int = DEFAULT_PORT,
+          ready: Callable[[str], None] = print) -> None:
+    """Serve ``scene`` with meshcat's web server on 127.0.0.1 until SIGINT or SIGTERM.
+
+    A busy port is skipped (the next one is tried); ``ready`` gets the URL used.
+    """
+    asyncio.run(_serve(scene, port, ready))
+
+
+async def _serve(scene: Scene, port: int, ready: Callable[[str], None]) -> None:
+    bridge = scene.viewer.window.bridge
+    app = bridge.make_app()
+    stop = asyncio.Event()
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, stop.set)
+    for p in range(port, port + MAX_PORT_TRIES):
+        try:
+            server = app.listen(p, address=HOST)
+            break
+        except OSError:
+            print(f"meshcat: port {p} busy, trying {p + 1}", file=sys.stderr)
+    else:
+        raise ModelError(f"no free port in {port}…{port + MAX_PORT_TRIES - 1} on {HOST}",
+                         value=port)
+    bridge.web_url = f"http://{HOST}:{p}/static/"
+    ready(bridge.web_url)
+    try:
+        await stop.wait()
+    finally:
+        server.stop()
+        for ws in list(bridge.websocket_pool):
+            ws.close()

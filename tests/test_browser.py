@@ -1,0 +1,200 @@
+"""The scene in real headless Chromium: static HTML from file:// and the live server.
+
+Link colours are found in screenshots by hue: a pixel counts for link i when it is
+saturated and bright enough and its hue is within HUE_TOL of link_color(i)'s, so the
+lighting's shading (which changes brightness and saturation, not hue) does not matter.
+The scene's background and grid are grey and its axes are hidden, so a control scene
+without the arm has none of those hues.
+"""
+
+from __future__ import annotations
+
+import colorsys
+import io
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import psutil
+import pytest
+
+import armdyn
+from armdyn.params import random_arm
+from armdyn.urdf import link_color
+from armdyn.visualise import Scene, make_scene, write_html
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+                 "--disable-background-networking", "--disable-component-update",
+                 "--disable-sync", "--no-first-run"]
+HUE_TOL = 8.0  # [degrees]
+MIN_PIXELS = 20  # pixels of a link's hue for it to count as drawn (640×480 view)
+MESHES = "() => { let n = 0; if (!window.viewer) return -1; " \
+         "viewer.scene.traverse(o => { if (o.isMesh) n++; }); return n; }"
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """Headless Chromium; missing: fail under ARMDYN_CI=1, else skip."""
+    why = None
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError as exc:
+        why = f"playwright is not installed ({exc})"
+    if why is None and not os.path.exists(CHROMIUM):
+        why = f"{CHROMIUM} is missing (apt-get install -y chromium)"
+    if why is None:
+        pw = sync_playwright().start()
+        try:
+            chromium = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        except Exception as exc:  # noqa: BLE001 - any launch failure means no browser
+            pw.stop()
+            why = f"chromium does not start: {str(exc).splitlines()[0]}"
+    if why is not None:
+        if os.environ.get("ARMDYN_CI") == "1":
+            pytest.fail(f"browser tests need Chromium under ARMDYN_CI=1: {why}")
+        pytest.skip(why)
+    yield chromium
+    chromium.close()
+    pw.stop()
+
+
+def screenshot(browser, url: str, meshes: int, seek: float | None = None) -> np.ndarray:
+    """Open ``url`` offline, wait for ``meshes`` meshes, return the RGB screenshot."""
+    from PIL import Image
+
+    page = browser.new_page(viewport={"width": 640, "height": 480})
+    remote = []
+
+    def offline(route):
+        if route.request.url.startswith(("file:", "data:", "http://127.0.0.1", "ws://127.")):
+            return route.continue_()
+        remote.append(route.request.url)
+        return route.abort()
+
+    page.route("**/*", offline)
+    try:
+        page.goto(url)
+        page.wait_for_function(f"() => ({MESHES})() >= {meshes}", timeout=30_000)
+        if seek is not None:
+            page.evaluate(f"() => {{ viewer.animator.pause(); viewer.animator.seek({seek}); }}")
+        page.evaluate("() => new Promise(r => requestAnimationFrame(() => "
+                      "requestAnimationFrame(r)))")
+        png = page.screenshot()
+    finally:
+        page.close()
+    assert remote == [], f"{url}: the page asked the network for {remote}"
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float) / 255.0
+
+
+def hue_counts(img: np.ndarray, n: int) -> list[int]:
+    """Return, for links 0…n-1, how many pixels have that link's hue."""
+    mx, mn = img.max(axis=2), img.min(axis=2)
+    sat = np.where(mx > 0, (mx - mn) / np.maximum(mx, 1e-9), 0.0)
+    hsv = np.vectorize(lambda r, g, b: colorsys.rgb_to_hsv(r, g, b)[0], otypes=[float])
+    strong = (sat > 0.35) & (mx > 0.2)
+    hue = np.zeros(mx.shape)
+    hue[strong] = 360.0 * hsv(img[strong][:, 0], img[strong][:, 1], img[strong][:, 2])
+    counts = []
+    for i in range(n):
+        ref = 360.0 * colorsys.rgb_to_hsv(*link_color(i)[:3])[0]
+        d = np.abs((hue - ref + 180.0) % 360.0 - 180.0)
+        counts.append(int(np.sum(strong & (d <= HUE_TOL))))
+    return counts
+
+
+def file_url(path: Path) -> str:
+    return path.resolve().as_uri()
+
+
+@pytest.mark.parametrize("case", ["default", "random6"])
+def test_static_html_draws_each_link_colour(browser, tmp_path, case):
+    robot = armdyn.load(None if case == "default" else random_arm(6, seed=5))
+    q = np.linspace(0.4, -0.3, robot.n)
+    page = write_html(tmp_path / "arm.html", make_scene(robot, q))
+    control = write_html(tmp_path / "control.html", make_scene(robot, q, arm=False))
+    shown = hue_counts(screenshot(browser, file_url(page), robot.n + 1), robot.n)
+    empty = hue_counts(screenshot(browser, file_url(control), 0), robot.n)
+    for i in range(robot.n):
+        assert shown[i] >= MIN_PIXELS, f"{case}: link {i + 1} not drawn ({shown[i]} px)"
+        assert empty[i] <= 2, f"{case}: control shows link {i + 1}'s hue ({empty[i]} px)"
+
+
+def test_cli_animation_later_frame_changes_the_picture(browser, tmp_path):
+    out = tmp_path / "fall.html"
+    res = subprocess.run([sys.executable, "-m", "armdyn", "view", "--html", str(out),
+                          "--animate", "free-fall", "--duration", "3"],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, f"view --animate: {res.stderr}"
+    first = screenshot(browser, file_url(out), 4, seek=0.0)
+    later = screenshot(browser, file_url(out), 4, seek=1.0)
+    for name, img in (("t=0", first), ("t=1", later)):
+        counts = hue_counts(img, 3)
+        assert min(counts) >= MIN_PIXELS, f"free-fall {name}: links drawn {counts}"
+    changed = np.mean(np.abs(first - later).max(axis=2) > 0.1)
+    assert changed > 0.002, f"free-fall: frame at 1 s differs from 0 s in {changed:.4%} px"
+
+
+def test_erd_meshes_are_drawn(browser, tmp_path):
+    robot = armdyn.load("erd:ur5")
+    scene = make_scene(robot, [0, -1.2, 1.2, 0, 0, 0])
+    page = write_html(tmp_path / "ur5.html", scene)
+    control = write_html(tmp_path / "control.html", Scene(robot, arm=False))
+    img = screenshot(browser, file_url(page), scene.gmodel.ngeoms)
+    empty = screenshot(browser, file_url(control), 0)
+    drawn = np.mean(np.abs(img - empty).max(axis=2) > 0.1)
+    assert drawn > 0.005, f"erd:ur5: meshes cover only {drawn:.3%} of the view"
+
+
+def tree_of(pid: int) -> list[psutil.Process]:
+    try:
+        root = psutil.Process(pid)
+        return [root, *root.children(recursive=True)]
+    except psutil.NoSuchProcess:
+        return []
+
+
+def test_live_server_binds_localhost_and_leaves_nothing(browser, tmp_path):
+    busy = socket.socket()
+    busy.bind(("127.0.0.1", 0))
+    busy.listen()
+    port = busy.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "armdyn", "view", "--serve", "--port",
+                             str(port), "--animate", "hold", "--q", "0.3,0.3,0.3"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        line = proc.stdout.readline()
+        match = re.search(r"http://127\.0\.0\.1:(\d+)/static/", line)
+        assert match, f"--serve printed {line!r}; stderr {proc.stderr.read()[:500]}"
+        used = int(match.group(1))
+        assert used != port, f"--serve: busy port {port} was not skipped"
+        listening = [c.laddr for p in tree_of(proc.pid)
+                     for c in p.net_connections("inet") if c.status == psutil.CONN_LISTEN]
+        assert listening and all(a.ip == "127.0.0.1" for a in listening), \
+            f"--serve listens on {listening}"
+        assert used in [a.port for a in listening], f"--serve: {used} not listening"
+        counts = hue_counts(screenshot(browser, match.group(0), 4), 3)
+        assert min(counts) >= MIN_PIXELS, f"live server: links drawn {counts}"
+        pids = [p.pid for p in tree_of(proc.pid)]
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=20)
+        assert proc.returncode == 0, f"--serve after SIGTERM: exit {proc.returncode}"
+        deadline = time.monotonic() + 5
+        while any(psutil.pid_exists(p) for p in pids) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        left = [p for p in pids if psutil.pid_exists(p)]
+        assert left == [], f"--serve left processes {left} after SIGTERM"
+    finally:
+        busy.close()
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        proc.stdout.close()
+        proc.stderr.close()
