@@ -17,22 +17,21 @@ import numpy as np
 import pinocchio as pin
 
 from armdyn import fast
-from armdyn.explicit import ExplicitForm, pairs
+from armdyn.explicit import WORKS, ExplicitForm, pairs
 from armdyn.model import Robot
 
 PIN_CHUNK = 4096  # configurations per chunk of the Pinocchio batch path
 TEMP_BYTES = 256 * 2**20  # [B], budget for one chunk's temporaries on the closed-form path
+_fromiter = np.fromiter
 HOT_SINGLE_CALLS = 2000  # single calls after which an eligible arm gets its closed form
 BATCH_BUILD_N = 20000  # batch size from which an eligible arm gets its closed form
 
-_WORK: weakref.WeakKeyDictionary[Robot, Work] = weakref.WeakKeyDictionary()
-
-
 def work_of(robot: Robot) -> Work:
-    """Return the robot's :class:`Work`, made on first use."""
-    work = _WORK.get(robot)
+    """Return the robot's :class:`Work`, made on first use (and dropped with the robot)."""
+    work = WORKS.get(id(robot))
     if work is None:
-        work = _WORK[robot] = Work(robot)
+        work = WORKS[id(robot)] = Work(robot)
+        weakref.finalize(robot, WORKS.pop, id(robot), None)
     return work
 
 
@@ -46,12 +45,12 @@ class Work:
         self.model = robot.model
         self.data = robot.model.createData()
         self.n, self.p, self.shape1 = n, len(pairs(n)), (n,)
-        self.units = [np.ascontiguousarray(e) for e in np.eye(n)]
-        j = np.array([a for a, _ in pairs(n)], dtype=np.intp)
-        k = np.array([b for _, b in pairs(n)], dtype=np.intp)
-        rows = np.arange(n)[:, None]  # b[k, i, j] = C(q, e_k)[i, j] = b_ijk, flat
-        self.idx_b = (k[None, :] * n * n + rows * n + j[None, :]).astype(np.intp)
-        self.idx_c = (np.arange(n)[None, :] * (n * n + 1) + rows * n).astype(np.intp)
+        # C(q, e_0) is never computed: M does not depend on q_1 (the first joint moves the
+        # whole tree rigidly), so b_i11 = −½ ∂m_11/∂q_i = −b_11i, read from C(q, e_i).
+        self.units = [np.ascontiguousarray(e) for e in np.eye(n)[1:]]
+        self.b = np.zeros(((n - 1) * n + 1, n))  # b[(k−1)n + i, j] = b_ijk; last row 0
+        self.b_calls = self.b[:-1]
+        self.idx, self.scale = _christoffel_tables(n)
         lo = np.tril_indices(n, -1)
         self.flat_l = np.ravel_multi_index(lo, (n, n))
         self.flat_u = np.ravel_multi_index((lo[1], lo[0]), (n, n))
@@ -59,18 +58,29 @@ class Work:
         self.gravity.setflags(write=False)
         self.sizes = [int(x) for x in np.cumsum([0, n * n, n * self.p, n * n, n])]
         self.total, self.cube = self.sizes[-1], n == 3
-        self.closed: fast.ClosedForm | None = fast.closed_form(robot, build=False)
+        self.values = None
+        self.closed = fast.closed_form(robot, build=False)
         self.calls = 0
+
+    @property
+    def closed(self) -> fast.ClosedForm | None:
+        """The robot's generated code in use, or None (Pinocchio)."""
+        return self._closed
+
+    @closed.setter
+    def closed(self, form: fast.ClosedForm | None) -> None:
+        self._closed = form
+        self.values = None if form is None else form.values
 
     # -- one configuration -------------------------------------------------------------
     def single(self, q: np.ndarray, qs: list[float]) -> ExplicitForm:
         """Return the explicit form at ``q`` (a private copy; ``qs`` is ``q.tolist()``)."""
-        closed = self.closed
-        if closed is not None:
-            out = np.fromiter(closed.values(*qs), float, self.total)
+        values = self.values
+        if values is not None:
+            out = _fromiter(values(*qs), float, self.total)
             if self.cube:  # n == 3: M, B, C are the three 3 × 3 blocks of one cube
-                M, B, C = out[:27].reshape(3, 3, 3)
-                return ExplicitForm._make(q, M, B, C, out[27:], self.gravity)
+                cube = out[:27].reshape(3, 3, 3)
+                return ExplicitForm._make(q, cube[0], cube[1], cube[2], out[27:], self.gravity)
             n, s = self.n, self.sizes
             return ExplicitForm._make(q, out[:s[1]].reshape(n, n),
                                       out[s[1]:s[2]].reshape(n, self.p),
@@ -79,13 +89,15 @@ class Work:
         if self.calls == HOT_SINGLE_CALLS:
             self.closed = fast.closed_form(self.robot, build=True)
         model, data, coriolis = self.model, self.data, pin.computeCoriolisMatrix
-        M = pin.crba(model, data, q)
+        M = pin.crba(model, data, q)  # upper triangle; the lower is copied from it
         Mf = M.reshape(-1)
         Mf[self.flat_l] = Mf[self.flat_u]
-        b = np.concatenate([coriolis(model, data, q, e) for e in self.units])
-        B = b.take(self.idx_b)
-        B *= 2.0
-        return ExplicitForm._make(q, M, B, b.take(self.idx_c),
+        if self.units:
+            np.concatenate([coriolis(model, data, q, e) for e in self.units], out=self.b_calls)
+        bc = self.b.take(self.idx)
+        bc *= self.scale
+        p = self.p
+        return ExplicitForm._make(q, M, bc[:, :p], bc[:, p:],
                                   pin.computeGeneralizedGravity(model, data, q), self.gravity)
 
     # -- a batch -------------------------------------------------------------------------
@@ -118,18 +130,35 @@ class Work:
         """Fill M, B, C, G (views of one chunk) from the Pinocchio calls, row by row."""
         model, data, units = self.model, self.data, self.units
         m, n = Q.shape
-        bc = np.empty((m, n, n, n))
+        bc = np.zeros((m,) + self.b.shape)
         crba, coriolis = pin.crba, pin.computeCoriolisMatrix
-        gravity = pin.computeGeneralizedGravity
+        gravity, concatenate = pin.computeGeneralizedGravity, np.concatenate
         for s in range(m):
             q = Q[s]
             M[s] = crba(model, data, q)
-            bs = bc[s]
-            for k in range(n):
-                bs[k] = coriolis(model, data, q, units[k])
+            if units:
+                concatenate([coriolis(model, data, q, e) for e in units], out=bc[s, :-1])
             G[s] = gravity(model, data, q)
         Mf = M.reshape(m, n * n)
         Mf[:, self.flat_l] = Mf[:, self.flat_u]
-        flat = bc.reshape(m, n * n * n)
-        np.multiply(flat[:, self.idx_b], 2.0, out=B)
-        C[...] = flat[:, self.idx_c]
+        both = bc.reshape(m, -1)[:, self.idx]
+        both *= self.scale
+        B[...] = both[:, :, : self.p]
+        C[...] = both[:, :, self.p :]
+
+
+def _christoffel_tables(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return (idx (n, p + n), scale (p + n,)): [B | C] = b.take(idx) * scale.
+
+    ``b`` is the (n−1)n + 1 by n stack of C(q, e_k), k ≥ 1, whose last row is zero.
+    B[i, (j,k)] = 2 b_ijk (k ≥ 1); C[i, j] = b_ijj for j ≥ 1, C[i, 0] = −b_00i, C[0, 0] = 0.
+    """
+    nn, zero = n * n, (n - 1) * n * n
+    idx = np.empty((n, len(pairs(n)) + n), dtype=np.intp)
+    for i in range(n):
+        row = [(k - 1) * nn + i * n + j for j, k in pairs(n)]
+        row.append((i - 1) * nn if i >= 1 else zero)
+        row += [(j - 1) * nn + i * n + j for j in range(1, n)]
+        idx[i] = row
+    scale = np.array([2.0] * len(pairs(n)) + [-1.0] + [1.0] * (n - 1))
+    return idx, scale

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -135,7 +136,7 @@ def as_configuration(robot: Robot, q: object) -> np.ndarray:
 
 
 _F64 = np.dtype(np.float64)
-_work_of = None  # armdyn.batch.work_of, imported on first use (batch imports this module)
+WORKS: dict[int, Any] = {}  # id(robot) -> armdyn.batch.Work, dropped when the robot is
 
 
 def explicit_form(robot: object, q: object) -> ExplicitForm:
@@ -149,12 +150,13 @@ def explicit_form(robot: object, q: object) -> ExplicitForm:
         robot: A :class:`~armdyn.model.Robot` or anything :func:`armdyn.load` takes.
         q: Joint configuration(s) [rad for revolute, m for prismatic joints].
     """
-    global _work_of
     if type(robot) is not Robot:
         robot = robot if isinstance(robot, Robot) else load(robot)
-    if _work_of is None:
-        from armdyn.batch import work_of as _work_of
-    work = _work_of(robot)
+    work = WORKS.get(id(robot))
+    if work is None:
+        from armdyn.batch import work_of
+
+        work = work_of(robot)
     if (type(q) is np.ndarray and q.dtype is _F64 and q.shape == work.shape1
             and math.isfinite(sum(qs := q.tolist()))):
         return work.single(q.copy(), qs)
