@@ -1,8 +1,8 @@
 """On-disk cache of derivations, so a second ``derive`` of the same robot is fast.
 
 Folder: ``$ARMDYN_CACHE_DIR``, else ``$XDG_CACHE_HOME/armdyn``, else ``~/.cache/armdyn``.
-Key: a SHA-256 of the robot's URDF text, its gravity, whether symbolic, armdyn's version
-and this format's version. Expressions are stored as JSON trees of a few node kinds
+Key: a SHA-256 of the robot's URDF text (an arm's parameters), its gravity, whether
+symbolic, armdyn's version and this format's version. Expressions are stored as JSON trees of a few node kinds
 (Add, Mul, Pow, cos, sin, symbols, integers, rationals, floats) and rebuilt by a reader
 that knows only those: nothing is ever evaluated. An unreadable or stale entry is ignored
 and derived again; a cache folder that cannot be written is skipped silently.
@@ -35,7 +35,9 @@ def key(robot: Any, symbolic: bool) -> str:
     """Return the cache key of a robot's derivation."""
     from armdyn import __version__
 
-    text = json.dumps({"urdf": robot.urdf, "gravity": [float(x) for x in robot.gravity],
+    # An arm's parameters fix its URDF; hashing them avoids generating the URDF text.
+    what = repr(robot.arm) if robot.arm is not None else robot.urdf
+    text = json.dumps({"robot": what, "gravity": [float(x) for x in robot.gravity],
                        "symbolic": bool(symbolic), "version": __version__, "format": FORMAT})
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 

@@ -69,7 +69,23 @@ LARGE = 200  # sums with more terms are printed in stored order (sorting them is
 def to_solution_syntax(expr: sp.Expr, n: int) -> str:
     """Return ``expr`` in the solution-file syntax with the seed's shorthands."""
     expr = sp.sympify(expr)
-    return SolutionPrinter(n, "none" if len(expr.args) > LARGE else None).doprint(expr)
+    if not (expr.is_Add and len(expr.args) > LARGE):
+        return SolutionPrinter(n).doprint(expr)
+    printer = SolutionPrinter(n, "none")
+    memo: dict[sp.Expr, str] = {}
+    out = []
+    for term in expr.args:  # large sums: one term at a time, factors printed once
+        coef, rest = term.as_coeff_Mul()
+        factors = []
+        for f in sp.Mul.make_args(rest) if rest != 1 else ():
+            if f not in memo:
+                memo[f] = printer.parenthesize(f, PRECEDENCE["Mul"], strict=False)
+            factors.append(memo[f])
+        number = printer.doprint(abs(coef))
+        body = "*".join(factors if number == "1" and factors else [number, *factors])
+        out.append(("- " if coef < 0 else "+ ") + body)
+    text = " ".join(out)
+    return text[2:] if text.startswith("+ ") else "-" + text[2:]
 
 
 def _header(d: Any) -> list[str]:
