@@ -2,8 +2,9 @@
 
 Folder: ``$ARMDYN_CACHE_DIR``, else ``$XDG_CACHE_HOME/armdyn``, else ``~/.cache/armdyn``.
 Key: a SHA-256 of the robot's URDF text (an arm's parameters), its gravity, whether
-symbolic, armdyn's version and this format's version. Expressions are stored as JSON trees of a few node kinds
-(Add, Mul, Pow, cos, sin, symbols, integers, rationals, floats) and rebuilt by a reader
+symbolic, armdyn's version and this format's version. Expressions are stored as JSON
+trees of a few node kinds (Add, Mul, Pow, cos, sin, symbols, integers, rationals,
+floats) and rebuilt by a reader
 that knows only those: nothing is ever evaluated. An unreadable or stale entry is ignored
 and derived again; a cache folder that cannot be written is skipped silently.
 """
