@@ -106,3 +106,34 @@ def test_temporaries_are_bounded_by_the_chunks(monkeypatch):
     extra, out = _peak_beyond_output(armdyn.load("erd:ur5"), 3000)
     chunk = 512 * 6 ** 3 * 8
     assert extra <= 2 * chunk + 2**20, f"Pinocchio path: {extra} B beyond the output"
+
+
+SLIDER_URDF = """<robot name="slider_arm">
+  <link name="base"/>
+  <link name="cart"><inertial><origin xyz="0.1 0.05 0"/><mass value="2.0"/>
+    <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.04"/></inertial></link>
+  <link name="arm"><inertial><origin xyz="0.4 0 0.1"/><mass value="1.5"/>
+    <inertia ixx="0.01" ixy="0.001" ixz="0" iyy="0.05" iyz="0" izz="0.06"/></inertial></link>
+  <link name="tip"><inertial><origin xyz="0.2 0.1 0"/><mass value="0.5"/>
+    <inertia ixx="0.004" ixy="0" ixz="0" iyy="0.003" iyz="0" izz="0.002"/></inertial></link>
+  <joint name="slide" type="prismatic"><parent link="base"/><child link="cart"/>
+    <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="shoulder" type="revolute"><parent link="cart"/><child link="arm"/>
+    <origin xyz="0.2 0 0" rpy="0.3 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="elbow" type="revolute"><parent link="arm"/><child link="tip"/>
+    <origin xyz="0.8 0 0"/><axis xyz="0 0.6 0.8"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+</robot>"""
+
+
+def test_prismatic_first_joint_and_tilted_axes():
+    from armdyn.model import robot_from_urdf
+
+    robot = robot_from_urdf(SLIDER_URDF, source="slider_arm.urdf", gravity=(0.5, -2.0, -9.0))
+    Q = configurations(robot, 6, 11)
+    assert_matches_pinocchio(robot, armdyn.explicit_form(robot, Q), Q, "slider arm batch")
+    for s, q in enumerate(Q[:3]):
+        one = armdyn.explicit_form(robot, q)
+        for name, got, exp in zip("MBCG", (one.M, one.B, one.C, one.G), reference(robot, q)):
+            close(got, exp, f"slider arm single {s}, {name}")

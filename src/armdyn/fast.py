@@ -7,7 +7,7 @@ memory per robot). The key is a SHA-256 of the arm's parameters, the robot's gra
 armdyn's version and the sources of the modules that derive and print the code, so a
 changed arm, gravity or generator never reuses old code. The symbolic (seed-like, angle
 sums) and the numeric (per-joint sines and cosines) derivation are both printed and the
-one with fewer operations is kept.
+faster single and the faster batch of the two (timed here) are kept.
 
 The generated code is never used when it could be wrong: after import it is compared
 with Pinocchio at several configurations (1e-11 relative per term, single and batch); any
@@ -23,6 +23,7 @@ import hashlib
 import importlib.util
 import json
 import os
+import time
 import weakref
 from pathlib import Path
 from typing import Any
@@ -62,7 +63,7 @@ class ClosedForm:
     def chunk(self, temp_bytes: int) -> int:
         """Return the rows per chunk that keep the temporaries under ``temp_bytes`` [B]."""
         per_row = 8 * (self.temps + 4 * self.n + 8)  # [B], temporaries of one row
-        return int(max(256, min(16384, temp_bytes // per_row)))
+        return int(max(256, min(4096, temp_bytes // per_row)))
 
     def gravity_matches(self, model: Any) -> bool:
         """Return whether ``model``'s gravity is the one this code was generated for."""
@@ -106,21 +107,41 @@ def _import(path: Path, name: str) -> Any:
     return module
 
 
+def _timed(lines: list[str], name: str, call: Any) -> float:
+    """Return the best of 3 timings [s] of ``call(function)`` for the printed function."""
+    import math
+
+    namespace = {"cos": math.cos, "sin": math.sin, "sqrt": math.sqrt, "_np": np}
+    exec(compile("\n".join(lines), "<armdyn generated>", "exec"), namespace)  # our own code
+    best = float("inf")
+    for _ in range(3):
+        t = time.perf_counter()
+        call(namespace[name])
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
 def _generate(robot: Any) -> str:
-    """Derive both forms, print both, return the source with fewer operations."""
-    from armdyn.codegen import generate
+    """Derive both forms and print the faster single and the faster batch of the two."""
+    from armdyn.codegen import batch_lines, module_source, single_lines
     from armdyn.symbolic import derive
 
-    best = None
+    n, p, rows = robot.n, robot.n * (robot.n - 1) // 2, 4096
+    Q = np.random.default_rng(0).uniform(-np.pi, np.pi, (rows, n))
+    out = (np.empty((rows, n, n)), np.empty((rows, n, p)), np.empty((rows, n, n)),
+           np.empty((rows, n)))
+    qs = [Q[s].tolist() for s in range(200)]
+    singles, batches = [], []
     for symbolic in (True, False):
-        source = generate(derive(robot, symbolic=symbolic),
-                          header=f"{'symbolic' if symbolic else 'numeric'} derivation; "
-                          f"gravity {[float(x) for x in robot.gravity]} m/s².")
-        body = source.split("def batch", 1)[0]
-        cost = sum(body.count(op) for op in ("*", "+", "-", "cos(", "sin("))
-        if best is None or cost < best[0]:
-            best = (cost, source)
-    return best[1]
+        d = derive(robot, symbolic=symbolic)
+        one, many = single_lines(d), batch_lines(d)
+        singles.append((_timed(one, "single", lambda f: [f(*q) for q in qs]), symbolic, one))
+        batches.append((_timed(many[0], "batch", lambda f: f(Q, *out)), symbolic, many))
+    one, many = min(singles, key=lambda c: c[0]), min(batches, key=lambda c: c[0])
+    kind = {True: "symbolic", False: "numeric"}
+    header = (f"single from the {kind[one[1]]} derivation, batch from the {kind[many[1]]} one; "
+              f"gravity {[float(x) for x in robot.gravity]} m/s².")
+    return module_source(robot.name, n, one[2], many[2], header)
 
 
 def _check(robot: Any, form: ClosedForm) -> bool:

@@ -1,0 +1,59 @@
+"""``armdyn bench``: structure of its output only (timings are never asserted)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+
+import pytest
+from conftest import run_armdyn
+
+from armdyn.bench import Result, machine, table
+
+CASES = {"single-3link", "batch-3link", "planar-6", "planar-12", "planar-24", "ur5-single",
+         "ur5-batch", "panda-single", "panda-batch", "derive-3link", "derive-6link",
+         "main-job"}
+KEYS = {"case", "n", "armdyn_us", "baseline", "baseline_us", "ratio"}
+
+
+@pytest.fixture(scope="module")
+def quick_json():
+    result = run_armdyn("bench", "--quick", "--json")
+    assert result.returncode == 0, f"armdyn bench --quick --json failed: {result.stderr}"
+    return json.loads(result.stdout)
+
+
+def test_every_case_is_present_with_its_baselines(quick_json):
+    cases = [r["case"] for r in quick_json]
+    want = set(CASES)
+    if importlib.util.find_spec("roboticstoolbox") is not None:
+        want.add("rtb-3link")
+    assert set(cases) == want, f"cases: {sorted(set(cases) ^ want)} differ"
+    batch3 = {r["baseline"] for r in quick_json if r["case"] == "batch-3link"}
+    assert len(batch3) == 2 and any("seed" in b for b in batch3), (
+        f"batch-3link against the Pinocchio loop and the seed's numpy form: {batch3}")
+    sizes = {r["case"]: r["n"] for r in quick_json}
+    assert (sizes["planar-6"], sizes["planar-12"], sizes["planar-24"]) == (6, 12, 24), "n"
+    assert (sizes["ur5-single"], sizes["panda-single"], sizes["single-3link"]) == (6, 9, 3), "n"
+
+
+def test_each_object_has_the_fields_and_ratio_is_armdyn_over_baseline(quick_json):
+    for r in quick_json:
+        case = r.get("case")
+        assert set(r) == KEYS, f"{case}: keys {sorted(r)}"
+        assert r["armdyn_us"] > 0 and r["baseline_us"] > 0, f"{case}: positive times"
+        assert isinstance(r["baseline"], str) and r["baseline"], f"{case}: baseline named"
+        assert r["ratio"] == pytest.approx(r["armdyn_us"] / r["baseline_us"], rel=1e-12), (
+            f"{case}: ratio = armdyn_us / baseline_us")
+
+
+def test_table_lists_every_result_and_machine_names_the_versions(quick_json):
+    results = [Result(**r) for r in quick_json]
+    text = table(results)
+    lines = text.splitlines()
+    assert len(lines) == len(results) + 2, "header, rule, one line per result"
+    for line, r in zip(lines[2:], results):
+        assert line.split()[0] == r.case and f"{r.ratio:.3f}" in line, f"{r.case}: row"
+    info = machine()
+    for needle in ("nproc", "Python", "pin", "numpy"):
+        assert needle in info, f"machine line names {needle}: {info}"

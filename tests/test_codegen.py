@@ -1,0 +1,82 @@
+"""Generated source (armdyn.codegen): printing, CSE and layout, against direct evaluation."""
+
+from __future__ import annotations
+
+import ast
+import math
+import types
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from armdyn.codegen import generate
+from armdyn.notation import q_symbols
+
+
+@dataclass
+class Toy:
+    """A derivation-like object of a made-up 2-joint closed form (any expressions do)."""
+
+    n: int
+    q: tuple
+    M: sp.Matrix
+    B: sp.Matrix
+    C: sp.Matrix
+    G: sp.Matrix
+    parameters: dict
+    robot_name: str = "toy"
+
+
+def toy():
+    q1, q2 = q_symbols(2)
+    a, g = sp.Symbol("a"), sp.Symbol("g")
+    M = sp.Matrix([[a + sp.cos(q2) ** 2, sp.sin(q1 + q2) / 3], [sp.sin(q1 + q2) / 3, a]])
+    B = sp.Matrix([[-2 * sp.sin(q2) * sp.cos(q2)], [sp.Rational(1, 7)]])
+    C = sp.Matrix([[0, sp.sin(q2) ** 3], [sp.cos(q1) * sp.sin(q2), 0]])
+    G = sp.Matrix([g * sp.cos(q1), g * sp.cos(q1 + q2) ** 4])
+    return Toy(2, (q1, q2), M, B, C, G, {a: 0.1234567890123456789, g: -9.81})
+
+
+def expected(q1, q2):
+    a, g = 0.1234567890123456789, -9.81
+    s12 = math.sin(q1 + q2) / 3
+    return ([a + math.cos(q2) ** 2, s12, s12, a], [-2 * math.sin(q2) * math.cos(q2), 1 / 7],
+            [0.0, math.sin(q2) ** 3, math.cos(q1) * math.sin(q2), 0.0],
+            [g * math.cos(q1), g * math.cos(q1 + q2) ** 4])
+
+
+def module_of(source):
+    mod = types.ModuleType("generated_toy")
+    exec(compile(source, "generated_toy", "exec"), mod.__dict__)  # our own generated code
+    return mod
+
+
+def test_single_and_batch_equal_direct_evaluation():
+    mod = module_of(generate(toy()))
+    Q = np.random.default_rng(1).uniform(-3, 3, (7, 2))
+    M, B, C, G = np.empty((7, 2, 2)), np.empty((7, 2, 1)), np.empty((7, 2, 2)), np.empty((7, 2))
+    mod.batch(Q, M, B, C, G)
+    for s, (q1, q2) in enumerate(Q):
+        em, eb, ec, eg = expected(q1, q2)
+        flat = np.array(mod.single(q1, q2))
+        want = np.array(em + eb + ec + eg)
+        assert np.allclose(flat, want, rtol=1e-14, atol=1e-15), f"single, sample {s}"
+        got = np.concatenate([M[s].ravel(), B[s].ravel(), C[s].ravel(), G[s]])
+        assert np.allclose(got, want, rtol=1e-14, atol=1e-15), f"batch, sample {s}"
+        assert M[s, 1, 0] == M[s, 0, 1], f"sample {s}: M symmetric exactly"
+
+
+def test_source_is_plain_python_with_exact_numbers():
+    source = generate(toy(), header="made-up 2-joint form")
+    tree = ast.parse(source)
+    imports = [node for node in ast.walk(tree) if isinstance(node, (ast.Import, ast.ImportFrom))]
+    names = sorted(getattr(node, "module", None) or node.names[0].name for node in imports)
+    assert names == ["math", "numpy"], f"imports only math and numpy: {names}"
+    assert "0.12345678901234568" in source, "parameter printed with 17 significant digits"
+    assert "made-up 2-joint form" in source, "header in the docstring"
+    mod = module_of(source)
+    assert mod.N_JOINTS == 2 and mod.N_TEMPS >= 1, "module constants"
+    body = source.split("def single", 1)[1].split("def batch", 1)[0]
+    temps = [line for line in body.splitlines() if line.strip().startswith("x")]
+    assert len(temps) == mod.N_TEMPS, f"N_TEMPS counts the temporaries: {len(temps)}"
