@@ -34,12 +34,13 @@ def test_ci_runs_the_readme_test_command_verbatim():
 
 
 def same_output(got: str, expected: str) -> bool:
-    """Equal text, numbers equal to 1e-9 relative (last-digit rounding may differ)."""
+    """Equal text up to spacing; numbers equal to 1e-9 relative, or 1e-9 absolute below 1
+    (last-digit rounding, and round-off such as 1e-17 printed where another path gives 0)."""
     g_lines, e_lines = got.rstrip().splitlines(), expected.rstrip().splitlines()
     if len(g_lines) != len(e_lines):
         return False
     for g, e in zip(g_lines, e_lines):
-        if NUMBER.sub("#", g).rstrip() != NUMBER.sub("#", e).rstrip():
+        if NUMBER.sub("#", g).split() != NUMBER.sub("#", e).split():
             return False
         for a, b in zip(NUMBER.findall(g), NUMBER.findall(e)):
             x, y = float(a), float(b)
@@ -80,3 +81,5 @@ def test_same_output_can_fail():
     assert not same_output("m11 = 1.0", "m11 = 1.1"), "a different number"
     assert not same_output("m11 = 1.0", "m12 = 1.0"), "a different label"
     assert same_output("x = -4.440892099e-16", "x = -4.44089209e-16"), "rounding"
+    assert same_output("b = 0    c = 1", "b = -2.6e-17  c = 1"), "round-off against zero"
+    assert not same_output("b = 0.001", "b = 0"), "a real difference against zero"
