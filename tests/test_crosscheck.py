@@ -60,6 +60,15 @@ def test_erd_robots_agree(name):
         assert "symbolic" in solvers, f"{name}: symbolic not run"
 
 
+def test_symbolic_solver_skipped_above_the_limit():
+    n = crosscheck.SYMBOLIC_MAX_DOF + 1
+    result = crosscheck.cross_check(armdyn.load(random_arm(n, seed=3)), samples=3, seed=1)
+    assert result.ok, f"random{n}: {failing(result)}"
+    assert "symbolic" not in set(result.solver_verdicts()), f"random{n}: symbolic skipped"
+    assert any(f"symbolic: skipped, {n} joints" in note for note in result.notes), (
+        f"random{n}: the skip is stated")
+
+
 def test_samples_reproducible_within_limits_and_special():
     panda = armdyn.load("erd:panda")
     a = crosscheck.sample_configurations(panda, 50, seed=7)

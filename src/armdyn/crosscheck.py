@@ -29,7 +29,7 @@ DEFAULT_SAMPLES = 100  # random configurations of `armdyn check`
 EXACT_TOL = 1e-10  # relative, where the maths is exact
 FD_TOL = 1e-6  # relative, for finite differences
 FD_STEP = 1e-5  # [rad or m], central-difference step
-SYMBOLIC_MAX_DOF = 7  # the symbolic solver is skipped above this many joints
+SYMBOLIC_MAX_DOF = 9  # the symbolic solver is skipped above this many joints
 SOLVERS = ("seed", "symbolic", "finite-diff", "identities")
 
 
