@@ -8,7 +8,7 @@ import json
 import pytest
 from conftest import run_armdyn
 
-from armdyn.bench import Result, machine, table
+from armdyn.bench import Result, machine, markdown, table
 
 CASES = {"single-3link", "batch-3link", "planar-6", "planar-12", "planar-24", "ur5-single",
          "ur5-batch", "panda-single", "panda-batch", "derive-3link", "derive-6link",
@@ -57,3 +57,13 @@ def test_table_lists_every_result_and_machine_names_the_versions(quick_json):
     info = machine()
     for needle in ("nproc", "Python", "pin", "numpy"):
         assert needle in info, f"machine line names {needle}: {info}"
+
+
+def test_markdown_table_for_the_readme(quick_json):
+    results = [Result(**r) for r in quick_json]
+    lines = markdown(results).splitlines()
+    assert lines[0].startswith("Measured with `armdyn bench` on ") and "nproc" in lines[0], (
+        "the machine is named")
+    assert lines[2].startswith("| case | n | armdyn µs |"), "header row"
+    assert len(lines) == len(results) + 4, "machine, blank, header, rule, one row per result"
+    assert all(line.count("|") == 7 for line in lines[2:]), "six columns in every row"

@@ -55,7 +55,7 @@ def module_of(source):
 def test_single_and_batch_equal_direct_evaluation():
     mod = module_of(generate(toy()))
     Q = np.random.default_rng(1).uniform(-3, 3, (7, 2))
-    M, B, C, G = np.empty((7, 2, 2)), np.empty((7, 2, 1)), np.empty((7, 2, 2)), np.empty((7, 2))
+    M, B, C, G = np.zeros((7, 2, 2)), np.zeros((7, 2, 1)), np.zeros((7, 2, 2)), np.zeros((7, 2))
     mod.batch(Q, M, B, C, G)
     for s, (q1, q2) in enumerate(Q):
         em, eb, ec, eg = expected(q1, q2)
@@ -80,3 +80,10 @@ def test_source_is_plain_python_with_exact_numbers():
     body = source.split("def single", 1)[1].split("def batch", 1)[0]
     temps = [line for line in body.splitlines() if line.strip().startswith("x")]
     assert len(temps) == mod.N_TEMPS, f"N_TEMPS counts the temporaries: {len(temps)}"
+
+
+def test_batch_skips_zero_entries_and_writes_the_rest_in_place():
+    batch = generate(toy()).split("def batch", 1)[1]
+    assert "C[:, 0, 0]" not in batch and "C[:, 1, 1]" not in batch, "zero entries skipped"
+    assert "out=M[:, 0, 0]" in batch, "an Add entry is written by its last ufunc"
+    assert "B[:, 1, 0] = 0.14285714285714285" in batch, "a constant entry is assigned"

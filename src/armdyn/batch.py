@@ -114,8 +114,8 @@ class Work:
             self.gravity = gravity
         if closed is not None and not closed.gravity_matches(self.model):
             closed = self.closed = None
-        M, B = np.empty((N, n, n)), np.empty((N, n, p))
-        C, G = np.empty((N, n, n)), np.empty((N, n))
+        M, B = np.zeros((N, n, n)), np.zeros((N, n, p))  # zero pages cost nothing until
+        C, G = np.zeros((N, n, n)), np.zeros((N, n))  # written; the closed form skips 0s
         chunk = closed.chunk(TEMP_BYTES) if closed is not None else PIN_CHUNK
         for start in range(0, N, chunk):
             part = slice(start, min(N, start + chunk))

@@ -238,6 +238,17 @@ def table(results: list[Result]) -> str:
     return "\n".join(rows)
 
 
+def markdown(results: list[Result]) -> str:
+    """Return the results as a Markdown table (for README.md), with the machine line."""
+    rows = [f"Measured with `armdyn bench` on {machine()}.", "",
+            "| case | n | armdyn µs | baseline | baseline µs | ratio |",
+            "| --- | ---: | ---: | --- | ---: | ---: |"]
+    for r in results:
+        rows.append(f"| {r.case} | {r.n} | {r.armdyn_us:.3g} | {r.baseline} | "
+                    f"{r.baseline_us:.3g} | {r.ratio:.3g} |")
+    return "\n".join(rows)
+
+
 def machine() -> str:
     """Return one line naming this machine: cores, CPU model, Python, pin, numpy."""
     cpu = "unknown CPU"

@@ -3,9 +3,11 @@
 From a :class:`~armdyn.symbolic.Derivation` (its parameters substituted by their values)
 the entries of M, B, C, G go through one common-subexpression elimination and are printed
 twice: ``single(q1, …, qn)`` with :mod:`math` returns the flat tuple
-(M row-major, B, C, G); ``batch(q, M, B, C, G)`` with numpy fills the given (m, …) arrays
-for the rows of q (m, n). Symmetric M entries are computed once. The module also states
-``N_TEMPS`` (the number of temporaries, which bounds a chunk's memory) and ``N_JOINTS``.
+(M row-major, B, C, G); ``batch(q, M, B, C, G)`` with numpy fills the given zero-filled
+(m, …) arrays for the rows of q (m, n), writing each entry's last operation straight into
+its place and skipping entries that are identically 0. Symmetric M entries are computed
+once. The module also states ``N_TEMPS`` (the number of temporaries, which bounds a
+chunk's memory) and ``N_JOINTS``.
 The source is made only from sympy expressions of a derivation, never from user text.
 """
 
@@ -71,13 +73,16 @@ def single_lines(derivation: object) -> list[str]:
 
 
 def batch_lines(derivation: object) -> tuple[list[str], int]:
-    """Return the lines of ``batch(q, M, B, C, G)`` (numpy) and its number of temporaries."""
+    """Return the lines of ``batch(q, M, B, C, G)`` and its number of temporaries.
+
+    The arrays M, B, C, G are zero-filled by the caller.
+    """
     n = derivation.n
     npairs = n * (n - 1) // 2
     temps, reduced = _reduced(derivation)
     pr = _Printer()
     lines = ["def batch(q, M, B, C, G):",
-             '    """Fill M, B, C, G (m, ...) at the rows of q (m, n)."""',
+             '    """Fill M, B, C, G (m, ...; zero-filled) at the rows of q (m, n)."""',
              "    cos, sin, sqrt = _np.cos, _np.sin, _np.sqrt",
              "    qt = q.T.copy()"]
     lines += [f"    {s} = qt[{k}]" for k, s in enumerate(derivation.q)]
@@ -86,7 +91,15 @@ def batch_lines(derivation: object) -> tuple[list[str], int]:
                + [f"B[:, {i}, {p}]" for i in range(n) for p in range(npairs)]
                + [f"C[:, {i}, {j}]" for i in range(n) for j in range(n)]
                + [f"G[:, {i}]" for i in range(n)])
-    lines += [f"    {t} = {pr.doprint(e)}" for t, e in zip(targets, reduced)]
+    for t, e in zip(targets, reduced):
+        if e.is_Number and e == 0:
+            continue  # the caller's arrays are zero-filled
+        if e.is_Add or e.is_Mul:  # the last operation writes into the target directly
+            ufunc = "_np.add" if e.is_Add else "_np.multiply"
+            head = e.func(*e.args[:-1])
+            lines.append(f"    {ufunc}({pr.doprint(head)}, {pr.doprint(e.args[-1])}, out={t})")
+        else:
+            lines.append(f"    {t} = {pr.doprint(e)}")
     return lines, len(temps)
 
 

@@ -57,7 +57,7 @@ class ClosedForm:
 
     def batch_into(self, Q: np.ndarray, M: np.ndarray, B: np.ndarray, C: np.ndarray,
                    G: np.ndarray) -> None:
-        """Fill the chunk views M, B, C, G at the rows of ``Q``."""
+        """Fill the zero-filled chunk views M, B, C, G at the rows of ``Q``."""
         self._batch(Q, M, B, C, G)
 
     def chunk(self, temp_bytes: int) -> int:
@@ -128,8 +128,8 @@ def _generate(robot: Any) -> str:
 
     n, p, rows = robot.n, robot.n * (robot.n - 1) // 2, 4096
     Q = np.random.default_rng(0).uniform(-np.pi, np.pi, (rows, n))
-    out = (np.empty((rows, n, n)), np.empty((rows, n, p)), np.empty((rows, n, n)),
-           np.empty((rows, n)))
+    out = (np.zeros((rows, n, n)), np.zeros((rows, n, p)), np.zeros((rows, n, n)),
+           np.zeros((rows, n)))
     qs = [Q[s].tolist() for s in range(200)]
     singles, batches = [], []
     for symbolic in (True, False):
@@ -152,8 +152,8 @@ def _check(robot: Any, form: ClosedForm) -> bool:
     rng = np.random.default_rng(12345)
     Q = np.vstack([np.zeros(n), rng.uniform(-np.pi, np.pi, (CHECK_SAMPLES - 1, n))])
     p = n * (n - 1) // 2
-    M, B = np.empty((len(Q), n, n)), np.empty((len(Q), n, p))
-    C, G = np.empty((len(Q), n, n)), np.empty((len(Q), n))
+    M, B = np.zeros((len(Q), n, n)), np.zeros((len(Q), n, p))
+    C, G = np.zeros((len(Q), n, n)), np.zeros((len(Q), n))
     form.batch_into(Q, M, B, C, G)
     for s, q in enumerate(Q):
         ref_m = pin.crba(model, data, q)

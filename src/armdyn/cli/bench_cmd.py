@@ -19,21 +19,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true",
                         help="print one JSON list of {case, n, armdyn_us, baseline, "
                         "baseline_us, ratio}")
+    parser.add_argument("--markdown", action="store_true",
+                        help="print a Markdown table with the machine line (for README.md)")
     parser.add_argument("--quick", action="store_true",
                         help="smaller batches and fewer repetitions (for tests)")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark; print a table (or JSON); return 0."""
-    from armdyn.bench import machine, run_all, table
+    from armdyn.bench import machine, markdown, run_all, table
 
     def progress(message: str) -> None:
-        if not args.json:
+        if not (args.json or args.markdown):
             print(f"  {message} …", file=sys.stderr, flush=True)
 
     results = run_all(quick=args.quick, progress=progress)
     if args.json:
         print(json.dumps([r.as_dict() for r in results]))
+    elif args.markdown:
+        print(markdown(results))
     else:
         print(f"machine: {machine()}")
         print("figures per configuration, medians; ratio = armdyn / baseline (same process)")
