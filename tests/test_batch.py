@@ -41,6 +41,16 @@ def test_pinocchio_path_equals_plain_calls(source, gravity, monkeypatch):
             close(got, exp, f"{robot.name} single {s}, {name}")
 
 
+def test_mass_matrix_mirrored_when_pinocchio_fills_only_the_upper_triangle():
+    robot = armdyn.load("erd:ur5")
+    work = batch.work_of(robot)
+    work.mirror = True  # what a Pinocchio whose crba leaves the lower triangle gets
+    Q = configurations(robot, 3, 12)
+    assert_matches_pinocchio(robot, armdyn.explicit_form(robot, Q), Q, "mirrored batch")
+    one = armdyn.explicit_form(robot, Q[0])
+    close(one.M, reference(robot, Q[0])[0], "mirrored single M")
+
+
 def test_results_do_not_share_buffers():
     robot = armdyn.load("erd:ur5")
     Q = configurations(robot, 2, 2)

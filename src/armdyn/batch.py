@@ -51,6 +51,8 @@ class Work:
         self.b = np.zeros(((n - 1) * n + 1, n))  # b[(k−1)n + i, j] = b_ijk; last row 0
         self.b_calls = self.b[:-1]
         self.idx, self.scale = _christoffel_tables(n)
+        probe = pin.crba(self.model, self.data, np.linspace(0.3, 0.9, n))
+        self.mirror = not np.array_equal(probe, probe.T)  # pin 4 returns M whole already
         lo = np.tril_indices(n, -1)
         self.flat_l = np.ravel_multi_index(lo, (n, n))
         self.flat_u = np.ravel_multi_index((lo[1], lo[0]), (n, n))
@@ -89,9 +91,10 @@ class Work:
         if self.calls == HOT_SINGLE_CALLS:
             self.closed = fast.closed_form(self.robot, build=True)
         model, data, coriolis = self.model, self.data, pin.computeCoriolisMatrix
-        M = pin.crba(model, data, q)  # upper triangle; the lower is copied from it
-        Mf = M.reshape(-1)
-        Mf[self.flat_l] = Mf[self.flat_u]
+        M = pin.crba(model, data, q)
+        if self.mirror:  # only the upper triangle was filled
+            Mf = M.reshape(-1)
+            Mf[self.flat_l] = Mf[self.flat_u]
         if self.units:
             np.concatenate([coriolis(model, data, q, e) for e in self.units], out=self.b_calls)
         bc = self.b.take(self.idx)
@@ -139,8 +142,9 @@ class Work:
             if units:
                 concatenate([coriolis(model, data, q, e) for e in units], out=bc[s, :-1])
             G[s] = gravity(model, data, q)
-        Mf = M.reshape(m, n * n)
-        Mf[:, self.flat_l] = Mf[:, self.flat_u]
+        if self.mirror:
+            Mf = M.reshape(m, n * n)
+            Mf[:, self.flat_l] = Mf[:, self.flat_u]
         both = bc.reshape(m, -1)[:, self.idx]
         both *= self.scale
         B[...] = both[:, :, : self.p]
