@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import run_armdyn
 
 import armdyn
 from armdyn import batch, fast
@@ -144,3 +149,27 @@ def test_changed_model_gravity_is_noticed_by_a_batch():
     assert not batch.work_of(robot).closed.gravity_matches(robot.model), "gravity changed"
     Q = np.random.default_rng(7).uniform(-np.pi, np.pi, (8, 3))
     assert_matches_pinocchio(robot, armdyn.explicit_form(robot, Q), Q, "changed gravity")
+
+
+def test_cli_gravity_override_uses_the_code_built_for_that_gravity(private_cache):
+    robot = armdyn.load(gravity=(1.0, -2.0, 3.0))
+    assert fast.closed_form(robot, build=True) is not None, "built in this process"
+    q = np.array([0.4, -1.1, 2.0])
+    script = ("import json, sys, armdyn\nfrom armdyn import batch\n"
+              "r = armdyn.load(gravity=tuple(map(float, sys.argv[1].split(','))))\n"
+              "f = armdyn.explicit_form(r, [0.4, -1.1, 2.0])\n"
+              "print(json.dumps({'closed': batch.work_of(r).closed is not None,"
+              " 'M': f.M.tolist(), 'B': f.B.tolist(), 'C': f.C.tolist(), 'G': f.G.tolist()}))")
+    for gravity, cached in (("1,-2,3", True), ("0,-9.81,0", False)):
+        run = subprocess.run([sys.executable, "-c", script, gravity], capture_output=True,
+                             text=True, check=True)
+        out = json.loads(run.stdout)
+        assert out["closed"] is cached, f"gravity {gravity}: generated code used = {cached}"
+        ref = reference(armdyn.load(gravity=tuple(map(float, gravity.split(",")))), q)
+        for name, exp in zip("MBCG", ref):
+            close(np.array(out[name]), exp, f"gravity {gravity}, {name}")
+    cli = run_armdyn("explicit", "--q", "0.4,-1.1,2.0", "--gravity", "1,-2,3", "--json")
+    assert cli.returncode == 0, cli.stderr
+    got = json.loads(cli.stdout)
+    for name, exp in zip("MBCG", reference(robot, q)):
+        close(np.array(got[name]), exp, f"armdyn explicit --gravity 1,-2,3, {name}")
