@@ -19,3 +19,12 @@ def run_armdyn(*args: str, cwd: str | os.PathLike[str] | None = None,
     """Run ``armdyn ARGS`` in a subprocess (the installed entry point's module)."""
     return subprocess.run([sys.executable, "-m", "armdyn", *args], capture_output=True,
                           text=True, cwd=cwd or REPO, timeout=timeout)
+
+
+def toml_text(data: dict) -> str:
+    """Write a dict of (nested lists of) strings as TOML, for solution files in tests."""
+    def arr(v):
+        if isinstance(v, list):
+            return "[" + ", ".join(arr(x) for x in v) + "]"
+        return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return "".join(f"{k} = {arr(v)}\n" for k, v in data.items())

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 import sympy as sp
-from conftest import run_armdyn
+from conftest import run_armdyn, toml_text
 
 from armdyn import crosscheck
 from armdyn.cli import main
@@ -27,14 +27,6 @@ def arm_toml(arm, path: Path) -> Path:
                   f"Izz = {link.Izz!r}"]
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
-
-
-def toml_text(data: dict) -> str:
-    def arr(v):
-        if isinstance(v, list):
-            return "[" + ", ".join(arr(x) for x in v) + "]"
-        return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
-    return "".join(f"{k} = {arr(v)}\n" for k, v in data.items())
 
 
 def seed_data() -> dict:

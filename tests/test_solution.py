@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
+from conftest import toml_text
 
 import armdyn
 from armdyn.errors import InputFileError, SolutionError
@@ -145,19 +146,11 @@ def test_payload_in_a_file_executes_nothing(tmp_path, payload):
     data = seed_data()
     data["M"][0][1] = payload.format(p=victim)
     path = tmp_path / "evil.toml"
-    path.write_text(_toml(data), encoding="utf-8")
+    path.write_text(toml_text(data), encoding="utf-8")
     with pytest.raises(SolutionError) as info:
         read_solution(path, 3)
     assert "M[1][2] (m12)" in str(info.value), f"{payload}: entry not named: {info.value}"
     assert not victim.exists(), f"{payload}: the payload ran"
-
-
-def _toml(data: dict) -> str:
-    def arr(v):
-        if isinstance(v, list):
-            return "[" + ", ".join(arr(x) for x in v) + "]"
-        return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
-    return "".join(f"{k} = {arr(v)}\n" for k, v in data.items())
 
 
 @pytest.mark.parametrize(("change", "fragment"), [

@@ -15,6 +15,7 @@ from typing import Any
 
 from armdyn.errors import InputFileError, ParameterError, near_names
 from armdyn.params import EXTENSIONS, Arm, JointLimits, Link
+from armdyn.util import read_user_text
 
 _LINK_FIELDS = ("L", "r", "m", "Izz", "Ixx", "Iyy", "name", "limits", "visual")
 _LIMIT_FIELDS = ("lower", "upper", "effort", "velocity")
@@ -96,12 +97,7 @@ def read_params(path: str | os.PathLike[str]) -> Arm:
     if ext not in EXTENSIONS:
         raise InputFileError(f"{path}: unknown extension '{path.suffix}'; allowed: "
                              + ", ".join(EXTENSIONS), value=path.suffix, allowed=EXTENSIONS)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputFileError(f"{path}: no such file", value=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputFileError(f"{path}: cannot be read ({exc})", value=str(path)) from None
+    text = read_user_text(path)
     try:
         if ext == ".toml":
             data = tomllib.loads(text)

@@ -23,6 +23,7 @@ import sympy as sp
 
 from armdyn.errors import InputFileError, SolutionError, near_names
 from armdyn.notation import allowed_names, known_symbol
+from armdyn.util import read_user_text
 
 TERMS = ("M", "B", "C", "G")
 MAX_FILE_BYTES = 4_000_000  # a solution file larger than this is refused
@@ -282,16 +283,7 @@ def read_solution(path: str | os.PathLike[str], n: int) -> Solution:
         SolutionError: Unknown or missing keys, wrong shapes, or a bad entry.
     """
     path = Path(path)
-    try:
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise InputFileError(f"{path}: {size} bytes is larger than {MAX_FILE_BYTES}; a "
-                                 "smaller solution file is required", value=str(path))
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputFileError(f"{path}: no such file", value=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputFileError(f"{path}: cannot be read ({exc})", value=str(path)) from None
+    text = read_user_text(path, max_bytes=MAX_FILE_BYTES)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

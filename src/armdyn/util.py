@@ -50,6 +50,25 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     return path
 
 
+def read_user_text(path: Path, *, max_bytes: int | None = None) -> str:
+    """Read a user's UTF-8 text file, or raise an InputFileError naming it.
+
+    Args:
+        path: The file.
+        max_bytes: Refuse files larger than this (``None``: no limit).
+    """
+    try:
+        if max_bytes is not None and (size := path.stat().st_size) > max_bytes:
+            raise InputFileError(f"{path}: {size} bytes is larger than {max_bytes}; a "
+                                 "smaller file is required", value=str(path),
+                                 allowed=f"<= {max_bytes} bytes")
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputFileError(f"{path}: no such file", value=str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputFileError(f"{path}: cannot be read ({exc})", value=str(path)) from None
+
+
 @contextlib.contextmanager
 def captured_stderr_fd() -> Iterator[list[str]]:
     """Capture what C++ code writes to file descriptor 2 (e.g. urdfdom's parser noise).
