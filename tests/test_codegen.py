@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import math
+import re
 import types
 from dataclasses import dataclass
 
@@ -77,9 +78,17 @@ def test_source_is_plain_python_with_exact_numbers():
     assert "made-up 2-joint form" in source, "header in the docstring"
     mod = module_of(source)
     assert mod.N_JOINTS == 2 and mod.N_TEMPS >= 1, "module constants"
-    body = source.split("def single", 1)[1].split("def batch", 1)[0]
-    temps = [line for line in body.splitlines() if line.strip().startswith("x")]
-    assert len(temps) == mod.N_TEMPS, f"N_TEMPS counts the temporaries: {len(temps)}"
+    body = source.split("def batch", 1)[1]
+    temps = [line for line in body.splitlines() if line.strip().startswith(("x", "_c", "_s"))]
+    assert len(temps) == mod.N_TEMPS, f"N_TEMPS counts the batch temporaries: {len(temps)}"
+
+
+def test_batch_builds_angle_sums_from_per_joint_trig():
+    batch = generate(toy()).split("def batch", 1)[1]
+    calls = re.findall(r"\b(cos|sin)\(", batch)
+    assert len(calls) <= 4, f"at most 2n = 4 trigonometric calls in batch, got {calls}"
+    assert "_c12 = _c1*_c2 - _s1*_s2" in batch, "cos(q1 + q2) by the angle-sum identity"
+    assert "_s12 = _s1*_c2 + _c1*_s2" in batch, "sin(q1 + q2) by the angle-sum identity"
 
 
 def test_batch_skips_zero_entries_and_writes_the_rest_in_place():

@@ -13,6 +13,8 @@ The source is made only from sympy expressions of a derivation, never from user 
 
 from __future__ import annotations
 
+import re
+
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
@@ -50,13 +52,18 @@ def entries(derivation: object) -> list[sp.Expr]:
     return [sp.sympify(e).xreplace(subs) if subs else sp.sympify(e) for e in exprs]
 
 
-def _reduced(derivation: object) -> tuple[list, list]:
-    """Return sympy.cse of the entries (the lower triangle of M repeating the upper)."""
+def _reduced(derivation: object, prepare: object = None) -> tuple[list, list]:
+    """Return sympy.cse of the entries (the lower triangle of M repeating the upper).
+
+    ``prepare``, if given, maps the list of entries to a new list before the elimination.
+    """
     n = derivation.n
     exprs = entries(derivation)
     for i in range(n):
         for j in range(i):
             exprs[i * n + j] = exprs[j * n + i]
+    if prepare is not None:
+        exprs = prepare(exprs)
     return sp.cse(exprs, symbols=sp.numbered_symbols("x"), order="none")
 
 
@@ -72,20 +79,74 @@ def single_lines(derivation: object) -> list[str]:
     return lines
 
 
+def _angle_sums(exprs: list, q: tuple) -> tuple[list, list[str]]:
+    """Replace cos/sin of sums of joint angles by products of per-joint sines and cosines.
+
+    A vectorised cos or sin costs about ten times an addition, so ``cos(q1 + q2 + q3)`` is
+    computed as ``c12*c3 - s12*s3`` from ``c12``, ``s12`` (made the same way) and the
+    per-joint ``c3 = cos(q3)``, ``s3 = sin(q3)``: 2n trigonometric calls at most, whatever
+    the number of sums. Returns the entries with symbols ``_c12``, ``_s3`` … in place of
+    cos/sin, and the lines that compute those symbols.
+    """
+    found: dict[sp.Expr, sp.Symbol] = {}
+    for e in exprs:
+        for f in sp.sympify(e).atoms(sp.cos, sp.sin):
+            terms = sp.Add.make_args(f.args[0])
+            if all(t in q for t in terms) and len(set(terms)) == len(terms):
+                key = "".join(str(q.index(t) + 1) for t in sorted(terms, key=q.index))
+                found[f] = sp.Symbol(("_c" if isinstance(f, sp.cos) else "_s") + key)
+    lines: list[str] = []
+    made: set[str] = set()
+
+    def make(key: str) -> None:  # both _c<key> and _s<key>
+        if key in made:
+            return
+        made.add(key)
+        if len(key) == 1:
+            name = str(q[int(key) - 1])
+            lines.extend([f"    _c{key} = cos({name})", f"    _s{key} = sin({name})"])
+            return
+        head, last = key[:-1], key[-1]
+        make(head)
+        make(last)
+        lines.extend([f"    _c{key} = _c{head}*_c{last} - _s{head}*_s{last}",
+                      f"    _s{key} = _s{head}*_c{last} + _c{head}*_s{last}"])
+
+    for symbol in sorted(found.values(), key=lambda s: (len(s.name), s.name)):
+        make(symbol.name[2:])
+    used = {s.name for s in found.values()}
+    kept = []
+    for line in reversed(lines):  # drop what nothing uses (e.g. s123 when only c123 is)
+        target, rhs = line.split(" = ")
+        if target.strip() in used:
+            kept.append(line)
+            used.update(re.findall(r"_[cs]\d+", rhs))
+    return [sp.sympify(e).xreplace(found) for e in exprs], kept[::-1]
+
+
 def batch_lines(derivation: object) -> tuple[list[str], int]:
     """Return the lines of ``batch(q, M, B, C, G)`` and its number of temporaries.
 
-    The arrays M, B, C, G are zero-filled by the caller.
+    The arrays M, B, C, G are zero-filled by the caller. Sines and cosines of joint-angle
+    sums are built from the per-joint ones (:func:`_angle_sums`).
     """
     n = derivation.n
     npairs = n * (n - 1) // 2
-    temps, reduced = _reduced(derivation)
+    trig: list[str] = []
+
+    def prepare(exprs: list) -> list:
+        new, lines = _angle_sums(exprs, tuple(derivation.q))
+        trig.extend(lines)
+        return new
+
+    temps, reduced = _reduced(derivation, prepare)
     pr = _Printer()
     lines = ["def batch(q, M, B, C, G):",
              '    """Fill M, B, C, G (m, ...; zero-filled) at the rows of q (m, n)."""',
              "    cos, sin, sqrt = _np.cos, _np.sin, _np.sqrt",
              "    qt = q.T.copy()"]
     lines += [f"    {s} = qt[{k}]" for k, s in enumerate(derivation.q)]
+    lines += trig
     lines += [f"    {s} = {pr.doprint(e)}" for s, e in temps]
     targets = ([f"M[:, {i}, {j}]" for i in range(n) for j in range(n)]
                + [f"B[:, {i}, {p}]" for i in range(n) for p in range(npairs)]
@@ -100,7 +161,7 @@ def batch_lines(derivation: object) -> tuple[list[str], int]:
             lines.append(f"    {ufunc}({pr.doprint(head)}, {pr.doprint(e.args[-1])}, out={t})")
         else:
             lines.append(f"    {t} = {pr.doprint(e)}")
-    return lines, len(temps)
+    return lines, len(temps) + len(trig)
 
 
 def module_source(name: str, n: int, single: list[str], batch: tuple[list[str], int],
