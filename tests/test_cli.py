@@ -207,3 +207,12 @@ def test_explicit_text_of_one_joint(tmp_path, value, capsys):
     form = armdyn.explicit_form(armdyn.load(path), [value])
     assert abs(form.G[0] - g) <= 1e-12 * 9.81, "one link: G = m r g cos q"
     assert Path(path).exists()
+
+
+@pytest.mark.parametrize("args", [["derive", "erd:ur5", "-o"], ["view", "--animate", "free-fall",
+                                                               "--html"]])
+def test_unwritable_output_fails_before_the_work(tmp_path, args):
+    target = str(tmp_path / "missing" / "out.txt")
+    line = one_line_error(run_armdyn(*args, target), " ".join(args))
+    assert "folder" in line and "does not exist" in line, line
+    assert "converting" not in line, "refused before deriving"

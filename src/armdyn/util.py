@@ -23,14 +23,23 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (see :func:`atomic_write_text`)."""
+def check_target(path: str | os.PathLike[str]) -> Path:
+    """Raise InputFileError now if ``path`` cannot be written (before long work is done)."""
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
         raise InputFileError(f"{path}: is a folder; a file path is required", value=str(path))
     if not folder.is_dir():
         raise InputFileError(f"{path}: folder '{folder}' does not exist", value=str(path))
+    if not os.access(folder, os.W_OK):
+        raise InputFileError(f"{path}: folder '{folder}' is not writable", value=str(path))
+    return path
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (see :func:`atomic_write_text`)."""
+    path = check_target(path)
+    folder = path.parent if str(path.parent) else Path(".")
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
     except OSError as exc:

@@ -38,9 +38,11 @@ def run(args: argparse.Namespace) -> int:
     """Derive, render and print or write; return 0."""
     from armdyn import formats
     from armdyn.symbolic import derive
-    from armdyn.util import atomic_write_text
+    from armdyn.util import atomic_write_text, check_target
 
     robot = load_robot(args)
+    if args.output:
+        check_target(args.output)  # fail before a long derivation, not after
 
     def progress(message: str) -> None:
         print(f"armdyn: {message}", file=sys.stderr, flush=True)

@@ -62,6 +62,10 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigurationError(f"--port {args.port}: 1…65535 is allowed", value=args.port)
     robot = load_robot(args)
     q = None if args.q is None else q_of(args, robot.n)
+    if args.html:
+        from armdyn.util import check_target
+
+        check_target(args.html)  # before the simulation, not after
     trajectory = None
     if args.animate:
         trajectory = simulate(robot, args.animate, q, duration=args.duration, dt=args.dt)
