@@ -144,12 +144,30 @@ def test_payload_exit_2_and_nothing_runs(tmp_path):
     assert not victim.exists(), "payload: the command ran"
 
 
-@pytest.mark.parametrize(("content", "fragment"), [
-    (None, "no such file"),
-    ("M = [[", "malformed TOML"),
+@pytest.mark.parametrize("robot", ["urdf/three_link.toml", "erd:double_pendulum"])
+def test_derive_json_fed_back_to_check(tmp_path, capsys, robot):
+    """DESIGN.md: `derive --format json` can be fed back to `check --solution`."""
+    path = tmp_path / "derived.json"
+    assert main(["derive", robot, "--format", "json", "--quiet", "-o", str(path)]) == 0, robot
+    capsys.readouterr()
+    assert main(["check", robot, "--solution", str(path), "--samples", "10"]) == 0, (
+        f"{robot}: its own derivation, as JSON, passes the check")
+    assert "agree with Pinocchio" in capsys.readouterr().out, robot
+    data = json.loads(path.read_text())
+    data["G"][0] = data["G"][0] + " + 1"
+    path.write_text(json.dumps(data))
+    assert main(["check", robot, "--solution", str(path), "--samples", "10"]) == 1, (
+        f"{robot}: a changed G1 in the JSON is caught")
+    assert "wrong (1):\n  G1" in capsys.readouterr().out, robot
+
+
+@pytest.mark.parametrize(("name", "content", "fragment"), [
+    ("s.toml", None, "no such file"),
+    ("s.toml", "M = [[", "malformed TOML"),
+    ("s.json", '{"M": [', "malformed JSON"),
 ])
-def test_solution_file_errors(tmp_path, capsys, content, fragment):
-    path = tmp_path / "s.toml"
+def test_solution_file_errors(tmp_path, capsys, name, content, fragment):
+    path = tmp_path / name
     if content is not None:
         path.write_text(content, encoding="utf-8")
     assert main(["check", "--solution", str(path)]) == 2, f"{fragment}: exit"

@@ -12,6 +12,7 @@ entry length, nesting depth, exponent size and the size of integer powers.
 from __future__ import annotations
 
 import ast
+import json
 import math
 import os
 import tomllib
@@ -26,6 +27,7 @@ from armdyn.notation import allowed_names, known_symbol
 from armdyn.util import read_user_text
 
 TERMS = ("M", "B", "C", "G")
+METADATA = ("robot", "gravity", "parameters")  # keys of derive's JSON, ignored
 MAX_FILE_BYTES = 4_000_000  # a solution file larger than this is refused
 MAX_ENTRY_CHARS = 20_000  # characters of one entry
 MAX_DEPTH = 100  # nesting levels (chains of + − and of * / count as one level)
@@ -249,9 +251,10 @@ def solution_from_dict(data: Any, n: int, *, source: str = "<python>") -> Soluti
     if not isinstance(data, dict):
         raise SolutionError(f"{source}: must be a table with keys M, B, C, G", value=source)
     for key in data:
-        if key not in TERMS:
+        if key not in TERMS and key not in METADATA:
             raise SolutionError(f"{source}: unknown key '{key}'{near_names(str(key), TERMS)}; "
-                                "allowed: M, B, C, G", value=key, allowed=list(TERMS))
+                                "allowed: M, B, C, G (and robot, gravity, parameters, which "
+                                "are ignored)", value=key, allowed=list(TERMS))
     for key in TERMS:
         if key not in data:
             raise SolutionError(f"{source}: {key} is missing; M, B, C and G are required",
@@ -276,17 +279,20 @@ def solution_from_dict(data: Any, n: int, *, source: str = "<python>") -> Soluti
 
 
 def read_solution(path: str | os.PathLike[str], n: int) -> Solution:
-    """Read and parse a solution file (TOML, at most MAX_FILE_BYTES) for an n-joint arm.
+    """Read and parse a solution file for an n-joint arm (at most MAX_FILE_BYTES).
+
+    TOML, or JSON for a ``.json`` file (what ``armdyn derive --format json`` prints).
 
     Raises:
-        InputFileError: The file is missing, unreadable, too large or malformed TOML.
+        InputFileError: The file is missing, unreadable, too large or malformed.
         SolutionError: Unknown or missing keys, wrong shapes, or a bad entry.
     """
     path = Path(path)
     text = read_user_text(path, max_bytes=MAX_FILE_BYTES)
+    kind = "JSON" if path.suffix.lower() == ".json" else "TOML"
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputFileError(f"{path}: malformed TOML: {exc}", value=str(path)) from None
+        data = json.loads(text) if kind == "JSON" else tomllib.loads(text)
+    except (ValueError, tomllib.TOMLDecodeError) as exc:
+        raise InputFileError(f"{path}: malformed {kind}: {exc}", value=str(path)) from None
     return solution_from_dict(data, n, source=str(path))
 
