@@ -165,9 +165,9 @@ class Scene:
         offsets = [np.linalg.norm(p.translation) for p in robot.model.jointPlacements]
         tip = [np.linalg.norm(f.placement.translation) for f in robot.model.frames]
         self.reach = max(float(sum(offsets)) + max(tip, default=0.0), 0.2)  # [m], extent
-        d = 1.5 * self.reach / np.sqrt(2.64)  # [m]; meshcat's camera frame is y-up
-        self.viewer["/Cameras/default/rotated/<object>"].set_property(
-            "position", [1.0 * d, 0.8 * d, 1.0 * d])
+        r = self.reach  # [m]; the camera's frame is y-up: (x, y, z) here is (x, −z, y) there,
+        self.viewer["/Cameras/default/rotated/<object>"].set_property(  # in front, above
+            "position", [0.4 * r, 0.5 * r, 1.2 * r])
         self.joints = range(1, robot.model.njoints)
         self.bodies = [j for j in self.joints if robot.model.inertias[j].mass > 0]
         self.arm = arm
