@@ -76,9 +76,29 @@ def test_solution_syntax_round_trip_numbers(ur5):
     (sp.cos(2 * symbol("q1")), "cos(2*q1)"),
     (symbol("L1") ** sp.Rational(1, 2), "L1**(1/2)"),
     (sp.Float(0.1) * symbol("q2"), "0.1*q2"),
+    (symbol("r3") * symbol("L2") * symbol("m3") * sp.sin(symbol("q3")), "m3*L2*r3*s3"),
+    (-symbol("g") * symbol("r3") * symbol("m3") * sp.cos(symbol("q1") + symbol("q2")),
+     "-m3*r3*c12*g"),
 ])
 def test_solution_syntax_shorthands(expr, text):
     assert formats.to_solution_syntax(expr, 3) == text, f"{expr}: printed wrongly"
+
+
+L1, L2, m1, r3, g = (symbol(x) for x in ("L1", "L2", "m1", "r3", "g"))
+
+
+@pytest.mark.parametrize("expr", [
+    L2 * m1 / (2 * r3),
+    -sp.Rational(3, 4) * L1 * sp.cos(symbol("q2")),
+    g / (m1 * L1**2),
+    sp.Float(-2.5) * L1 * (L2 + r3) ** 3 / (L1 + m1),
+    -(L1 + L2) * (r3 - m1) ** -2 * sp.sin(symbol("q1") + symbol("q3")),
+    sp.Rational(1, 3) * m1,
+])
+def test_products_print_in_the_seed_order_and_read_back(expr):
+    text = formats.to_solution_syntax(expr, 3)
+    back = parse_back(text, 3)
+    assert sp.simplify(back - expr) == 0, f"{expr}: printed as {text!r}, read back as {back}"
 
 
 def test_markdown_reads_like_the_seed(three_link):

@@ -56,6 +56,46 @@ class SolutionPrinter(StrPrinter):
     _print_cos = _print_Function
     _print_sin = _print_Function
 
+    def _print_Mul(self, expr: sp.Mul) -> str:
+        """Print factors in the seed's order: m, L, r, Izz, then sin/cos, then g (m3*L2*r3*s3)."""
+        if self._settings["order"] == "none":
+            return super()._print_Mul(expr)
+        coeff, rest = expr.as_coeff_Mul()
+        num, den = [], []
+        for factor in sp.Mul.make_args(rest):
+            if factor.is_Pow and factor.exp.is_Rational and factor.exp.is_negative:
+                den.append(sp.Pow(factor.base, -factor.exp))
+            else:
+                num.append(factor)
+        if coeff.is_Rational and coeff.q != 1:
+            den.insert(0, sp.Integer(coeff.q))
+            coeff = sp.Integer(coeff.p)
+        sign = "-" if coeff < 0 else ""
+        coeff = abs(coeff)
+        prec = PRECEDENCE["Mul"]
+        num.sort(key=self._factor_key)
+        parts = [self.parenthesize(f, prec, strict=False) for f in num]
+        if coeff != 1 or not parts:
+            parts.insert(0, self._print(coeff))
+        text = sign + "*".join(parts)
+        if den:
+            lower = [self.parenthesize(f, prec, strict=False)
+                     for f in sorted(den, key=self._factor_key)]
+            text += "/" + (lower[0] if len(lower) == 1 else "(" + "*".join(lower) + ")")
+        return text
+
+    def _factor_key(self, factor: sp.Expr) -> tuple:
+        base = factor.base if factor.is_Pow else factor
+        if base.is_Number:
+            return (-1, 0, "", str(factor))
+        if base.is_Symbol:
+            kind = base.name.rstrip("0123456789")
+            rank = {"m": 0, "L": 1, "r": 2, "Izz": 3, "q": 4, "g": 6}.get(kind, 7)
+            return (rank, len(base.name), base.name, str(factor))
+        if isinstance(base, (sp.sin, sp.cos)):
+            return (5, 0, self._print(base), str(factor))
+        return (8, 0, "", str(factor))
+
     def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
         if expr.exp.is_Rational and not expr.exp.is_Integer:  # no sqrt(): not in the syntax
             base = self.parenthesize(expr.base, PRECEDENCE["Pow"], strict=True)
