@@ -110,7 +110,7 @@ BAD_PARAMS = {
                       "unknown field 'mass'"),
     "near name": ("a.toml", GOOD.replace("Izz", "izz"), "did you mean 'Izz'?"),
     "negative mass": ("a.toml", GOOD.replace("m = 2.0", "m = -2.0"),
-                      "field 'm': -2 is not allowed; it must be > 0 kg"),
+                      "field 'm': -2 is not allowed; it must be >= 1e-12 kg"),
     "zero length": ("a.toml", GOOD.replace("L = 1.0", "L = 0.0"), "field 'L': 0 is not allowed"),
     "NaN inertia": ("a.toml", GOOD.replace("Izz = 0.2", "Izz = nan"),
                     "field 'Izz': nan is not finite"),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -129,6 +130,18 @@ def test_erd_floating_base_refused():
          '<robot name="&x;"><link name="a"/></robot>', "entities are never expanded"),
         ("laughs", '<!DOCTYPE l [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;">]>'
          '<robot name="&b;"/>', "declares a DOCTYPE"),
+        ("text mass", BASE.replace('<mass value="3.0"/>', '<mass value="abc"/>'),
+         "link 'link1': <mass value=\"abc\">: 1 finite number required"),
+        ("nan mass", BASE.replace('<mass value="3.0"/>', '<mass value="nan"/>'),
+         "link 'link1': <mass value=\"nan\">: 1 finite number required"),
+        ("negative mass", BASE.replace('<mass value="3.0"/>', '<mass value="-1"/>'),
+         "link 'link1': mass -1 is negative"),
+        ("inf inertia", BASE.replace('izz="0.25"', 'izz="inf"'),
+         "link 'link1': <inertia izz=\"inf\">: 1 finite number required"),
+        ("short origin", BASE.replace('<origin xyz="1.0 0.0 0.0"', '<origin xyz="1.0 0.0"'),
+         "joint 'joint2': <origin xyz=\"1.0 0.0\">: 3 finite numbers required"),
+        ("massless", re.sub(r"<inertial>.*?</inertial>", "", BASE, flags=re.S),
+         "joint 'joint1' moves no mass or inertia"),
     ],
 )
 def test_bad_urdf(tmp_path, capfd, name, text, needle):

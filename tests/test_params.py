@@ -54,11 +54,11 @@ def test_link_counts_accepted(n):
 @pytest.mark.parametrize(
     ("link", "needle"),
     [
-        ({"L": -1.0}, "link 1: field 'L': -1 is not allowed; it must be > 0 m"),
-        ({"L": 0.0}, "field 'L': 0 is not allowed; it must be > 0 m"),
-        ({"m": 0}, "field 'm': 0 is not allowed; it must be > 0 kg"),
+        ({"L": -1.0}, "link 1: field 'L': -1 is not allowed; it must be >= 1e-12 m"),
+        ({"L": 0.0}, "field 'L': 0 is not allowed; it must be >= 1e-12 m"),
+        ({"m": 0}, "field 'm': 0 is not allowed; it must be >= 1e-12 kg"),
         ({"m": -2.0}, "field 'm': -2 is not allowed"),
-        ({"Izz": -0.1}, "field 'Izz': -0.1 is not allowed; it must be > 0 kg·m²"),
+        ({"Izz": -0.1}, "field 'Izz': -0.1 is not allowed; it must be >= 1e-12 kg·m²"),
         ({"m": math.nan}, "field 'm': nan is not finite"),
         ({"L": math.inf}, "field 'L': inf is not finite"),
         ({"r": -math.inf}, "field 'r': -inf is not finite"),
@@ -75,6 +75,37 @@ def test_bad_link_values(link, needle):
     message = str(info.value)
     assert needle in message, f"{link}: {message}"
     assert message.startswith("arm.toml: link 1: field"), f"{link}: names file and link"
+
+
+@pytest.mark.parametrize(("value", "needle"), [
+    (1e13, "field 'L': 1e+13 is too large; |value| <= 1e+12 is allowed"),
+    (10**400, "field 'L': inf is not finite"),
+    (1e-300, "field 'L': 1e-300 is not allowed; it must be >= 1e-12 m"),
+])
+def test_magnitudes_that_would_overflow_or_underflow(value, needle):
+    with pytest.raises(ParameterError) as info:
+        arm_from_dict({"links": [dict(LINKS[0], L=value)]})
+    assert needle in str(info.value), f"L = {value:g}: {info.value}"
+
+
+@pytest.mark.parametrize(("names", "needle"), [
+    (["a", "a"], "link 2: field 'name': 'a' is taken"),
+    (["base_link", None], "link 1: field 'name': 'base_link' is taken"),
+    (["link2", None], "link 2: field 'name': 'link2' is taken"),
+    (["joint1", None], "'joint1' is taken"),
+    (["a\u0001b", None], "is not allowed; a name of letters, digits"),
+    (["has space", None], "is not allowed"),
+])
+def test_link_names_must_be_unique_and_safe(names, needle):
+    links = [dict(LINKS[i], **({"name": n} if n else {})) for i, n in enumerate(names)]
+    with pytest.raises(ParameterError) as info:
+        arm_from_dict({"links": links})
+    assert needle in str(info.value), f"{names}: {info.value}"
+
+
+def test_arm_name_must_be_printable():
+    with pytest.raises(ParameterError, match="is not a printable name"):
+        arm_from_dict({"name": "a\nb", "links": LINKS})
 
 
 def test_bad_link_names_the_link_number():

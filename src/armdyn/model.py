@@ -8,9 +8,7 @@ urdfdom's parser messages are captured, never printed.
 
 from __future__ import annotations
 
-import math
 import os
-import re
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -23,6 +21,7 @@ from lxml import etree
 from armdyn.errors import ArmdynError, InputFileError, ModelError, RobotNotFoundError
 from armdyn.paramfile import read_params
 from armdyn.params import BASE_LINK, EXTENSIONS, TIP_LINK, Arm, parse_gravity
+from armdyn.urdfcheck import check_inertia, check_numbers, parse_urdf, revolute_continuous
 from armdyn.util import captured_stderr_fd
 
 URDF_GRAVITY = (0.0, 0.0, -9.81)  # [m/s²], default for URDF files and erd: robots
@@ -82,39 +81,6 @@ class Robot:
         return "(" + ", ".join(f"{g:g}" for g in self.gravity) + ") m/s²"
 
 
-def _parse_xml(text: str | bytes, where: str) -> etree._ElementTree:
-    """Parse URDF XML without expanding entities, DTDs or network access."""
-    parser = etree.XMLParser(resolve_entities=False, load_dtd=False, no_network=True,
-                             dtd_validation=False, huge_tree=False)
-    data = text.encode("utf-8") if isinstance(text, str) else text
-    if re.search(rb"<!\s*(DOCTYPE|ENTITY)", data):
-        raise ModelError(f"{where}: URDF declares a DOCTYPE or XML entities; entities are "
-                         "never expanded, remove the declaration", value=where)
-    try:
-        tree = etree.ElementTree(etree.fromstring(data, parser))
-    except etree.XMLSyntaxError as exc:
-        raise ModelError(f"{where}: malformed URDF: {exc}", value=where) from None
-    if tree.getroot().tag != "robot":
-        raise ModelError(f"{where}: malformed URDF: root element is <{tree.getroot().tag}>, "
-                         "<robot> is required", value=where)
-    return tree
-
-
-def _revolute_continuous(tree: etree._ElementTree) -> list[str]:
-    """Make continuous joints revolute (q is then the angle, nq == nv) and list them."""
-    changed = []
-    for joint in tree.getroot().iter("joint"):
-        if joint.get("type") == "continuous":
-            joint.set("type", "revolute")
-            limit = joint.find("limit")
-            if limit is None:
-                limit = etree.SubElement(joint, "limit", effort="0", velocity="0")
-            limit.set("lower", repr(-math.pi))
-            limit.set("upper", repr(math.pi))
-            changed.append(joint.get("name", "?"))
-    return changed
-
-
 def robot_from_urdf(text: str | bytes, *, source: str, gravity: Any = None,
                     arm: Arm | None = None, package_dir: Path | None = None) -> Robot:
     """Build a :class:`Robot` from URDF text.
@@ -122,8 +88,9 @@ def robot_from_urdf(text: str | bytes, *, source: str, gravity: Any = None,
     Raises:
         ModelError: Malformed URDF, entity declarations, or a joint with nq != nv.
     """
-    tree = _parse_xml(text, source)
-    _revolute_continuous(tree)
+    tree = parse_urdf(text, source)
+    check_numbers(tree, source)
+    revolute_continuous(tree)
     xml = etree.tostring(tree, encoding="unicode")
     with captured_stderr_fd() as noise:
         try:
@@ -144,6 +111,7 @@ def robot_from_urdf(text: str | bytes, *, source: str, gravity: Any = None,
                 value=jname, allowed="revolute, continuous, prismatic, fixed")
     if model.nv == 0:
         raise ModelError(f"{source}: the URDF has no movable joint", value=source)
+    check_inertia(model, source)
     g = parse_gravity(URDF_GRAVITY if gravity is None else gravity, source=source)
     model.gravity.linear = np.array(g, dtype=float)
     name = tree.getroot().get("name") or Path(source).stem

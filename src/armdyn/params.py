@@ -7,6 +7,7 @@ arms in Python.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -16,6 +17,9 @@ from armdyn.errors import ParameterError
 MAX_LINKS = 64
 DEFAULT_GRAVITY = (0.0, -9.81, 0.0)  # [m/s²], y up: planar arms move in the x–y plane
 EXTENSIONS = (".toml", ".yaml", ".yml", ".json")
+MAGNITUDE = 1e12  # largest |value| of any parameter or gravity component (SI units)
+TINY = 1e-12  # smallest length, mass or inertia (SI units): smaller ones underflow M
+NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]{0,63}$")  # link names: safe in URDF and meshcat
 BASE_LINK = "base_link"  # frame names of generated arms: the base, link1…, the end effector
 TIP_LINK = "tip"
 
@@ -27,21 +31,29 @@ def _number(value: Any, *, source: str, link: int | None, name: str) -> float:
             f"{value!r} is not a number; a finite real number is allowed",
             source=source, link=link, field=name, value=value, allowed="a finite number",
         )
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:
+        value = math.inf
     if not math.isfinite(value):
         raise ParameterError(
             f"{value} is not finite; a finite real number is allowed",
             source=source, link=link, field=name, value=value, allowed="a finite number",
+        )
+    if abs(value) > MAGNITUDE:
+        raise ParameterError(
+            f"{value:g} is too large; |value| <= {MAGNITUDE:g} is allowed",
+            source=source, link=link, field=name, value=value, allowed=f"<= {MAGNITUDE:g}",
         )
     return value
 
 
 def _positive(value: Any, *, source: str, link: int | None, name: str, unit: str) -> float:
     number = _number(value, source=source, link=link, name=name)
-    if number <= 0.0:
+    if number < TINY:
         raise ParameterError(
-            f"{number:g} is not allowed; it must be > 0 {unit}",
-            source=source, link=link, field=name, value=number, allowed="> 0",
+            f"{number:g} is not allowed; it must be >= {TINY:g} {unit}".rstrip(),
+            source=source, link=link, field=name, value=number, allowed=f">= {TINY:g}",
         )
     return number
 
@@ -116,9 +128,12 @@ class Link:
                     "the triangle inequality Ixx + Iyy >= Izz (and cyclic) is required",
                     field=name, value=value, allowed=f"<= {others:g}", **kw,
                 )
-        if self.name is not None and (not isinstance(self.name, str) or not self.name):
-            raise ParameterError(f"{self.name!r} is not a non-empty string", field="name",
-                                 value=self.name, allowed="a non-empty string", **kw)
+        if self.name is not None and (not isinstance(self.name, str)
+                                      or not NAME.match(self.name)):
+            raise ParameterError(f"{self.name!r} is not allowed; a name of letters, digits, "
+                                 "'_', '.' or '-' (starting with a letter or '_', at most 64) "
+                                 "is", field="name", value=self.name, allowed=NAME.pattern,
+                                 **kw)
         if not isinstance(self.limits, JointLimits):
             raise ParameterError("must be a JointLimits", field="limits", value=self.limits,
                                  allowed="JointLimits", **kw)
@@ -158,10 +173,19 @@ class Arm:
                 raise ParameterError("is not a Link", source=self.source, link=i,
                                      value=link, allowed="Link")
         object.__setattr__(self, "links", links)
-        if not isinstance(self.name, str) or not self.name:
-            raise ParameterError(f"{self.name!r} is not a non-empty string",
-                                 source=self.source, field="name", value=self.name,
-                                 allowed="a non-empty string")
+        taken = {BASE_LINK, TIP_LINK, "tip_joint"} | {f"joint{i}" for i in range(1, len(links) + 1)}
+        for i, name in enumerate(self.link_names(), start=1):
+            if name in taken:
+                raise ParameterError(f"'{name}' is taken (by another link, a joint or the "
+                                     f"frames {BASE_LINK}, {TIP_LINK}); link names must be "
+                                     "unique", source=self.source, link=i, field="name",
+                                     value=name, allowed="a unique name")
+            taken.add(name)
+        if (not isinstance(self.name, str) or not self.name or len(self.name) > 100
+                or not self.name.isprintable()):
+            raise ParameterError(f"{self.name!r} is not a printable name of 1 to 100 "
+                                 "characters", source=self.source, field="name",
+                                 value=self.name, allowed="a printable name")
         object.__setattr__(self, "gravity", parse_gravity(self.gravity, source=self.source))
 
     @property
