@@ -15,12 +15,8 @@ import armdyn
 from armdyn.errors import InputFileError, SolutionError
 from armdyn.notation import q_symbols, symbol
 from armdyn.seed import SeedParameters, seed_explicit
-from armdyn.solution import (
-    MAX_ENTRY_CHARS,
-    parse_expression,
-    read_solution,
-    solution_from_dict,
-)
+from armdyn.solution import MAX_ENTRY_CHARS, parse_expression
+from armdyn.solutionfile import read_solution, solution_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
 SEED_FILE = REPO / "solutions" / "seed_three_link.toml"
@@ -116,6 +112,9 @@ def test_long_chain_is_flat_and_fast():
     ("x" * (MAX_ENTRY_CHARS + 1), "longer than"),
     ("+".join(["q1"] * 7000), "longer than"),
     ("+".join(["q1"] * 4000), "too deeply or too long"),
+    ("1e308*1e308", "beyond the floating-point range"),
+    ("((((L1**16)**16)**16)**16)**16", "has an exponent larger than 16"),
+    ("*".join(["L1**16"] * 5), "has an exponent above 64"),
 ])
 def test_refused(text, fragment):
     with pytest.raises(SolutionError) as info:
@@ -189,3 +188,9 @@ def test_read_solution_file_errors(tmp_path):
         read_solution(bad, 3)
     with pytest.raises(InputFileError, match="cannot be read"):
         read_solution(tmp_path, 3)
+
+
+def test_multi_line_entries_are_read():
+    text = "m1*r1^2\n    + Izz1"  # a TOML multi-line string keeps its newlines
+    expected = symbol("m1") * symbol("r1") ** 2 + symbol("Izz1")
+    assert parse_expression(text, 1) == expected, "newlines inside an entry are spaces"

@@ -11,8 +11,9 @@ import sympy as sp
 import armdyn
 from armdyn.errors import SolutionError
 from armdyn.params import random_arm
-from armdyn.solution import parse_expression, read_solution, solution_from_dict
+from armdyn.solution import parse_expression
 from armdyn.solution_check import check_solution, expanded_size, parameter_values
+from armdyn.solutionfile import read_solution, solution_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
 SEED_FILE = REPO / "solutions" / "seed_three_link.toml"

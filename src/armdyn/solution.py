@@ -1,4 +1,4 @@
-"""Safe reading of solution files: TOML matrices of expression strings (DESIGN.md).
+"""Safe parsing of the expressions of solution files (DESIGN.md); files: solutionfile.
 
 A solution file is data, never code. Each entry is parsed with :func:`ast.parse` in
 ``eval`` mode and the tree is turned into a sympy expression node by node, accepting
@@ -12,23 +12,15 @@ entry length, nesting depth, exponent size and the size of integer powers.
 from __future__ import annotations
 
 import ast
-import json
 import math
-import os
-import tomllib
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import sympy as sp
 
-from armdyn.errors import InputFileError, SolutionError, near_names
+from armdyn.errors import SolutionError, near_names
 from armdyn.notation import allowed_names, known_symbol
-from armdyn.util import read_user_text
 
-TERMS = ("M", "B", "C", "G")
-METADATA = ("robot", "gravity", "parameters")  # keys of derive's JSON, ignored
-MAX_FILE_BYTES = 4_000_000  # a solution file larger than this is refused
 MAX_ENTRY_CHARS = 20_000  # characters of one entry
 MAX_DEPTH = 100  # nesting levels (chains of + − and of * / count as one level)
 MAX_EXPONENT = 16  # |exponent| of a power; exponents must be numbers
@@ -70,13 +62,6 @@ class Solution:
     def term(self, term: str) -> tuple[SolutionEntry, ...]:
         """Return the entries of one term, row by row."""
         return tuple(e for e in self.entries if e.term == term)
-
-
-def _label(term: str, row: int, col: int | None, n: int) -> str:
-    from armdyn.report import entry_name
-
-    index = f"[{row + 1}]" + ("" if col is None else f"[{col + 1}]")
-    return f"{term}{index} ({entry_name(term, row, col or 0, n)})"
 
 
 class _Builder:
@@ -142,7 +127,11 @@ class _Builder:
             bits = max(abs(base.p).bit_length(), base.q.bit_length()) * abs(int(exponent))
             if bits > MAX_INTEGER_BITS:
                 raise self.fail(f"the power is a number of more than {MAX_INTEGER_BITS} bits")
-        return base**exponent
+        power = base**exponent
+        if power.is_Pow and power.exp.is_number and abs(float(power.exp)) > MAX_EXPONENT:
+            raise self.fail(f"the power {power} has an exponent larger than {MAX_EXPONENT}",
+                            f"numeric exponents up to {MAX_EXPONENT} in size")
+        return power
 
     def _number(self, value: Any) -> sp.Expr:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -205,7 +194,7 @@ def parse_expression(text: Any, n: int, *, where: str = "expression") -> sp.Expr
         raise builder.fail(f"entry of {len(text)} characters is longer than {MAX_ENTRY_CHARS}")
     if not text.strip():
         raise builder.fail("empty entry", "an expression such as 0")
-    source = text.replace("^", "**").strip()
+    source = " ".join(text.replace("^", "**").split())  # newlines of multi-line strings too
     try:
         tree = ast.parse(source, mode="eval")
     except SyntaxError as exc:
@@ -218,81 +207,10 @@ def parse_expression(text: Any, n: int, *, where: str = "expression") -> sp.Expr
         raise builder.fail("expression nested too deeply") from None
     if expr.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
         raise builder.fail("expression is infinite or undefined (a division by zero?)")
+    if any(not math.isfinite(float(abs(a))) for a in expr.atoms(sp.Number)):
+        raise builder.fail("a number in it is beyond the floating-point range (about 1e308)")
+    if any(abs(float(p.exp)) > 4 * MAX_EXPONENT for p in expr.atoms(sp.Pow) if p.exp.is_number):
+        raise builder.fail(f"a power in it has an exponent above {4 * MAX_EXPONENT}")
     if expr.has(sp.I):
         raise builder.fail("expression is complex (a negative number to a fractional power?)")
     return expr
-
-
-def _rows(value: Any, term: str, rows: int, cols: int, n: int, src: str) -> list[list[Any]]:
-    shape = f"{rows}×{cols}"
-    what = f"{src}: {term} must be {shape} ({rows} rows of {cols} expressions) for {n} joints"
-    if cols == 0 and value == []:
-        return [[] for _ in range(rows)]
-    if not isinstance(value, list) or len(value) != rows:
-        got = f"{len(value)} rows" if isinstance(value, list) else type(value).__name__
-        raise SolutionError(f"{what}; it has {got}", value=term, allowed=shape)
-    for i, row in enumerate(value):
-        if not isinstance(row, list) or len(row) != cols:
-            got = f"{len(row)} entries" if isinstance(row, list) else f"a {type(row).__name__}"
-            raise SolutionError(f"{what}; row {term}[{i + 1}] has {got}", value=term,
-                                allowed=shape)
-    return value
-
-
-def solution_from_dict(data: Any, n: int, *, source: str = "<python>") -> Solution:
-    """Build a :class:`Solution` from parsed TOML (keys M, B, C, G) for an n-joint arm.
-
-    Raises:
-        SolutionError: Unknown or missing keys, wrong shapes, or a bad entry.
-    """
-    from armdyn.explicit import pairs
-    from armdyn.report import entry_name
-
-    if not isinstance(data, dict):
-        raise SolutionError(f"{source}: must be a table with keys M, B, C, G", value=source)
-    for key in data:
-        if key not in TERMS and key not in METADATA:
-            raise SolutionError(f"{source}: unknown key '{key}'{near_names(str(key), TERMS)}; "
-                                "allowed: M, B, C, G (and robot, gravity, parameters, which "
-                                "are ignored)", value=key, allowed=list(TERMS))
-    for key in TERMS:
-        if key not in data:
-            raise SolutionError(f"{source}: {key} is missing; M, B, C and G are required",
-                                value=key, allowed=list(TERMS))
-    entries = []
-    cols = {"M": n, "B": len(pairs(n)), "C": n}
-    for term in ("M", "B", "C"):
-        for i, row in enumerate(_rows(data[term], term, n, cols[term], n, source)):
-            for j, text in enumerate(row):
-                expr = parse_expression(text, n, where=f"{source}: {_label(term, i, j, n)}")
-                entries.append(SolutionEntry(term, i, j, entry_name(term, i, j, n), str(text),
-                                             expr))
-    G = data["G"]
-    if not isinstance(G, list) or len(G) != n or any(isinstance(x, list) for x in G):
-        got = f"{len(G)} items" if isinstance(G, list) else f"a {type(G).__name__}"
-        raise SolutionError(f"{source}: G must be a flat array of {n} expressions for {n} "
-                            f"joints; it has {got}", value="G", allowed=f"{n} expressions")
-    for i, text in enumerate(G):
-        expr = parse_expression(text, n, where=f"{source}: {_label('G', i, None, n)}")
-        entries.append(SolutionEntry("G", i, 0, entry_name("G", i, 0, n), str(text), expr))
-    return Solution(source=source, n=n, entries=tuple(entries))
-
-
-def read_solution(path: str | os.PathLike[str], n: int) -> Solution:
-    """Read and parse a solution file for an n-joint arm (at most MAX_FILE_BYTES).
-
-    TOML, or JSON for a ``.json`` file (what ``armdyn derive --format json`` prints).
-
-    Raises:
-        InputFileError: The file is missing, unreadable, too large or malformed.
-        SolutionError: Unknown or missing keys, wrong shapes, or a bad entry.
-    """
-    path = Path(path)
-    text = read_user_text(path, max_bytes=MAX_FILE_BYTES)
-    kind = "JSON" if path.suffix.lower() == ".json" else "TOML"
-    try:
-        data = json.loads(text) if kind == "JSON" else tomllib.loads(text)
-    except (ValueError, tomllib.TOMLDecodeError) as exc:
-        raise InputFileError(f"{path}: malformed {kind}: {exc}", value=str(path)) from None
-    return solution_from_dict(data, n, source=str(path))
-

@@ -168,8 +168,8 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(args)
     samples = DEFAULT_SAMPLES if args.samples is None else args.samples
     if args.solution is not None:
-        from armdyn.solution import read_solution
         from armdyn.solution_check import check_solution
+        from armdyn.solutionfile import read_solution
 
         solution = read_solution(args.solution, robot.n)
         result = check_solution(robot, solution, samples=samples, seed=args.seed)
