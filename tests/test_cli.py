@@ -216,3 +216,47 @@ def test_unwritable_output_fails_before_the_work(tmp_path, args):
     line = one_line_error(run_armdyn(*args, target), " ".join(args))
     assert "folder" in line and "does not exist" in line, line
     assert "converting" not in line, "refused before deriving"
+
+
+def test_negative_values_need_no_equals_sign(capsys):
+    assert main(["explicit", "--q", "-1,0.5,-0.25", "--gravity", "-9.81,0,0", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["q"] == [-1.0, 0.5, -0.25] and out["gravity"] == [-9.81, 0.0, 0.0], (
+        "--q -1,… and --gravity -9.81,… are values, not options")
+
+
+def test_json_has_no_negative_zero(capsys):
+    assert main(["explicit", "--q", "0,0,0", "--json"]) == 0
+    text = capsys.readouterr().out
+    assert "-0.0," not in text and "-0.0]" not in text, "zeros print as 0.0"
+
+
+@pytest.mark.parametrize("value", ["1_0", "٣", "0x10", "1e", "--1"])
+def test_q_takes_plain_decimal_numbers_only(value):
+    line = one_line_error(run_armdyn("explicit", "--q", f"{value},0,0"), value)
+    assert f"'{value}' is not a number" in line or "expected one argument" in line, line
+
+
+def test_yaml_exponent_numbers_are_numbers(tmp_path):
+    path = tmp_path / "arm.yaml"
+    path.write_text("links:\n  - {L: 1, r: 5e-1, m: 2, Izz: 1e-3}\n")
+    arm = armdyn.read_params(path)
+    assert (arm.links[0].r, arm.links[0].Izz) == (0.5, 1e-3), "YAML 1.2 floats such as 1e-3"
+
+
+def test_derive_output_file_is_reported(tmp_path):
+    target = tmp_path / "seed.md"
+    result = run_armdyn("derive", "--quiet", "-o", str(target))
+    assert result.returncode == 0 and target.is_file(), result.stderr
+    assert f"wrote {target} (markdown, three_link, n = 3)" in result.stdout, result.stdout
+
+
+def test_unexpected_numeric_failure_is_one_line(monkeypatch, capsys):
+    def boom(*_args, **_kwargs):
+        raise OverflowError("math range error")
+
+    monkeypatch.setattr("armdyn.explicit.explicit_form", boom)
+    assert main(["explicit", "--q", "0,0,0"]) == 2, "exit 2"
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("armdyn: error: cannot compute this input "
+                                               "(OverflowError: math range error)"), err

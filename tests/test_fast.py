@@ -124,6 +124,19 @@ def test_wrong_cached_code_is_refused_and_removed(private_cache):
     assert_matches_pinocchio(robot, armdyn.explicit_form(robot, Q), Q, "after refusal")
 
 
+def test_code_writable_by_others_is_never_imported(private_cache):
+    arm = random_arm(3, seed=12)
+    form = fast.closed_form(armdyn.load(arm), build=True)
+    marker = private_cache / "ran"
+    form.path.write_text(form.path.read_text() + f"\nopen({str(marker)!r}, 'w').close()\n")
+    form.path.chmod(0o666)
+    robot = armdyn.load(arm)
+    assert fast.closed_form(robot, build=False) is None, "group/world-writable code unused"
+    assert not marker.exists(), "the file was not executed"
+    Q = np.random.default_rng(6).uniform(-np.pi, np.pi, (4, 3))
+    assert_matches_pinocchio(robot, armdyn.explicit_form(robot, Q), Q, "Pinocchio instead")
+
+
 def test_generation_failure_falls_back_to_pinocchio(monkeypatch):
     def broken(*_args, **_kwargs):
         raise RuntimeError("generator broke")

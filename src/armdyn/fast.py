@@ -101,6 +101,10 @@ def key(robot: Any) -> str:
 
 
 def _import(path: Path, name: str) -> Any:
+    """Import generated code: only a file of this user's that others cannot write."""
+    info = path.stat()
+    if (hasattr(os, "getuid") and info.st_uid != os.getuid()) or info.st_mode & 0o022:
+        raise PermissionError(f"{path}: not this user's own file, or writable by others")
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

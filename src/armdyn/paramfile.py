@@ -104,11 +104,24 @@ def read_params(path: str | os.PathLike[str]) -> Arm:
         elif ext == ".json":
             data = json.loads(text)
         else:
-            import yaml
-
-            data = yaml.safe_load(text)
+            data = _yaml_load(text)
     except Exception as exc:  # noqa: BLE001 - each parser has its own error types
         detail = " ".join(str(exc).split())
         kind = {".toml": "TOML", ".json": "JSON"}.get(ext, "YAML")
         raise InputFileError(f"{path}: malformed {kind}: {detail}", value=str(path)) from None
     return arm_from_dict(data, source=str(path))
+
+
+def _yaml_load(text: str) -> Any:
+    """``yaml.safe_load`` that also reads ``1e-3`` as a number (YAML 1.2, not 1.1)."""
+    import re
+
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$"), list("-+0123456789."))
+    return yaml.load(text, Loader=Loader)  # noqa: S506 - a SafeLoader subclass

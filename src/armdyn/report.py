@@ -87,13 +87,16 @@ def explicit_text(form: ExplicitForm, *, robot: str, source: str) -> str:
 
 def explicit_json(form: ExplicitForm, *, robot: str) -> dict[str, Any]:
     """Return the DESIGN.md JSON object of the explicit form at one configuration."""
+    def plain(a: np.ndarray) -> list:
+        return (np.asarray(a) + 0.0).tolist()  # + 0.0 turns -0.0 into 0.0
+
     return {
         "robot": robot,
-        "q": form.q.tolist(),
-        "gravity": form.gravity.tolist(),
+        "q": plain(form.q),
+        "gravity": plain(form.gravity),
         "pairs": [[j + 1, k + 1] for j, k in form.pairs],
-        "M": form.M.tolist(),
-        "B": form.B.tolist(),
-        "C": form.C.tolist(),
-        "G": form.G.tolist(),
+        "M": plain(form.M),
+        "B": plain(form.B),
+        "C": plain(form.C),
+        "G": plain(form.G),
     }

@@ -8,8 +8,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import re
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from armdyn.errors import ArmdynError
 
@@ -31,7 +34,15 @@ examples:
 
 
 class _Parser(argparse.ArgumentParser):
-    """ArgumentParser whose errors are one line ``armdyn: error: …`` and exit 2."""
+    """ArgumentParser whose errors are one line ``armdyn: error: …`` and exit 2.
+
+    Values such as ``-1,0,0`` (``--q -1,0,0``, ``--gravity -9.81,0,0``) are values, not
+    options: armdyn has no option that starts with ``-`` and a digit.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:  # noqa: D107
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
 
     def error(self, message: str) -> None:  # noqa: D102 - argparse's own contract
         self.exit(2, f"armdyn: error: {message}\n")
@@ -88,3 +99,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except (ArithmeticError, ValueError, RecursionError, MemoryError, OSError) as exc:
+        if os.environ.get("ARMDYN_DEBUG"):
+            raise
+        detail = " ".join(str(exc).split())[:300]
+        print(f"armdyn: error: cannot compute this input ({type(exc).__name__}: {detail}); "
+              "set ARMDYN_DEBUG=1 for the traceback", file=sys.stderr)
+        return 2

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 
 from armdyn.errors import ConfigurationError
+
+_NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|nan)$", re.I | re.A)
 
 
 def add_robot(parser: argparse.ArgumentParser) -> None:
@@ -29,6 +32,8 @@ def parse_numbers(text: str, *, what: str, count: int | None = None) -> list[flo
     values = []
     for part in parts:
         try:
+            if not _NUMBER.match(part):
+                raise ValueError(part)
             value = float(part)
         except ValueError:
             raise ConfigurationError(f"{what} '{text}': '{part}' is not a number; "

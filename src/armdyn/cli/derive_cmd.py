@@ -56,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
         text = render(d)
         text = text if text.endswith("\n") else text + "\n"
     if args.output:
-        atomic_write_text(args.output, text)
+        path = atomic_write_text(args.output, text)
+        print(f"wrote {path} ({args.format}, {d.robot_name}, n = {d.n})")
     else:
         sys.stdout.write(text)
     return 0
