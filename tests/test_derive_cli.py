@@ -88,7 +88,8 @@ def test_output_file_and_progress(tmp_path, capsys):
     target = tmp_path / "solution.toml"
     assert main(["derive", "urdf/three_link.toml", "--format", "toml", "-o", str(target)]) == 0
     captured = capsys.readouterr()
-    assert captured.out == "", "with -o nothing goes to stdout"
+    assert captured.out == f"wrote {target} (toml, three_link, n = 3)\n", (
+        "with -o only the note of what was written goes to stdout")
     assert "deriving" in captured.err, f"progress expected on stderr: {captured.err!r}"
     assert target.read_text().startswith("# robot: three_link"), "toml file: header"
     assert main(["derive", "urdf/three_link.toml", "--format", "toml", "-o", str(target)]) == 0
