@@ -165,6 +165,7 @@ def test_derive_json_fed_back_to_check(tmp_path, capsys, robot):
     ("s.toml", None, "no such file"),
     ("s.toml", "M = [[", "malformed TOML"),
     ("s.json", '{"M": [', "malformed JSON"),
+    ("s.yaml", "M: []", "unknown kind of solution file '.yaml'; allowed: .toml, .json"),
 ])
 def test_solution_file_errors(tmp_path, capsys, name, content, fragment):
     path = tmp_path / name

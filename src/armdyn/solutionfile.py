@@ -94,6 +94,10 @@ def read_solution(path: str | os.PathLike[str], n: int) -> Solution:
         SolutionError: Unknown or missing keys, wrong shapes, or a bad entry.
     """
     path = Path(path)
+    if not path.is_dir() and path.suffix.lower() not in (".toml", ".json"):
+        raise InputFileError(f"{path}: unknown kind of solution file '{path.suffix}'; "
+                             "allowed: .toml, .json", value=str(path),
+                             allowed=[".toml", ".json"])
     text = read_user_text(path, max_bytes=MAX_FILE_BYTES)
     kind = "JSON" if path.suffix.lower() == ".json" else "TOML"
     try:
