@@ -89,15 +89,6 @@ class CrossCheck:
         return out
 
 
-def _limits(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    lo = np.array(robot.model.lowerPositionLimit, dtype=float)
-    hi = np.array(robot.model.upperPositionLimit, dtype=float)
-    bad = ~(np.isfinite(lo) & np.isfinite(hi) & (lo < hi) & (np.abs(lo) < 1e6)
-            & (np.abs(hi) < 1e6))
-    lo[bad], hi[bad] = -math.pi, math.pi
-    return lo, hi
-
-
 def sample_configurations(robot: Robot, count: int = DEFAULT_SAMPLES, seed: int = 0) -> Samples:
     """Return the special configurations and ``count`` random ones (reproducible from seed)."""
     n = robot.n
@@ -109,7 +100,9 @@ def sample_configurations(robot: Robot, count: int = DEFAULT_SAMPLES, seed: int 
             q[j] = sign * math.pi / 2
             special.append(q)
     rng = np.random.default_rng(seed)
-    lo, hi = _limits(robot)
+    from armdyn.simulate import joint_ranges
+
+    lo, hi = joint_ranges(robot)
     rand = lo + (hi - lo) * rng.random((count, n))
     q = np.vstack([np.array(special), rand])
     qd = rng.uniform(-2.0, 2.0, q.shape)

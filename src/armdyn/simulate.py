@@ -143,10 +143,15 @@ def integrate(robot: Robot, q0: object, qd0: object | None = None, *,
 
 
 def joint_ranges(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """Return (lower, upper) joint limits; missing or infinite ones become ±π [rad]."""
+    """Return (lower, upper) joint limits; unusable ones become ±π [rad].
+
+    Unusable: missing, infinite, empty (lower >= upper, as in erd:double_pendulum) or
+    placeholders beyond 1e6.
+    """
     lo = np.array(robot.model.lowerPositionLimit, dtype=float)
     hi = np.array(robot.model.upperPositionLimit, dtype=float)
     bad = ~(np.isfinite(lo) & np.isfinite(hi) & (hi > lo)) | (hi - lo > 1e6)
+    bad |= (np.abs(lo) >= 1e6) | (np.abs(hi) >= 1e6)
     lo[bad], hi[bad] = -math.pi, math.pi
     return lo, hi
 
