@@ -13,23 +13,15 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-from pathlib import Path
 from typing import Any
 
 import sympy as sp
 
+from armdyn.util import cache_dir
+
 FORMAT = 1
 _FUNCS = {"cos": sp.cos, "sin": sp.sin}
 _OPS = {"Add": sp.Add, "Mul": sp.Mul, "Pow": sp.Pow}
-
-
-def cache_dir() -> Path:
-    """Return the cache folder (not created)."""
-    if os.environ.get("ARMDYN_CACHE_DIR"):
-        return Path(os.environ["ARMDYN_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(Path.home(), ".cache")
-    return Path(base) / "armdyn"
 
 
 def key(robot: Any, symbolic: bool) -> str:

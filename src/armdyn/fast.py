@@ -71,16 +71,10 @@ class ClosedForm:
 
 
 def cache_folder() -> Path:
-    """Return the folder of generated code: ``fast/`` in the derivation cache folder.
+    """Return the folder of generated code: ``fast/`` in :func:`armdyn.util.cache_dir`."""
+    from armdyn.util import cache_dir
 
-    That is ``$ARMDYN_CACHE_DIR``, else ``$XDG_CACHE_HOME/armdyn``, else ``~/.cache/armdyn``
-    (the rule of :mod:`armdyn.derive_cache`, repeated here so that looking up generated
-    code never imports sympy).
-    """
-    if os.environ.get("ARMDYN_CACHE_DIR"):
-        return Path(os.environ["ARMDYN_CACHE_DIR"]) / "fast"
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(Path.home(), ".cache")
-    return Path(base) / "armdyn" / "fast"
+    return cache_dir() / "fast"
 
 
 def eligible(robot: Any) -> bool:

@@ -59,6 +59,17 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     return path
 
 
+def cache_dir() -> Path:
+    """Return armdyn's cache folder (not created).
+
+    ``$ARMDYN_CACHE_DIR``, else ``$XDG_CACHE_HOME/armdyn``, else ``~/.cache/armdyn``.
+    """
+    if os.environ.get("ARMDYN_CACHE_DIR"):
+        return Path(os.environ["ARMDYN_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(Path.home(), ".cache")
+    return Path(base) / "armdyn"
+
+
 def read_user_text(path: Path, *, max_bytes: int | None = None) -> str:
     """Read a user's UTF-8 text file, or raise an InputFileError naming it.
 
