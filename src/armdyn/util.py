@@ -26,7 +26,7 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
 def check_target(path: str | os.PathLike[str]) -> Path:
     """Raise InputFileError now if ``path`` cannot be written (before long work is done)."""
     path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
+    folder = path.parent
     if path.is_dir():
         raise InputFileError(f"{path}: is a folder; a file path is required", value=str(path))
     if not folder.is_dir():
@@ -39,7 +39,7 @@ def check_target(path: str | os.PathLike[str]) -> Path:
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (see :func:`atomic_write_text`)."""
     path = check_target(path)
-    folder = path.parent if str(path.parent) else Path(".")
+    folder = path.parent
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
     except OSError as exc:
