@@ -47,10 +47,12 @@ class Work:
         self.n, self.p, self.shape1 = n, len(pairs(n)), (n,)
         # C(q, e_0) is never computed: M does not depend on q_1 (the first joint moves the
         # whole tree rigidly), so b_i11 = −½ ∂m_11/∂q_i = −b_11i, read from C(q, e_i).
-        self.units = [np.ascontiguousarray(e) for e in np.eye(n)[1:]]
-        self.b = np.zeros(((n - 1) * n + 1, n))  # b[(k−1)n + i, j] = b_ijk; last row 0
+        # Velocities 2 e_k: C(q, 2 e_k) = 2 b_··k are B's entries as they are (one take), and
+        # C is one take and one multiply (by ½) of the same stack.
+        self.units = [np.ascontiguousarray(2.0 * e) for e in np.eye(n)[1:]]
+        self.b = np.zeros(((n - 1) * n + 1, n))  # b[(k−1)n + i, j] = 2 b_ijk; last row 0
         self.b_calls = self.b[:-1]
-        self.idx, self.scale = _christoffel_tables(n)
+        self.idx_b, self.idx_c, self.scale_c = _christoffel_tables(n)
         probe = pin.crba(self.model, self.data, np.linspace(0.3, 0.9, n))
         self.mirror = not np.array_equal(probe, probe.T)  # pin 4 returns M whole already
         lo = np.tril_indices(n, -1)
@@ -61,8 +63,9 @@ class Work:
         self.sizes = [int(x) for x in np.cumsum([0, n * n, n * self.p, n * n, n])]
         self.total, self.cube = self.sizes[-1], n == 3
         self.values = None
-        self.closed = fast.closed_form(robot, build=False)
         self.calls = 0
+        self.hot = fast.eligible(robot)  # single calls are counted until the code is built
+        self.closed = fast.closed_form(robot, build=False)
 
     @property
     def closed(self) -> fast.ClosedForm | None:
@@ -73,34 +76,40 @@ class Work:
     def closed(self, form: fast.ClosedForm | None) -> None:
         self._closed = form
         self.values = None if form is None else form.values
+        self.single = self._single_pin if form is None else self._single_closed
+        self.hot = self.hot and form is None
 
     # -- one configuration -------------------------------------------------------------
-    def single(self, q: np.ndarray, qs: list[float]) -> ExplicitForm:
-        """Return the explicit form at ``q`` (a private copy; ``qs`` is ``q.tolist()``)."""
-        values = self.values
-        if values is not None:
-            out = _fromiter(values(*qs), float, self.total)
-            if self.cube:  # n == 3: M, B, C are the three 3 × 3 blocks of one cube
-                cube = out[:27].reshape(3, 3, 3)
-                return ExplicitForm._make(q, cube[0], cube[1], cube[2], out[27:], self.gravity)
-            n, s = self.n, self.sizes
-            return ExplicitForm._make(q, out[:s[1]].reshape(n, n),
-                                      out[s[1]:s[2]].reshape(n, self.p),
-                                      out[s[2]:s[3]].reshape(n, n), out[s[3]:], self.gravity)
-        self.calls += 1
-        if self.calls == HOT_SINGLE_CALLS:
-            self.closed = fast.closed_form(self.robot, build=True)
-        model, data, coriolis = self.model, self.data, pin.computeCoriolisMatrix
+    def _single_closed(self, q: np.ndarray, qs: list[float]) -> ExplicitForm:
+        """Return the explicit form at ``q`` from the generated code (``qs`` = q.tolist())."""
+        out = _fromiter(self.values(*qs), float, self.total)
+        if self.cube:  # n == 3: M, B, C are the three 3 × 3 blocks of one cube
+            cube = out[:27].reshape(3, 3, 3)
+            return ExplicitForm._make(q, cube[0], cube[1], cube[2], out[27:], self.gravity)
+        n, s = self.n, self.sizes
+        return ExplicitForm._make(q, out[:s[1]].reshape(n, n),
+                                  out[s[1]:s[2]].reshape(n, self.p),
+                                  out[s[2]:s[3]].reshape(n, n), out[s[3]:], self.gravity)
+
+    def _single_pin(self, q: np.ndarray, qs: list[float]) -> ExplicitForm:
+        """Return the explicit form at ``q`` from the Pinocchio calls (``qs`` unused)."""
+        if self.hot:
+            self.calls += 1
+            if self.calls >= HOT_SINGLE_CALLS:
+                self.hot = False
+                self.closed = fast.closed_form(self.robot, build=True)
+        model, data = self.model, self.data
         M = pin.crba(model, data, q)
         if self.mirror:  # only the upper triangle was filled
             Mf = M.reshape(-1)
             Mf[self.flat_l] = Mf[self.flat_u]
         if self.units:
+            coriolis = pin.computeCoriolisMatrix
             np.concatenate([coriolis(model, data, q, e) for e in self.units], out=self.b_calls)
-        bc = self.b.take(self.idx)
-        bc *= self.scale
-        p = self.p
-        return ExplicitForm._make(q, M, bc[:, :p], bc[:, p:],
+        b = self.b
+        C = b.take(self.idx_c)
+        C *= self.scale_c
+        return ExplicitForm._make(q, M, b.take(self.idx_b), C,
                                   pin.computeGeneralizedGravity(model, data, q), self.gravity)
 
     # -- a batch -------------------------------------------------------------------------
@@ -117,9 +126,15 @@ class Work:
             self.gravity = gravity
         if closed is not None and not closed.gravity_matches(self.model):
             closed = self.closed = None
-        M, B = np.zeros((N, n, n)), np.zeros((N, n, p))  # zero pages cost nothing until
-        C, G = np.zeros((N, n, n)), np.zeros((N, n))  # written; the closed form skips 0s
-        chunk = closed.chunk(TEMP_BYTES) if closed is not None else PIN_CHUNK
+        # Zero pages cost nothing until written (the closed form skips its 0 entries); for
+        # the closed form the batch axis is last in memory (fast.batch_arrays).
+        if closed is not None:
+            M, B, C, G = fast.batch_arrays(N, n)
+            chunk = closed.chunk(TEMP_BYTES)
+        else:
+            M, B = np.zeros((N, n, n)), np.zeros((N, n, p))
+            C, G = np.zeros((N, n, n)), np.zeros((N, n))
+            chunk = PIN_CHUNK
         for start in range(0, N, chunk):
             part = slice(start, min(N, start + chunk))
             if closed is not None:
@@ -145,24 +160,24 @@ class Work:
         if self.mirror:
             Mf = M.reshape(m, n * n)
             Mf[:, self.flat_l] = Mf[:, self.flat_u]
-        both = bc.reshape(m, -1)[:, self.idx]
-        both *= self.scale
-        B[...] = both[:, :, : self.p]
-        C[...] = both[:, :, self.p :]
+        flat = bc.reshape(m, -1)
+        B[...] = flat[:, self.idx_b]
+        np.multiply(flat[:, self.idx_c], self.scale_c, out=C)
 
 
-def _christoffel_tables(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Return (idx (n, p + n), scale (p + n,)): [B | C] = b.take(idx) * scale.
+def _christoffel_tables(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return idx_b (n, p), idx_c (n, n), scale_c (n, n): B = b.take(idx_b), C = ….
 
-    ``b`` is the (n−1)n + 1 by n stack of C(q, e_k), k ≥ 1, whose last row is zero.
-    B[i, (j,k)] = 2 b_ijk (k ≥ 1); C[i, j] = b_ijj for j ≥ 1, C[i, 0] = −b_00i, C[0, 0] = 0.
+    ``b`` is the (n−1)n + 1 by n stack of C(q, 2 e_k), k ≥ 1 (entries 2 b_ijk), whose last
+    row is zero. B[i, (j,k)] = 2 b_ijk (k ≥ 1); C = b.take(idx_c) * scale_c with
+    C[i, j] = b_ijj for j ≥ 1, C[i, 0] = −b_00i (b_i00 = −½ ∂m_00/∂q_i) and C[0, 0] = 0.
     """
     nn, zero = n * n, (n - 1) * n * n
-    idx = np.empty((n, len(pairs(n)) + n), dtype=np.intp)
-    for i in range(n):
-        row = [(k - 1) * nn + i * n + j for j, k in pairs(n)]
-        row.append((i - 1) * nn if i >= 1 else zero)
-        row += [(j - 1) * nn + i * n + j for j in range(1, n)]
-        idx[i] = row
-    scale = np.array([2.0] * len(pairs(n)) + [-1.0] + [1.0] * (n - 1))
-    return idx, scale
+    idx_b = np.array([[(k - 1) * nn + i * n + j for j, k in pairs(n)] for i in range(n)],
+                     dtype=np.intp).reshape(n, len(pairs(n)))
+    idx_c = np.array([[(i - 1) * nn if i >= 1 else zero]
+                      + [(j - 1) * nn + i * n + j for j in range(1, n)] for i in range(n)],
+                     dtype=np.intp)
+    scale_c = np.full((n, n), 0.5)
+    scale_c[:, 0] = -0.5
+    return idx_b, idx_c, scale_c

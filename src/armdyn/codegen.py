@@ -79,14 +79,17 @@ def single_lines(derivation: object) -> list[str]:
     return lines
 
 
-def _angle_sums(exprs: list, q: tuple) -> tuple[list, list[str]]:
+def _angle_sums(exprs: list, q: tuple, half_angle: bool = False) -> tuple[list, list[str]]:
     """Replace cos/sin of sums of joint angles by products of per-joint sines and cosines.
 
     A vectorised cos or sin costs about ten times an addition, so ``cos(q1 + q2 + q3)`` is
     computed as ``c12*c3 - s12*s3`` from ``c12``, ``s12`` (made the same way) and the
     per-joint ``c3 = cos(q3)``, ``s3 = sin(q3)``: 2n trigonometric calls at most, whatever
-    the number of sums. Returns the entries with symbols ``_c12``, ``_s3`` … in place of
-    cos/sin, and the lines that compute those symbols.
+    the number of sums. With ``half_angle`` the per-joint pair comes from one tangent,
+    t = tan(q/2): cos q = (1 − t²)/(1 + t²), sin q = 2t/(1 + t²) (numpy's float64 tan is
+    SIMD-vectorised where its sin and cos are not, so this is several times faster).
+    Returns the entries with symbols ``_c12``, ``_s3`` … in place of cos/sin, and the lines
+    that compute those symbols.
     """
     found: dict[sp.Expr, sp.Symbol] = {}
     for e in exprs:
@@ -104,7 +107,13 @@ def _angle_sums(exprs: list, q: tuple) -> tuple[list, list[str]]:
         made.add(key)
         if len(key) == 1:
             name = str(q[int(key) - 1])
-            lines.extend([f"    _c{key} = cos({name})", f"    _s{key} = sin({name})"])
+            if not half_angle:
+                lines.extend([f"    _c{key} = cos({name})", f"    _s{key} = sin({name})"])
+                return
+            lines.extend([f"    _t{key} = tan(0.5*{name})", f"    _tt{key} = _t{key}*_t{key}",
+                          f"    _r{key} = 1.0/(1.0 + _tt{key})",
+                          f"    _c{key} = (1.0 - _tt{key})*_r{key}",
+                          f"    _s{key} = (_t{key} + _t{key})*_r{key}"])
             return
         head, last = key[:-1], key[-1]
         make(head)
@@ -120,22 +129,23 @@ def _angle_sums(exprs: list, q: tuple) -> tuple[list, list[str]]:
         target, rhs = line.split(" = ")
         if target.strip() in used:
             kept.append(line)
-            used.update(re.findall(r"_[cs]\d+", rhs))
+            used.update(re.findall(r"_(?:[csr]|tt?)\d+", rhs))
     return [sp.sympify(e).xreplace(found) for e in exprs], kept[::-1]
 
 
-def batch_lines(derivation: object) -> tuple[list[str], int]:
+def batch_lines(derivation: object, half_angle: bool = False) -> tuple[list[str], int]:
     """Return the lines of ``batch(q, M, B, C, G)`` and its number of temporaries.
 
     The arrays M, B, C, G are zero-filled by the caller. Sines and cosines of joint-angle
-    sums are built from the per-joint ones (:func:`_angle_sums`).
+    sums are built from the per-joint ones (:func:`_angle_sums`, which also says what
+    ``half_angle`` does).
     """
     n = derivation.n
     npairs = n * (n - 1) // 2
     trig: list[str] = []
 
     def prepare(exprs: list) -> list:
-        new, lines = _angle_sums(exprs, tuple(derivation.q))
+        new, lines = _angle_sums(exprs, tuple(derivation.q), half_angle)
         trig.extend(lines)
         return new
 
@@ -143,7 +153,7 @@ def batch_lines(derivation: object) -> tuple[list[str], int]:
     pr = _Printer()
     lines = ["def batch(q, M, B, C, G):",
              '    """Fill M, B, C, G (m, ...; zero-filled) at the rows of q (m, n)."""',
-             "    cos, sin, sqrt = _np.cos, _np.sin, _np.sqrt",
+             "    cos, sin, tan, sqrt = _np.cos, _np.sin, _np.tan, _np.sqrt",
              "    qt = q.T.copy()"]
     lines += [f"    {s} = qt[{k}]" for k, s in enumerate(derivation.q)]
     lines += trig

@@ -7,7 +7,8 @@ memory per robot). The key is a SHA-256 of the arm's parameters, the robot's gra
 armdyn's version and the sources of the modules that derive and print the code, so a
 changed arm, gravity or generator never reuses old code. The symbolic (seed-like, angle
 sums) and the numeric (per-joint sines and cosines) derivation are both printed and the
-faster single and the faster batch of the two (timed here) are kept.
+faster single and the faster batch of the two (timed here; the batch both with per-joint
+cos/sin and with the half-angle tangent, see :func:`armdyn.codegen.batch_lines`) are kept.
 
 The generated code is never used when it could be wrong: after import it is compared
 with Pinocchio at several configurations (1e-11 relative per term, single and batch); any
@@ -30,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-FORMAT = 1  # of the generated source (armdyn.codegen); bump when it changes
+FORMAT = 2  # of the generated source (armdyn.codegen); bump when it changes
 MAX_LINKS = 6  # arms with more links stay on Pinocchio
 CHECK_SAMPLES = 5  # configurations the generated code is checked at
 RTOL = 1e-11  # relative tolerance of that check (per term, against its largest entry)
@@ -70,6 +71,17 @@ class ClosedForm:
         return tuple(float(x) for x in model.gravity.linear) == self.gravity
 
 
+def batch_arrays(rows: int, n: int) -> tuple[np.ndarray, ...]:
+    """Return zero-filled M, B, C, G for ``rows`` configurations, the batch axis last in memory.
+
+    Shapes (rows, n, n), (rows, n, n(n−1)/2), (rows, n, n), (rows, n); each entry's rows are
+    contiguous, so the generated code writes every entry as one contiguous run.
+    """
+    p = n * (n - 1) // 2
+    return (np.zeros((n, n, rows)).transpose(2, 0, 1), np.zeros((n, p, rows)).transpose(2, 0, 1),
+            np.zeros((n, n, rows)).transpose(2, 0, 1), np.zeros((n, rows)).T)
+
+
 def cache_folder() -> Path:
     """Return the folder of generated code: ``fast/`` in :func:`armdyn.util.cache_dir`."""
     from armdyn.util import cache_dir
@@ -106,13 +118,13 @@ def _import(path: Path, name: str) -> Any:
 
 
 def _timed(lines: list[str], name: str, call: Any) -> float:
-    """Return the best of 3 timings [s] of ``call(function)`` for the printed function."""
+    """Return the best of 5 timings [s] of ``call(function)`` for the printed function."""
     import math
 
-    namespace = {"cos": math.cos, "sin": math.sin, "sqrt": math.sqrt, "_np": np}
+    namespace = {"cos": math.cos, "sin": math.sin, "tan": math.tan, "sqrt": math.sqrt, "_np": np}
     exec(compile("\n".join(lines), "<armdyn generated>", "exec"), namespace)  # our own code
     best = float("inf")
-    for _ in range(3):
+    for _ in range(5):
         t = time.perf_counter()
         call(namespace[name])
         best = min(best, time.perf_counter() - t)
@@ -124,21 +136,24 @@ def _generate(robot: Any) -> str:
     from armdyn.codegen import batch_lines, module_source, single_lines
     from armdyn.symbolic import derive
 
-    n, p, rows = robot.n, robot.n * (robot.n - 1) // 2, 4096
+    n, rows = robot.n, 4096
     Q = np.random.default_rng(0).uniform(-np.pi, np.pi, (rows, n))
-    out = (np.zeros((rows, n, n)), np.zeros((rows, n, p)), np.zeros((rows, n, n)),
-           np.zeros((rows, n)))
+    out = batch_arrays(rows, n)
     qs = [Q[s].tolist() for s in range(200)]
     singles, batches = [], []
     for symbolic in (True, False):
         d = derive(robot, symbolic=symbolic)
-        one, many = single_lines(d), batch_lines(d)
+        one = single_lines(d)
         singles.append((_timed(one, "single", lambda f: [f(*q) for q in qs]), symbolic, one))
-        batches.append((_timed(many[0], "batch", lambda f: f(Q, *out)), symbolic, many))
+        for half in (False, True):
+            many = batch_lines(d, half_angle=half)
+            batches.append((_timed(many[0], "batch", lambda f: f(Q, *out)),
+                            (symbolic, half), many))
     one, many = min(singles, key=lambda c: c[0]), min(batches, key=lambda c: c[0])
     kind = {True: "symbolic", False: "numeric"}
-    header = (f"single from the {kind[one[1]]} derivation, batch from the {kind[many[1]]} one; "
-              f"gravity {[float(x) for x in robot.gravity]} m/s².")
+    trig = "tan(q/2)" if many[1][1] else "cos and sin"
+    header = (f"single from the {kind[one[1]]} derivation, batch from the {kind[many[1][0]]} "
+              f"one (per-joint {trig}); gravity {[float(x) for x in robot.gravity]} m/s².")
     return module_source(robot.name, n, one[2], many[2], header)
 
 
@@ -150,8 +165,7 @@ def _check(robot: Any, form: ClosedForm) -> bool:
     rng = np.random.default_rng(12345)
     Q = np.vstack([np.zeros(n), rng.uniform(-np.pi, np.pi, (CHECK_SAMPLES - 1, n))])
     p = n * (n - 1) // 2
-    M, B = np.zeros((len(Q), n, n)), np.zeros((len(Q), n, p))
-    C, G = np.zeros((len(Q), n, n)), np.zeros((len(Q), n))
+    M, B, C, G = batch_arrays(len(Q), n)
     form.batch_into(Q, M, B, C, G)
     for s, q in enumerate(Q):
         ref_m = pin.crba(model, data, q)
