@@ -9,9 +9,10 @@ import types
 from dataclasses import dataclass
 
 import numpy as np
+import pytest
 import sympy as sp
 
-from armdyn.codegen import generate
+from armdyn.codegen import batch_lines, generate, module_source, single_lines
 from armdyn.notation import q_symbols
 
 
@@ -77,18 +78,39 @@ def test_source_is_plain_python_with_exact_numbers():
     assert "0.12345678901234568" in source, "parameter printed with 17 significant digits"
     assert "made-up 2-joint form" in source, "header in the docstring"
     mod = module_of(source)
-    assert mod.N_JOINTS == 2 and mod.N_TEMPS >= 1, "module constants"
+    assert mod.N_JOINTS == 2 and mod.N_ROWS >= 1, "module constants"
     body = source.split("def batch", 1)[1]
-    temps = [line for line in body.splitlines() if line.strip().startswith(("x", "_c", "_s"))]
-    assert len(temps) == mod.N_TEMPS, f"N_TEMPS counts the batch temporaries: {len(temps)}"
+    rows = {int(k) for k in re.findall(r"\bw(\d+)\b", body)}
+    assert rows == set(range(mod.N_ROWS)), f"N_ROWS counts the workspace rows: {sorted(rows)}"
 
 
-def test_batch_builds_angle_sums_from_per_joint_trig():
-    batch = generate(toy()).split("def batch", 1)[1]
-    calls = re.findall(r"\b(cos|sin)\(", batch)
-    assert len(calls) <= 4, f"at most 2n = 4 trigonometric calls in batch, got {calls}"
-    assert "_c12 = _c1*_c2 - _s1*_s2" in batch, "cos(q1 + q2) by the angle-sum identity"
-    assert "_s12 = _s1*_c2 + _c1*_s2" in batch, "sin(q1 + q2) by the angle-sum identity"
+@pytest.mark.parametrize("half_angle", [False, True], ids=["cos-sin", "half-angle"])
+def test_batch_builds_angle_sums_from_per_joint_trig(half_angle):
+    lines, _ = batch_lines(toy(), half_angle=half_angle)
+    batch = "\n".join(lines)
+    calls = re.findall(r"_np\.(cos|sin|tan)\(", batch)
+    if half_angle:
+        assert calls == ["tan", "tan"], f"one tangent per joint (n = 2), got {calls}"
+    else:
+        assert sorted(calls) == ["cos", "cos", "sin", "sin"], f"2n = 4 calls, got {calls}"
+    source = module_source("toy", 2, single_lines(toy()), (lines, _))
+    mod = module_of(source)
+    Q = np.random.default_rng(4).uniform(-3, 3, (9, 2))
+    M, B, C, G = np.zeros((9, 2, 2)), np.zeros((9, 2, 1)), np.zeros((9, 2, 2)), np.zeros((9, 2))
+    mod.batch(Q, M, B, C, G)
+    for s, (q1, q2) in enumerate(Q):
+        want = np.concatenate([np.ravel(x) for x in expected(q1, q2)])
+        got = np.concatenate([M[s].ravel(), B[s].ravel(), C[s].ravel(), G[s]])
+        assert np.allclose(got, want, rtol=1e-13, atol=1e-14), f"{half_angle=}, sample {s}"
+
+
+def test_batch_allocates_nothing_per_operation():
+    lines, _ = batch_lines(toy(), half_angle=True)
+    body = [line.strip() for line in lines[6:]]
+    for line in body:
+        ok = (re.fullmatch(r"_np\.\w+\(.*, out=(w\d+|[MBCG]\[.*\])\)", line)
+              or re.fullmatch(r"[MBCG]\[[^]]*\] = (w\d+|-?[\d.e-]+)", line))
+        assert ok, f"every statement writes into the workspace or an output: {line!r}"
 
 
 def test_batch_skips_zero_entries_and_writes_the_rest_in_place():

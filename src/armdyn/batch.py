@@ -6,7 +6,7 @@ code of :mod:`armdyn.fast` once it is compiled. One configuration costs CRBA, n 
 matrices and the gravity (the calls that give that information) plus a few array
 operations; a batch is evaluated in chunks, so the temporaries stay bounded for any N
 (:data:`PIN_CHUNK` configurations on the Pinocchio path, about :data:`TEMP_BYTES` of
-temporaries on the closed-form path).
+workspace, allocated once per batch, on the closed-form path).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from armdyn.explicit import WORKS, ExplicitForm, pairs
 from armdyn.model import Robot
 
 PIN_CHUNK = 4096  # configurations per chunk of the Pinocchio batch path
-TEMP_BYTES = 256 * 2**20  # [B], budget for one chunk's temporaries on the closed-form path
+TEMP_BYTES = 256 * 2**20  # [B], budget for the closed-form path's workspace
 _fromiter = np.fromiter
 HOT_SINGLE_CALLS = 2000  # single calls after which an eligible arm gets its closed form
 BATCH_BUILD_N = 20000  # batch size from which an eligible arm gets its closed form
@@ -135,10 +135,11 @@ class Work:
             M, B = np.zeros((N, n, n)), np.zeros((N, n, p))
             C, G = np.zeros((N, n, n)), np.zeros((N, n))
             chunk = PIN_CHUNK
+        work = closed.workspace(min(chunk, N)) if closed is not None else None
         for start in range(0, N, chunk):
             part = slice(start, min(N, start + chunk))
             if closed is not None:
-                closed.batch_into(Q[part], M[part], B[part], C[part], G[part])
+                closed.batch_into(Q[part], M[part], B[part], C[part], G[part], work)
             else:
                 self._pin_chunk(Q[part], M[part], B[part], C[part], G[part])
         return ExplicitForm._make(Q.copy(), M, B, C, G, self.gravity)

@@ -3,17 +3,16 @@
 From a :class:`~armdyn.symbolic.Derivation` (its parameters substituted by their values)
 the entries of M, B, C, G go through one common-subexpression elimination and are printed
 twice: ``single(q1, …, qn)`` with :mod:`math` returns the flat tuple
-(M row-major, B, C, G); ``batch(q, M, B, C, G)`` with numpy fills the given zero-filled
-(m, …) arrays for the rows of q (m, n), writing each entry's last operation straight into
-its place and skipping entries that are identically 0. Symmetric M entries are computed
-once. The module also states ``N_TEMPS`` (the number of temporaries, which bounds a
-chunk's memory) and ``N_JOINTS``.
+(M row-major, B, C, G); ``batch(q, M, B, C, G, W)`` with numpy fills the given zero-filled
+(m, …) arrays for the rows of q (m, n), every operation a ufunc writing into a row of the
+workspace W or straight into its output entry (:mod:`armdyn.vectorcode`), skipping
+entries that are identically 0. Symmetric M entries are computed once. The module also
+states ``N_ROWS`` (the workspace rows batch needs, which bound a chunk's memory) and
+``N_JOINTS``.
 The source is made only from sympy expressions of a derivation, never from user text.
 """
 
 from __future__ import annotations
-
-import re
 
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
@@ -79,7 +78,7 @@ def single_lines(derivation: object) -> list[str]:
     return lines
 
 
-def _angle_sums(exprs: list, q: tuple, half_angle: bool = False) -> tuple[list, list[str]]:
+def _angle_sums(exprs: list, q: tuple, half_angle: bool = False) -> tuple[list, list]:
     """Replace cos/sin of sums of joint angles by products of per-joint sines and cosines.
 
     A vectorised cos or sin costs about ten times an addition, so ``cos(q1 + q2 + q3)`` is
@@ -87,9 +86,9 @@ def _angle_sums(exprs: list, q: tuple, half_angle: bool = False) -> tuple[list, 
     per-joint ``c3 = cos(q3)``, ``s3 = sin(q3)``: 2n trigonometric calls at most, whatever
     the number of sums. With ``half_angle`` the per-joint pair comes from one tangent,
     t = tan(q/2): cos q = (1 − t²)/(1 + t²), sin q = 2t/(1 + t²) (numpy's float64 tan is
-    SIMD-vectorised where its sin and cos are not, so this is several times faster).
-    Returns the entries with symbols ``_c12``, ``_s3`` … in place of cos/sin, and the lines
-    that compute those symbols.
+    SIMD-vectorised where its sin and cos are not, so this can be several times faster).
+    Returns the entries with symbols ``_c12``, ``_s3`` … in place of cos/sin, and the
+    definitions (symbol, expression) of those symbols in evaluation order.
     """
     found: dict[sp.Expr, sp.Symbol] = {}
     for e in exprs:
@@ -98,88 +97,103 @@ def _angle_sums(exprs: list, q: tuple, half_angle: bool = False) -> tuple[list, 
             if all(t in q for t in terms) and len(set(terms)) == len(terms):
                 key = "".join(str(q.index(t) + 1) for t in sorted(terms, key=q.index))
                 found[f] = sp.Symbol(("_c" if isinstance(f, sp.cos) else "_s") + key)
-    lines: list[str] = []
+    defs: list[tuple[sp.Symbol, sp.Expr]] = []
     made: set[str] = set()
+
+    def sym(name: str) -> sp.Symbol:
+        return sp.Symbol(name)
 
     def make(key: str) -> None:  # both _c<key> and _s<key>
         if key in made:
             return
         made.add(key)
+        c, s = sym(f"_c{key}"), sym(f"_s{key}")
         if len(key) == 1:
-            name = str(q[int(key) - 1])
+            angle = q[int(key) - 1]
             if not half_angle:
-                lines.extend([f"    _c{key} = cos({name})", f"    _s{key} = sin({name})"])
+                defs.extend([(c, sp.cos(angle)), (s, sp.sin(angle))])
                 return
-            lines.extend([f"    _t{key} = tan(0.5*{name})", f"    _tt{key} = _t{key}*_t{key}",
-                          f"    _r{key} = 1.0/(1.0 + _tt{key})",
-                          f"    _c{key} = (1.0 - _tt{key})*_r{key}",
-                          f"    _s{key} = (_t{key} + _t{key})*_r{key}"])
+            t, tt, r = sym(f"_t{key}"), sym(f"_tt{key}"), sym(f"_r{key}")
+            defs.extend([(t, sp.tan(angle / 2)), (tt, t * t), (r, 1 / (1 + tt)),
+                         (c, (1 - tt) * r), (s, 2 * t * r)])
             return
         head, last = key[:-1], key[-1]
         make(head)
         make(last)
-        lines.extend([f"    _c{key} = _c{head}*_c{last} - _s{head}*_s{last}",
-                      f"    _s{key} = _s{head}*_c{last} + _c{head}*_s{last}"])
+        ch, sh, cl, sl = sym(f"_c{head}"), sym(f"_s{head}"), sym(f"_c{last}"), sym(f"_s{last}")
+        defs.extend([(c, ch * cl - sh * sl), (s, sh * cl + ch * sl)])
 
     for symbol in sorted(found.values(), key=lambda s: (len(s.name), s.name)):
         make(symbol.name[2:])
-    used = {s.name for s in found.values()}
+    used = set(found.values())
     kept = []
-    for line in reversed(lines):  # drop what nothing uses (e.g. s123 when only c123 is)
-        target, rhs = line.split(" = ")
-        if target.strip() in used:
-            kept.append(line)
-            used.update(re.findall(r"_(?:[csr]|tt?)\d+", rhs))
+    for target, expr in reversed(defs):  # drop what nothing uses (e.g. s123 when only c123 is)
+        if target in used:
+            kept.append((target, expr))
+            used.update(expr.free_symbols)
     return [sp.sympify(e).xreplace(found) for e in exprs], kept[::-1]
 
 
 def batch_lines(derivation: object, half_angle: bool = False) -> tuple[list[str], int]:
-    """Return the lines of ``batch(q, M, B, C, G)`` and its number of temporaries.
+    """Return the lines of ``batch(q, M, B, C, G, W=None)`` and its number of workspace rows.
 
-    The arrays M, B, C, G are zero-filled by the caller. Sines and cosines of joint-angle
-    sums are built from the per-joint ones (:func:`_angle_sums`, which also says what
-    ``half_angle`` does).
+    The arrays M, B, C, G are zero-filled by the caller (entries that are identically 0 are
+    skipped); ``W`` is a workspace of at least that many rows of len(q) (made when not
+    given). Every operation is a ufunc writing into a row of W or into its output entry
+    (:mod:`armdyn.vectorcode`). Sines and cosines of joint-angle sums are built from the
+    per-joint ones (:func:`_angle_sums`, which also says what ``half_angle`` does).
     """
+    from armdyn.vectorcode import Program
+
     n = derivation.n
     npairs = n * (n - 1) // 2
-    trig: list[str] = []
+    defs: list = []
 
     def prepare(exprs: list) -> list:
-        new, lines = _angle_sums(exprs, tuple(derivation.q), half_angle)
-        trig.extend(lines)
+        new, made = _angle_sums(exprs, tuple(derivation.q), half_angle)
+        defs.extend(made)
         return new
 
     temps, reduced = _reduced(derivation, prepare)
-    pr = _Printer()
-    lines = ["def batch(q, M, B, C, G):",
-             '    """Fill M, B, C, G (m, ...; zero-filled) at the rows of q (m, n)."""',
-             "    cos, sin, tan, sqrt = _np.cos, _np.sin, _np.tan, _np.sqrt",
-             "    qt = q.T.copy()"]
-    lines += [f"    {s} = qt[{k}]" for k, s in enumerate(derivation.q)]
-    lines += trig
-    lines += [f"    {s} = {pr.doprint(e)}" for s, e in temps]
     targets = ([f"M[:, {i}, {j}]" for i in range(n) for j in range(n)]
                + [f"B[:, {i}, {p}]" for i in range(n) for p in range(npairs)]
                + [f"C[:, {i}, {j}]" for i in range(n) for j in range(n)]
                + [f"G[:, {i}]" for i in range(n)])
-    for t, e in zip(targets, reduced):
-        if e.is_Number and e == 0:
-            continue  # the caller's arrays are zero-filled
-        if e.is_Add or e.is_Mul:  # the last operation writes into the target directly
-            ufunc = "_np.add" if e.is_Add else "_np.multiply"
-            head = e.func(*e.args[:-1])
-            lines.append(f"    {ufunc}({pr.doprint(head)}, {pr.doprint(e.args[-1])}, out={t})")
-        else:
-            lines.append(f"    {t} = {pr.doprint(e)}")
-    return lines, len(temps) + len(trig)
+    outputs = [(t, e) for t, e in zip(targets, reduced) if not (e.is_Number and e == 0)]
+    statements = [(s, sp.sympify(e)) for s, e in list(defs) + list(temps)]
+    last: dict[sp.Symbol, int] = {}
+    for k, (_, e) in enumerate(statements + [(None, sp.sympify(e)) for _, e in outputs]):
+        for s in e.free_symbols:
+            last[s] = k
+    prog = Program()
+    for s in derivation.q:
+        prog.input(s)  # rows 0 … n−1 hold the joint angles
+    for s in [s for s in derivation.q if s not in last]:
+        prog.release(s)
+    for k, (target, e) in enumerate(statements + outputs):
+        if isinstance(target, str):
+            prog.output(target, e)
+        elif target in last:  # a definition nothing reads is not evaluated
+            prog.define(target, e)
+        for s in [s for s in prog.names if last.get(s, -1) == k]:
+            prog.release(s)  # read for the last time: its row is free again
+    names = [f"w{k}" for k in range(prog.rows)]
+    lines = ["def batch(q, M, B, C, G, W=None):",
+             '    """Fill M, B, C, G (m, ...; zero-filled) at the rows of q (m, n)."""',
+             "    if W is None:",
+             f"        W = _np.empty(({prog.rows}, len(q)))",
+             f"    W[:{n}] = q.T",
+             f"    {', '.join(names)}, *_ = W"]
+    lines += [f"    {line}" for line in prog.lines]
+    return lines, prog.rows
 
 
 def module_source(name: str, n: int, single: list[str], batch: tuple[list[str], int],
                   header: str = "") -> str:
-    """Return the module: docstring, imports, N_JOINTS, N_TEMPS, FORMAT, single, batch."""
+    """Return the module: docstring, imports, N_JOINTS, N_ROWS, FORMAT, single, batch."""
     lines = [f'"""Closed form of {name} (generated by armdyn; do not edit).', "", header,
              '"""', "", "from math import cos, sin, sqrt", "", "import numpy as _np", "",
-             f"N_JOINTS = {n}", f"N_TEMPS = {batch[1]}", f"FORMAT = {FORMAT}", "", ""]
+             f"N_JOINTS = {n}", f"N_ROWS = {batch[1]}", f"FORMAT = {FORMAT}", "", ""]
     return "\n".join(lines + single + ["", ""] + batch[0]) + "\n"
 
 

@@ -47,6 +47,10 @@ class ExplicitForm:
         C: Centrifugal matrix of [q̇²], (n, n) or (N, n, n) [kg·m²].
         G: Gravity torques, (n,) or (N, n) [N·m].
         gravity: Gravity vector used [m/s²].
+
+    A batch's arrays need not be C-contiguous: from the generated closed form they are
+    views whose batch axis is last in memory (``np.ascontiguousarray`` gives a copy in C
+    order where one is needed).
     """
 
     q: np.ndarray

@@ -31,13 +31,14 @@ from typing import Any
 
 import numpy as np
 
-FORMAT = 2  # of the generated source (armdyn.codegen); bump when it changes
+FORMAT = 3  # of the generated source (armdyn.codegen); bump when it changes
 MAX_LINKS = 6  # arms with more links stay on Pinocchio
 CHECK_SAMPLES = 5  # configurations the generated code is checked at
 RTOL = 1e-11  # relative tolerance of that check (per term, against its largest entry)
 
 _MEMORY: weakref.WeakKeyDictionary[Any, ClosedForm | None] = weakref.WeakKeyDictionary()
-_SOURCES = ("codegen.py", "symbolic.py", "treeform.py", "trigpoly.py", "fast.py")
+_SOURCES = ("codegen.py", "symbolic.py", "treeform.py", "trigpoly.py", "fast.py",
+            "vectorcode.py")
 
 
 class ClosedForm:
@@ -49,7 +50,7 @@ class ClosedForm:
         self.gravity = tuple(float(x) for x in gravity)
         self.values = module.single  # values(q1, …, qn) -> flat tuple M, B, C, G
         self._batch = module.batch
-        self.temps = int(module.N_TEMPS)
+        self.rows = int(module.N_ROWS)  # workspace rows of one batch call
         self.total = n * n * 2 + n * (n * (n - 1) // 2) + n
 
     def single(self, qs: list[float]) -> np.ndarray:
@@ -57,14 +58,25 @@ class ClosedForm:
         return np.fromiter(self.values(*qs), float, self.total)
 
     def batch_into(self, Q: np.ndarray, M: np.ndarray, B: np.ndarray, C: np.ndarray,
-                   G: np.ndarray) -> None:
-        """Fill the zero-filled chunk views M, B, C, G at the rows of ``Q``."""
-        self._batch(Q, M, B, C, G)
+                   G: np.ndarray, W: np.ndarray | None = None) -> None:
+        """Fill the zero-filled chunk views M, B, C, G at the rows of ``Q``.
+
+        ``W``, a workspace from :meth:`workspace` (at least len(Q) columns), is made here
+        when not given.
+        """
+        self._batch(Q, M, B, C, G, None if W is None else W[:, : len(Q)])
 
     def chunk(self, temp_bytes: int) -> int:
-        """Return the rows per chunk that keep the temporaries under ``temp_bytes`` [B]."""
-        per_row = 8 * (self.temps + 4 * self.n + 8)  # [B], temporaries of one row
-        return int(max(256, min(4096, temp_bytes // per_row)))
+        """Return the rows per chunk that keep the workspace under ``temp_bytes`` [B]."""
+        return int(max(256, min(4096, temp_bytes // (8 * (self.rows + 8)))))
+
+    def workspace(self, chunk: int) -> np.ndarray:
+        """Return an uninitialised workspace for chunks of up to ``chunk`` configurations.
+
+        Its rows are padded by 64 B so that they do not all start at the same offset
+        modulo 4 KiB (loads and stores of different rows would then alias).
+        """
+        return np.empty((self.rows, chunk + 8))[:, :chunk]
 
     def gravity_matches(self, model: Any) -> bool:
         """Return whether ``model``'s gravity is the one this code was generated for."""
