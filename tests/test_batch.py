@@ -63,6 +63,21 @@ def test_results_do_not_share_buffers():
     assert np.array_equal(form.q, Q[0]), "the result keeps its own copy of q"
 
 
+def test_work_buffers_go_with_their_robot():
+    import gc
+
+    from armdyn.explicit import WORKS
+
+    before = len(WORKS)
+    for seed in range(5):
+        robot = armdyn.load(random_arm(3, seed=seed))
+        armdyn.explicit_form(robot, np.zeros(3))
+    assert len(WORKS) == before + 1, "only the last robot's buffers are alive"
+    del robot
+    gc.collect()
+    assert len(WORKS) == before, "dropped with the last robot"
+
+
 def test_closed_form_batch_in_several_chunks(monkeypatch):
     monkeypatch.setattr(batch, "TEMP_BYTES", 1)  # the smallest chunk: 256 rows
     robot = armdyn.load(random_arm(3, seed=5))

@@ -95,7 +95,8 @@ def test_batch_builds_angle_sums_from_per_joint_trig(half_angle):
         assert sorted(calls) == ["cos", "cos", "sin", "sin"], f"2n = 4 calls, got {calls}"
     source = module_source("toy", 2, single_lines(toy()), (lines, _))
     mod = module_of(source)
-    Q = np.random.default_rng(4).uniform(-3, 3, (9, 2))
+    Q = np.vstack([np.random.default_rng(4).uniform(-3, 3, (5, 2)),  # and tan(q/2) → ±∞:
+                   [[np.pi, -np.pi], [3 * np.pi, 0.5], [1e6, -2e5], [np.pi / 2, 7.0]]])
     M, B, C, G = np.zeros((9, 2, 2)), np.zeros((9, 2, 1)), np.zeros((9, 2, 2)), np.zeros((9, 2))
     mod.batch(Q, M, B, C, G)
     for s, (q1, q2) in enumerate(Q):

@@ -16,7 +16,7 @@ import weakref
 import numpy as np
 import pinocchio as pin
 
-from armdyn import fast
+from armdyn import callplan, fast
 from armdyn.explicit import WORKS, ExplicitForm, pairs
 from armdyn.model import Robot
 
@@ -25,6 +25,7 @@ TEMP_BYTES = 256 * 2**20  # [B], budget for the closed-form path's workspace
 _fromiter = np.fromiter
 HOT_SINGLE_CALLS = 2000  # single calls after which an eligible arm gets its closed form
 BATCH_BUILD_N = 20000  # batch size from which an eligible arm gets its closed form
+PLAN_AFTER = 50  # single calls (or batch rows) after which a URDF robot gets its call plan
 
 def work_of(robot: Robot) -> Work:
     """Return the robot's :class:`Work`, made on first use (and dropped with the robot)."""
@@ -41,7 +42,7 @@ class Work:
     def __init__(self, robot: Robot) -> None:
         """Prepare the buffers of ``robot`` (its model is shared, its Data is not)."""
         n = robot.n
-        self.robot = robot
+        self._robot = weakref.ref(robot)  # WORKS must not keep the robot alive
         self.model = robot.model
         self.data = robot.model.createData()
         self.n, self.p, self.shape1 = n, len(pairs(n)), (n,)
@@ -65,7 +66,14 @@ class Work:
         self.values = None
         self.calls = 0
         self.hot = fast.eligible(robot)  # single calls are counted until the code is built
+        self.plan: callplan.CallPlan | None = None  # fewer Coriolis calls (armdyn.callplan)
+        self.planning = robot.arm is None and 3 <= n <= callplan.MAX_JOINTS
         self.closed = fast.closed_form(robot, build=False)
+
+    @property
+    def robot(self) -> Robot:
+        """The robot these buffers belong to (alive whenever the Work is used)."""
+        return self._robot()
 
     @property
     def closed(self) -> fast.ClosedForm | None:
@@ -78,6 +86,23 @@ class Work:
         self.values = None if form is None else form.values
         self.single = self._single_pin if form is None else self._single_closed
         self.hot = self.hot and form is None
+
+    def _count(self, calls: int) -> None:
+        """Count Pinocchio evaluations; build the call plan or the closed form when due."""
+        self.calls += calls
+        if self.planning and self.calls >= PLAN_AFTER:
+            self.planning = False
+            self.use_plan(callplan.find_plan(self.model))
+        if self.hot and self.calls >= HOT_SINGLE_CALLS:
+            self.hot = False
+            self.closed = fast.closed_form(self.robot, build=True)
+
+    def use_plan(self, plan: callplan.CallPlan | None) -> None:
+        """Evaluate B and C with ``plan``'s Coriolis calls (None: C(q, e_k), k ≥ 2)."""
+        self.plan, self.planning = plan, False
+        if plan is not None:
+            self.plan_stack = np.zeros((len(plan.velocities) * self.n, self.n))
+            self.plan_flat = self.plan_stack.reshape(-1)
 
     # -- one configuration -------------------------------------------------------------
     def _single_closed(self, q: np.ndarray, qs: list[float]) -> ExplicitForm:
@@ -93,16 +118,22 @@ class Work:
 
     def _single_pin(self, q: np.ndarray, qs: list[float]) -> ExplicitForm:
         """Return the explicit form at ``q`` from the Pinocchio calls (``qs`` unused)."""
-        if self.hot:
-            self.calls += 1
-            if self.calls >= HOT_SINGLE_CALLS:
-                self.hot = False
-                self.closed = fast.closed_form(self.robot, build=True)
+        if self.hot or self.planning:
+            self._count(1)
         model, data = self.model, self.data
         M = pin.crba(model, data, q)
         if self.mirror:  # only the upper triangle was filled
             Mf = M.reshape(-1)
             Mf[self.flat_l] = Mf[self.flat_u]
+        plan = self.plan
+        if plan is not None:
+            coriolis = pin.computeCoriolisMatrix
+            np.concatenate([coriolis(model, data, q, v) for v in plan.velocities],
+                           out=self.plan_stack)
+            bc, n, s = plan.decode(self.plan_flat), self.n, self.n * self.p
+            return ExplicitForm._make(q, M, bc[:s].reshape(n, self.p), bc[s:].reshape(n, n),
+                                      pin.computeGeneralizedGravity(model, data, q),
+                                      self.gravity)
         if self.units:
             coriolis = pin.computeCoriolisMatrix
             np.concatenate([coriolis(model, data, q, e) for e in self.units], out=self.b_calls)
@@ -120,6 +151,8 @@ class Work:
         closed = self.closed
         if closed is None and N >= BATCH_BUILD_N:
             closed = self.closed = fast.closed_form(self.robot, build=True)
+        if closed is None and self.planning and N >= PLAN_AFTER:
+            self._count(PLAN_AFTER)
         gravity = self.robot.gravity  # re-read: a batch notices a changed model gravity
         if not np.array_equal(gravity, self.gravity):
             gravity.setflags(write=False)
@@ -147,21 +180,29 @@ class Work:
     def _pin_chunk(self, Q: np.ndarray, M: np.ndarray, B: np.ndarray, C: np.ndarray,
                    G: np.ndarray) -> None:
         """Fill M, B, C, G (views of one chunk) from the Pinocchio calls, row by row."""
-        model, data, units = self.model, self.data, self.units
+        model, data, plan = self.model, self.data, self.plan
+        velocities = self.units if plan is None else plan.velocities
         m, n = Q.shape
-        bc = np.zeros((m,) + self.b.shape)
+        stack = np.zeros((m, len(velocities) * n + (plan is None), n))
         crba, coriolis = pin.crba, pin.computeCoriolisMatrix
         gravity, concatenate = pin.computeGeneralizedGravity, np.concatenate
+        rows = len(velocities) * n
         for s in range(m):
             q = Q[s]
             M[s] = crba(model, data, q)
-            if units:
-                concatenate([coriolis(model, data, q, e) for e in units], out=bc[s, :-1])
+            if velocities:
+                concatenate([coriolis(model, data, q, v) for v in velocities],
+                            out=stack[s, :rows])
             G[s] = gravity(model, data, q)
         if self.mirror:
             Mf = M.reshape(m, n * n)
             Mf[:, self.flat_l] = Mf[:, self.flat_u]
-        flat = bc.reshape(m, -1)
+        flat = stack.reshape(m, -1)
+        if plan is not None:
+            bc = plan.decode(flat)
+            B[...] = bc[:, : n * self.p].reshape(m, n, self.p)
+            C[...] = bc[:, n * self.p :].reshape(m, n, n)
+            return
         B[...] = flat[:, self.idx_b]
         np.multiply(flat[:, self.idx_c], self.scale_c, out=C)
 
