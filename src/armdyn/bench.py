@@ -189,17 +189,21 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     """Run every case; ``quick``: smaller N and fewer repetitions (for tests)."""
     from armdyn import fast
     from armdyn.batch import work_of
+    from armdyn.callplan import find_plan
     from armdyn.model import load
     from armdyn.params import planar_arm
 
-    count, reps = (200, 3) if quick else (3000, 9)
+    count, reps = (200, 3) if quick else (500, 41)  # short blocks, often alternated
     big_n, erd_n, breps = (2000, 100, 3) if quick else (100_000, 2000, 5)
     say = progress or (lambda _msg: None)
     three = load(None)
 
     def warm(robot):
-        # what a hot robot gets after its first calls: its compiled closed form
-        work_of(robot).closed = fast.closed_form(robot, build=True)
+        # what a hot robot gets after its first calls: its closed form or its call plan
+        work = work_of(robot)
+        work.closed = fast.closed_form(robot, build=True)
+        if work.planning:
+            work.use_plan(find_plan(robot.model))
         return robot
 
     results = []
@@ -212,7 +216,7 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
         results.append(_single(f"planar-{n}", warm(load(planar_arm(n))), False,
                                max(20, count // n), reps))
     for name in ("ur5", "panda"):
-        robot = load(f"erd:{name}")
+        robot = warm(load(f"erd:{name}"))
         say(f"{name}-single")
         results.append(_single(f"{name}-single", robot, True, max(20, count // 10), reps))
         say(f"{name}-batch")
