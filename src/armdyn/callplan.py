@@ -47,6 +47,7 @@ class CallPlan:
         starts: (n·p + n·n,) where each output entry's terms begin: entry r is
             Σ weight[t] · stack[index[t]] for t in starts[r] ≤ t < starts[r + 1]
             (B row-major, then C row-major).
+        rows: (T,) the output entry of each term (the same map as ``starts``).
         single: Whether every entry has exactly one term (no sum needed).
     """
 
@@ -54,13 +55,18 @@ class CallPlan:
     index: np.ndarray
     weight: np.ndarray
     starts: np.ndarray
+    rows: np.ndarray
     single: bool
 
     def decode(self, stack: np.ndarray) -> np.ndarray:
         """Return [B | C] flat (…, n·p + n·n) from the results (…, calls·n·n), a new array."""
         values = stack.take(self.index, axis=-1)
         values *= self.weight
-        return values if self.single else np.add.reduceat(values, self.starts, axis=-1)
+        if self.single:
+            return values
+        if values.ndim == 1:  # bincount sums a 1-D array faster than reduceat
+            return np.bincount(self.rows, weights=values, minlength=len(self.starts))
+        return np.add.reduceat(values, self.starts, axis=-1)
 
 
 def _christoffel(model, data, q: np.ndarray) -> np.ndarray:
@@ -184,8 +190,9 @@ def find_plan(model) -> CallPlan | None:
         v[list(g)] = 1.0
     A = _rows(gamma, velocities)
     index, weight, starts = _decoding(A, out_map)
+    terms = np.diff(np.append(starts, len(index)))
     plan = CallPlan(tuple(velocities), index, weight, starts,
-                    bool(np.all(np.diff(np.append(starts, len(index))) == 1)))
+                    np.repeat(np.arange(len(starts)), terms), bool(np.all(terms == 1)))
     for q in rng.uniform(-3, 3, (CHECKS, n)):
         want = _split(_christoffel(model, data, q))
         stack = np.concatenate([pin.computeCoriolisMatrix(model, data, q, v).ravel()
