@@ -141,7 +141,7 @@ def test_generation_failure_falls_back_to_pinocchio(monkeypatch):
     def broken(*_args, **_kwargs):
         raise RuntimeError("generator broke")
 
-    monkeypatch.setattr("armdyn.codegen.batch_lines", broken)
+    monkeypatch.setattr("armdyn.codegen.batch_variants", broken)
     robot = armdyn.load(random_arm(2, seed=11))
     assert fast.closed_form(robot, build=True) is None, "no closed form when generation fails"
     monkeypatch.setattr(batch, "BATCH_BUILD_N", 1)

@@ -78,17 +78,14 @@ def single_lines(derivation: object) -> list[str]:
     return lines
 
 
-def _angle_sums(exprs: list, q: tuple, half_angle: bool = False) -> tuple[list, list]:
-    """Replace cos/sin of sums of joint angles by products of per-joint sines and cosines.
+def _angle_sums(exprs: list, q: tuple) -> tuple[list, list[sp.Symbol]]:
+    """Replace cos/sin of sums of joint angles by symbols ``_c12``, ``_s3`` ….
 
     A vectorised cos or sin costs about ten times an addition, so ``cos(q1 + q2 + q3)`` is
     computed as ``c12*c3 - s12*s3`` from ``c12``, ``s12`` (made the same way) and the
-    per-joint ``c3 = cos(q3)``, ``s3 = sin(q3)``: 2n trigonometric calls at most, whatever
-    the number of sums. With ``half_angle`` the per-joint pair comes from one tangent,
-    t = tan(q/2): cos q = (1 − t²)/(1 + t²), sin q = 2t/(1 + t²) (numpy's float64 tan is
-    SIMD-vectorised where its sin and cos are not, so this can be several times faster).
-    Returns the entries with symbols ``_c12``, ``_s3`` … in place of cos/sin, and the
-    definitions (symbol, expression) of those symbols in evaluation order.
+    per-joint ``c3``, ``s3`` (:func:`_trig_definitions`): 2n trigonometric calls at most,
+    whatever the number of sums. Returns the entries with the symbols in place of cos/sin,
+    and the symbols used.
     """
     found: dict[sp.Expr, sp.Symbol] = {}
     for e in exprs:
@@ -97,11 +94,20 @@ def _angle_sums(exprs: list, q: tuple, half_angle: bool = False) -> tuple[list, 
             if all(t in q for t in terms) and len(set(terms)) == len(terms):
                 key = "".join(str(q.index(t) + 1) for t in sorted(terms, key=q.index))
                 found[f] = sp.Symbol(("_c" if isinstance(f, sp.cos) else "_s") + key)
+    return [sp.sympify(e).xreplace(found) for e in exprs], list(found.values())
+
+
+def _trig_definitions(used: list[sp.Symbol], q: tuple, half_angle: bool) -> list:
+    """Return the definitions (symbol, expression) of ``used`` in evaluation order.
+
+    Per joint ``_c3 = cos(q3)``, ``_s3 = sin(q3)``, or with ``half_angle`` from one tangent,
+    t = tan(q/2): cos q = (1 − t²)/(1 + t²), sin q = 2t/(1 + t²) (numpy's float64 tan is
+    SIMD-vectorised where its sin and cos are not, so this can be several times faster).
+    Sums by the angle-sum identities; what nothing uses is dropped.
+    """
     defs: list[tuple[sp.Symbol, sp.Expr]] = []
     made: set[str] = set()
-
-    def sym(name: str) -> sp.Symbol:
-        return sp.Symbol(name)
+    sym = sp.Symbol
 
     def make(key: str) -> None:  # both _c<key> and _s<key>
         if key in made:
@@ -123,35 +129,25 @@ def _angle_sums(exprs: list, q: tuple, half_angle: bool = False) -> tuple[list, 
         ch, sh, cl, sl = sym(f"_c{head}"), sym(f"_s{head}"), sym(f"_c{last}"), sym(f"_s{last}")
         defs.extend([(c, ch * cl - sh * sl), (s, sh * cl + ch * sl)])
 
-    for symbol in sorted(found.values(), key=lambda s: (len(s.name), s.name)):
+    for symbol in sorted(used, key=lambda s: (len(s.name), s.name)):
         make(symbol.name[2:])
-    used = set(found.values())
-    kept = []
+    needed, kept = set(used), []
     for target, expr in reversed(defs):  # drop what nothing uses (e.g. s123 when only c123 is)
-        if target in used:
+        if target in needed:
             kept.append((target, expr))
-            used.update(expr.free_symbols)
-    return [sp.sympify(e).xreplace(found) for e in exprs], kept[::-1]
+            needed.update(expr.free_symbols)
+    return kept[::-1]
 
 
-def batch_lines(derivation: object, half_angle: bool = False) -> tuple[list[str], int]:
-    """Return the lines of ``batch(q, M, B, C, G, W=None)`` and its number of workspace rows.
-
-    The arrays M, B, C, G are zero-filled by the caller (entries that are identically 0 are
-    skipped); ``W`` is a workspace of at least that many rows of len(q) (made when not
-    given). Every operation is a ufunc writing into a row of W or into its output entry
-    (:mod:`armdyn.vectorcode`). Sines and cosines of joint-angle sums are built from the
-    per-joint ones (:func:`_angle_sums`, which also says what ``half_angle`` does).
-    """
-    from armdyn.vectorcode import Program
-
+def batch_variants(derivation: object, modes: tuple[bool, ...] = (False, True)) -> dict:
+    """Return {half_angle: (lines, rows)} of :func:`batch_lines` for ``modes``, one CSE."""
     n = derivation.n
     npairs = n * (n - 1) // 2
-    defs: list = []
+    used: list = []
 
     def prepare(exprs: list) -> list:
-        new, made = _angle_sums(exprs, tuple(derivation.q), half_angle)
-        defs.extend(made)
+        new, symbols = _angle_sums(exprs, tuple(derivation.q))
+        used.extend(symbols)
         return new
 
     temps, reduced = _reduced(derivation, prepare)
@@ -160,7 +156,16 @@ def batch_lines(derivation: object, half_angle: bool = False) -> tuple[list[str]
                + [f"C[:, {i}, {j}]" for i in range(n) for j in range(n)]
                + [f"G[:, {i}]" for i in range(n)])
     outputs = [(t, e) for t, e in zip(targets, reduced) if not (e.is_Number and e == 0)]
-    statements = [(s, sp.sympify(e)) for s, e in list(defs) + list(temps)]
+    return {half: _program(derivation, _trig_definitions(used, tuple(derivation.q), half)
+                           + list(temps), outputs) for half in modes}
+
+
+def _program(derivation: object, definitions: list, outputs: list) -> tuple[list[str], int]:
+    """Return the lines of ``batch`` evaluating ``definitions`` then ``outputs``."""
+    from armdyn.vectorcode import Program
+
+    n = derivation.n
+    statements = [(s, sp.sympify(e)) for s, e in definitions]
     last: dict[sp.Symbol, int] = {}
     for k, (_, e) in enumerate(statements + [(None, sp.sympify(e)) for _, e in outputs]):
         for s in e.free_symbols:
@@ -186,6 +191,18 @@ def batch_lines(derivation: object, half_angle: bool = False) -> tuple[list[str]
              f"    {', '.join(names)}, *_ = W"]
     lines += [f"    {line}" for line in prog.lines]
     return lines, prog.rows
+
+
+def batch_lines(derivation: object, half_angle: bool = False) -> tuple[list[str], int]:
+    """Return the lines of ``batch(q, M, B, C, G, W=None)`` and its number of workspace rows.
+
+    The arrays M, B, C, G are zero-filled by the caller (entries that are identically 0 are
+    skipped); ``W`` is a workspace of at least that many rows of len(q) (made when not
+    given). Every operation is a ufunc writing into a row of W or into its output entry
+    (:mod:`armdyn.vectorcode`). Sines and cosines of joint-angle sums are built from the
+    per-joint ones (:func:`_angle_sums`; ``half_angle``: see :func:`_trig_definitions`).
+    """
+    return batch_variants(derivation, (half_angle,))[half_angle]
 
 
 def module_source(name: str, n: int, single: list[str], batch: tuple[list[str], int],

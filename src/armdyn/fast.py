@@ -145,7 +145,7 @@ def _timed(lines: list[str], name: str, call: Any) -> float:
 
 def _generate(robot: Any) -> str:
     """Derive both forms and print the faster single and the faster batch of the two."""
-    from armdyn.codegen import batch_lines, module_source, single_lines
+    from armdyn.codegen import batch_variants, module_source, single_lines
     from armdyn.symbolic import derive
 
     n, rows = robot.n, 4096
@@ -157,8 +157,7 @@ def _generate(robot: Any) -> str:
         d = derive(robot, symbolic=symbolic)
         one = single_lines(d)
         singles.append((_timed(one, "single", lambda f: [f(*q) for q in qs]), symbolic, one))
-        for half in (False, True):
-            many = batch_lines(d, half_angle=half)
+        for half, many in batch_variants(d).items():
             batches.append((_timed(many[0], "batch", lambda f: f(Q, *out)),
                             (symbolic, half), many))
     one, many = min(singles, key=lambda c: c[0]), min(batches, key=lambda c: c[0])
