@@ -162,9 +162,11 @@ class Work:
         # Zero pages cost nothing until written (the closed form skips its 0 entries); for
         # the closed form the batch axis is last in memory (fast.batch_arrays).
         if closed is not None:
-            M, B, C, G = fast.batch_arrays(N, n)
+            q, M, B, C, G = fast.batch_arrays(N, n)
+            q[...] = Q  # the result's own copy of Q, in the same block
             chunk = closed.chunk(TEMP_BYTES)
         else:
+            q = None
             M, B = np.zeros((N, n, n)), np.zeros((N, n, p))
             C, G = np.zeros((N, n, n)), np.zeros((N, n))
             chunk = PIN_CHUNK
@@ -175,7 +177,7 @@ class Work:
                 closed.batch_into(Q[part], M[part], B[part], C[part], G[part], work)
             else:
                 self._pin_chunk(Q[part], M[part], B[part], C[part], G[part])
-        return ExplicitForm._make(Q.copy(), M, B, C, G, self.gravity)
+        return ExplicitForm._make(Q.copy() if q is None else q, M, B, C, G, self.gravity)
 
     def _pin_chunk(self, Q: np.ndarray, M: np.ndarray, B: np.ndarray, C: np.ndarray,
                    G: np.ndarray) -> None:

@@ -84,14 +84,20 @@ class ClosedForm:
 
 
 def batch_arrays(rows: int, n: int) -> tuple[np.ndarray, ...]:
-    """Return zero-filled M, B, C, G for ``rows`` configurations, the batch axis last in memory.
+    """Return zero-filled q, M, B, C, G for ``rows`` configurations, batch axis last in memory.
 
-    Shapes (rows, n, n), (rows, n, n(n−1)/2), (rows, n, n), (rows, n); each entry's rows are
-    contiguous, so the generated code writes every entry as one contiguous run.
+    Shapes (rows, n), (rows, n, n), (rows, n, n(n−1)/2), (rows, n, n), (rows, n): views of
+    one block, so each entry's rows are contiguous (the generated code writes every entry
+    as one run) and the result is one large allocation (the kernel maps it in huge pages
+    where it can, far fewer page faults than five separate arrays).
     """
     p = n * (n - 1) // 2
-    return (np.zeros((n, n, rows)).transpose(2, 0, 1), np.zeros((n, p, rows)).transpose(2, 0, 1),
-            np.zeros((n, n, rows)).transpose(2, 0, 1), np.zeros((n, rows)).T)
+    block = np.zeros((n + 2 * n * n + n * p + n, rows))
+    cuts = np.cumsum([n, n * n, n * p, n * n])
+    q, M, B, C, G = np.split(block, cuts)
+    return (q.T, M.reshape(n, n, rows).transpose(2, 0, 1),
+            B.reshape(n, p, rows).transpose(2, 0, 1), C.reshape(n, n, rows).transpose(2, 0, 1),
+            G.T)
 
 
 def cache_folder() -> Path:
@@ -150,7 +156,7 @@ def _generate(robot: Any) -> str:
 
     n, rows = robot.n, 4096
     Q = np.random.default_rng(0).uniform(-np.pi, np.pi, (rows, n))
-    out = batch_arrays(rows, n)
+    out = batch_arrays(rows, n)[1:]
     qs = [Q[s].tolist() for s in range(200)]
     singles, batches = [], []
     for symbolic in (True, False):
@@ -176,7 +182,7 @@ def _check(robot: Any, form: ClosedForm) -> bool:
     rng = np.random.default_rng(12345)
     Q = np.vstack([np.zeros(n), rng.uniform(-np.pi, np.pi, (CHECK_SAMPLES - 1, n))])
     p = n * (n - 1) // 2
-    M, B, C, G = batch_arrays(len(Q), n)
+    _, M, B, C, G = batch_arrays(len(Q), n)
     form.batch_into(Q, M, B, C, G)
     for s, q in enumerate(Q):
         ref_m = pin.crba(model, data, q)
