@@ -1,12 +1,13 @@
 """Per-robot work buffers and the evaluation paths behind :func:`armdyn.explicit_form`.
 
-A :class:`Work` holds, for one robot, its own Pinocchio Data, unit velocities, the index
-tables that turn the stacked Coriolis matrices C(q, e_k) into B and C, and the closed-form
-code of :mod:`armdyn.fast` once it is compiled. One configuration costs CRBA, n Coriolis
-matrices and the gravity (the calls that give that information) plus a few array
-operations; a batch is evaluated in chunks, so the temporaries stay bounded for any N
-(:data:`PIN_CHUNK` configurations on the Pinocchio path, about :data:`TEMP_BYTES` of
-workspace, allocated once per batch, on the closed-form path).
+A :class:`Work` holds, for one robot, its own Pinocchio Data, the velocities and index
+tables that turn the stacked Coriolis matrices C(q, 2e_k) into B and C, the robot's call
+plan (:mod:`armdyn.callplan`: fewer Coriolis matrices) once found, and the closed-form code
+of :mod:`armdyn.fast` once it is compiled. One configuration costs CRBA, n − 1 (or the
+plan's) Coriolis matrices and the gravity plus a few array operations, in a closure of
+:mod:`armdyn.singles`; a batch is evaluated in chunks, so the temporaries stay bounded for
+any N (:data:`PIN_CHUNK` configurations on the Pinocchio path, about :data:`TEMP_BYTES`
+of workspace, allocated once per batch, on the closed-form path).
 """
 
 from __future__ import annotations
@@ -16,13 +17,12 @@ import weakref
 import numpy as np
 import pinocchio as pin
 
-from armdyn import callplan, fast
+from armdyn import callplan, fast, singles
 from armdyn.explicit import WORKS, ExplicitForm, pairs
 from armdyn.model import Robot
 
 PIN_CHUNK = 4096  # configurations per chunk of the Pinocchio batch path
 TEMP_BYTES = 256 * 2**20  # [B], budget for the closed-form path's workspace
-_fromiter = np.fromiter
 HOT_SINGLE_CALLS = 2000  # single calls after which an eligible arm gets its closed form
 BATCH_BUILD_N = 20000  # batch size from which an eligible arm gets its closed form
 PLAN_AFTER = 50  # single calls (or batch rows) after which a URDF robot gets its call plan
@@ -61,9 +61,7 @@ class Work:
         self.flat_u = np.ravel_multi_index((lo[1], lo[0]), (n, n))
         self.gravity = robot.gravity
         self.gravity.setflags(write=False)
-        self.sizes = [int(x) for x in np.cumsum([0, n * n, n * self.p, n * n, n])]
-        self.total, self.cube = self.sizes[-1], n == 3
-        self.values = None
+        self.total = 2 * n * n + n * self.p + n
         self.calls = 0
         self.hot = fast.eligible(robot)  # single calls are counted until the code is built
         self.plan: callplan.CallPlan | None = None  # fewer Coriolis calls (armdyn.callplan)
@@ -83,9 +81,8 @@ class Work:
     @closed.setter
     def closed(self, form: fast.ClosedForm | None) -> None:
         self._closed = form
-        self.values = None if form is None else form.values
-        self.single = self._single_pin if form is None else self._single_closed
         self.hot = self.hot and form is None
+        self._refresh()
 
     def _count(self, calls: int) -> None:
         """Count Pinocchio evaluations; build the call plan or the closed form when due."""
@@ -103,45 +100,33 @@ class Work:
         if plan is not None:
             self.plan_stack = np.zeros((len(plan.velocities) * self.n, self.n))
             self.plan_flat = self.plan_stack.reshape(-1)
+        self._refresh()
 
     # -- one configuration -------------------------------------------------------------
-    def _single_closed(self, q: np.ndarray, qs: list[float]) -> ExplicitForm:
-        """Return the explicit form at ``q`` from the generated code (``qs`` = q.tolist())."""
-        out = _fromiter(self.values(*qs), float, self.total)
-        if self.cube:  # n == 3: M, B, C are the three 3 × 3 blocks of one cube
-            cube = out[:27].reshape(3, 3, 3)
-            return ExplicitForm._make(q, cube[0], cube[1], cube[2], out[27:], self.gravity)
-        n, s = self.n, self.sizes
-        return ExplicitForm._make(q, out[:s[1]].reshape(n, n),
-                                  out[s[1]:s[2]].reshape(n, self.p),
-                                  out[s[2]:s[3]].reshape(n, n), out[s[3]:], self.gravity)
+    @property
+    def mirror(self) -> bool:
+        """Whether CRBA fills only M's upper triangle (then single mirrors it)."""
+        return self._mirror
 
-    def _single_pin(self, q: np.ndarray, qs: list[float]) -> ExplicitForm:
-        """Return the explicit form at ``q`` from the Pinocchio calls (``qs`` unused)."""
-        if self.hot or self.planning:
-            self._count(1)
-        model, data = self.model, self.data
-        M = pin.crba(model, data, q)
-        if self.mirror:  # only the upper triangle was filled
-            Mf = M.reshape(-1)
-            Mf[self.flat_l] = Mf[self.flat_u]
-        plan = self.plan
-        if plan is not None:
-            coriolis = pin.computeCoriolisMatrix
-            np.concatenate([coriolis(model, data, q, v) for v in plan.velocities],
-                           out=self.plan_stack)
-            bc, n, s = plan.decode(self.plan_flat), self.n, self.n * self.p
-            return ExplicitForm._make(q, M, bc[:s].reshape(n, self.p), bc[s:].reshape(n, n),
-                                      pin.computeGeneralizedGravity(model, data, q),
-                                      self.gravity)
-        if self.units:
-            coriolis = pin.computeCoriolisMatrix
-            np.concatenate([coriolis(model, data, q, e) for e in self.units], out=self.b_calls)
-        b = self.b
-        C = b.take(self.idx_c)
-        C *= self.scale_c
-        return ExplicitForm._make(q, M, b.take(self.idx_b), C,
-                                  pin.computeGeneralizedGravity(model, data, q), self.gravity)
+    @mirror.setter
+    def mirror(self, value: bool) -> None:
+        self._mirror = bool(value)
+        self._refresh()
+
+    def _refresh(self) -> None:
+        """Bind ``single`` to the path in use (armdyn.singles), counting while it must."""
+        if not hasattr(self, "hot"):  # still in __init__
+            return
+        if self._closed is not None:
+            self.single = singles.closed_single(self)
+            return
+        self.lean = singles.pinocchio_single(self)
+        self.single = self._counted if self.hot or self.planning else self.lean
+
+    def _counted(self, q: np.ndarray, qs: list[float]) -> ExplicitForm:
+        """Count the call (a plan or the closed form may be due), then evaluate it."""
+        self._count(1)
+        return self.lean(q, qs) if self.hot or self.planning else self.single(q, qs)
 
     # -- a batch -------------------------------------------------------------------------
     def batch(self, Q: np.ndarray) -> ExplicitForm:
@@ -157,6 +142,7 @@ class Work:
         if not np.array_equal(gravity, self.gravity):
             gravity.setflags(write=False)
             self.gravity = gravity
+            self._refresh()
         if closed is not None and not closed.gravity_matches(self.model):
             closed = self.closed = None
         # Zero pages cost nothing until written (the closed form skips its 0 entries); for

@@ -1,0 +1,59 @@
+"""The one-configuration closures of armdyn.singles, and how a Work rebinds them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_fast import close, reference
+
+import armdyn
+from armdyn import batch, callplan, fast
+from armdyn.params import random_arm
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("ARMDYN_CACHE_DIR", str(tmp_path / "cache"))
+
+
+def check_single(robot, work, case, count=4):
+    for s, q in enumerate(np.random.default_rng(9).uniform(-np.pi, np.pi, (count, robot.n))):
+        got = work.single(q.copy(), q.tolist())
+        for name, a, e in zip("MBCG", (got.M, got.B, got.C, got.G), reference(robot, q)):
+            close(a, e, f"{case}, sample {s}, {name}")
+        assert np.array_equal(got.q, q), f"{case}, sample {s}: q kept"
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 6])
+def test_closed_single_equals_pinocchio(n):
+    robot = armdyn.load(random_arm(n, seed=700 + n))
+    work = batch.work_of(robot)
+    work.closed = fast.closed_form(robot, build=True)
+    assert work.closed is not None, f"{n} links: closed form built"
+    check_single(robot, work, f"closed form, {n} links")
+
+
+@pytest.mark.parametrize("mirror", [False, True], ids=["whole-M", "mirrored"])
+@pytest.mark.parametrize("source", ["erd:ur5", "erd:panda"])
+def test_pinocchio_single_with_and_without_plan(source, mirror):
+    robot = armdyn.load(source)
+    work = batch.work_of(robot)
+    work.mirror = mirror
+    work.use_plan(None)
+    check_single(robot, work, f"{robot.name}, unit velocities, {mirror=}")
+    work.use_plan(callplan.find_plan(robot.model))
+    assert work.plan is not None, f"{robot.name}: a plan"
+    check_single(robot, work, f"{robot.name}, call plan, {mirror=}")
+
+
+def test_counting_until_the_plan_then_the_lean_function(monkeypatch):
+    monkeypatch.setattr(batch, "PLAN_AFTER", 2)
+    robot = armdyn.load("erd:ur5")
+    work = batch.work_of(robot)
+    assert work.single == work._counted, "counts while a plan may come"
+    q = np.linspace(-1.0, 1.0, robot.n)
+    armdyn.explicit_form(robot, q)
+    assert work.plan is None and work.single == work._counted, "one call: still counting"
+    second = armdyn.explicit_form(robot, q)
+    assert work.plan is not None and work.single is work.lean, "two calls: plan, no counting"
+    close(second.B, reference(robot, q)[1], "the call that built the plan, B")
