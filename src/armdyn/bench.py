@@ -42,11 +42,19 @@ class Result:
 def _median_us(fn: Callable[[], object], count: int, reps: int,
                other: Callable[[], object] | None = None, other_count: int = 1,
                ) -> tuple[float, float]:
-    """Time fn (and other, alternately) reps times; return the medians per call [µs]."""
+    """Time fn (and other, alternately) reps times; return the medians per call [µs].
+
+    Both are first run for about 50 ms (at least once each), so that caches, the
+    allocator and the CPU's clock have settled before anything is timed.
+    """
     a, b = [], []
-    fn()
-    if other is not None:
-        other()
+    settle = time.perf_counter() + 0.05
+    while True:
+        fn()
+        if other is not None:
+            other()
+        if time.perf_counter() > settle:
+            break
     for _ in range(reps):
         t = time.perf_counter()
         for _ in range(count):
@@ -193,7 +201,7 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     from armdyn.model import load
     from armdyn.params import planar_arm
 
-    count, reps = (200, 3) if quick else (500, 41)  # short blocks, often alternated
+    count, reps = (200, 3) if quick else (500, 101)  # short blocks, often alternated
     big_n, erd_n, breps = (2000, 100, 3) if quick else (100_000, 2000, 5)
     say = progress or (lambda _msg: None)
     three = load(None)

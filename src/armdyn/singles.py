@@ -1,11 +1,12 @@
 """Per-robot functions that evaluate the explicit form at one configuration.
 
-:class:`armdyn.batch.Work` binds ``single(q, qs)`` to one of these closures (``q`` a private
-float array of shape (n,), ``qs`` its ``tolist()``). Every buffer, table and function they
-use is a closure variable, read without attribute or module lookups: at a few µs per
-call those lookups are a measurable share of what armdyn adds to the Pinocchio calls.
-A Work rebuilds its function whenever what it binds changes (plan, closed form, gravity,
-whether M must be mirrored).
+:class:`armdyn.batch.Work` binds ``single(q, qs)`` to one of these functions (``q`` a
+private float array of shape (n,), ``qs`` its ``tolist()``). Every buffer, table and
+function they use is bound in advance (closure or global of a function compiled for the
+robot), read without attribute or module lookups, and the Coriolis calls are written out:
+at a few µs per call those lookups are a measurable share of what armdyn adds to the
+Pinocchio calls. A Work rebuilds its function whenever what it binds changes (plan,
+closed form, gravity, whether M must be mirrored).
 """
 
 from __future__ import annotations
@@ -21,45 +22,47 @@ Single = Callable[[np.ndarray, list], ExplicitForm]
 
 
 def pinocchio_single(work) -> Single:
-    """Return single(q, qs): CRBA, the Coriolis calls of the work's plan, the gravity."""
-    model, data, gravity, n, p = work.model, work.data, work.gravity, work.n, work.p
-    crba, cor, grav = pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
-    concatenate, make = np.concatenate, ExplicitForm._make
-    mirror, flat_l, flat_u = work.mirror, work.flat_l, work.flat_u
-    plan = work.plan
+    """Return single(q, qs): CRBA, the Coriolis calls of the work's plan, the gravity.
 
-    def mass(q: np.ndarray) -> np.ndarray:
-        M = crba(model, data, q)
-        if mirror:  # only the upper triangle was filled
-            flat = M.reshape(-1)
-            flat[flat_l] = flat[flat_u]
-        return M
-
+    The calls are written out one by one (each result copied into its rows of one
+    stack): the function's source is made here from a fixed template and the number of
+    calls, nothing else, and compiled once per robot and plan.
+    """
+    n, p, plan = work.n, work.p, work.plan
+    names = {"model": work.model, "data": work.data, "gravity": work.gravity,
+             "crba": pin.crba, "cor": pin.computeCoriolisMatrix,
+             "grav": pin.computeGeneralizedGravity, "make": ExplicitForm._make,
+             "flat_l": work.flat_l, "flat_u": work.flat_u}
     if plan is None:  # C(q, 2 e_k), k ≥ 2: B one take, C one take and one multiply
-        units, stack, calls = tuple(work.units), work.b, work.b_calls
-        idx_b, idx_c, scale_c = work.idx_b, work.idx_c, work.scale_c
-
-        def single(q: np.ndarray, _qs: list) -> ExplicitForm:
-            M = mass(q) if mirror else crba(model, data, q)
-            if units:
-                concatenate([cor(model, data, q, e) for e in units], out=calls)
-            C = stack.take(idx_c)
-            C *= scale_c
-            return make(q, M, stack.take(idx_b), C, grav(model, data, q), gravity)
-
-        return single
-
-    velocities, stack, flat = plan.velocities, work.plan_stack, work.plan_flat
-    decode, split = plan.decode, n * p
-
-    def planned(q: np.ndarray, _qs: list) -> ExplicitForm:
-        M = mass(q) if mirror else crba(model, data, q)
-        concatenate([cor(model, data, q, v) for v in velocities], out=stack)
-        bc = decode(flat)
-        return make(q, M, bc[:split].reshape(n, p), bc[split:].reshape(n, n),
-                    grav(model, data, q), gravity)
-
-    return planned
+        velocities, stack = work.units, work.b
+        names.update(idx_b=work.idx_b, idx_c=work.idx_c, scale_c=work.scale_c)
+        tail = ["    C = stack.take(idx_c)", "    C *= scale_c",
+                "    return make(q, M, stack.take(idx_b), C, grav(model, data, q), gravity)"]
+    else:  # the plan's decoding, its entries ordered row by row: [B_i | C_i]
+        velocities, stack = plan.velocities, work.plan_stack
+        order = np.concatenate([np.arange(n * p).reshape(n, p),
+                                n * p + np.arange(n * n).reshape(n, n)], axis=1).ravel()
+        position = np.argsort(order)  # where each of the plan's entries goes
+        names.update(width=p + n, size=n * (p + n), bincount=np.bincount)
+        if plan.single:
+            names.update(index=plan.index[order], weight=plan.weight[order])
+            tail = ["    bc = flat.take(index)", "    bc *= weight"]
+        else:
+            names.update(index=plan.index, weight=plan.weight, rows=position[plan.rows])
+            tail = ["    bc = flat.take(index)", "    bc *= weight",
+                    "    bc = bincount(rows, bc, size)"]
+        tail += ["    bc = bc.reshape(n, width)",
+                 "    return make(q, M, bc[:, :p], bc[:, p:], grav(model, data, q), gravity)"]
+        names.update(flat=stack.reshape(-1), n=n, p=p)
+    names["stack"] = stack
+    lines = ["def single(q, _qs):", "    M = crba(model, data, q)"]
+    if work.mirror:  # only the upper triangle was filled
+        lines += ["    Mf = M.reshape(-1)", "    Mf[flat_l] = Mf[flat_u]"]
+    for k, v in enumerate(velocities):
+        names[f"v{k}"], names[f"s{k}"] = v, stack[k * n:(k + 1) * n]
+        lines.append(f"    s{k}[...] = cor(model, data, q, v{k})")
+    exec(compile("\n".join(lines + tail), "<armdyn single>", "exec"), names)  # our own code
+    return names["single"]
 
 
 def closed_single(work) -> Single:
