@@ -65,17 +65,17 @@ def test_results_do_not_share_buffers():
 
 def test_work_buffers_go_with_their_robot():
     import gc
+    import weakref
 
-    from armdyn.explicit import WORKS
-
-    before = len(WORKS)
+    works = []
     for seed in range(5):
         robot = armdyn.load(random_arm(3, seed=seed))
         armdyn.explicit_form(robot, np.zeros(3))
-    assert len(WORKS) == before + 1, "only the last robot's buffers are alive"
+        works.append(weakref.ref(batch.work_of(robot)))
     del robot
     gc.collect()
-    assert len(WORKS) == before, "dropped with the last robot"
+    alive = [k for k, ref in enumerate(works) if ref() is not None]
+    assert not alive, f"buffers of dropped robots {alive} are still alive"
 
 
 def test_closed_form_batch_in_several_chunks(monkeypatch):

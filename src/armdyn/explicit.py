@@ -154,10 +154,10 @@ def explicit_form(robot: object, q: object) -> ExplicitForm:
         robot: A :class:`~armdyn.model.Robot` or anything :func:`armdyn.load` takes.
         q: Joint configuration(s) [rad for revolute, m for prismatic joints].
     """
-    if type(robot) is not Robot:
-        robot = robot if isinstance(robot, Robot) else load(robot)
-    work = WORKS.get(id(robot))
+    work = WORKS.get(id(robot))  # only a live Robot can have the id of a key
     if work is None:
+        if type(robot) is not Robot:
+            robot = robot if isinstance(robot, Robot) else load(robot)
         from armdyn.batch import work_of
 
         work = work_of(robot)

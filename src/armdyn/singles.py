@@ -70,14 +70,13 @@ def closed_single(work) -> Single:
     values, total, gravity = work.closed.values, work.total, work.gravity
     fromiter, make = np.fromiter, ExplicitForm._make
     n, p = work.n, work.p
-    if n == 3:  # M, B, C are the three 3 × 3 blocks of one cube
+    if n == 3:  # M, B, C, G are rows 0–2, 3–5, 6–8 and 9 of one 10 × 3 array
 
-        def cube(_q: np.ndarray, qs: list) -> ExplicitForm:
-            out = fromiter(values(*qs), float, 30)
-            c = out[:27].reshape(3, 3, 3)
-            return make(_q, c[0], c[1], c[2], out[27:], gravity)
+        def rows(q: np.ndarray, qs: list) -> ExplicitForm:
+            r = fromiter(values(*qs), float, 30).reshape(10, 3)
+            return make(q, r[0:3], r[3:6], r[6:9], r[9], gravity)
 
-        return cube
+        return rows
     s1, s2, s3 = n * n, n * n + n * p, 2 * n * n + n * p
 
     def single(q: np.ndarray, qs: list) -> ExplicitForm:
