@@ -57,3 +57,36 @@ def test_counting_until_the_plan_then_the_lean_function(monkeypatch):
     second = armdyn.explicit_form(robot, q)
     assert work.plan is not None and work.single is work.lean, "two calls: plan, no counting"
     close(second.B, reference(robot, q)[1], "the call that built the plan, B")
+
+
+@pytest.mark.parametrize("source", ["erd:ur5", "erd:double_pendulum", "default"])
+def test_threads_sharing_a_robot_get_their_own_results(source, monkeypatch):
+    import sys
+    import threading
+
+    monkeypatch.setattr(batch, "PLAN_AFTER", 1)  # ur5: its plan from the first call
+    robot = armdyn.load(None if source == "default" else source)
+    if source == "default":
+        batch.work_of(robot).closed = fast.closed_form(robot, build=True)
+    Q = np.random.default_rng(10).uniform(-np.pi, np.pi, (50, robot.n))
+    want = [armdyn.explicit_form(robot, q) for q in Q]
+    wrong = []
+
+    def run(seed):
+        for k in np.random.default_rng(seed).integers(0, len(Q), 3000):
+            got = armdyn.explicit_form(robot, Q[k])
+            if not all(np.array_equal(getattr(got, t), getattr(want[k], t)) for t in "MBCG"):
+                wrong.append(int(k))
+
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)  # switch threads as often as possible
+    try:
+        threads = [threading.Thread(target=run, args=(s,)) for s in range(2)]
+        for t in threads:
+            t.start()
+        run(2)  # the thread that made the robot's function, meanwhile
+        for t in threads:
+            t.join()
+    finally:
+        sys.setswitchinterval(interval)
+    assert not wrong, f"{robot.name}: {len(wrong)} of 9000 results mixed between threads"

@@ -51,8 +51,7 @@ class Work:
         # Velocities 2 e_k: C(q, 2 e_k) = 2 b_··k are B's entries as they are (one take), and
         # C is one take and one multiply (by ½) of the same stack.
         self.units = [np.ascontiguousarray(2.0 * e) for e in np.eye(n)[1:]]
-        self.b = np.zeros(((n - 1) * n + 1, n))  # b[(k−1)n + i, j] = 2 b_ijk; last row 0
-        self.b_calls = self.b[:-1]
+        self.stack_shape = ((n - 1) * n + 1, n)  # row (k−1)n + i, column j: 2 b_ijk; last row 0
         self.idx_b, self.idx_c, self.scale_c = _christoffel_tables(n)
         probe = pin.crba(self.model, self.data, np.linspace(0.3, 0.9, n))
         self.mirror = not np.array_equal(probe, probe.T)  # pin 4 returns M whole already
@@ -97,9 +96,6 @@ class Work:
     def use_plan(self, plan: callplan.CallPlan | None) -> None:
         """Evaluate B and C with ``plan``'s Coriolis calls (None: C(q, e_k), k ≥ 2)."""
         self.plan, self.planning = plan, False
-        if plan is not None:
-            self.plan_stack = np.zeros((len(plan.velocities) * self.n, self.n))
-            self.plan_flat = self.plan_stack.reshape(-1)
         self._refresh()
 
     # -- one configuration -------------------------------------------------------------

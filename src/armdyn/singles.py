@@ -11,6 +11,7 @@ closed form, gravity, whether M must be mirrored).
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 
 import numpy as np
@@ -24,9 +25,10 @@ Single = Callable[[np.ndarray, list], ExplicitForm]
 def pinocchio_single(work) -> Single:
     """Return single(q, qs): CRBA, the Coriolis calls of the work's plan, the gravity.
 
-    The calls are written out one by one (each result copied into its rows of one
-    stack): the function's source is made here from a fixed template and the number of
-    calls, nothing else, and compiled once per robot and plan.
+    The calls are written out one by one (each result copied into its rows of a stack:
+    the function's own for the thread that made it, a fresh one for any other thread):
+    the source is made here from a fixed template and the number of calls, nothing else,
+    and compiled once per robot and plan.
     """
     n, p, plan = work.n, work.p, work.plan
     names = {"model": work.model, "data": work.data, "gravity": work.gravity,
@@ -34,33 +36,43 @@ def pinocchio_single(work) -> Single:
              "grav": pin.computeGeneralizedGravity, "make": ExplicitForm._make,
              "flat_l": work.flat_l, "flat_u": work.flat_u}
     if plan is None:  # C(q, 2 e_k), k ≥ 2: B one take, C one take and one multiply
-        velocities, stack = work.units, work.b
+        velocities, shape = work.units, work.stack_shape
         names.update(idx_b=work.idx_b, idx_c=work.idx_c, scale_c=work.scale_c)
         tail = ["    C = stack.take(idx_c)", "    C *= scale_c",
                 "    return make(q, M, stack.take(idx_b), C, grav(model, data, q), gravity)"]
     else:  # the plan's decoding, its entries ordered row by row: [B_i | C_i]
-        velocities, stack = plan.velocities, work.plan_stack
+        velocities, shape = plan.velocities, (len(plan.velocities) * n, n)
         order = np.concatenate([np.arange(n * p).reshape(n, p),
                                 n * p + np.arange(n * n).reshape(n, n)], axis=1).ravel()
         position = np.argsort(order)  # where each of the plan's entries goes
         names.update(width=p + n, size=n * (p + n), bincount=np.bincount)
         if plan.single:
             names.update(index=plan.index[order], weight=plan.weight[order])
-            tail = ["    bc = flat.take(index)", "    bc *= weight"]
+            tail = ["    bc = stack.take(index)", "    bc *= weight"]
         else:
             names.update(index=plan.index, weight=plan.weight, rows=position[plan.rows])
-            tail = ["    bc = flat.take(index)", "    bc *= weight",
+            tail = ["    bc = stack.take(index)", "    bc *= weight",
                     "    bc = bincount(rows, bc, size)"]
         tail += ["    bc = bc.reshape(n, width)",
                  "    return make(q, M, bc[:, :p], bc[:, p:], grav(model, data, q), gravity)"]
-        names.update(flat=stack.reshape(-1), n=n, p=p)
-    names["stack"] = stack
+        names.update(n=n, p=p)
+    # The thread that made the function uses one stack for all its calls; any other
+    # thread gets a fresh one per call, so threads sharing a robot never share a buffer.
+    shared = np.zeros(shape)
+    names.update(zeros=np.zeros, shape=shape, shared=shared, ident=threading.get_ident,
+                 owner=threading.get_ident())
     lines = ["def single(q, _qs):", "    M = crba(model, data, q)"]
     if work.mirror:  # only the upper triangle was filled
         lines += ["    Mf = M.reshape(-1)", "    Mf[flat_l] = Mf[flat_u]"]
+    lines += ["    if ident() == owner:", "        stack = shared"]
     for k, v in enumerate(velocities):
-        names[f"v{k}"], names[f"s{k}"] = v, stack[k * n:(k + 1) * n]
-        lines.append(f"    s{k}[...] = cor(model, data, q, v{k})")
+        names[f"v{k}"], names[f"s{k}"] = v, shared[k * n:(k + 1) * n]
+        lines.append(f"        s{k}[...] = cor(model, data, q, v{k})")
+    lines += ["    else:", "        stack = zeros(shape)"]
+    lines += [f"        stack[{k * n}:{(k + 1) * n}] = cor(model, data, q, v{k})"
+              for k in range(len(velocities))]
+    if not velocities:
+        lines += ["        pass"]
     exec(compile("\n".join(lines + tail), "<armdyn single>", "exec"), names)  # our own code
     return names["single"]
 
