@@ -119,3 +119,18 @@ def test_batch_skips_zero_entries_and_writes_the_rest_in_place():
     assert "C[:, 0, 0]" not in batch and "C[:, 1, 1]" not in batch, "zero entries skipped"
     assert "out=M[:, 0, 0]" in batch, "an Add entry is written by its last ufunc"
     assert "B[:, 1, 0] = 0.14285714285714285" in batch, "a constant entry is assigned"
+
+
+def test_form_returns_the_explicit_form_of_single():
+    from armdyn.explicit import ExplicitForm
+
+    mod = module_of(generate(toy()))
+    gravity = np.array([0.0, -9.81, 0.0])
+    mod.__dict__.update(_fromiter=np.fromiter, _new=object.__new__, _Form=ExplicitForm,
+                        _setdict=object.__setattr__, _gravity=gravity)
+    for s, q in enumerate(np.random.default_rng(5).uniform(-3, 3, (4, 2))):
+        form = mod.form(q, q.tolist())
+        flat = np.concatenate([form.M.ravel(), form.B.ravel(), form.C.ravel(), form.G])
+        assert np.array_equal(flat, np.array(mod.single(*q))), f"sample {s}: form = single"
+        assert form.M.shape == (2, 2) and form.B.shape == (2, 1), f"sample {s}: shapes"
+        assert form.q is q and form.gravity is gravity, f"sample {s}: q and gravity kept"

@@ -3,7 +3,8 @@
 From a :class:`~armdyn.symbolic.Derivation` (its parameters substituted by their values)
 the entries of M, B, C, G go through one common-subexpression elimination and are printed
 twice: ``single(q1, …, qn)`` with :mod:`math` returns the flat tuple
-(M row-major, B, C, G); ``batch(q, M, B, C, G, W)`` with numpy fills the given zero-filled
+(M row-major, B, C, G) and ``form(q, qs)`` the same as an ExplicitForm in one call;
+``batch(q, M, B, C, G, W)`` with numpy fills the given zero-filled
 (m, …) arrays for the rows of q (m, n), every operation a ufunc writing into a row of the
 workspace W or straight into its output entry (:mod:`armdyn.vectorcode`), skipping
 entries that are identically 0. Symmetric M entries are computed once. The module also
@@ -67,14 +68,38 @@ def _reduced(derivation: object, prepare: object = None) -> tuple[list, list]:
 
 
 def single_lines(derivation: object) -> list[str]:
-    """Return the lines of ``single(q1, …, qn)`` (math, flat tuple M, B, C, G)."""
+    """Return the lines of ``single(q1, …, qn)`` and of ``form(q, qs)`` (both with math).
+
+    ``single`` returns the flat tuple M, B, C, G. ``form`` returns the ExplicitForm at q
+    (``qs`` = q.tolist()) in one frame: its names ``_fromiter``, ``_new``, ``_Form``,
+    ``_setdict`` and ``_gravity`` are bound by armdyn (:func:`armdyn.singles.closed_single`).
+    """
     temps, reduced = _reduced(derivation)
     pr = _Printer()
+    n, p = derivation.n, derivation.n * (derivation.n - 1) // 2
     names = ", ".join(str(s) for s in derivation.q)
+    body = [f"    {s} = {pr.doprint(e)}" for s, e in temps]
+    values = ", ".join(pr.doprint(e) for e in reduced)
     lines = [f"def single({names}):",
              '    """Return the flat tuple M, B, C, G at one configuration."""']
-    lines += [f"    {s} = {pr.doprint(e)}" for s, e in temps]
-    lines.append("    return (" + ", ".join(pr.doprint(e) for e in reduced) + ",)")
+    lines += body + [f"    return ({values},)", "", ""]
+    total = 2 * n * n + n * p + n
+    if n == 3:  # rows 0–2, 3–5, 6–8 and 9 of one 10 × 3 array
+        parts = {"M": "_r[0:3]", "B": "_r[3:6]", "C": "_r[6:9]", "G": "_r[9]"}
+        shape = ".reshape(10, 3)"
+    else:
+        a, b, c = n * n, n * n + n * p, 2 * n * n + n * p
+        parts = {"M": f"_r[:{a}].reshape({n}, {n})", "B": f"_r[{a}:{b}].reshape({n}, {p})",
+                 "C": f"_r[{b}:{c}].reshape({n}, {n})", "G": f"_r[{c}:]"}
+        shape = ""
+    fields = ", ".join(f'"{k}": {v}' for k, v in parts.items())
+    lines += ["def form(q, qs):",
+              '    """Return the explicit form at q (qs = q.tolist()); _… bound by armdyn."""',
+              f"    {names}, = qs"] + body
+    lines += [f"    _r = _fromiter(({values},), float, {total}){shape}",
+              "    _f = _new(_Form)",
+              f'    _setdict(_f, "__dict__", {{"q": q, {fields}, "gravity": _gravity}})',
+              "    return _f"]
     return lines
 
 

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-FORMAT = 3  # of the generated source (armdyn.codegen); bump when it changes
+FORMAT = 4  # of the generated source (armdyn.codegen); bump when it changes
 MAX_LINKS = 6  # arms with more links stay on Pinocchio
 CHECK_SAMPLES = 5  # configurations the generated code is checked at
 RTOL = 1e-11  # relative tolerance of that check (per term, against its largest entry)

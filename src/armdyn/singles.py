@@ -12,6 +12,7 @@ closed form, gravity, whether M must be mirrored).
 from __future__ import annotations
 
 import threading
+import types
 from collections.abc import Callable
 
 import numpy as np
@@ -78,22 +79,14 @@ def pinocchio_single(work) -> Single:
 
 
 def closed_single(work) -> Single:
-    """Return single(q, qs) from the work's generated closed form (scalar Python code)."""
-    values, total, gravity = work.closed.values, work.total, work.gravity
-    fromiter, make = np.fromiter, ExplicitForm._make
-    n, p = work.n, work.p
-    if n == 3:  # M, B, C, G are rows 0–2, 3–5, 6–8 and 9 of one 10 × 3 array
+    """Return the generated ``form(q, qs)`` of the work's closed form, its names bound.
 
-        def rows(q: np.ndarray, qs: list) -> ExplicitForm:
-            r = fromiter(values(*qs), float, 30).reshape(10, 3)
-            return make(q, r[0:3], r[3:6], r[6:9], r[9], gravity)
-
-        return rows
-    s1, s2, s3 = n * n, n * n + n * p, 2 * n * n + n * p
-
-    def single(q: np.ndarray, qs: list) -> ExplicitForm:
-        out = fromiter(values(*qs), float, total)
-        return make(q, out[:s1].reshape(n, n), out[s1:s2].reshape(n, p),
-                    out[s2:s3].reshape(n, n), out[s3:], gravity)
-
-    return single
+    The function runs with globals of its own (the module's plus the names it expects),
+    so that robots sharing a generated module never share a gravity.
+    """
+    module = work.closed.module
+    names = dict(vars(module), _fromiter=np.fromiter, _new=object.__new__, _Form=ExplicitForm,
+                 _setdict=object.__setattr__, _gravity=work.gravity)
+    form = module.form
+    return types.FunctionType(form.__code__, names, form.__name__, form.__defaults__,
+                              form.__closure__)
