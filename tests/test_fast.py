@@ -111,6 +111,15 @@ def test_gravity_and_parameters_key_the_cache():
     assert fast.key(armdyn.load(arm)) in keys, "the key is reproducible"
 
 
+def test_a_form_that_differs_from_single_is_refused(private_cache):
+    arm = random_arm(3, seed=12)
+    form = fast.closed_form(armdyn.load(arm), build=True)
+    text = form.path.read_text()
+    assert '"B": _r[3:6]' in text, "form() slices B from rows 3–5"
+    form.path.write_text(text.replace('"B": _r[3:6]', '"B": _r[6:9]', 1))
+    assert fast.closed_form(armdyn.load(arm), build=False) is None, "form checked too"
+
+
 def test_wrong_cached_code_is_refused_and_removed(private_cache):
     arm = random_arm(3, seed=10)
     form = fast.closed_form(armdyn.load(arm), build=True)

@@ -11,9 +11,10 @@ faster single and the faster batch of the two (timed here; the batch both with p
 cos/sin and with the half-angle tangent, see :func:`armdyn.codegen.batch_lines`) are kept.
 
 The generated code is never used when it could be wrong: after import it is compared
-with Pinocchio at several configurations (1e-11 relative per term, single and batch); any
-failure — derivation, generation, import, mismatch — leaves the robot on Pinocchio. A
-batch also checks that the model's gravity is still the one the code was made for.
+with Pinocchio at several configurations (1e-11 relative per term, single and batch; form
+exactly against single); any failure — derivation, generation, import, mismatch —
+leaves the robot on Pinocchio. A batch also checks that the model's gravity is still the
+one the code was made for.
 Measured derivation times (cold cache, this machine): 0.1 s (3 links), 1.9 s (6 links
 symbolic, 0.4 s numeric), 4 s (8 links numeric) — hence the limit of 6 links.
 """
@@ -175,10 +176,16 @@ def _generate(robot: Any) -> str:
 
 
 def _check(robot: Any, form: ClosedForm) -> bool:
-    """Compare the generated code with Pinocchio at CHECK_SAMPLES configurations."""
+    """Compare the generated code with Pinocchio at CHECK_SAMPLES configurations.
+
+    ``single`` and ``batch`` against Pinocchio, ``form`` against ``single`` (exactly).
+    """
     import pinocchio as pin
 
+    from armdyn.singles import bind_form
+
     model, data, n = robot.model, robot.model.createData(), robot.n
+    bound = bind_form(form.module, np.zeros(3))
     rng = np.random.default_rng(12345)
     Q = np.vstack([np.zeros(n), rng.uniform(-np.pi, np.pi, (CHECK_SAMPLES - 1, n))])
     p = n * (n - 1) // 2
@@ -193,6 +200,9 @@ def _check(robot: Any, form: ClosedForm) -> bool:
                np.array([[b[i, j, j] for j in range(n)] for i in range(n)]),
                pin.computeGeneralizedGravity(model, data, q))
         flat = form.single(q.tolist())
+        f = bound(q, q.tolist())
+        if not np.array_equal(np.concatenate([f.M.ravel(), f.B.ravel(), f.C.ravel(), f.G]), flat):
+            return False  # form() must hold exactly what single() returns
         got_single = np.split(flat, np.cumsum([n * n, n * p, n * n]))
         for got_b, got_s, exp in zip((M[s], B[s], C[s], G[s]), got_single, ref):
             tol = RTOL * max(np.abs(exp).max(initial=0.0), 1e-9)

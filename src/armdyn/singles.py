@@ -78,15 +78,19 @@ def pinocchio_single(work) -> Single:
     return names["single"]
 
 
-def closed_single(work) -> Single:
-    """Return the generated ``form(q, qs)`` of the work's closed form, its names bound.
+def bind_form(module, gravity: np.ndarray) -> Single:
+    """Return the generated ``form(q, qs)`` of ``module`` with the names it expects bound.
 
-    The function runs with globals of its own (the module's plus the names it expects),
-    so that robots sharing a generated module never share a gravity.
+    The function runs with globals of its own (the module's plus those names), so that
+    robots sharing a generated module never share a gravity.
     """
-    module = work.closed.module
     names = dict(vars(module), _fromiter=np.fromiter, _new=object.__new__, _Form=ExplicitForm,
-                 _setdict=object.__setattr__, _gravity=work.gravity)
+                 _setdict=object.__setattr__, _gravity=gravity)
     form = module.form
     return types.FunctionType(form.__code__, names, form.__name__, form.__defaults__,
                               form.__closure__)
+
+
+def closed_single(work) -> Single:
+    """Return single(q, qs) from the work's generated closed form (:func:`bind_form`)."""
+    return bind_form(work.closed.module, work.gravity)
