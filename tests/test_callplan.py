@@ -93,3 +93,19 @@ def test_a_plan_that_misreads_the_zeros_is_refused(monkeypatch):
 def test_too_many_joints_are_not_searched():
     big = armdyn.load(random_arm(callplan.MAX_JOINTS + 1, seed=1))
     assert callplan.find_plan(big.model) is None, f"{big.n} joints"
+
+
+@pytest.mark.parametrize(("name", "calls"), [("ur3", 4), ("kinova", None), ("talos_arm", None),
+                                             ("xarm7", None), ("finger_edu", None)])
+def test_more_robots_plan_or_not_and_stay_exact(name, calls):
+    robot = armdyn.load(f"erd:{name}")
+    plan = callplan.find_plan(robot.model)
+    got = None if plan is None else len(plan.velocities)
+    assert got == calls, f"{name}: plan with {got} calls, expected {calls}"
+    batch.work_of(robot).use_plan(plan)
+    Q = configurations(robot, 6, 13)
+    assert_matches_pinocchio(robot, armdyn.explicit_form(robot, Q), Q, f"{name} batch")
+    for s, q in enumerate(Q[:3]):
+        one = armdyn.explicit_form(robot, q)
+        for term, a, e in zip("MBCG", (one.M, one.B, one.C, one.G), reference(robot, q)):
+            close(a, e, f"{name} single {s}, {term}")
