@@ -46,15 +46,15 @@ class Work:
         self.model = robot.model
         self.data = robot.model.createData()
         self.n, self.p, self.shape1 = n, len(pairs(n)), (n,)
-        # C(q, e_0) is never computed: M does not depend on q_1 (the first joint moves the
-        # whole tree rigidly), so b_i11 = −½ ∂m_11/∂q_i = −b_11i, read from C(q, e_i).
-        # Velocities 2 e_k: C(q, 2 e_k) = 2 b_··k are B's entries as they are (one take), and
-        # C is one take and one multiply (by ½) of the same stack.
+        # The first joint's C(q, e_1) is never computed: M does not depend on q1 (that joint
+        # moves the whole tree rigidly), so b_i11 = −½ ∂m_11/∂q_i = −b_11i, read from
+        # C(q, e_i). Velocities 2 e_k: C(q, 2 e_k) = 2 b_··k are B's entries as they are
+        # (one take), and C is one take and one multiply (by ½) of the same stack.
         self.units = [np.ascontiguousarray(2.0 * e) for e in np.eye(n)[1:]]
         self.stack_shape = ((n - 1) * n + 1, n)  # row (k−1)n + i, column j: 2 b_ijk; last row 0
         self.idx_b, self.idx_c, self.scale_c = _christoffel_tables(n)
         probe = pin.crba(self.model, self.data, np.linspace(0.3, 0.9, n))
-        self.mirror = not np.array_equal(probe, probe.T)  # pin 4 returns M whole already
+        self._mirror = not np.array_equal(probe, probe.T)  # pin 4 returns M whole already
         lo = np.tril_indices(n, -1)
         self.flat_l = np.ravel_multi_index(lo, (n, n))
         self.flat_u = np.ravel_multi_index((lo[1], lo[0]), (n, n))
@@ -111,8 +111,6 @@ class Work:
 
     def _refresh(self) -> None:
         """Bind ``single`` to the path in use (armdyn.singles), counting while it must."""
-        if not hasattr(self, "hot"):  # still in __init__
-            return
         if self._closed is not None:
             self.single = singles.closed_single(self)
             return
