@@ -141,6 +141,9 @@ def test_explicit_form_accepts_robot_arguments():
     (np.zeros((2, 2, 3)), "q has shape (2, 2, 3)"),
     (["a", "b", "c"], "is not numeric"),
     ([0.0, np.nan, 0.0], "NaN or infinite"),
+    ([True, 0.5, 0.0], "holds True/False"),
+    (np.array([[True, False, True]]), "holds True/False"),
+    ([(0.1, 0.2, False)], "holds True/False"),
 ])
 def test_bad_configurations(q, needle):
     with pytest.raises(armdyn.ArmdynError) as info:

@@ -12,6 +12,7 @@ code (:mod:`armdyn.fast`) once it pays; :mod:`armdyn.batch` evaluates batches in
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -123,6 +124,10 @@ def christoffel_matrix(B: np.ndarray, C: np.ndarray, qd: np.ndarray) -> np.ndarr
 
 def as_configuration(robot: Robot, q: object) -> np.ndarray:
     """Return ``q`` as a float array of shape (n,) or (N, n), or raise ConfigurationError."""
+    if _has_bool(q):
+        raise ConfigurationError(f"q {q!r} holds True/False; joint angles [rad] or "
+                                 f"positions [m] are allowed, {robot.n} numbers",
+                                 value=q, allowed=f"{robot.n} numbers")
     try:
         arr = np.asarray(q, dtype=float)
     except (TypeError, ValueError):
@@ -137,6 +142,19 @@ def as_configuration(robot: Robot, q: object) -> np.ndarray:
         raise ConfigurationError("q has a NaN or infinite entry; finite numbers are allowed",
                                  value=q, allowed="finite numbers")
     return arr
+
+
+def _has_bool(q: object) -> bool:
+    """Whether ``q`` is a bool array, or a list/tuple (of lists/tuples) holding a bool."""
+    if isinstance(q, np.ndarray):
+        return q.dtype == np.bool_
+    if not isinstance(q, (list, tuple)):
+        return isinstance(q, (bool, np.bool_))
+    kinds = set(map(type, q))
+    if list in kinds or tuple in kinds:  # rows of a batch
+        rows = [x for x in q if isinstance(x, (list, tuple))]
+        kinds |= set(map(type, itertools.chain.from_iterable(rows)))
+    return bool(kinds & {bool, np.bool_})
 
 
 _F64 = np.dtype(np.float64)
