@@ -78,11 +78,15 @@ def test_samples_reproducible_within_limits_and_special():
     assert not np.array_equal(a.q[a.special:], c.q[c.special:]), "panda: other seed"
     n = panda.n
     assert a.special == 3 + 2 * n and a.q.shape == (3 + 2 * n + 50, n), "panda: counts"
-    rand = a.q[a.special:]
     lo, hi = panda.model.lowerPositionLimit, panda.model.upperPositionLimit
-    assert np.all(rand >= lo) and np.all(rand <= hi), "panda: random q within limits"
-    assert np.array_equal(a.q[0], np.zeros(n)), "panda: zero configuration first"
-    assert np.allclose(a.q[1], math.pi / 2) and np.allclose(a.q[2], -math.pi / 2), "±π/2"
+    assert np.all(a.q >= lo) and np.all(a.q <= hi), "panda: every q within limits"
+    assert np.array_equal(a.q[0], np.clip(np.zeros(n), lo, hi)), "panda: zero, clipped, first"
+    assert a.q[0][3] == hi[3] < 0, "panda: joint 4's range excludes 0: at its upper limit"
+    assert np.allclose(a.q[1], np.clip(math.pi / 2, lo, hi)), "panda: π/2, clipped"
+    three = crosscheck.sample_configurations(armdyn.load(), 5, seed=0)
+    assert np.array_equal(three.q[0], np.zeros(3)), "default arm: zero"
+    assert np.allclose(three.q[1], math.pi / 2) and np.allclose(three.q[2], -math.pi / 2), (
+        "default arm: ±π/2 (within its limits)")
     pend = armdyn.load("erd:double_pendulum")  # its URDF limits are 0..0: unusable
     rand = crosscheck.sample_configurations(pend, 200, seed=0)
     r = rand.q[rand.special:]

@@ -2,7 +2,8 @@
 
 The engine (:func:`armdyn.explicit.explicit_form`) is compared at reproducible random
 configurations (within finite joint limits, else [−π, π]) plus special ones (zero, all
-joints at ±π/2, each joint alone at ±π/2) with every solver that applies:
+joints at ±π/2, each joint alone at ±π/2; clipped to the limits) with every solver that
+applies:
 
 - ``seed``: the seed's closed form (:mod:`armdyn.seed`), for 3-link planar parameter arms;
 - ``symbolic``: the symbolic derivation evaluated numerically (:mod:`armdyn.symbolic`);
@@ -90,7 +91,13 @@ class CrossCheck:
 
 
 def sample_configurations(robot: Robot, count: int = DEFAULT_SAMPLES, seed: int = 0) -> Samples:
-    """Return the special configurations and ``count`` random ones (reproducible from seed)."""
+    """Return the special configurations and ``count`` random ones (reproducible from seed).
+
+    Special ones: zero, all joints at ±π/2, each joint alone at ±π/2, each clipped to the
+    joint limits (so a joint whose range excludes 0 sits at its nearest limit).
+    """
+    from armdyn.simulate import joint_ranges
+
     n = robot.n
     half = np.full(n, math.pi / 2)
     special = [np.zeros(n), half, -half]
@@ -100,11 +107,9 @@ def sample_configurations(robot: Robot, count: int = DEFAULT_SAMPLES, seed: int 
             q[j] = sign * math.pi / 2
             special.append(q)
     rng = np.random.default_rng(seed)
-    from armdyn.simulate import joint_ranges
-
     lo, hi = joint_ranges(robot)
     rand = lo + (hi - lo) * rng.random((count, n))
-    q = np.vstack([np.array(special), rand])
+    q = np.vstack([np.clip(np.array(special), lo, hi), rand])
     qd = rng.uniform(-2.0, 2.0, q.shape)
     qdd = rng.uniform(-2.0, 2.0, q.shape)
     return Samples(q=q, qd=qd, qdd=qdd, special=len(special), random=count, seed=seed)
