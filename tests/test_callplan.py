@@ -30,10 +30,10 @@ def test_plan_needs_fewer_calls_and_decodes_every_term(source, calls):
     for s, q in enumerate(configurations(robot, 20, 3)):
         stack = np.concatenate([pin.computeCoriolisMatrix(model, data, q, v).ravel()
                                 for v in plan.velocities])
-        bc = plan.decode(stack)
+        bc = plan.decode(stack).reshape(n, -1)  # [B | C], row by row
         _, B, C, _ = reference(robot, q)
-        close(bc[: B.size].reshape(B.shape), B, f"{robot.name} sample {s}, B")
-        close(bc[B.size :].reshape(n, n), C, f"{robot.name} sample {s}, C")
+        close(bc[:, : B.shape[1]], B, f"{robot.name} sample {s}, B")
+        close(bc[:, B.shape[1] :], C, f"{robot.name} sample {s}, C")
 
 
 @pytest.mark.parametrize(("source", "calls"), EXPECTED)

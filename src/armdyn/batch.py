@@ -60,7 +60,6 @@ class Work:
         self.flat_u = np.ravel_multi_index((lo[1], lo[0]), (n, n))
         self.gravity = robot.gravity
         self.gravity.setflags(write=False)
-        self.total = 2 * n * n + n * self.p + n
         self.calls = 0
         self.hot = fast.eligible(robot)  # single calls are counted until the code is built
         self.plan: callplan.CallPlan | None = None  # fewer Coriolis calls (armdyn.callplan)
@@ -83,11 +82,10 @@ class Work:
         self.hot = self.hot and form is None
         self._refresh()
 
-    def _count(self, calls: int) -> None:
-        """Count Pinocchio evaluations; build the call plan or the closed form when due."""
-        self.calls += calls
+    def _count(self) -> None:
+        """Count a single Pinocchio call; build the call plan or the closed form when due."""
+        self.calls += 1
         if self.planning and self.calls >= PLAN_AFTER:
-            self.planning = False
             self.use_plan(callplan.find_plan(self.model))
         if self.hot and self.calls >= HOT_SINGLE_CALLS:
             self.hot = False
@@ -119,7 +117,7 @@ class Work:
 
     def _counted(self, q: np.ndarray, qs: list[float]) -> ExplicitForm:
         """Count the call (a plan or the closed form may be due), then evaluate it."""
-        self._count(1)
+        self._count()
         return self.lean(q, qs) if self.hot or self.planning else self.single(q, qs)
 
     # -- a batch -------------------------------------------------------------------------
@@ -131,7 +129,7 @@ class Work:
         if closed is None and N >= BATCH_BUILD_N:
             closed = self.closed = fast.closed_form(self.robot, build=True)
         if closed is None and self.planning and N >= PLAN_AFTER:
-            self._count(PLAN_AFTER)
+            self.use_plan(callplan.find_plan(self.model))
         gravity = self.robot.gravity  # re-read: a batch notices a changed model gravity
         if not np.array_equal(gravity, self.gravity):
             gravity.setflags(write=False)
@@ -181,9 +179,9 @@ class Work:
             Mf[:, self.flat_l] = Mf[:, self.flat_u]
         flat = stack.reshape(m, -1)
         if plan is not None:
-            bc = plan.decode(flat)
-            B[...] = bc[:, : n * self.p].reshape(m, n, self.p)
-            C[...] = bc[:, n * self.p :].reshape(m, n, n)
+            bc = plan.decode(flat).reshape(m, n, self.p + n)  # [B | C] row by row
+            B[...] = bc[:, :, : self.p]
+            C[...] = bc[:, :, self.p :]
             return
         B[...] = flat[:, self.idx_b]
         np.multiply(flat[:, self.idx_c], self.scale_c, out=C)

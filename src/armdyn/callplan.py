@@ -38,15 +38,15 @@ BEAM = 4  # candidate sets kept per step of the search
 
 @dataclass(frozen=True, eq=False)
 class CallPlan:
-    """Velocities of the Coriolis calls and the decoding of [B | C] from their results.
+    """Velocities of the Coriolis calls and the decoding of B and C from their results.
 
     Attributes:
         velocities: The v of each call C(q, v) [rad/s], in call order.
         index: (T,) positions in the flat stack of the results.
         weight: (T,) factors of those entries.
-        starts: (n·p + n·n,) where each output entry's terms begin: entry r is
-            Σ weight[t] · stack[index[t]] for t in starts[r] ≤ t < starts[r + 1]
-            (B row-major, then C row-major).
+        starts: (n·(p + n),) where each output entry's terms begin: entry r is
+            Σ weight[t] · stack[index[t]] for t in starts[r] ≤ t < starts[r + 1],
+            row by row [B_i | C_i], so the output reshaped to (n, p + n) is [B | C].
         rows: (T,) the output entry of each term (the same map as ``starts``).
         single: Whether every entry has exactly one term (no sum needed).
     """
@@ -59,7 +59,7 @@ class CallPlan:
     single: bool
 
     def decode(self, stack: np.ndarray) -> np.ndarray:
-        """Return [B | C] flat (…, n·p + n·n) from the results (…, calls·n·n), a new array."""
+        """Return [B | C] flat (…, n·(p + n)) from the results (…, calls·n·n), a new array."""
         values = stack.take(self.index, axis=-1)
         values *= self.weight
         if self.single:
@@ -76,10 +76,10 @@ def _christoffel(model, data, q: np.ndarray) -> np.ndarray:
 
 
 def _split(b: np.ndarray) -> np.ndarray:
-    """Return [B | C] flat (n·p + n·n) of one Christoffel tensor b[i, j, k]."""
+    """Return [B | C] flat (n·(p + n), row by row) of one Christoffel tensor b[i, j, k]."""
     n = b.shape[0]
-    B = [2.0 * b[i, j, k] for i in range(n) for j, k in pairs(n)]
-    return np.array(B + [b[i, j, j] for i in range(n) for j in range(n)])
+    return np.array([x for i in range(n) for x in
+                     [2.0 * b[i, j, k] for j, k in pairs(n)] + [b[i, j, j] for j in range(n)]])
 
 
 def _basis(D: np.ndarray) -> np.ndarray:

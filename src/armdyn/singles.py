@@ -41,22 +41,15 @@ def pinocchio_single(work) -> Single:
         names.update(idx_b=work.idx_b, idx_c=work.idx_c, scale_c=work.scale_c)
         tail = ["    C = stack.take(idx_c)", "    C *= scale_c",
                 "    return make(q, M, stack.take(idx_b), C, grav(model, data, q), gravity)"]
-    else:  # the plan's decoding, its entries ordered row by row: [B_i | C_i]
+    else:  # plan.decode inline; its entries come row by row, [B_i | C_i]
         velocities, shape = plan.velocities, (len(plan.velocities) * n, n)
-        order = np.concatenate([np.arange(n * p).reshape(n, p),
-                                n * p + np.arange(n * n).reshape(n, n)], axis=1).ravel()
-        position = np.argsort(order)  # where each of the plan's entries goes
-        names.update(width=p + n, size=n * (p + n), bincount=np.bincount)
-        if plan.single:
-            names.update(index=plan.index[order], weight=plan.weight[order])
-            tail = ["    bc = stack.take(index)", "    bc *= weight"]
-        else:
-            names.update(index=plan.index, weight=plan.weight, rows=position[plan.rows])
-            tail = ["    bc = stack.take(index)", "    bc *= weight",
-                    "    bc = bincount(rows, bc, size)"]
+        names.update(index=plan.index, weight=plan.weight, rows=plan.rows, n=n, p=p,
+                     width=p + n, size=n * (p + n), bincount=np.bincount)
+        tail = ["    bc = stack.take(index)", "    bc *= weight"]
+        if not plan.single:
+            tail.append("    bc = bincount(rows, bc, size)")
         tail += ["    bc = bc.reshape(n, width)",
                  "    return make(q, M, bc[:, :p], bc[:, p:], grav(model, data, q), gravity)"]
-        names.update(n=n, p=p)
     # The thread that made the function uses one stack for all its calls; any other
     # thread gets a fresh one per call, so threads sharing a robot never share a buffer.
     shared = np.zeros(shape)
