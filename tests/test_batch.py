@@ -1,4 +1,4 @@
-"""The evaluation paths of armdyn.batch (Pinocchio with buffers, chunks, switching)."""
+"""The evaluation paths of armdyn.engine.batch (Pinocchio with buffers, chunks, switching)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 from test_fast import assert_matches_pinocchio, close, reference
 
 import armdyn
-from armdyn import batch, fast
+from armdyn.engine import batch, fast
 from armdyn.params import random_arm
 
 ROBOTS = [pytest.param("erd:ur5", id="ur5"), pytest.param("erd:panda", id="panda"),

@@ -8,7 +8,7 @@ import json
 import pytest
 from conftest import run_armdyn
 
-from armdyn.bench import Result, machine, markdown, table
+from armdyn.apps.bench import Result, machine, markdown, table
 
 CASES = {"single-3link", "batch-3link", "planar-6", "planar-12", "planar-24", "ur5-single",
          "ur5-batch", "panda-single", "panda-batch", "derive-3link", "derive-6link",

@@ -25,9 +25,9 @@ import psutil
 import pytest
 
 import armdyn
+from armdyn.apps.visualise import Scene, make_scene, write_html
 from armdyn.params import random_arm
 from armdyn.urdf import link_color
-from armdyn.visualise import Scene, make_scene, write_html
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",

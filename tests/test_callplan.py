@@ -1,4 +1,4 @@
-"""Call plans (armdyn.callplan): fewer Coriolis matrices, same B and C as all n of them."""
+"""Call plans (armdyn.engine.callplan): fewer Coriolis matrices, same B and C as all n of them."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from test_batch import SLIDER_URDF
 from test_fast import assert_matches_pinocchio, close, reference
 
 import armdyn
-from armdyn import batch, callplan
+from armdyn.engine import batch, callplan
 from armdyn.params import random_arm
 
 # (robot, calls of its plan): n − 1 = 5 and 8 unit-velocity matrices without one

@@ -11,8 +11,8 @@ import pytest
 from conftest import REPO, run_armdyn
 
 import armdyn
+from armdyn.apps.seed import SeedParameters, seed_explicit
 from armdyn.cli import COMMANDS, available_commands, main
-from armdyn.seed import SeedParameters, seed_explicit
 from armdyn.urdf import urdf_string
 
 GOOD = "[[links]]\nL = 1.0\nr = 0.5\nm = 2.0\nIzz = 0.2\n"
@@ -255,7 +255,7 @@ def test_unexpected_numeric_failure_is_one_line(monkeypatch, capsys):
     def boom(*_args, **_kwargs):
         raise OverflowError("math range error")
 
-    monkeypatch.setattr("armdyn.explicit.explicit_form", boom)
+    monkeypatch.setattr("armdyn.engine.explicit.explicit_form", boom)
     assert main(["explicit", "--q", "0,0,0"]) == 2, "exit 2"
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith("armdyn: error: cannot compute this input "

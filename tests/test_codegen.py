@@ -1,4 +1,4 @@
-"""Generated source (armdyn.codegen): printing, CSE and layout, against direct evaluation."""
+"""Generated source (armdyn.symbolic.codegen): printing, CSE and layout, vs direct evaluation."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from armdyn.codegen import batch_lines, generate, module_source, single_lines
-from armdyn.notation import q_symbols
+from armdyn.symbolic.codegen import batch_lines, generate, module_source, single_lines
+from armdyn.symbolic.notation import q_symbols
 
 
 @dataclass
@@ -122,7 +122,7 @@ def test_batch_skips_zero_entries_and_writes_the_rest_in_place():
 
 
 def test_form_returns_the_explicit_form_of_single():
-    from armdyn.explicit import ExplicitForm
+    from armdyn.form import ExplicitForm
 
     mod = module_of(generate(toy()))
     gravity = np.array([0.0, -9.81, 0.0])

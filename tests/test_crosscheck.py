@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import armdyn
-from armdyn import crosscheck
+from armdyn.apps import crosscheck
 from armdyn.params import random_arm
 
 REPO = Path(__file__).resolve().parents[1]

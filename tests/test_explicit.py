@@ -7,9 +7,9 @@ import pinocchio as pin
 import pytest
 
 import armdyn
-from armdyn.explicit import christoffel_matrix, pairs, velocity_torques
+from armdyn.apps.seed import SeedParameters, seed_explicit
+from armdyn.form import christoffel_matrix, pairs, velocity_torques
 from armdyn.params import random_arm
-from armdyn.seed import SeedParameters, seed_explicit
 
 ARMS = [pytest.param(f"random{n}", random_arm(n, seed=200 + n), id=f"random{n}")
         for n in range(1, 9)]

@@ -1,4 +1,4 @@
-"""Generated closed-form code (armdyn.fast) against plain Pinocchio calls, and its cache."""
+"""Generated closed-form code (armdyn.engine.fast) against plain Pinocchio calls, and its cache."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import pytest
 from conftest import run_armdyn
 
 import armdyn
-from armdyn import batch, fast
+from armdyn.engine import batch, fast
 from armdyn.params import planar_arm, random_arm
 
 GRAVITIES = [None, (0.0, 9.81, 0.0), (3.0, -7.0, 2.0), (0.0, 0.0, -9.81)]
@@ -98,7 +98,7 @@ def test_code_is_cached_on_disk_and_reused_without_deriving(private_cache, monke
     def no_derivation(*_args, **_kwargs):
         raise AssertionError("derived again although the code was cached")
 
-    monkeypatch.setattr("armdyn.symbolic.derive", no_derivation)
+    monkeypatch.setattr("armdyn.symbolic.derivation.derive", no_derivation)
     again = fast.closed_form(armdyn.load(arm), build=False)  # a new Robot object
     assert again is not None and again.path == first.path, "the cached module is imported"
 
@@ -150,7 +150,7 @@ def test_generation_failure_falls_back_to_pinocchio(monkeypatch):
     def broken(*_args, **_kwargs):
         raise RuntimeError("generator broke")
 
-    monkeypatch.setattr("armdyn.codegen.batch_variants", broken)
+    monkeypatch.setattr("armdyn.symbolic.codegen.batch_variants", broken)
     robot = armdyn.load(random_arm(2, seed=11))
     assert fast.closed_form(robot, build=True) is None, "no closed form when generation fails"
     monkeypatch.setattr(batch, "BATCH_BUILD_N", 1)
@@ -177,7 +177,7 @@ def test_cli_gravity_override_uses_the_code_built_for_that_gravity(private_cache
     robot = armdyn.load(gravity=(1.0, -2.0, 3.0))
     assert fast.closed_form(robot, build=True) is not None, "built in this process"
     q = np.array([0.4, -1.1, 2.0])
-    script = ("import json, sys, armdyn\nfrom armdyn import batch\n"
+    script = ("import json, sys, armdyn\nfrom armdyn.engine import batch\n"
               "r = armdyn.load(gravity=tuple(map(float, sys.argv[1].split(','))))\n"
               "f = armdyn.explicit_form(r, [0.4, -1.1, 2.0])\n"
               "print(json.dumps({'closed': batch.work_of(r).closed is not None,"

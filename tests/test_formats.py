@@ -11,10 +11,10 @@ import sympy as sp
 from sympy.parsing.sympy_parser import parse_expr
 
 import armdyn
-from armdyn import formats
-from armdyn.notation import allowed_names, known_symbol, symbol
 from armdyn.params import random_arm
-from armdyn.symbolic import derive
+from armdyn.symbolic import formats
+from armdyn.symbolic.derivation import derive
+from armdyn.symbolic.notation import allowed_names, known_symbol, symbol
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -26,7 +26,7 @@ def cache_dir(tmp_path_factory):
 
 
 def parse_back(text, n):
-    """Parse our own output (tests only) with every name looked up in armdyn.notation."""
+    """Parse our own output (tests only) with every name looked up in armdyn.symbolic.notation."""
     import re
 
     names = set(re.findall(r"(?<![0-9.])[A-Za-z_][A-Za-z_0-9]*", text)) - {"sin", "cos"}

@@ -9,10 +9,7 @@ import pinocchio as pin
 import pytest
 
 import armdyn
-from armdyn.errors import ConfigurationError
-from armdyn.explicit import explicit_form
-from armdyn.params import random_arm
-from armdyn.simulate import (
+from armdyn.apps.simulate import (
     MOTIONS,
     aba_acceleration,
     default_pose,
@@ -21,6 +18,9 @@ from armdyn.simulate import (
     joint_ranges,
     simulate,
 )
+from armdyn.engine.explicit import explicit_form
+from armdyn.errors import ConfigurationError
+from armdyn.params import random_arm
 
 ROBOTS = [None, "erd:ur5", "erd:panda", "erd:double_pendulum"] + [
     f"random:{n}" for n in range(1, 7)]

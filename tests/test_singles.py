@@ -1,4 +1,4 @@
-"""The one-configuration closures of armdyn.singles, and how a Work rebinds them."""
+"""The one-configuration closures of armdyn.engine.singles, and how a Work rebinds them."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 from test_fast import close, reference
 
 import armdyn
-from armdyn import batch, callplan, fast
+from armdyn.engine import batch, callplan, fast
 from armdyn.params import random_arm
 
 

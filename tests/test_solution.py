@@ -12,11 +12,11 @@ import sympy as sp
 from conftest import toml_text
 
 import armdyn
+from armdyn.apps.seed import SeedParameters, seed_explicit
+from armdyn.apps.solution import MAX_ENTRY_CHARS, parse_expression
+from armdyn.apps.solutionfile import read_solution, solution_from_dict
 from armdyn.errors import InputFileError, SolutionError
-from armdyn.notation import q_symbols, symbol
-from armdyn.seed import SeedParameters, seed_explicit
-from armdyn.solution import MAX_ENTRY_CHARS, parse_expression
-from armdyn.solutionfile import read_solution, solution_from_dict
+from armdyn.symbolic.notation import q_symbols, symbol
 
 REPO = Path(__file__).resolve().parents[1]
 SEED_FILE = REPO / "solutions" / "seed_three_link.toml"
@@ -33,7 +33,7 @@ def test_packaged_copy_is_identical():
 
 
 def test_seed_solution_equals_seed_closed_form():
-    """Each parsed entry, evaluated numerically, equals armdyn.seed's hand-written form."""
+    """Each parsed entry, evaluated numerically, equals armdyn.apps.seed's hand-written form."""
     arm = armdyn.load(None).arm
     p = SeedParameters.from_arm(arm)
     sol = read_solution(SEED_FILE, 3)

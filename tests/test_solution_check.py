@@ -9,11 +9,11 @@ import pytest
 import sympy as sp
 
 import armdyn
+from armdyn.apps.solution import parse_expression
+from armdyn.apps.solution_check import check_solution, expanded_size, parameter_values
+from armdyn.apps.solutionfile import read_solution, solution_from_dict
 from armdyn.errors import SolutionError
 from armdyn.params import random_arm
-from armdyn.solution import parse_expression
-from armdyn.solution_check import check_solution, expanded_size, parameter_values
-from armdyn.solutionfile import read_solution, solution_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
 SEED_FILE = REPO / "solutions" / "seed_three_link.toml"
@@ -95,8 +95,8 @@ def test_parameter_symbol_on_urdf_robot_refused():
                                    "erd:double_pendulum"])
 def test_derivation_round_trip_passes(robot):
     """The symbolic derivation written in solution syntax passes the check."""
-    from armdyn.formats import to_solution_syntax
-    from armdyn.symbolic import derive
+    from armdyn.symbolic.derivation import derive
+    from armdyn.symbolic.formats import to_solution_syntax
 
     robot = armdyn.load(robot)
     d = derive(robot)

@@ -5,11 +5,11 @@ import pytest
 import sympy as sp
 
 import armdyn
-from armdyn import derive_cache
 from armdyn.errors import ModelError
-from armdyn.notation import symbol
 from armdyn.params import random_arm
-from armdyn.symbolic import derive, numeric
+from armdyn.symbolic import cache as derive_cache
+from armdyn.symbolic.derivation import derive, numeric
+from armdyn.symbolic.notation import symbol
 
 
 @pytest.fixture(autouse=True, scope="module")

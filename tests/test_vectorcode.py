@@ -1,4 +1,4 @@
-"""Workspace code of armdyn.vectorcode against sympy's own numpy evaluation."""
+"""Workspace code of armdyn.symbolic.vectorcode against sympy's own numpy evaluation."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from armdyn.vectorcode import Program
+from armdyn.symbolic.vectorcode import Program
 
 x, y, z = sp.symbols("x y z")
 EXPRESSIONS = {

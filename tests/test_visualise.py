@@ -1,4 +1,4 @@
-"""Scene, static HTML and mesh-path rules of armdyn.visualise, and `armdyn view` input."""
+"""Scene, static HTML and mesh-path rules of armdyn.apps.visualise, and `armdyn view` input."""
 
 from __future__ import annotations
 
@@ -15,11 +15,11 @@ import pytest
 import umsgpack
 
 import armdyn
+from armdyn.apps.simulate import simulate
+from armdyn.apps.visualise import Scene, make_scene, notebook_view, up_rotation, write_html
 from armdyn.errors import ModelError
 from armdyn.params import random_arm
-from armdyn.simulate import simulate
 from armdyn.urdf import link_color
-from armdyn.visualise import Scene, make_scene, notebook_view, up_rotation, write_html
 
 COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
 

@@ -4,8 +4,9 @@ M(q) q̈ + B(q) [q̇q̇] + C(q) [q̇²] + G(q) = τ, with M from CRBA, B and C f
 symbols and G from the generalized gravity of Pinocchio.
 """
 
+from armdyn.engine.explicit import explicit_form
 from armdyn.errors import ArmdynError
-from armdyn.explicit import ExplicitForm, explicit_form
+from armdyn.form import ExplicitForm
 from armdyn.model import Robot, load
 from armdyn.paramfile import read_params
 from armdyn.params import Arm, Link

@@ -27,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark; print a table (or JSON); return 0."""
-    from armdyn.bench import machine, markdown, run_all, table
+    from armdyn.apps.bench import machine, markdown, run_all, table
 
     def progress(message: str) -> None:
         if not (args.json or args.markdown):

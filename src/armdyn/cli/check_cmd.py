@@ -69,7 +69,7 @@ def _header(result: Any) -> list[str]:
 
 
 def crosscheck_text(result: Any) -> str:
-    """Return the table of a :class:`armdyn.crosscheck.CrossCheck` and its verdict line."""
+    """Return the table of a :class:`armdyn.apps.crosscheck.CrossCheck` and its verdict line."""
     head = ("solver", "term", "max abs error", "max rel error", "tolerance", "verdict")
     cells = [(r.solver, r.term, _num(r.max_abs), _num(r.max_rel),
               "λmin > 0" if r.term == "M positive definite" else _num(r.tolerance),
@@ -100,8 +100,8 @@ def _position(e: Any) -> str:
 
 
 def solution_text(result: Any) -> str:
-    """Return the report of a :class:`armdyn.solution_check.SolutionCheck`."""
-    from armdyn.solution_check import SOLUTION_TOL
+    """Return the report of a :class:`armdyn.apps.solution_check.SolutionCheck`."""
+    from armdyn.apps.solution_check import SOLUTION_TOL
 
     lines = _header(result) + [f"solution: {result.solution}",
                                f"tolerance: {SOLUTION_TOL:g} relative to the largest value "
@@ -163,13 +163,13 @@ def solution_json(result: Any) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Run the check; return 0 when everything agrees, 1 otherwise."""
-    from armdyn import crosscheck
+    from armdyn.apps import crosscheck
 
     robot = load_robot(args)
     samples = DEFAULT_SAMPLES if args.samples is None else args.samples
     if args.solution is not None:
-        from armdyn.solution_check import check_solution
-        from armdyn.solutionfile import read_solution
+        from armdyn.apps.solution_check import check_solution
+        from armdyn.apps.solutionfile import read_solution
 
         solution = read_solution(args.solution, robot.n)
         result = check_solution(robot, solution, samples=samples, seed=args.seed)

@@ -36,8 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Derive, render and print or write; return 0."""
-    from armdyn import formats
-    from armdyn.symbolic import derive
+    from armdyn.symbolic import formats
+    from armdyn.symbolic.derivation import derive
     from armdyn.util import atomic_write_text, check_target
 
     robot = load_robot(args)

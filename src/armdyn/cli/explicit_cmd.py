@@ -26,8 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the explicit form; return 0."""
-    from armdyn.explicit import explicit_form
-    from armdyn.report import explicit_json, explicit_text
+    from armdyn.apps.report import explicit_json, explicit_text
+    from armdyn.engine.explicit import explicit_form
 
     robot = load_robot(args)
     form = explicit_form(robot, q_of(args, robot.n))

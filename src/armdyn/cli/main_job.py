@@ -26,10 +26,10 @@ def sample_configuration(n: int) -> list[float]:
 
 def run(args: argparse.Namespace) -> int:
     """Run the main job; return its exit status."""
+    from armdyn.apps.report import explicit_text
+    from armdyn.engine.explicit import explicit_form
     from armdyn.errors import InputFileError
-    from armdyn.explicit import explicit_form
     from armdyn.model import load
-    from armdyn.report import explicit_text
     from armdyn.urdf import write_urdf
 
     out = Path(args.out_dir)
@@ -44,14 +44,14 @@ def run(args: argparse.Namespace) -> int:
     print()
     form = explicit_form(robot, sample_configuration(robot.n))
     print(explicit_text(form, robot=robot.name, source=robot.source))
+    from armdyn.apps.crosscheck import cross_check
     from armdyn.cli.check_cmd import crosscheck_text
-    from armdyn.crosscheck import cross_check
 
     check = cross_check(robot, samples=50)  # every independent solver vs Pinocchio
     print()
     print("cross-check (armdyn check):")
     print(crosscheck_text(check))
-    from armdyn.visualise import write_free_fall
+    from armdyn.apps.visualise import write_free_fall
 
     print(f"visualisation: wrote {write_free_fall(robot, out)} (free fall from rest, 5 s; "
           "open it in a browser, no server needed)")

@@ -49,8 +49,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write the HTML file or serve the scene; return 0."""
-    from armdyn.simulate import simulate
-    from armdyn.visualise import make_scene, serve, write_html
+    from armdyn.apps.simulate import simulate
+    from armdyn.apps.visualise import make_scene, serve, write_html
 
     if args.animate is not None and args.animate not in MOTIONS:
         from armdyn.errors import near_names

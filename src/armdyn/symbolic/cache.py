@@ -77,7 +77,7 @@ def decode(tree: Any, memo: dict | None = None) -> sp.Expr:
 
 
 def _decode(tree: list, memo: dict | None) -> sp.Expr:
-    from armdyn.notation import symbol
+    from armdyn.symbolic.notation import symbol
 
     kind, args = tree[0], tree[1:]
     if kind == "S" and len(args) == 1 and isinstance(args[0], str):
@@ -127,9 +127,9 @@ def store(cache_key: str, d: Any) -> None:
 
 def load(cache_key: str) -> Any:
     """Return the cached derivation of ``cache_key``, or None."""
-    from armdyn.explicit import pairs
-    from armdyn.notation import q_symbols, symbol
-    from armdyn.symbolic import Derivation
+    from armdyn.form import pairs
+    from armdyn.symbolic.derivation import Derivation
+    from armdyn.symbolic.notation import q_symbols, symbol
 
     path = cache_dir() / f"{cache_key}.json"
     try:

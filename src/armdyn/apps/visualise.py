@@ -20,9 +20,9 @@ import numpy as np
 import pinocchio as pin
 from lxml import etree
 
+from armdyn.apps.simulate import Trajectory
 from armdyn.errors import ModelError
 from armdyn.model import Robot
-from armdyn.simulate import Trajectory
 from armdyn.util import atomic_write_text
 
 HOST = "127.0.0.1"
@@ -231,7 +231,7 @@ class Scene:
 def make_scene(robot: Robot, q: object | None = None, trajectory: Trajectory | None = None,
                **options) -> Scene:
     """Return a :class:`Scene` of ``robot`` at ``q`` or animated along ``trajectory``."""
-    from armdyn.simulate import default_pose
+    from armdyn.apps.simulate import default_pose
 
     scene = Scene(robot, **options)
     if trajectory is not None:
@@ -248,7 +248,7 @@ def write_html(path: str | os.PathLike[str], scene: Scene) -> Path:
 
 def write_free_fall(robot: Robot, folder: str | os.PathLike[str]) -> Path:
     """Write ``<name>_free_fall.html``: ``robot`` released at rest from its default pose."""
-    from armdyn.simulate import simulate
+    from armdyn.apps.simulate import simulate
 
     scene = make_scene(robot, trajectory=simulate(robot, "free-fall"), com=True)
     return write_html(Path(folder) / f"{robot.name}_free_fall.html", scene)
@@ -257,8 +257,8 @@ def write_free_fall(robot: Robot, folder: str | os.PathLike[str]) -> Path:
 def notebook_view(robot: object, q: object | None = None, motion: str | None = None,
                   height: int = 400, **options):
     """Return an IPython-displayable iframe (srcdoc: the static HTML) of ``robot``."""
+    from armdyn.apps.simulate import simulate
     from armdyn.model import load
-    from armdyn.simulate import simulate
 
     robot = load(robot)
     trajectory = simulate(robot, motion, q) if motion else None

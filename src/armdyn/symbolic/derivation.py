@@ -1,13 +1,13 @@
 """The symbolic closed form M, B, C, G of a robot, derived with sympy from first principles.
 
-Arms from parameters get symbolic L, r, m, Izz (armdyn.notation) and g, the y-component
+Arms from parameters get symbolic L, r, m, Izz (armdyn.symbolic.notation) and g, the y-component
 of gravity, ``g = [0 g 0]ᵀ`` as in the seed; when the gravity given has an x or z
 component the G terms carry the numeric vector instead (no ``g`` symbol). Every centre
 of mass is ``P_Ck = Σ_{l<k} L_l (c_{1…l}, s_{1…l}) + r_k (c_{1…k}, s_{1…k})``; its
 Jacobian J_vk gives ``M = Σ m_k J_vkᵀ J_vk + J_ωkᵀ R_k I_k R_kᵀ J_ωk`` and
 ``G = −Σ m_k J_vkᵀ g``, products of sines and cosines turned into cosines of joint-angle
 sums (the seed's c23 …). URDF and erd: robots keep the URDF's numbers
-(:mod:`armdyn.treeform`). B and C come from the Christoffel symbols
+(:mod:`armdyn.symbolic.treeform`). B and C come from the Christoffel symbols
 ``b_ijk = ½(∂m_ij/∂q_k + ∂m_ik/∂q_j − ∂m_jk/∂q_i)``: B[i,(j,k)] = 2 b_ijk, C[i,j] = b_ijj.
 """
 
@@ -22,9 +22,9 @@ import sympy as sp
 from sympy.simplify.fu import TR8
 
 from armdyn.errors import ModelError
-from armdyn.explicit import pairs
+from armdyn.form import pairs
 from armdyn.model import Robot, load
-from armdyn.notation import parameter_symbols, q_symbols, symbol
+from armdyn.symbolic.notation import parameter_symbols, q_symbols, symbol
 
 Progress = Callable[[str], None] | None
 
@@ -154,7 +154,7 @@ def _derive_arm(robot: Robot) -> Derivation:
 
 
 def _derive_urdf(robot: Robot, progress: Progress) -> Derivation:
-    from armdyn.treeform import tree_form
+    from armdyn.symbolic.treeform import tree_form
 
     n = robot.n
     q = q_symbols(n)
@@ -195,7 +195,7 @@ def _derive_urdf(robot: Robot, progress: Progress) -> Derivation:
 
 def derive(robot: object, *, symbolic: bool | None = None,
            progress: Progress = None) -> Derivation:
-    """Derive the closed form of ``robot`` (cached on disk, see :mod:`armdyn.derive_cache`).
+    """Derive the closed form of ``robot`` (cached on disk, see :mod:`armdyn.symbolic.cache`).
 
     Args:
         robot: A Robot or anything :func:`armdyn.load` takes.
@@ -206,7 +206,7 @@ def derive(robot: object, *, symbolic: bool | None = None,
     Raises:
         ModelError: ``symbolic=True`` for a robot without parameters, or an unsupported joint.
     """
-    from armdyn import derive_cache
+    from armdyn.symbolic import cache as derive_cache
 
     robot = robot if isinstance(robot, Robot) else load(robot)
     if symbolic is None:
@@ -232,8 +232,9 @@ def numeric(derivation: Derivation) -> Callable[[np.ndarray], tuple[np.ndarray, 
     """Return f(q) -> (M, B, C, G) evaluating the derivation with numpy at its parameters.
 
     q of shape (n,) gives (n, n), (n, npairs), (n, n), (n,); q of shape (N, n) a leading N
-    axis on each. The code is :func:`armdyn.formats.to_python`'s module, compiled in memory.
+    axis on each. The code is :func:`armdyn.symbolic.formats.to_python`'s module, compiled
+    in memory.
     """
-    from armdyn.pymodule import compile_module
+    from armdyn.symbolic.pymodule import compile_module
 
     return compile_module(derivation)["explicit_form"]

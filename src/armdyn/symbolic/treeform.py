@@ -25,7 +25,7 @@ import numpy as np
 
 from armdyn.errors import ModelError
 from armdyn.model import Robot
-from armdyn.trigpoly import (
+from armdyn.symbolic.trigpoly import (
     Space,
     TrigPoly,
     cross,

@@ -1,6 +1,6 @@
 """Per-robot functions that evaluate the explicit form at one configuration.
 
-:class:`armdyn.batch.Work` binds ``single(q, qs)`` to one of these functions (``q`` a
+:class:`armdyn.engine.batch.Work` binds ``single(q, qs)`` to one of these functions (``q`` a
 private float array of shape (n,), ``qs`` its ``tolist()``). Every buffer, table and
 function they use is bound in advance (closure or global of a function compiled for the
 robot), read without attribute or module lookups, and the Coriolis calls are written out:
@@ -18,7 +18,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from armdyn.explicit import ExplicitForm
+from armdyn.form import ExplicitForm
 
 Single = Callable[[np.ndarray, list], ExplicitForm]
 

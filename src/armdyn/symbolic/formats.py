@@ -15,8 +15,7 @@ from sympy.printing.latex import LatexPrinter
 from sympy.printing.precedence import PRECEDENCE
 from sympy.printing.str import StrPrinter
 
-from armdyn.explicit import pairs
-from armdyn.report import entry_name
+from armdyn.form import entry_name, pairs
 
 _TERMS = (("M", "(c) Kinetic energy matrix M(q), entries m_ij [kg·m²]"),
           ("B", "(d) Coriolis matrix B(q), entries 2b_ijk (j < k) [kg·m²]"),
@@ -26,7 +25,7 @@ _TERMS = (("M", "(c) Kinetic energy matrix M(q), entries m_ij [kg·m²]"),
 
 def shorthand_name(func: sp.Function, n: int) -> str | None:
     """Return ``c12``/``s3`` when func is cos/sin of a sum of distinct q's (n ≤ 9), else None."""
-    from armdyn.notation import q_symbols
+    from armdyn.symbolic.notation import q_symbols
 
     if n > 9 or not isinstance(func, (sp.cos, sp.sin)):
         return None
@@ -254,6 +253,6 @@ def to_toml(d: Any) -> str:
 
 def to_python(d: Any) -> str:
     """Return a self-contained numpy module defining PARAMETERS and explicit_form(q)."""
-    from armdyn.pymodule import python_source
+    from armdyn.symbolic.pymodule import python_source
 
     return python_source(d)

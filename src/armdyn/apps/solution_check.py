@@ -1,9 +1,9 @@
 """Checking a solution file against Pinocchio: every entry of M, B, C, G at the samples.
 
-Each entry of a parsed :class:`armdyn.solution.Solution` is evaluated numerically at the
-configurations of :func:`armdyn.crosscheck.sample_configurations` with the robot's
+Each entry of a parsed :class:`armdyn.apps.solution.Solution` is evaluated numerically at the
+configurations of :func:`armdyn.apps.crosscheck.sample_configurations` with the robot's
 parameter values (L, r, m, Izz of each link and g, the y-component of gravity) and
-compared with :func:`armdyn.explicit.explicit_form`, relative to the largest magnitude
+compared with :func:`armdyn.engine.explicit.explicit_form`, relative to the largest magnitude
 of its term. Wrong entries of parameter arms also get ``yours − expected`` simplified
 from the symbolic derivation, in the solution-file syntax.
 """
@@ -17,12 +17,12 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from armdyn.crosscheck import DEFAULT_SAMPLES, SYMBOLIC_MAX_DOF, Samples, sample_configurations
+from armdyn.apps.crosscheck import DEFAULT_SAMPLES, SYMBOLIC_MAX_DOF, Samples, sample_configurations
+from armdyn.apps.solution import Solution, SolutionEntry
+from armdyn.engine.explicit import explicit_form
 from armdyn.errors import SolutionError
-from armdyn.explicit import explicit_form
 from armdyn.model import Robot
-from armdyn.notation import q_symbols, symbol
-from armdyn.solution import Solution, SolutionEntry
+from armdyn.symbolic.notation import q_symbols, symbol
 
 SOLUTION_TOL = 1e-9  # relative to the largest |entry| of the term over the samples
 MAX_DIFFERENCE_TERMS = 5_000  # larger symbolic differences are not expanded
@@ -111,7 +111,7 @@ def _solution_values(robot: Robot, solution: Solution, q: np.ndarray) -> np.ndar
 
 def _difference(robot: Robot, entry: SolutionEntry, derivation: Any) -> str | None:
     """Return yours − expected from the symbolic derivation, or None when too large."""
-    from armdyn.formats import to_solution_syntax
+    from armdyn.symbolic.formats import to_solution_syntax
 
     expected = getattr(derivation, entry.term)[entry.row, entry.col]
     yours = entry.expr
@@ -129,7 +129,7 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
 
     Args:
         robot: The robot the solution is for (parameter values come from it).
-        solution: A :class:`armdyn.solution.Solution` of ``robot.n`` joints.
+        solution: A :class:`armdyn.apps.solution.Solution` of ``robot.n`` joints.
         samples: Number of random configurations (special ones are added).
         seed: Seed of the random configurations.
         differences: Give wrong entries' symbolic differences (default: for parameter arms
@@ -157,7 +157,7 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
         diff = None
         if not ok and differences:
             if derivation is None:
-                from armdyn.symbolic import derive
+                from armdyn.symbolic.derivation import derive
 
                 derivation = derive(robot)
             diff = _difference(robot, e, derivation)

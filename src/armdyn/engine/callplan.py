@@ -15,7 +15,7 @@ determine every nonzero D) and the sparse decoding of B and C from those matrice
 keeps the plan only if it reproduces B and C of all n unit-velocity matrices at
 :data:`CHECKS` further configurations to 1e-12 relative. Otherwise (and for more than
 :data:`MAX_JOINTS` joints, where the search would cost more than it saves) there is no
-plan and :mod:`armdyn.batch` uses C(q, e_k), k ≥ 2.
+plan and :mod:`armdyn.engine.batch` uses C(q, e_k), k ≥ 2.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from armdyn.explicit import pairs
+from armdyn.form import pairs
 
 SAMPLES = 4  # configurations the zeros of D are read at
 CHECKS = 3  # further configurations the plan is checked at

@@ -1,7 +1,7 @@
 """Solution files (DESIGN.md): TOML, or JSON as ``armdyn derive --format json`` prints.
 
 Keys M, B, C (arrays of arrays) and G (a flat array) of expression strings, each parsed by
-:func:`armdyn.solution.parse_expression` (data, never code); ``robot``, ``gravity`` and
+:func:`armdyn.apps.solution.parse_expression` (data, never code); ``robot``, ``gravity`` and
 ``parameters`` (derive's JSON) are ignored.
 """
 
@@ -13,8 +13,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from armdyn.apps.solution import Solution, SolutionEntry, parse_expression
 from armdyn.errors import InputFileError, SolutionError, near_names
-from armdyn.solution import Solution, SolutionEntry, parse_expression
 from armdyn.util import read_user_text
 
 TERMS = ("M", "B", "C", "G")
@@ -23,7 +23,7 @@ MAX_FILE_BYTES = 4_000_000  # a solution file larger than this is refused
 
 
 def _label(term: str, row: int, col: int | None, n: int) -> str:
-    from armdyn.report import entry_name
+    from armdyn.form import entry_name
 
     index = f"[{row + 1}]" + ("" if col is None else f"[{col + 1}]")
     return f"{term}{index} ({entry_name(term, row, col or 0, n)})"
@@ -51,8 +51,7 @@ def solution_from_dict(data: Any, n: int, *, source: str = "<python>") -> Soluti
     Raises:
         SolutionError: Unknown or missing keys, wrong shapes, or a bad entry.
     """
-    from armdyn.explicit import pairs
-    from armdyn.report import entry_name
+    from armdyn.form import entry_name, pairs
 
     if not isinstance(data, dict):
         raise SolutionError(f"{source}: must be a table with keys M, B, C, G", value=source)

@@ -16,8 +16,8 @@ from typing import Any
 
 import sympy as sp
 
-from armdyn.explicit import pairs
-from armdyn.formats import SolutionPrinter, shorthand_name
+from armdyn.form import pairs
+from armdyn.symbolic.formats import SolutionPrinter, shorthand_name
 
 _HEAD = '''"""Khatib's explicit form M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ of {robot}.
 

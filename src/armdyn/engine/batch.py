@@ -2,10 +2,10 @@
 
 A :class:`Work` holds, for one robot, its own Pinocchio Data, the velocities and index
 tables that turn the stacked Coriolis matrices C(q, 2e_k) into B and C, the robot's call
-plan (:mod:`armdyn.callplan`: fewer Coriolis matrices) once found, and the closed-form code
-of :mod:`armdyn.fast` once it is compiled. One configuration costs CRBA, n − 1 (or the
+plan (:mod:`armdyn.engine.callplan`: fewer Coriolis matrices) once found, and the closed-form code
+of :mod:`armdyn.engine.fast` once it is compiled. One configuration costs CRBA, n − 1 (or the
 plan's) Coriolis matrices and the gravity plus a few array operations, in a closure of
-:mod:`armdyn.singles`; a batch is evaluated in chunks, so the temporaries stay bounded for
+:mod:`armdyn.engine.singles`; a batch is evaluated in chunks, so the temporaries stay bounded for
 any N (:data:`PIN_CHUNK` configurations on the Pinocchio path, about :data:`TEMP_BYTES`
 of workspace, allocated once per batch, on the closed-form path).
 """
@@ -17,8 +17,9 @@ import weakref
 import numpy as np
 import pinocchio as pin
 
-from armdyn import callplan, fast, singles
-from armdyn.explicit import WORKS, ExplicitForm, pairs
+from armdyn.engine import callplan, fast, singles
+from armdyn.engine.explicit import WORKS
+from armdyn.form import ExplicitForm, pairs
 from armdyn.model import Robot
 
 PIN_CHUNK = 4096  # configurations per chunk of the Pinocchio batch path
@@ -62,7 +63,7 @@ class Work:
         self.gravity.setflags(write=False)
         self.calls = 0
         self.hot = fast.eligible(robot)  # single calls are counted until the code is built
-        self.plan: callplan.CallPlan | None = None  # fewer Coriolis calls (armdyn.callplan)
+        self.plan: callplan.CallPlan | None = None  # fewer Coriolis calls (armdyn.engine.callplan)
         self.planning = robot.arm is None and 3 <= n <= callplan.MAX_JOINTS
         self.closed = fast.closed_form(robot, build=False)
 
@@ -108,7 +109,7 @@ class Work:
         self._refresh()
 
     def _refresh(self) -> None:
-        """Bind ``single`` to the path in use (armdyn.singles), counting while it must."""
+        """Bind ``single`` to the path in use (armdyn.engine.singles), counting while it must."""
         if self._closed is not None:
             self.single = singles.closed_single(self)
             return

@@ -2,7 +2,7 @@
 
 A solution file is data, never code. Each entry is parsed with :func:`ast.parse` in
 ``eval`` mode and the tree is turned into a sympy expression node by node, accepting
-only a whitelist: numbers (int, float), the seed's names (:func:`armdyn.notation.
+only a whitelist: numbers (int, float), the seed's names (:func:`armdyn.symbolic.notation.
 known_symbol`), ``+ - * / **`` (``^`` is read as ``**``), unary ``-``/``+`` and calls
 of the bare names ``sin`` and ``cos`` with one argument. Nothing is evaluated, executed,
 sympified or imported. The input is bounded so that no file can hang the checker:
@@ -19,7 +19,7 @@ from typing import Any
 import sympy as sp
 
 from armdyn.errors import SolutionError, near_names
-from armdyn.notation import allowed_names, known_symbol
+from armdyn.symbolic.notation import allowed_names, known_symbol
 
 MAX_ENTRY_CHARS = 20_000  # characters of one entry
 MAX_DEPTH = 100  # nesting levels (chains of + − and of * / count as one level)

@@ -1,12 +1,12 @@
 """Cross-checks of the explicit form: independent solvers, and solution files, vs Pinocchio.
 
-The engine (:func:`armdyn.explicit.explicit_form`) is compared at reproducible random
+The engine (:func:`armdyn.engine.explicit.explicit_form`) is compared at reproducible random
 configurations (within finite joint limits, else [−π, π]) plus special ones (zero, all
 joints at ±π/2, each joint alone at ±π/2; clipped to the limits) with every solver that
 applies:
 
-- ``seed``: the seed's closed form (:mod:`armdyn.seed`), for 3-link planar parameter arms;
-- ``symbolic``: the symbolic derivation evaluated numerically (:mod:`armdyn.symbolic`);
+- ``seed``: the seed's closed form (:mod:`armdyn.apps.seed`), for 3-link planar parameter arms;
+- ``symbolic``: the symbolic derivation evaluated numerically (:mod:`armdyn.symbolic.derivation`);
 - ``finite-diff``: Christoffel symbols from central differences of ``pin.crba``;
 - ``identities``: M from ``pin.rnea`` columns, symmetric and positive definite,
   Ṁ − 2C(q, q̇) skew-symmetric, B[q̇q̇] + C[q̇²] + G = rnea(q, q̇, 0) and
@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from armdyn.explicit import _pair_index, christoffel_matrix, explicit_form, velocity_torques
+from armdyn.engine.explicit import explicit_form
+from armdyn.form import _pair_index, christoffel_matrix, velocity_torques
 from armdyn.model import Robot
 
 DEFAULT_SAMPLES = 100  # random configurations of `armdyn check`
@@ -96,7 +97,7 @@ def sample_configurations(robot: Robot, count: int = DEFAULT_SAMPLES, seed: int 
     Special ones: zero, all joints at ±π/2, each joint alone at ±π/2, each clipped to the
     joint limits (so a joint whose range excludes 0 sits at its nearest limit).
     """
-    from armdyn.simulate import joint_ranges
+    from armdyn.apps.simulate import joint_ranges
 
     n = robot.n
     half = np.full(n, math.pi / 2)
@@ -132,7 +133,7 @@ def _row(solver: str, term: str, got: np.ndarray, ref: np.ndarray, tol: float,
 
 def _seed_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, ...] | None:
     """The seed's closed form, or None when it does not apply."""
-    from armdyn.seed import SeedParameters, seed_explicit
+    from armdyn.apps.seed import SeedParameters, seed_explicit
 
     if robot.arm is None or robot.n != 3 or robot.gravity[0] != 0.0:
         return None
@@ -141,7 +142,7 @@ def _seed_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, ...] | None:
 
 def _symbolic_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, ...]:
     """The symbolic derivation evaluated numerically."""
-    from armdyn.symbolic import derive, numeric
+    from armdyn.symbolic.derivation import derive, numeric
 
     return tuple(np.asarray(a, float) for a in numeric(derive(robot))(q))
 

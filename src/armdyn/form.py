@@ -1,27 +1,20 @@
-"""Khatib's explicit form M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ from Pinocchio.
+"""The explicit-form type and the facts of its layout (DESIGN.md, "Conventions").
 
-M comes from CRBA, G from ``computeGeneralizedGravity`` and B, C from the Christoffel
-symbols b_ijk = ½(∂m_ij/∂q_k + ∂m_ik/∂q_j − ∂m_jk/∂q_i). Pinocchio's Coriolis matrix is
-Christoffel-consistent, C(q, q̇)[i, j] = Σ_k b_ijk q̇_k, so C(q, e_k)[i, j] = b_ijk.
-B[i, (j,k)] = 2 b_ijk for the pairs j < k in lexicographic order; C[i, j] = b_ijj.
-
-Speed (issue 6): each robot gets one :class:`~armdyn.batch.Work` (its own Pinocchio Data
-and preallocated buffers). Arms built from parameters switch to generated closed-form
-code (:mod:`armdyn.fast`) once it pays; :mod:`armdyn.batch` evaluates batches in chunks.
+:class:`ExplicitForm` holds M, B, C, G at one configuration or a batch; :func:`pairs` is
+the order of [q̇q̇]; :func:`entry_name` the seed's names (m12, 2b_123, b_122, G1); the
+conversions between B, C and the Christoffel symbols b_ijk.
 """
 
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any
 
 import numpy as np
 
 from armdyn.errors import ConfigurationError
-from armdyn.model import Robot, load
+from armdyn.model import Robot
 
 
 @lru_cache(maxsize=None)
@@ -157,32 +150,14 @@ def _has_bool(q: object) -> bool:
     return bool(kinds & {bool, np.bool_})
 
 
-_F64 = np.dtype(np.float64)
-WORKS: dict[int, Any] = {}  # id(robot) -> armdyn.batch.Work, dropped when the robot is
+def entry_name(term: str, i: int, col: int, n: int) -> str:
+    """Return the seed's name of an entry (0-based i, col): m12, 2b_123, b_122, G1."""
+    if term == "M":
+        return f"m{i + 1}{col + 1}" if n < 10 else f"m{i + 1},{col + 1}"
+    if term == "B":
+        j, k = pairs(n)[col]
+        return f"2b_{i + 1}{j + 1}{k + 1}" if n < 10 else f"2b_{i + 1},{j + 1},{k + 1}"
+    if term == "C":
+        return f"b_{i + 1}{col + 1}{col + 1}" if n < 10 else f"b_{i + 1},{col + 1},{col + 1}"
+    return f"G{i + 1}"
 
-
-def explicit_form(robot: object, q: object) -> ExplicitForm:
-    """Return M, B, C, G of ``robot`` at ``q`` (one configuration (n,) or a batch (N, n)).
-
-    One configuration costs the Pinocchio calls it needs (CRBA, n Coriolis matrices,
-    gravity) plus little else; a batch is evaluated in chunks of bounded memory, with
-    generated closed-form code for arms built from parameters (see :mod:`armdyn.fast`).
-
-    Args:
-        robot: A :class:`~armdyn.model.Robot` or anything :func:`armdyn.load` takes.
-        q: Joint configuration(s) [rad for revolute, m for prismatic joints].
-    """
-    work = WORKS.get(id(robot))  # only a live Robot can have the id of a key
-    if work is None:
-        if type(robot) is not Robot:
-            robot = robot if isinstance(robot, Robot) else load(robot)
-        from armdyn.batch import work_of
-
-        work = work_of(robot)
-    if (type(q) is np.ndarray and q.dtype is _F64 and q.shape == work.shape1
-            and math.isfinite(sum(qs := q.tolist()))):
-        return work.single(q.copy(), qs)
-    q = as_configuration(robot, q)
-    if q.ndim == 1:
-        return work.single(q.copy(), q.tolist())
-    return work.batch(q)

@@ -1,14 +1,15 @@
 """Compiled closed forms: generated code for arms from parameters, cached on disk.
 
 For an arm built from parameters with at most :data:`MAX_LINKS` links, the closed form of
-:func:`armdyn.symbolic.derive` is turned into Python source by :mod:`armdyn.codegen`,
+:func:`armdyn.symbolic.derivation.derive` is turned into Python source by
+:mod:`armdyn.symbolic.codegen`,
 written once to ``<cache dir>/fast/<key>.py`` and imported with importlib (and kept in
 memory per robot). The key is a SHA-256 of the arm's parameters, the robot's gravity,
 armdyn's version and the sources of the modules that derive and print the code, so a
 changed arm, gravity or generator never reuses old code. The symbolic (seed-like, angle
 sums) and the numeric (per-joint sines and cosines) derivation are both printed and the
 faster single and the faster batch of the two (timed here; the batch both with per-joint
-cos/sin and with the half-angle tangent, see :func:`armdyn.codegen.batch_lines`) are kept.
+cos/sin and with the half-angle tangent, see :func:`armdyn.symbolic.codegen.batch_lines`) are kept.
 
 The generated code is never used when it could be wrong: after import it is compared
 with Pinocchio at several configurations (1e-11 relative per term, single and batch; form
@@ -32,14 +33,14 @@ from typing import Any
 
 import numpy as np
 
-FORMAT = 4  # of the generated source (armdyn.codegen); bump when it changes
+FORMAT = 4  # of the generated source (armdyn.symbolic.codegen); bump when it changes
 MAX_LINKS = 6  # arms with more links stay on Pinocchio
 CHECK_SAMPLES = 5  # configurations the generated code is checked at
 RTOL = 1e-11  # relative tolerance of that check (per term, against its largest entry)
 
 _MEMORY: weakref.WeakKeyDictionary[Any, ClosedForm | None] = weakref.WeakKeyDictionary()
-_SOURCES = ("codegen.py", "symbolic.py", "treeform.py", "trigpoly.py", "fast.py",
-            "vectorcode.py")
+_SOURCES = ("symbolic/codegen.py", "symbolic/derivation.py", "symbolic/treeform.py",
+            "symbolic/trigpoly.py", "engine/fast.py", "symbolic/vectorcode.py")
 
 
 class ClosedForm:
@@ -117,7 +118,7 @@ def key(robot: Any) -> str:
     """Return the cache key of a robot's generated code (see the module docstring)."""
     from armdyn import __version__
 
-    here = Path(__file__).parent
+    here = Path(__file__).parent.parent
     sources = [hashlib.sha256((here / name).read_bytes()).hexdigest() for name in _SOURCES]
     text = json.dumps({"arm": repr(robot.arm), "n": robot.n,
                        "gravity": [float(x) for x in robot.gravity], "version": __version__,
@@ -152,8 +153,8 @@ def _timed(lines: list[str], name: str, call: Any) -> float:
 
 def _generate(robot: Any) -> str:
     """Derive both forms and print the faster single and the faster batch of the two."""
-    from armdyn.codegen import batch_variants, module_source, single_lines
-    from armdyn.symbolic import derive
+    from armdyn.symbolic.codegen import batch_variants, module_source, single_lines
+    from armdyn.symbolic.derivation import derive
 
     n, rows = robot.n, 4096
     Q = np.random.default_rng(0).uniform(-np.pi, np.pi, (rows, n))
@@ -182,7 +183,7 @@ def _check(robot: Any, form: ClosedForm) -> bool:
     """
     import pinocchio as pin
 
-    from armdyn.singles import bind_form
+    from armdyn.engine.singles import bind_form
 
     model, data, n = robot.model, robot.model.createData(), robot.n
     bound = bind_form(form.module, np.zeros(3))

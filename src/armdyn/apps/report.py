@@ -7,27 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from armdyn.explicit import ExplicitForm
-
-
-def entry_name(term: str, i: int, col: int, n: int) -> str:
-    """Return the seed's name of an entry (0-based i, col): m12, 2b_123, b_122, G1."""
-    from armdyn.explicit import pairs
-
-    if term == "M":
-        return f"m{i + 1}{col + 1}" if n < 10 else f"m{i + 1},{col + 1}"
-    if term == "B":
-        j, k = pairs(n)[col]
-        return f"2b_{i + 1}{j + 1}{k + 1}" if n < 10 else f"2b_{i + 1},{j + 1},{k + 1}"
-    if term == "C":
-        return f"b_{i + 1}{col + 1}{col + 1}" if n < 10 else f"b_{i + 1},{col + 1},{col + 1}"
-    return f"G{i + 1}"
+from armdyn.form import ExplicitForm, entry_name, pairs
 
 
 def column_labels(term: str, n: int) -> list[str]:
     """Return what each column multiplies: q̈j, q̇jq̇k or q̇j²."""
-    from armdyn.explicit import pairs
-
     if term == "M":
         return [f"q̈{j + 1}" for j in range(n)]
     if term == "B":

@@ -1,12 +1,12 @@
 """Python source of a robot's closed form: one scalar and one vectorised function.
 
-From a :class:`~armdyn.symbolic.Derivation` (its parameters substituted by their values)
+From a :class:`~armdyn.symbolic.derivation.Derivation` (its parameters substituted by their values)
 the entries of M, B, C, G go through one common-subexpression elimination and are printed
 twice: ``single(q1, …, qn)`` with :mod:`math` returns the flat tuple
 (M row-major, B, C, G) and ``form(q, qs)`` the same as an ExplicitForm in one call;
 ``batch(q, M, B, C, G, W)`` with numpy fills the given zero-filled
 (m, …) arrays for the rows of q (m, n), every operation a ufunc writing into a row of the
-workspace W or straight into its output entry (:mod:`armdyn.vectorcode`), skipping
+workspace W or straight into its output entry (:mod:`armdyn.symbolic.vectorcode`), skipping
 entries that are identically 0. Symmetric M entries are computed once. The module also
 states ``N_ROWS`` (the workspace rows batch needs, which bound a chunk's memory) and
 ``N_JOINTS``.
@@ -18,7 +18,7 @@ from __future__ import annotations
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-from armdyn.fast import FORMAT
+from armdyn.engine.fast import FORMAT
 
 
 class _Printer(PythonCodePrinter):
@@ -72,7 +72,7 @@ def single_lines(derivation: object) -> list[str]:
 
     ``single`` returns the flat tuple M, B, C, G. ``form`` returns the ExplicitForm at q
     (``qs`` = q.tolist()) in one frame: its names ``_fromiter``, ``_new``, ``_Form``,
-    ``_setdict`` and ``_gravity`` are bound by armdyn (:func:`armdyn.singles.closed_single`).
+    ``_setdict`` and ``_gravity`` are bound by armdyn (:func:`armdyn.engine.singles.closed_single`).
     """
     temps, reduced = _reduced(derivation)
     pr = _Printer()
@@ -187,7 +187,7 @@ def batch_variants(derivation: object, modes: tuple[bool, ...] = (False, True)) 
 
 def _program(derivation: object, definitions: list, outputs: list) -> tuple[list[str], int]:
     """Return the lines of ``batch`` evaluating ``definitions`` then ``outputs``."""
-    from armdyn.vectorcode import Program
+    from armdyn.symbolic.vectorcode import Program
 
     n = derivation.n
     statements = [(s, sp.sympify(e)) for s, e in definitions]
@@ -224,7 +224,7 @@ def batch_lines(derivation: object, half_angle: bool = False) -> tuple[list[str]
     The arrays M, B, C, G are zero-filled by the caller (entries that are identically 0 are
     skipped); ``W`` is a workspace of at least that many rows of len(q) (made when not
     given). Every operation is a ufunc writing into a row of W or into its output entry
-    (:mod:`armdyn.vectorcode`). Sines and cosines of joint-angle sums are built from the
+    (:mod:`armdyn.symbolic.vectorcode`). Sines and cosines of joint-angle sums are built from the
     per-joint ones (:func:`_angle_sums`; ``half_angle``: see :func:`_trig_definitions`).
     """
     return batch_variants(derivation, (half_angle,))[half_angle]

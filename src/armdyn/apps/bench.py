@@ -87,7 +87,7 @@ def direct_calls(robot, unit_velocities: bool) -> Callable[[np.ndarray], None]:
 
 
 def _single(case: str, robot, unit_velocities: bool, count: int, reps: int) -> Result:
-    from armdyn.explicit import explicit_form
+    from armdyn.engine.explicit import explicit_form
 
     q = np.random.default_rng(1).uniform(-np.pi, np.pi, robot.n)
     base = direct_calls(robot, unit_velocities)
@@ -98,7 +98,7 @@ def _single(case: str, robot, unit_velocities: bool, count: int, reps: int) -> R
 
 
 def _batch(case: str, robot, unit_velocities: bool, N: int, reps: int) -> list[Result]:
-    from armdyn.explicit import explicit_form
+    from armdyn.engine.explicit import explicit_form
 
     Q = np.random.default_rng(2).uniform(-np.pi, np.pi, (N, robot.n))
     base = direct_calls(robot, unit_velocities)
@@ -113,7 +113,7 @@ def _batch(case: str, robot, unit_velocities: bool, N: int, reps: int) -> list[R
     name = "crba + coriolis×" + ("n" if unit_velocities else "1") + " + gravity, Python loop"
     results = [_result(case, robot.n, us, name, loop_us)]
     if robot.arm is not None and robot.n == 3:
-        from armdyn.seed import SeedParameters, seed_explicit
+        from armdyn.apps.seed import SeedParameters, seed_explicit
 
         p = SeedParameters.from_arm(robot.arm, robot.gravity)
         us, seed_us = _median_us(lambda: explicit_form(robot, Q), 1, reps,
@@ -127,7 +127,7 @@ def _derive(case: str, n: int, reps: int) -> Result:
     """Cold-cache symbolic derivation (a fresh cache folder each time) vs a warm one."""
     from armdyn.model import load
     from armdyn.params import planar_arm
-    from armdyn.symbolic import derive
+    from armdyn.symbolic.derivation import derive
 
     old = os.environ.get("ARMDYN_CACHE_DIR")
     cold, warm = [], []
@@ -173,7 +173,7 @@ def _rtb(robot, count: int, reps: int) -> Result | None:
         import roboticstoolbox as rtb
     except Exception:  # noqa: BLE001 - optional: any import failure skips the case
         return None
-    from armdyn.explicit import explicit_form
+    from armdyn.engine.explicit import explicit_form
 
     g = robot.gravity
     links = [rtb.RevoluteDH(a=lk.L, m=lk.m, r=[lk.r - lk.L, 0, 0],
@@ -195,9 +195,9 @@ def _rtb(robot, count: int, reps: int) -> Result | None:
 
 def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) -> list[Result]:
     """Run every case; ``quick``: smaller N and fewer repetitions (for tests)."""
-    from armdyn import fast
-    from armdyn.batch import work_of
-    from armdyn.callplan import find_plan
+    from armdyn.engine import fast
+    from armdyn.engine.batch import work_of
+    from armdyn.engine.callplan import find_plan
     from armdyn.model import load
     from armdyn.params import planar_arm
 

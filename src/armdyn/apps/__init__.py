@@ -1,0 +1,1 @@
+"""Applications: cross-check, solution checking, simulation, visualisation, benchmark."""

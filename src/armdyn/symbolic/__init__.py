@@ -1,0 +1,1 @@
+"""Symbolic closed form: derivation with sympy, notation, renderings and code generation."""
