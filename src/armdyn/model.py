@@ -18,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 from lxml import etree
 
+from armdyn.dh import DHArm
 from armdyn.errors import ArmdynError, InputFileError, ModelError, RobotNotFoundError
 from armdyn.paramfile import read_params
 from armdyn.params import BASE_LINK, EXTENSIONS, TIP_LINK, Arm, parse_gravity
@@ -40,7 +41,7 @@ class Robot:
         source: The ROBOT argument it was loaded from.
         urdf: The URDF text of the model (continuous joints made revolute); for arms from
             parameters it is generated on first use.
-        arm: The parameters, for arms built from parameters; otherwise ``None``.
+        arm: The parameters, for planar arms built from parameters; otherwise ``None``.
         package_dir: Folder that mesh paths of the URDF may be resolved in, or ``None``.
     """
 
@@ -51,6 +52,7 @@ class Robot:
     arm: Arm | None = None
     package_dir: Path | None = None
     joint_names: tuple[str, ...] = field(default=())
+    dh: DHArm | None = None  # the DH table, for arms from a dh/mdh parameters file
 
     @property
     def n(self) -> int:
@@ -69,7 +71,7 @@ class Robot:
             return self.urdf_text
         from armdyn.urdf import urdf_string
 
-        return urdf_string(self.arm)
+        return urdf_string(self.dh if self.dh is not None else self.arm)
 
     @cached_property
     def data(self) -> pin.Data:
@@ -150,13 +152,19 @@ def model_from_arm(arm: Arm) -> pin.Model:
     return model
 
 
-def robot_from_arm(arm: Arm, *, gravity: Any = None, source: str | None = None) -> Robot:
-    """Build a :class:`Robot` from arm parameters (gravity: the arm's unless given)."""
-    model = model_from_arm(arm)
+def robot_from_arm(arm: Arm | DHArm, *, gravity: Any = None,
+                   source: str | None = None) -> Robot:
+    """Build a :class:`Robot` from planar or DH parameters (gravity: the arm's unless given)."""
+    if isinstance(arm, DHArm):
+        from armdyn.dhmodel import model_from_dh
+
+        model, params = model_from_dh(arm), {"dh": arm}
+    else:
+        model, params = model_from_arm(arm), {"arm": arm}
     g = parse_gravity(arm.gravity if gravity is None else gravity, source=source or arm.source)
     model.gravity.linear = np.array(g, dtype=float)
     return Robot(name=arm.name, model=model, source=source or arm.source, urdf_text=None,
-                 arm=arm, joint_names=tuple(model.names[1:]))
+                 joint_names=tuple(model.names[1:]), **params)
 
 
 def erd_names() -> list[str]:
@@ -196,7 +204,8 @@ def load(robot: Any = None, gravity: Any = None) -> Robot:
 
     Args:
         robot: ``None`` (the default 3-link arm), a parameters file (.toml/.yaml/.yml/.json),
-            a .urdf file, ``"erd:NAME"``, an :class:`~armdyn.params.Arm` or a Robot.
+            a .urdf file, ``"erd:NAME"``, an :class:`~armdyn.params.Arm`, a
+            :class:`~armdyn.dh.DHArm` or a Robot.
         gravity: Gravity 3-vector [m/s²] overriding the default of that form.
 
     Raises:
@@ -205,15 +214,16 @@ def load(robot: Any = None, gravity: Any = None) -> Robot:
     if isinstance(robot, Robot):
         if gravity is None:
             return robot
-        robot = robot.arm if robot.arm is not None else robot.source
-    if isinstance(robot, Arm):
+        params = robot.dh if robot.dh is not None else robot.arm
+        robot = params if params is not None else robot.source
+    if isinstance(robot, (Arm, DHArm)):
         return robot_from_arm(robot, gravity=gravity)
     if robot is None:
         return robot_from_arm(read_params(DEFAULT_PARAMS), gravity=gravity,
                               source=DEFAULT_SOURCE)
     if not isinstance(robot, (str, os.PathLike)):
         raise ArmdynError(f"{robot!r} is not a robot; a parameters file, a .urdf file, "
-                          "erd:NAME or an Arm is allowed", value=robot)
+                          "erd:NAME, an Arm or a DHArm is allowed", value=robot)
     text = os.fspath(robot)
     if text.startswith("erd:"):
         path, root = erd_urdf_path(text[4:])
@@ -222,8 +232,7 @@ def load(robot: Any = None, gravity: Any = None) -> Robot:
     path = Path(text)
     ext = path.suffix.lower()
     if ext in EXTENSIONS:
-        arm = read_params(path)
-        return robot_from_arm(arm, gravity=gravity, source=text)
+        return robot_from_arm(read_params(path), gravity=gravity, source=text)
     if ext == ".urdf":
         try:
             data = path.read_bytes()

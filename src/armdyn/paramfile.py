@@ -1,7 +1,9 @@
 """Parameters files: TOML, YAML or JSON (chosen by extension) read into an Arm.
 
-The file holds an optional ``name``, an optional ``gravity`` and one ``links`` table per
-link, base to tip (DESIGN.md). Unknown fields are refused with the nearest allowed name.
+The file holds an optional ``name``, an optional ``gravity``, an optional ``convention``
+(``"planar"``, the default, or ``"dh"``/``"mdh"`` for a Denavit–Hartenberg table) and one
+``links`` table per link, base to tip (DESIGN.md). Unknown fields are refused with the
+nearest allowed name; a field of the other convention says which convention it belongs to.
 """
 
 from __future__ import annotations
@@ -13,24 +15,35 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from armdyn.dh import CONVENTIONS, DHArm, DHLink
 from armdyn.errors import InputFileError, ParameterError, near_names
 from armdyn.params import EXTENSIONS, Arm, JointLimits, Link
 from armdyn.util import read_user_text
 
 _LINK_FIELDS = ("L", "r", "m", "Izz", "Ixx", "Iyy", "name", "limits", "visual")
+_DH_LINK_FIELDS = ("joint", "a", "alpha", "d", "theta", "m", "com", "Ixx", "Iyy", "Izz",
+                   "Ixy", "Ixz", "Iyz", "name", "limits", "visual", "Jm", "gear")
 _LIMIT_FIELDS = ("lower", "upper", "effort", "velocity")
 _VISUAL_FIELDS = ("color", "width")
-_ARM_FIELDS = ("name", "gravity", "links")
+_ARM_FIELDS = ("name", "gravity", "convention", "links")
+_ALL_CONVENTIONS = ("planar", *CONVENTIONS)
 
 
 def _check_keys(data: Any, allowed: Sequence[str], *, source: str, link: int | None,
-                what: str, field_name: str | None = None) -> Mapping[str, Any]:
+                what: str, field_name: str | None = None,
+                other: tuple[Sequence[str], str] | None = None) -> Mapping[str, Any]:
     if not isinstance(data, Mapping):
         raise ParameterError(
             f"{what} must be a table of fields, not {type(data).__name__}",
             source=source, link=link, field=field_name, value=data, allowed="a table",
         )
     for key in data:
+        if key not in allowed and other is not None and key in other[0]:
+            raise ParameterError(
+                f"belongs to {other[1]}, not to this file's convention; allowed: "
+                + ", ".join(allowed),
+                source=source, link=link, field=str(key), value=key, allowed=list(allowed),
+            )
         if key not in allowed:
             raise ParameterError(
                 f"unknown field '{key}'{near_names(str(key), allowed)}; allowed: "
@@ -40,9 +53,14 @@ def _check_keys(data: Any, allowed: Sequence[str], *, source: str, link: int | N
     return data
 
 
-def arm_from_dict(data: Any, *, source: str = "<python>") -> Arm:
-    """Build an :class:`Arm` from the parsed contents of a parameters file."""
+def arm_from_dict(data: Any, *, source: str = "<python>") -> Arm | DHArm:
+    """Build an :class:`Arm` (or a :class:`~armdyn.dh.DHArm`) from a parameters file's data."""
     data = _check_keys(data, _ARM_FIELDS, source=source, link=None, what="the file")
+    convention = data.get("convention", "planar")
+    if convention not in _ALL_CONVENTIONS:
+        raise ParameterError(f"{convention!r} is not a convention; allowed: "
+                             + ", ".join(_ALL_CONVENTIONS), source=source, field="convention",
+                             value=convention, allowed=list(_ALL_CONVENTIONS))
     if "links" not in data:
         raise ParameterError("missing; one [[links]] table per link is required",
                              source=source, field="links", allowed="1 or more links")
@@ -50,22 +68,37 @@ def arm_from_dict(data: Any, *, source: str = "<python>") -> Arm:
     if not isinstance(raw_links, list):
         raise ParameterError("must be a list of link tables", source=source, field="links",
                              value=raw_links, allowed="a list of tables")
-    links = [_link_from_dict(raw, source, i) for i, raw in enumerate(raw_links, start=1)]
     kwargs: dict[str, Any] = {}
     if "name" in data:
         kwargs["name"] = data["name"]
     if "gravity" in data:
         kwargs["gravity"] = data["gravity"]
+    if convention != "planar":
+        links = [_dh_link_from_dict(raw, source, i) for i, raw in enumerate(raw_links, start=1)]
+        return DHArm(links=tuple(links), convention=convention, source=source, **kwargs)
+    links = [_link_from_dict(raw, source, i) for i, raw in enumerate(raw_links, start=1)]
     return Arm(links=tuple(links), source=source, **kwargs)
 
 
-def _link_from_dict(raw: Any, source: str, index: int) -> Link:
-    raw = _check_keys(raw, _LINK_FIELDS, source=source, link=index, what="a link")
-    for required in ("L", "r", "m", "Izz"):
+def _dh_link_from_dict(raw: Any, source: str, index: int) -> DHLink:
+    raw = _check_keys(raw, _DH_LINK_FIELDS, source=source, link=index, what="a link",
+                      other=(_LINK_FIELDS, "the planar convention (convention = \"planar\")"))
+    for required in ("joint", "m"):
         if required not in raw:
-            raise ParameterError("missing; every link needs L, r, m and Izz", source=source,
-                                 link=index, field=required, allowed=["L", "r", "m", "Izz"])
-    kwargs = {k: raw[k] for k in ("L", "r", "m", "Izz", "Ixx", "Iyy", "name") if k in raw}
+            raise ParameterError("missing; every link of a DH table needs joint and m "
+                                 "(a, alpha, d, theta, com and the inertia default to 0)",
+                                 source=source, link=index, field=required,
+                                 allowed=["joint", "m"])
+    kwargs = {k: raw[k] for k in _DH_LINK_FIELDS if k in raw and k not in ("limits", "visual")}
+    if "com" in kwargs and isinstance(kwargs["com"], list):
+        kwargs["com"] = tuple(kwargs["com"])
+    kwargs.update(_limits_and_visual(raw, source, index))
+    return DHLink(**kwargs, source=source, index=index)
+
+
+def _limits_and_visual(raw: Mapping[str, Any], source: str, index: int) -> dict[str, Any]:
+    """Return the Link/DHLink keyword arguments of a link's ``limits`` and ``visual``."""
+    kwargs: dict[str, Any] = {}
     if "limits" in raw:
         limits = _check_keys(raw["limits"], _LIMIT_FIELDS, source=source, link=index,
                              what="limits", field_name="limits")
@@ -82,11 +115,24 @@ def _link_from_dict(raw: Any, source: str, index: int) -> Link:
             kwargs["color"] = tuple(color)
         if "width" in visual:
             kwargs["width"] = visual["width"]
+    return kwargs
+
+
+def _link_from_dict(raw: Any, source: str, index: int) -> Link:
+    raw = _check_keys(raw, _LINK_FIELDS, source=source, link=index, what="a link",
+                      other=(_DH_LINK_FIELDS, "the DH conventions (convention = \"dh\" or "
+                                              "\"mdh\")"))
+    for required in ("L", "r", "m", "Izz"):
+        if required not in raw:
+            raise ParameterError("missing; every link needs L, r, m and Izz", source=source,
+                                 link=index, field=required, allowed=["L", "r", "m", "Izz"])
+    kwargs = {k: raw[k] for k in ("L", "r", "m", "Izz", "Ixx", "Iyy", "name") if k in raw}
+    kwargs.update(_limits_and_visual(raw, source, index))
     return Link(**kwargs, source=source, index=index)
 
 
-def read_params(path: str | os.PathLike[str]) -> Arm:
-    """Read a parameters file (.toml, .yaml/.yml or .json) into an :class:`Arm`.
+def read_params(path: str | os.PathLike[str]) -> Arm | DHArm:
+    """Read a parameters file (.toml, .yaml/.yml or .json) into an Arm or a DHArm.
 
     Raises:
         InputFileError: The file is missing, of an unknown kind or malformed.

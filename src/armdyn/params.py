@@ -24,7 +24,7 @@ BASE_LINK = "base_link"  # frame names of generated arms: the base, link1…, th
 TIP_LINK = "tip"
 
 
-def _number(value: Any, *, source: str, link: int | None, name: str) -> float:
+def finite_number(value: Any, *, source: str, link: int | None, name: str) -> float:
     """Return ``value`` as a finite float, or raise a ParameterError naming it."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(
@@ -48,8 +48,10 @@ def _number(value: Any, *, source: str, link: int | None, name: str) -> float:
     return value
 
 
-def _positive(value: Any, *, source: str, link: int | None, name: str, unit: str) -> float:
-    number = _number(value, source=source, link=link, name=name)
+def positive_number(value: Any, *, source: str, link: int | None, name: str,
+                    unit: str) -> float:
+    """Return ``value`` as a float >= TINY, or raise a ParameterError naming it and ``unit``."""
+    number = finite_number(value, source=source, link=link, name=name)
     if number < TINY:
         raise ParameterError(
             f"{number:g} is not allowed; it must be >= {TINY:g} {unit}".rstrip(),
@@ -60,12 +62,12 @@ def _positive(value: Any, *, source: str, link: int | None, name: str, unit: str
 
 @dataclass(frozen=True)
 class JointLimits:
-    """Limits of a revolute joint."""
+    """Limits of a joint (revolute: rad, N·m, rad/s; prismatic: m, N, m/s)."""
 
-    lower: float = -math.pi  # [rad]
-    upper: float = math.pi  # [rad]
-    effort: float = 100.0  # [N·m]
-    velocity: float = 10.0  # [rad/s]
+    lower: float = -math.pi  # [rad] or [m]
+    upper: float = math.pi  # [rad] or [m]
+    effort: float = 100.0  # [N·m] or [N]
+    velocity: float = 10.0  # [rad/s] or [m/s]
     source: str = field(default="<python>", compare=False, repr=False)
     link: int | None = field(default=None, compare=False, repr=False)
 
@@ -73,10 +75,10 @@ class JointLimits:
         """Validate: finite numbers, lower < upper, effort and velocity > 0."""
         kw = {"source": self.source, "link": self.link}
         for name in ("lower", "upper"):
-            object.__setattr__(self, name, _number(getattr(self, name), name=f"limits.{name}",
+            object.__setattr__(self, name, finite_number(getattr(self, name), name=f"limits.{name}",
                                                    **kw))
         for name in ("effort", "velocity"):
-            object.__setattr__(self, name, _positive(getattr(self, name),
+            object.__setattr__(self, name, positive_number(getattr(self, name),
                                                      name=f"limits.{name}", unit="", **kw))
         if not self.lower < self.upper:
             raise ParameterError(
@@ -110,13 +112,13 @@ class Link:
     def __post_init__(self) -> None:
         """Validate every field; fill Ixx and Iyy so the inertia stays physical."""
         kw = {"source": self.source, "link": self.index}
-        object.__setattr__(self, "L", _positive(self.L, name="L", unit="m", **kw))
-        object.__setattr__(self, "r", _number(self.r, name="r", **kw))
-        object.__setattr__(self, "m", _positive(self.m, name="m", unit="kg", **kw))
-        object.__setattr__(self, "Izz", _positive(self.Izz, name="Izz", unit="kg·m²", **kw))
+        object.__setattr__(self, "L", positive_number(self.L, name="L", unit="m", **kw))
+        object.__setattr__(self, "r", finite_number(self.r, name="r", **kw))
+        object.__setattr__(self, "m", positive_number(self.m, name="m", unit="kg", **kw))
+        object.__setattr__(self, "Izz", positive_number(self.Izz, name="Izz", unit="kg·m²", **kw))
         for name in ("Ixx", "Iyy"):
             value = getattr(self, name)
-            value = self.Izz if value is None else _positive(value, name=name,
+            value = self.Izz if value is None else positive_number(value, name=name,
                                                              unit="kg·m²", **kw)
             object.__setattr__(self, name, value)
         moments = {"Ixx": self.Ixx, "Iyy": self.Iyy, "Izz": self.Izz}
@@ -128,27 +130,7 @@ class Link:
                     "the triangle inequality Ixx + Iyy >= Izz (and cyclic) is required",
                     field=name, value=value, allowed=f"<= {others:g}", **kw,
                 )
-        if self.name is not None and (not isinstance(self.name, str)
-                                      or not NAME.match(self.name)):
-            raise ParameterError(f"{self.name!r} is not allowed; a name of letters, digits, "
-                                 "'_', '.' or '-' (starting with a letter or '_', at most 64) "
-                                 "is", field="name", value=self.name, allowed=NAME.pattern,
-                                 **kw)
-        if not isinstance(self.limits, JointLimits):
-            raise ParameterError("must be a JointLimits", field="limits", value=self.limits,
-                                 allowed="JointLimits", **kw)
-        if self.color is not None:
-            rgba = tuple(_number(c, name="visual.color", **kw) for c in self.color)
-            if len(rgba) == 3:
-                rgba += (1.0,)
-            if len(rgba) != 4 or not all(0.0 <= c <= 1.0 for c in rgba):
-                raise ParameterError(f"{list(self.color)} is not 3 or 4 numbers in [0, 1]",
-                                     field="visual.color", value=self.color,
-                                     allowed="[r, g, b] or [r, g, b, a] in [0, 1]", **kw)
-            object.__setattr__(self, "color", rgba)
-        if self.width is not None:
-            object.__setattr__(self, "width", _positive(self.width, name="visual.width",
-                                                        unit="m", **kw))
+        validate_looks(self, kw)
 
 
 @dataclass(frozen=True)
@@ -162,31 +144,7 @@ class Arm:
 
     def __post_init__(self) -> None:
         """Validate the number of links, the name and the gravity vector."""
-        links = tuple(self.links) if isinstance(self.links, (list, tuple)) else None
-        if links is None or not 1 <= len(links) <= MAX_LINKS:
-            count = len(links) if links is not None else self.links
-            raise ParameterError(f"{count} links given; 1 to {MAX_LINKS} links are allowed",
-                                 source=self.source, field="links", value=count,
-                                 allowed=f"1..{MAX_LINKS}")
-        for i, link in enumerate(links, start=1):
-            if not isinstance(link, Link):
-                raise ParameterError("is not a Link", source=self.source, link=i,
-                                     value=link, allowed="Link")
-        object.__setattr__(self, "links", links)
-        taken = {BASE_LINK, TIP_LINK, "tip_joint"} | {f"joint{i}" for i in range(1, len(links) + 1)}
-        for i, name in enumerate(self.link_names(), start=1):
-            if name in taken:
-                raise ParameterError(f"'{name}' is taken (by another link, a joint or the "
-                                     f"frames {BASE_LINK}, {TIP_LINK}); link names must be "
-                                     "unique", source=self.source, link=i, field="name",
-                                     value=name, allowed="a unique name")
-            taken.add(name)
-        if (not isinstance(self.name, str) or not self.name or len(self.name) > 100
-                or not self.name.isprintable()):
-            raise ParameterError(f"{self.name!r} is not a printable name of 1 to 100 "
-                                 "characters", source=self.source, field="name",
-                                 value=self.name, allowed="a printable name")
-        object.__setattr__(self, "gravity", parse_gravity(self.gravity, source=self.source))
+        validate_chain(self, Link)
 
     @property
     def n(self) -> int:
@@ -204,7 +162,70 @@ def parse_gravity(value: Any, *, source: str = "<python>") -> tuple[float, float
         raise ParameterError(f"{value!r} is not 3 numbers; [gx, gy, gz] in m/s² is allowed",
                              source=source, field="gravity", value=value,
                              allowed="[gx, gy, gz]")
-    return tuple(_number(v, source=source, link=None, name="gravity") for v in value)
+    return tuple(finite_number(v, source=source, link=None, name="gravity") for v in value)
+
+
+def validate_looks(link: Any, kw: dict[str, Any]) -> None:
+    """Validate a link's name, limits, colour and width in place (shared by every link type).
+
+    Args:
+        link: A frozen link dataclass with ``name``, ``limits``, ``color`` and ``width``.
+        kw: ``source`` and ``link`` (its 1-based index) for the error messages.
+    """
+    if link.name is not None and (not isinstance(link.name, str) or not NAME.match(link.name)):
+        raise ParameterError(f"{link.name!r} is not allowed; a name of letters, digits, "
+                             "'_', '.' or '-' (starting with a letter or '_', at most 64) "
+                             "is", field="name", value=link.name, allowed=NAME.pattern, **kw)
+    if not isinstance(link.limits, JointLimits):
+        raise ParameterError("must be a JointLimits", field="limits", value=link.limits,
+                             allowed="JointLimits", **kw)
+    if link.color is not None:
+        rgba = tuple(finite_number(c, name="visual.color", **kw) for c in link.color)
+        if len(rgba) == 3:
+            rgba += (1.0,)
+        if len(rgba) != 4 or not all(0.0 <= c <= 1.0 for c in rgba):
+            raise ParameterError(f"{list(link.color)} is not 3 or 4 numbers in [0, 1]",
+                                 field="visual.color", value=link.color,
+                                 allowed="[r, g, b] or [r, g, b, a] in [0, 1]", **kw)
+        object.__setattr__(link, "color", rgba)
+    if link.width is not None:
+        object.__setattr__(link, "width", positive_number(link.width, name="visual.width",
+                                                          unit="m", **kw))
+
+
+def validate_chain(arm: Any, link_type: type) -> None:
+    """Validate an arm's links, their names, its name and gravity in place (every arm type).
+
+    Args:
+        arm: A frozen arm dataclass with ``links``, ``name``, ``gravity``, ``source`` and
+            ``link_names()``.
+        link_type: The class every link must be.
+    """
+    links = tuple(arm.links) if isinstance(arm.links, (list, tuple)) else None
+    if links is None or not 1 <= len(links) <= MAX_LINKS:
+        count = len(links) if links is not None else arm.links
+        raise ParameterError(f"{count} links given; 1 to {MAX_LINKS} links are allowed",
+                             source=arm.source, field="links", value=count,
+                             allowed=f"1..{MAX_LINKS}")
+    for i, link in enumerate(links, start=1):
+        if not isinstance(link, link_type):
+            raise ParameterError(f"is not a {link_type.__name__}", source=arm.source, link=i,
+                                 value=link, allowed=link_type.__name__)
+    object.__setattr__(arm, "links", links)
+    taken = {BASE_LINK, TIP_LINK, "tip_joint"} | {f"joint{i}" for i in range(1, len(links) + 1)}
+    for i, name in enumerate(arm.link_names(), start=1):
+        if name in taken:
+            raise ParameterError(f"'{name}' is taken (by another link, a joint or the "
+                                 f"frames {BASE_LINK}, {TIP_LINK}); link names must be "
+                                 "unique", source=arm.source, link=i, field="name",
+                                 value=name, allowed="a unique name")
+        taken.add(name)
+    if (not isinstance(arm.name, str) or not arm.name or len(arm.name) > 100
+            or not arm.name.isprintable()):
+        raise ParameterError(f"{arm.name!r} is not a printable name of 1 to 100 "
+                             "characters", source=arm.source, field="name",
+                             value=arm.name, allowed="a printable name")
+    object.__setattr__(arm, "gravity", parse_gravity(arm.gravity, source=arm.source))
 
 
 def planar_arm(n: int, *, L: float = 1.0, r: float | None = None, m: float = 1.0,

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import yourdfpy
 
+from armdyn.dh import DHArm
 from armdyn.params import BASE_LINK, TIP_LINK, Arm
 from armdyn.util import atomic_write_text
 
@@ -92,16 +93,22 @@ def arm_to_robot(arm: Arm) -> yourdfpy.Robot:
     return yourdfpy.Robot(name=arm.name, links=links, joints=joints)
 
 
-def urdf_string(arm: Arm) -> str:
-    """Return the URDF XML of ``arm`` as written by yourdfpy."""
+def urdf_string(arm: Arm | DHArm) -> str:
+    """Return the URDF XML of ``arm`` (planar or DH) as written by yourdfpy."""
     from lxml import etree
 
-    urdf = yourdfpy.URDF(robot=arm_to_robot(arm), build_scene_graph=False, load_meshes=False)
+    if isinstance(arm, DHArm):
+        from armdyn.dhurdf import dh_to_robot
+
+        robot = dh_to_robot(arm)
+    else:
+        robot = arm_to_robot(arm)
+    urdf = yourdfpy.URDF(robot=robot, build_scene_graph=False, load_meshes=False)
     element = urdf.write_xml()
     return etree.tostring(element, pretty_print=True, xml_declaration=True,
                           encoding="utf-8").decode("utf-8")
 
 
-def write_urdf(arm: Arm, path: str | os.PathLike[str]) -> Path:
+def write_urdf(arm: Arm | DHArm, path: str | os.PathLike[str]) -> Path:
     """Write the URDF of ``arm`` to ``path`` atomically and return the path."""
     return atomic_write_text(path, urdf_string(arm))
