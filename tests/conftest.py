@@ -52,6 +52,37 @@ def _tr(x: float, z: float):
     return t
 
 
+def dh_frames(arm, q):
+    """Return frames 1…n of a DH arm at q (4 × 4, base frame), straight from the table."""
+    frames = []
+    t = _eye4()
+    for link, qi in zip(arm.links, q):
+        theta = link.theta + (0.0 if link.joint == "prismatic" else qi)
+        d = link.d + (qi if link.joint == "prismatic" else 0.0)
+        if arm.convention == "dh":
+            t = t @ _rz(theta) @ _tr(0.0, d) @ _tr(link.a, 0.0) @ _rx(link.alpha)
+        else:
+            t = t @ _rx(link.alpha) @ _tr(link.a, 0.0) @ _rz(theta) @ _tr(0.0, d)
+        frames.append(t)
+    return frames
+
+
+def dh_potential(arm, q, gravity):
+    """Return the potential energy −Σ m gᵀ p_c of a DH arm at q [J]."""
+    import numpy as np
+
+    total = 0.0
+    for f, link in zip(dh_frames(arm, q), arm.links):
+        total -= link.m * float(np.dot(gravity, f[:3, :3] @ np.array(link.com) + f[:3, 3]))
+    return total
+
+
+def _eye4():
+    import numpy as np
+
+    return np.eye(4)
+
+
 def dh_reference(arm, q, gravity):
     """Return (M, B, C, G) of a DH arm by its own numpy kinematics, independent of Pinocchio.
 

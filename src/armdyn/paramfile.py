@@ -90,8 +90,6 @@ def _dh_link_from_dict(raw: Any, source: str, index: int) -> DHLink:
                                  source=source, link=index, field=required,
                                  allowed=["joint", "m"])
     kwargs = {k: raw[k] for k in _DH_LINK_FIELDS if k in raw and k not in ("limits", "visual")}
-    if "com" in kwargs and isinstance(kwargs["com"], list):
-        kwargs["com"] = tuple(kwargs["com"])
     kwargs.update(_limits_and_visual(raw, source, index))
     return DHLink(**kwargs, source=source, index=index)
 

@@ -157,7 +157,9 @@ class Arm:
 
 
 def parse_gravity(value: Any, *, source: str = "<python>") -> tuple[float, float, float]:
-    """Return a gravity 3-vector of finite floats or raise a ParameterError."""
+    """Return a gravity 3-vector of finite floats (from a sequence or a numpy array)."""
+    if hasattr(value, "tolist") and getattr(value, "ndim", None) == 1:
+        value = value.tolist()
     if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or len(value) != 3:
         raise ParameterError(f"{value!r} is not 3 numbers; [gx, gy, gz] in m/s² is allowed",
                              source=source, field="gravity", value=value,
