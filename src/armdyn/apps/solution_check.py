@@ -78,7 +78,15 @@ class SolutionCheck:
 
 
 def parameter_values(robot: Robot) -> dict[sp.Symbol, float]:
-    """Return {sympy symbol: value} of L, r, m, Izz and g (gravity's y) for parameter arms."""
+    """Return {sympy symbol: value} of L, r, m, Izz and g (gravity's y) for parameter arms.
+
+    Arms from DH tables give a, d, m, rx, ry, rz, Ixx … Iyz of every link and g, gravity's
+    component along the base axis it lies on (none when it is oblique).
+    """
+    if robot.dh is not None:
+        from armdyn.symbolic.dh import table_values
+
+        return table_values(robot.dh, tuple(float(x) for x in robot.gravity))
     if robot.arm is None:
         return {}
     values = {symbol("g"): float(robot.gravity[1])}
@@ -145,7 +153,8 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
     scales = {t: float(np.max(np.abs(a))) if a.size else 1.0 for t, a in refs.items()}
     notes: list[str] = []
     if differences is None:
-        differences = robot.arm is not None and robot.n <= SYMBOLIC_MAX_DOF
+        differences = (robot.arm is not None or robot.dh is not None) and (
+            robot.n <= SYMBOLIC_MAX_DOF)
     derivation = None
     results = []
     for e, got in zip(solution.entries, yours):

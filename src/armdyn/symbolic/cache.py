@@ -29,7 +29,8 @@ def key(robot: Any, symbolic: bool) -> str:
     from armdyn import __version__
 
     # An arm's parameters fix its URDF; hashing them avoids generating the URDF text.
-    what = repr(robot.arm) if robot.arm is not None else robot.urdf
+    params = robot.arm if robot.arm is not None else robot.dh
+    what = repr(params) if params is not None else robot.urdf
     text = json.dumps({"robot": what, "gravity": [float(x) for x in robot.gravity],
                        "symbolic": bool(symbolic), "version": __version__, "format": FORMAT})
     return hashlib.sha256(text.encode("utf-8")).hexdigest()

@@ -27,6 +27,7 @@ from armdyn.model import Robot, load
 from armdyn.symbolic.notation import parameter_symbols, q_symbols, symbol
 
 Progress = Callable[[str], None] | None
+DH_SYMBOLIC_MAX = 6  # DH tables with more joints derive with their numbers by default
 
 
 @dataclass(frozen=True, eq=False)
@@ -199,8 +200,9 @@ def derive(robot: object, *, symbolic: bool | None = None,
 
     Args:
         robot: A Robot or anything :func:`armdyn.load` takes.
-        symbolic: Symbolic L, r, m, Izz, g (only for arms from parameters); ``None``: symbolic
-            when the robot has parameters, the URDF's numbers otherwise.
+        symbolic: Symbolic parameters (L, r, m, Izz, g; for DH tables a, d, m, rx …, g),
+            only for arms from parameters files; ``None``: symbolic for planar arms and DH
+            tables of up to DH_SYMBOLIC_MAX joints, the URDF's numbers otherwise.
         progress: Called with a message at each step of a long derivation.
 
     Raises:
@@ -209,9 +211,10 @@ def derive(robot: object, *, symbolic: bool | None = None,
     from armdyn.symbolic import cache as derive_cache
 
     robot = robot if isinstance(robot, Robot) else load(robot)
+    has_params = robot.arm is not None or robot.dh is not None
     if symbolic is None:
-        symbolic = robot.arm is not None
-    if symbolic and robot.arm is None:
+        symbolic = robot.arm is not None or (robot.dh is not None and robot.n <= DH_SYMBOLIC_MAX)
+    if symbolic and not has_params:
         raise ModelError(f"{robot.source}: symbolic parameters need an arm from a parameters "
                          "file; a URDF robot derives with its own numbers",
                          value=robot.source, allowed="a parameters file (.toml/.yaml/.json)")
@@ -223,7 +226,13 @@ def derive(robot: object, *, symbolic: bool | None = None,
         return replace(cached, robot_name=robot.name, source=robot.source)
     if progress is not None:
         progress(f"deriving the closed form of {robot.name} (n = {robot.n})")
-    result = _derive_arm(robot) if symbolic else _derive_urdf(robot, progress)
+    if robot.dh is not None:
+        from armdyn.symbolic.dh import derive_dh, with_armature
+
+        result = derive_dh(robot) if symbolic else with_armature(_derive_urdf(robot, progress),
+                                                                  robot.dh)
+    else:
+        result = _derive_arm(robot) if symbolic else _derive_urdf(robot, progress)
     derive_cache.store(key, result)
     return result
 

@@ -1,6 +1,7 @@
 """The seed's symbols, shared by the symbolic derivation and the solution-file parser.
 
-Names (1-based, DESIGN.md): q1…qn, L1…, r1…, m1…, Izz1…, g; the shorthands cN…/sN…
+Names (1-based, DESIGN.md): q1…qn, L1…, r1…, m1…, Izz1…, g (planar arms); a1…, d1…, rx1,
+ry1, rz1 …, Ixx1, Iyy1, Izz1, Ixy1, Ixz1, Iyz1 … (arms from DH tables); the shorthands cN…/sN…
 stand for cos/sin of the sum of the named joints (c12 = cos(q1 + q2), s123 =
 sin(q1 + q2 + q3)). For n ≥ 10 the digit strings are ambiguous, so shorthands are only
 defined for arms of up to 9 joints.
@@ -14,18 +15,21 @@ from functools import lru_cache
 import sympy as sp
 
 _SHORTHAND = re.compile(r"^([cs])([1-9]+)$")
-_INDEXED = re.compile(r"^(q|L|r|m|Izz)([1-9][0-9]*)$")
+_INDEXED = re.compile(r"^(q|L|r|m|Izz|a|d|rx|ry|rz|Ixx|Iyy|Ixy|Ixz|Iyz)([1-9][0-9]*)$")
 KINDS = ("q", "L", "r", "m", "Izz")
+DH_KINDS = ("a", "d", "m", "rx", "ry", "rz", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
+_REAL = ("q", "r", "a", "d", "rx", "ry", "rz", "Ixy", "Ixz", "Iyz")
 
 
 @lru_cache(maxsize=None)
 def symbol(name: str) -> sp.Symbol:
     """Return the sympy symbol of a name (``q2``, ``L1``, ``Izz3``, ``g``).
 
-    Joint angles and g are real; lengths, masses and inertias positive; r real.
+    Joint variables, g, r, the DH offsets a and d, the centre of mass rx, ry, rz and the
+    products of inertia are real; lengths L, masses and moments of inertia positive.
     """
     m = _INDEXED.match(name)
-    if name == "g" or (m and m.group(1) in ("q", "r")):
+    if name == "g" or (m and m.group(1) in _REAL):
         return sp.Symbol(name, real=True)
     if m:
         return sp.Symbol(name, positive=True)
@@ -72,4 +76,5 @@ def known_symbol(name: str, n: int) -> sp.Expr | None:
 def allowed_names(n: int) -> str:
     """Describe the allowed names of an n-joint solution file, for error messages."""
     return (f"q1…q{n}, L1…L{n}, r1…r{n}, m1…m{n}, Izz1…Izz{n}, g, pi, "
-            f"c/s shorthands such as c1, s12 (joints 1…{n}), sin, cos")
+            f"c/s shorthands such as c1, s12 (joints 1…{n}), sin, cos; for DH arms also "
+            f"a1…a{n}, d1…d{n}, rx1, ry1, rz1 …, Ixx1, Iyy1, Ixy1, Ixz1, Iyz1 …")
