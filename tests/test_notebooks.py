@@ -23,7 +23,7 @@ from nbclient import NotebookClient
 
 NOTEBOOKS = REPO / "notebooks"
 NAMES = ("01_seed_three_link.ipynb", "02_check_your_solution.ipynb",
-         "03_your_own_arm.ipynb", "04_real_robots.ipynb")
+         "03_your_own_arm.ipynb", "04_real_robots.ipynb", "05_dh_arms.ipynb")
 MAX_BYTES = 1_000_000  # a stored notebook is text and code only
 CELL_TIMEOUT = 600  # [s] per cell; the whole notebook takes well under a minute
 
