@@ -5,6 +5,7 @@ the physical fixes move M as their comments say, and the commands work on them.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -91,26 +92,29 @@ def test_three_link_dh_is_the_planar_seed_arm():
     assert max(errors.values()) < 1e-12, f"DH table vs planar file: {errors}"
 
 
-def patched(robot, link: int, mass: float | None, moments) -> None:
-    """Put a published (refused) inertia back into a loaded model, in place."""
+def patched(robot, link: int, mass: float | None, moments):
+    """Return a copy of a loaded DH robot holding a published (refused) inertia of one link.
+
+    The copy is a plain Pinocchio robot (no DH table), so every engine evaluates it as is.
+    """
     arm = robot.dh
     com, _ = arm.body_inertia(link - 1)
     rot = arm.frame_offset(link - 1)[:3, :3]
-    body = robot.model.inertias[link]
-    robot.model.inertias[link] = pin.Inertia(body.mass if mass is None else mass, com,
-                                             rot @ np.diag(moments) @ rot.T)
+    model = robot.model.copy()
+    body = model.inertias[link]
+    model.inertias[link] = pin.Inertia(body.mass if mass is None else mass, com,
+                                       rot @ np.diag(moments) @ rot.T)
+    return dataclasses.replace(robot, model=model, dh=None, urdf_text="")
 
 
 def test_puma_physical_fixes_move_m_as_the_file_says():
     shipped = armdyn.load(path_of("puma560"))
     q = within_limits(shipped.dh, 2000)
     ours = armdyn.explicit_form(shipped, q)
-    link1 = armdyn.load(path_of("puma560"))
-    patched(link1, 1, 0.0, [0.0, 0.35, 0.0])
+    link1 = patched(shipped, 1, 0.0, [0.0, 0.35, 0.0])
     errors = relative_errors(ours, armdyn.explicit_form(link1, q))
     assert max(errors.values()) < 1e-14, f"link 1: M, B, C, G unchanged: {errors}"
-    link3 = armdyn.load(path_of("puma560"))
-    patched(link3, 3, None, [0.066, 0.086, 0.0125])
+    link3 = patched(shipped, 3, None, [0.066, 0.086, 0.0125])
     published = armdyn.explicit_form(link3, q)
     change = np.zeros((6, 6))
     change[0, 0] = 0.0025
@@ -125,8 +129,7 @@ def test_puma_physical_fixes_move_m_as_the_file_says():
 
 def test_stanford_physical_fix_moves_m_as_the_file_says():
     shipped = armdyn.load(path_of("stanford"))
-    published = armdyn.load(path_of("stanford"))
-    patched(published, 5, None, [0.003, 0.0004, 0.0])
+    published = patched(shipped, 5, None, [0.003, 0.0004, 0.0])
     q = within_limits(shipped.dh, 2000)
     ours, theirs = armdyn.explicit_form(shipped, q), armdyn.explicit_form(published, q)
     bounds = {"M": (8.7e-4, 5.2e-6), "B": (2.6e-3, 1.6e-5), "C": (8.7e-4, 1.1e-5)}

@@ -131,7 +131,10 @@ def _header(d: Any) -> list[str]:
     gravity = "(" + ", ".join(f"{g:g}" for g in d.gravity) + ") m/s²"
     lines = [f"robot: {d.robot_name} ({d.source}), n = {d.n}", f"gravity: {gravity}"]
     if d.g_symbolic:
-        lines.append(f"G uses g = [0 g 0]ᵀ with g = {d.gravity[1]:g} m/s² (the y-component)")
+        axis = next((k for k, x in enumerate(d.gravity) if x), 1)  # DH arms: often z
+        vector = " ".join("g" if k == axis else "0" for k in range(3))
+        lines.append(f"G uses g = [{vector}]ᵀ with g = {d.gravity[axis]:g} m/s² (the "
+                     f"{'xyz'[axis]}-component)")
     if d.parameters:
         lines.append("parameters: " + ", ".join(f"{s} = {v:g}" for s, v in d.parameters.items()))
     else:
