@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from fractions import Fraction
 from functools import lru_cache
+from itertools import product
 
 import sympy as sp
 from sympy.polys.domains import QQ, RR
@@ -251,52 +251,61 @@ def _diff(ch: _Chain, p, k: int):
     return p.diff(c) * (-s) + p.diff(s) * c
 
 
-def _times(a: dict, b: dict) -> dict:
-    """Multiply two sums Σ c_k e^{i k·q} (k: frequency tuples, c: (re, im) fractions)."""
-    out: dict = {}
-    for ka, (ra, ia) in a.items():
-        for kb, (rb, ib) in b.items():
-            k = tuple(x + y for x, y in zip(ka, kb))
-            re, im = out.get(k, (0, 0))
-            out[k] = (re + ra * rb - ia * ib, im + ra * ib + ia * rb)
-    return out
+@lru_cache(maxsize=None)
+def _powers(a: int, b: int) -> tuple[tuple[int, int, int], ...]:
+    """Return cos^a(q) sin^b(q) · 2^(a+b) as ((k, re, im), …): Σ (re + i·im) e^{ikq}.
+
+    From cos q = (z + 1/z)/2 and sin q = (z − 1/z)/(2i), z = e^{iq}: the integer
+    coefficients of (z + 1/z)^a (z − 1/z)^b, times (−i)^b.
+    """
+    coeffs = {0: 1}
+    for sign in [1] * a + [-1] * b:
+        out: dict[int, int] = {}
+        for k, c in coeffs.items():
+            out[k + 1] = out.get(k + 1, 0) + c
+            out[k - 1] = out.get(k - 1, 0) + sign * c
+        coeffs = out
+    unit = [(1, 0), (0, -1), (-1, 0), (0, 1)][b % 4]  # (−i)^b
+    return tuple((k, c * unit[0], c * unit[1]) for k, c in coeffs.items() if c)
 
 
 @lru_cache(maxsize=None)
-def _fourier(exponents: tuple[tuple[int, int], ...], angles: tuple[sp.Symbol, ...]) -> tuple:
-    """Return Π cos^a(q) sin^b(q) over the joints as ((coefficient, cos/sin of a sum), …).
+def _fourier(exponents: tuple[tuple[int, int], ...]) -> tuple:
+    """Return Π cos^a(q) sin^b(q) over the joints as ((p, q, kind, k), …): Σ p/q · f.
 
-    Written through cos q = (z + 1/z)/2, sin q = (z − 1/z)/(2i) with z = e^{iq}, so each
-    product becomes a sum over integer frequency vectors k: cos(k·q) and sin(k·q), with k's
-    first nonzero component positive.
+    f is cos(k·q) (kind ``"c"``), sin(k·q) (``"s"``) or 1 (``"1"``). Each factor is a sum
+    over frequencies of e^{ikq} (:func:`_powers`); their product runs over every
+    combination of frequencies k, and the real function is
+    Σ 2 Re(c_k) cos(k·q) − 2 Im(c_k) sin(k·q) over the k whose first nonzero component is
+    positive (plus c_0).
     """
-    half = Fraction(1, 2)
-    n = len(angles)
-    total = {(0,) * n: (Fraction(1), Fraction(0))}
-    for j, (a, b) in enumerate(exponents):
-        up = tuple(1 if x == j else 0 for x in range(n))
-        down = tuple(-x for x in up)
-        for _ in range(a):
-            total = _times(total, {up: (half, Fraction(0)), down: (half, Fraction(0))})
-        for _ in range(b):
-            total = _times(total, {up: (Fraction(0), -half), down: (Fraction(0), half)})
+    den = 2 ** sum(a + b for a, b in exponents)
     out = []
-    for k, (re, im) in total.items():
+    for combo in product(*(_powers(a, b) for a, b in exponents)):
+        k = tuple(term[0] for term in combo)
         first = next((x for x in k if x), 0)
         if first < 0:
             continue
-        angle = sp.Add(*[x * q for x, q in zip(k, angles)])
+        re, im = 1, 0
+        for _, r, i in combo:
+            re, im = re * r - im * i, re * i + im * r
         if first == 0:
             if re:
-                out.append((sp.Rational(re.numerator, re.denominator), sp.Integer(1)))
+                out.append((re, den, "1", k))
             continue
-        re2, im2 = total.get(tuple(-x for x in k), (0, 0))
-        cos_c, sin_c = re + re2, -(im - im2)
-        if cos_c:
-            out.append((sp.Rational(cos_c.numerator, cos_c.denominator), sp.cos(angle)))
-        if sin_c:
-            out.append((sp.Rational(sin_c.numerator, sin_c.denominator), sp.sin(angle)))
+        if re:
+            out.append((2 * re, den, "c", k))
+        if im:
+            out.append((-2 * im, den, "s", k))
     return tuple(out)
+
+
+def _function(kind: str, k: tuple[int, ...], angles: tuple[sp.Symbol, ...]) -> sp.Expr:
+    """Return cos(k·q), sin(k·q) or 1."""
+    if kind == "1":
+        return sp.Integer(1)
+    angle = sp.Add(*[x * q for x, q in zip(k, angles)])
+    return sp.cos(angle) if kind == "c" else sp.sin(angle)
 
 
 def _to_sympy(ch: _Chain, p) -> sp.Expr:
@@ -306,17 +315,17 @@ def _to_sympy(ch: _Chain, p) -> sp.Expr:
     angles = tuple(q_symbols(ch.n)[i] for i in revolute)
     slots = [(index[ch.trig[i][0]], index[ch.trig[i][1]]) for i in revolute]
     other_idx = [k for k, g in enumerate(ch.ring.symbols) if g not in ch.trig_gens]
-    basis: dict[sp.Expr, dict[tuple, object]] = {}
+    basis: dict[tuple, dict[tuple, object]] = {}
     domain = ch.ring.domain
     for monom, coeff in p.terms():
         key = tuple((monom[c], monom[s]) for c, s in slots)
         rest = tuple(monom[k] for k in other_idx)
-        for factor, func in _fourier(key, angles):
-            slot = basis.setdefault(func, {})
-            slot[rest] = slot.get(rest, domain.zero) + domain.from_sympy(factor) * coeff
+        for num, den, kind, k in _fourier(key):
+            slot = basis.setdefault((kind, k), {})
+            slot[rest] = slot.get(rest, domain.zero) + domain(num) / domain(den) * coeff
     scale = max((abs(float(c)) for slot in basis.values() for c in slot.values()), default=0.0)
     terms = []
-    for func, slot in basis.items():
+    for (kind, k), slot in basis.items():
         kept = {rest: c for rest, c in slot.items()
                 if c != domain.zero and (ch.exact or abs(float(c)) > CHOP * scale)}
         if not kept:
@@ -328,7 +337,7 @@ def _to_sympy(ch: _Chain, p) -> sp.Expr:
         if ch.exact:
             content, poly = poly.primitive()
             factor *= domain.to_sympy(content)
-        terms.append(factor * poly.as_expr() * func)
+        terms.append(factor * poly.as_expr() * _function(kind, k, angles))
     return sp.Add(*terms)
 
 
