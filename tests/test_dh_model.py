@@ -133,3 +133,34 @@ def test_armature_adds_jm_gear_squared_to_the_diagonal():
     for name in "BCG":
         assert np.allclose(getattr(with_motors, name), getattr(without, name), rtol=0,
                            atol=1e-14), f"armature leaves {name} alone"
+
+
+@pytest.mark.parametrize("convention", ["dh", "mdh"])
+def test_urdf_structure_and_visuals(convention):
+    """yourdfpy reads the URDF back: joint types and limits, an axis cylinder per link and a
+    cylinder per nonzero offset, of the offset's length."""
+    import yourdfpy
+    from lxml import etree
+
+    arm = random_dh_arm(6, 5, convention)
+    xml = etree.fromstring(urdf_string(arm).encode())
+    robot = yourdfpy.URDF._parse_robot(xml)
+    joints = {j.name: j for j in robot.joints}
+    links = {lk.name: lk for lk in robot.links}
+    for i, (link, name) in enumerate(zip(arm.links, arm.link_names()), start=1):
+        joint = joints[f"joint{i}"]
+        assert joint.type == link.joint and np.array_equal(joint.axis, [0, 0, 1]), (
+            f"{convention} joint {i}: {link.joint} about z")
+        assert (joint.limit.lower, joint.limit.upper) == (link.limits.lower,
+                                                          link.limits.upper), f"limits {i}"
+        visuals = {v.name: v for v in links[name].visuals}
+        assert f"{name}_axis" in visuals, f"{convention} link {i}: axis cylinder"
+        if convention == "dh":
+            lengths = [abs(link.d), abs(link.a)]
+        else:
+            nxt = arm.links[i] if i < arm.n else None
+            lengths = [abs(nxt.a), abs(nxt.d)] if nxt else []
+        expected = sorted(x for x in lengths if x > 1e-9)
+        got = sorted(v.geometry.cylinder.length for k, v in visuals.items() if "_offset" in k)
+        assert np.allclose(got, expected, rtol=1e-12), f"{convention} link {i}: offsets"
+    assert joints["tip_joint"].type == "fixed", "tip frame"

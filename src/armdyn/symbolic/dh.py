@@ -23,8 +23,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from functools import lru_cache
-from itertools import product
 
 import sympy as sp
 from sympy.polys.domains import QQ, RR
@@ -33,6 +31,7 @@ from sympy.polys.rings import ring
 from armdyn.dh import DHArm
 from armdyn.form import pairs
 from armdyn.symbolic.derivation import Derivation
+from armdyn.symbolic.fourier import product_to_sum, trig_function
 from armdyn.symbolic.notation import q_symbols, symbol
 
 ANGLE_TOL = 1e-12  # [rad], angles this close to a multiple of π/2 are taken as exact
@@ -251,63 +250,6 @@ def _diff(ch: _Chain, p, k: int):
     return p.diff(c) * (-s) + p.diff(s) * c
 
 
-@lru_cache(maxsize=None)
-def _powers(a: int, b: int) -> tuple[tuple[int, int, int], ...]:
-    """Return cos^a(q) sin^b(q) · 2^(a+b) as ((k, re, im), …): Σ (re + i·im) e^{ikq}.
-
-    From cos q = (z + 1/z)/2 and sin q = (z − 1/z)/(2i), z = e^{iq}: the integer
-    coefficients of (z + 1/z)^a (z − 1/z)^b, times (−i)^b.
-    """
-    coeffs = {0: 1}
-    for sign in [1] * a + [-1] * b:
-        out: dict[int, int] = {}
-        for k, c in coeffs.items():
-            out[k + 1] = out.get(k + 1, 0) + c
-            out[k - 1] = out.get(k - 1, 0) + sign * c
-        coeffs = out
-    unit = [(1, 0), (0, -1), (-1, 0), (0, 1)][b % 4]  # (−i)^b
-    return tuple((k, c * unit[0], c * unit[1]) for k, c in coeffs.items() if c)
-
-
-@lru_cache(maxsize=None)
-def _fourier(exponents: tuple[tuple[int, int], ...]) -> tuple:
-    """Return Π cos^a(q) sin^b(q) over the joints as ((p, q, kind, k), …): Σ p/q · f.
-
-    f is cos(k·q) (kind ``"c"``), sin(k·q) (``"s"``) or 1 (``"1"``). Each factor is a sum
-    over frequencies of e^{ikq} (:func:`_powers`); their product runs over every
-    combination of frequencies k, and the real function is
-    Σ 2 Re(c_k) cos(k·q) − 2 Im(c_k) sin(k·q) over the k whose first nonzero component is
-    positive (plus c_0).
-    """
-    den = 2 ** sum(a + b for a, b in exponents)
-    out = []
-    for combo in product(*(_powers(a, b) for a, b in exponents)):
-        k = tuple(term[0] for term in combo)
-        first = next((x for x in k if x), 0)
-        if first < 0:
-            continue
-        re, im = 1, 0
-        for _, r, i in combo:
-            re, im = re * r - im * i, re * i + im * r
-        if first == 0:
-            if re:
-                out.append((re, den, "1", k))
-            continue
-        if re:
-            out.append((2 * re, den, "c", k))
-        if im:
-            out.append((-2 * im, den, "s", k))
-    return tuple(out)
-
-
-def _function(kind: str, k: tuple[int, ...], angles: tuple[sp.Symbol, ...]) -> sp.Expr:
-    """Return cos(k·q), sin(k·q) or 1."""
-    if kind == "1":
-        return sp.Integer(1)
-    angle = sp.Add(*[x * q for x, q in zip(k, angles)])
-    return sp.cos(angle) if kind == "c" else sp.sin(angle)
-
-
 def _to_sympy(ch: _Chain, p) -> sp.Expr:
     """Write a ring element as Σ (polynomial coefficient) · cos/sin(sum of joint angles)."""
     index = {g: k for k, g in enumerate(ch.ring.symbols)}
@@ -320,7 +262,7 @@ def _to_sympy(ch: _Chain, p) -> sp.Expr:
     for monom, coeff in p.terms():
         key = tuple((monom[c], monom[s]) for c, s in slots)
         rest = tuple(monom[k] for k in other_idx)
-        for num, den, kind, k in _fourier(key):
+        for num, den, kind, k in product_to_sum(key):
             slot = basis.setdefault((kind, k), {})
             slot[rest] = slot.get(rest, domain.zero) + domain(num) / domain(den) * coeff
     scale = max((abs(float(c)) for slot in basis.values() for c in slot.values()), default=0.0)
@@ -337,7 +279,7 @@ def _to_sympy(ch: _Chain, p) -> sp.Expr:
         if ch.exact:
             content, poly = poly.primitive()
             factor *= domain.to_sympy(content)
-        terms.append(factor * poly.as_expr() * _function(kind, k, angles))
+        terms.append(factor * poly.as_expr() * trig_function(kind, k, angles))
     return sp.Add(*terms)
 
 
