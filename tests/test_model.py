@@ -121,7 +121,7 @@ def test_erd_floating_base_refused():
          "joint 'joint1' (JointModelPlanar) has 4 position and 3 velocity coordinates"),
         ("truncated", BASE[:300], "malformed URDF"),
         ("badparent", BASE.replace('parent link="link1"', 'parent link="nolink"'),
-         "parent link [nolink] of joint [joint2] not found"),
+         "joint 'joint2': parent link 'nolink' is not defined"),
         ("notrobot", "<foo/>", "root element is <foo>, <robot> is required"),
         ("nojoint", '<robot name="a"><link name="a"/></robot>', "the URDF has no movable joint"),
         ("entity", '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY x "y">]>'

@@ -186,7 +186,7 @@ def test_read_solution_file_errors(tmp_path):
     bad.write_text("M = [[\n", encoding="utf-8")
     with pytest.raises(InputFileError, match="malformed TOML"):
         read_solution(bad, 3)
-    with pytest.raises(InputFileError, match="cannot be read"):
+    with pytest.raises(InputFileError, match="is a folder; only a regular file"):
         read_solution(tmp_path, 3)
 
 

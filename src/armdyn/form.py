@@ -14,6 +14,7 @@ from functools import lru_cache
 import numpy as np
 
 from armdyn.errors import ConfigurationError
+from armdyn.limits import shown
 from armdyn.model import Robot
 
 
@@ -118,13 +119,13 @@ def christoffel_matrix(B: np.ndarray, C: np.ndarray, qd: np.ndarray) -> np.ndarr
 def as_configuration(robot: Robot, q: object) -> np.ndarray:
     """Return ``q`` as a float array of shape (n,) or (N, n), or raise ConfigurationError."""
     if _has_bool(q):
-        raise ConfigurationError(f"q {q!r} holds True/False; joint angles [rad] or "
+        raise ConfigurationError(f"q {shown(q)} holds True/False; joint angles [rad] or "
                                  f"positions [m] are allowed, {robot.n} numbers",
                                  value=q, allowed=f"{robot.n} numbers")
     try:
         arr = np.asarray(q, dtype=float)
     except (TypeError, ValueError):
-        raise ConfigurationError(f"q {q!r} is not numeric; {robot.n} numbers are allowed",
+        raise ConfigurationError(f"q {shown(q)} is not numeric; {robot.n} numbers are allowed",
                                  value=q, allowed=f"{robot.n} numbers") from None
     if arr.ndim not in (1, 2) or arr.shape[-1] != robot.n:
         raise ConfigurationError(

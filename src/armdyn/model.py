@@ -19,10 +19,18 @@ import pinocchio as pin
 from lxml import etree
 
 from armdyn.errors import ArmdynError, InputFileError, ModelError, RobotNotFoundError
+from armdyn.limits import shown
 from armdyn.paramfile import read_params
 from armdyn.params import BASE_LINK, EXTENSIONS, TIP_LINK, Arm, parse_gravity
-from armdyn.urdfcheck import check_inertia, check_numbers, parse_urdf, revolute_continuous
-from armdyn.util import captured_stderr_fd
+from armdyn.urdfcheck import (
+    check_inertia,
+    check_numbers,
+    check_physics,
+    check_tree,
+    parse_urdf,
+    revolute_continuous,
+)
+from armdyn.util import captured_stderr_fd, read_user_bytes
 
 URDF_GRAVITY = (0.0, 0.0, -9.81)  # [m/s²], default for URDF files and erd: robots
 _DATA_DIR = Path(__file__).parent / "data"
@@ -82,14 +90,20 @@ class Robot:
 
 
 def robot_from_urdf(text: str | bytes, *, source: str, gravity: Any = None,
-                    arm: Arm | None = None, package_dir: Path | None = None) -> Robot:
+                    arm: Arm | None = None, package_dir: Path | None = None,
+                    physical_inertias: bool = True) -> Robot:
     """Build a :class:`Robot` from URDF text.
+
+    ``physical_inertias=False`` skips the PSD and triangle-inequality test of inertias
+    (for example-robot-data's installed files, which load as shipped).
 
     Raises:
         ModelError: Malformed URDF, entity declarations, or a joint with nq != nv.
     """
     tree = parse_urdf(text, source)
+    check_tree(tree, source)
     check_numbers(tree, source)
+    check_physics(tree, source, inertias=physical_inertias)
     revolute_continuous(tree)
     xml = etree.tostring(tree, encoding="unicode")
     with captured_stderr_fd() as noise:
@@ -212,27 +226,20 @@ def load(robot: Any = None, gravity: Any = None) -> Robot:
         return robot_from_arm(read_params(DEFAULT_PARAMS), gravity=gravity,
                               source=DEFAULT_SOURCE)
     if not isinstance(robot, (str, os.PathLike)):
-        raise ArmdynError(f"{robot!r} is not a robot; a parameters file, a .urdf file, "
+        raise ArmdynError(f"{shown(robot)} is not a robot; a parameters file, a .urdf file, "
                           "erd:NAME or an Arm is allowed", value=robot)
     text = os.fspath(robot)
     if text.startswith("erd:"):
         path, root = erd_urdf_path(text[4:])
-        return robot_from_urdf(path.read_bytes(), source=text, gravity=gravity,
-                               package_dir=root)
+        return robot_from_urdf(read_user_bytes(path), source=text, gravity=gravity,
+                               package_dir=root, physical_inertias=False)
     path = Path(text)
     ext = path.suffix.lower()
     if ext in EXTENSIONS:
         arm = read_params(path)
         return robot_from_arm(arm, gravity=gravity, source=text)
     if ext == ".urdf":
-        try:
-            data = path.read_bytes()
-        except FileNotFoundError:
-            raise InputFileError(f"{path}: no such file", value=text) from None
-        except OSError as exc:
-            raise InputFileError(f"{path}: cannot be read ({exc.strerror})",
-                                 value=text) from None
-        return robot_from_urdf(data, source=text, gravity=gravity,
+        return robot_from_urdf(read_user_bytes(path), source=text, gravity=gravity,
                                package_dir=path.resolve().parent)
     raise InputFileError(f"{text}: unknown kind of robot '{path.suffix or text}'; allowed: a "
                          "parameters file (" + ", ".join(EXTENSIONS) + "), a .urdf file "

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from armdyn.errors import InputFileError, ParameterError, near_names
+from armdyn.limits import MAX_ROBOT_FILE_BYTES, shown
 from armdyn.params import EXTENSIONS, Arm, JointLimits, Link
 from armdyn.util import read_user_text
 
@@ -88,6 +89,10 @@ def _link_from_dict(raw: Any, source: str, index: int) -> Link:
 def read_params(path: str | os.PathLike[str]) -> Arm:
     """Read a parameters file (.toml, .yaml/.yml or .json) into an :class:`Arm`.
 
+    The file is read through :func:`armdyn.util.read_user_text` (a regular file of at
+    most MAX_ROBOT_FILE_BYTES); duplicate keys are refused in every format, and YAML
+    aliases and anchors are refused.
+
     Raises:
         InputFileError: The file is missing, of an unknown kind or malformed.
         ParameterError: A field is missing, unknown or invalid.
@@ -97,29 +102,68 @@ def read_params(path: str | os.PathLike[str]) -> Arm:
     if ext not in EXTENSIONS:
         raise InputFileError(f"{path}: unknown extension '{path.suffix}'; allowed: "
                              + ", ".join(EXTENSIONS), value=path.suffix, allowed=EXTENSIONS)
-    text = read_user_text(path)
+    text = read_user_text(path, max_bytes=MAX_ROBOT_FILE_BYTES)
     try:
         if ext == ".toml":
             data = tomllib.loads(text)
         elif ext == ".json":
-            data = json.loads(text)
+            data = json_load(text)
         else:
             data = _yaml_load(text)
     except Exception as exc:  # noqa: BLE001 - each parser has its own error types
-        detail = " ".join(str(exc).split())
+        detail = " ".join(str(exc).split())[:200]
         kind = {".toml": "TOML", ".json": "JSON"}.get(ext, "YAML")
         raise InputFileError(f"{path}: malformed {kind}: {detail}", value=str(path)) from None
     return arm_from_dict(data, source=str(path))
 
 
+def _unique_pairs(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """``object_pairs_hook`` of :func:`json_load`: refuse a key given twice."""
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise ValueError(f"duplicate key {shown(key)}; each key may be given once")
+        out[key] = value
+    return out
+
+
+def json_load(text: str) -> Any:
+    """``json.loads`` that refuses duplicate keys (as TOML does) and deep nesting."""
+    try:
+        return json.loads(text, object_pairs_hook=_unique_pairs)
+    except RecursionError:
+        raise ValueError("nested too deeply") from None
+
+
 def _yaml_load(text: str) -> Any:
-    """``yaml.safe_load`` that also reads ``1e-3`` as a number (YAML 1.2, not 1.1)."""
+    """``yaml.safe_load`` without aliases, anchors or duplicate keys.
+
+    It also reads ``1e-3`` as a number (YAML 1.2, not 1.1). Aliases are refused so that a
+    few hundred bytes cannot expand into gigabytes.
+    """
     import re
 
     import yaml
 
     class Loader(yaml.SafeLoader):
-        pass
+        def compose_node(self, parent: Any, index: Any) -> Any:
+            event = self.peek_event()
+            if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None):
+                mark = event.start_mark
+                raise ValueError(f"line {mark.line + 1}: YAML anchors and aliases (&, *) are "
+                                 "not allowed; write each value out")
+            return super().compose_node(parent, index)
+
+        def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+            seen: set[Any] = set()
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=deep)
+                if key in seen:
+                    raise ValueError(f"line {key_node.start_mark.line + 1}: duplicate key "
+                                     f"{shown(key)}; each key may be given once")
+                if isinstance(key, (str, int, float, bool)) or key is None:
+                    seen.add(key)
+            return super().construct_mapping(node, deep=deep)
 
     Loader.add_implicit_resolver(
         "tag:yaml.org,2002:float",

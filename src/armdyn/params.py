@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from armdyn.errors import ParameterError
+from armdyn.limits import shown
 
 MAX_LINKS = 64
 DEFAULT_GRAVITY = (0.0, -9.81, 0.0)  # [m/s²], y up: planar arms move in the x–y plane
@@ -28,7 +29,7 @@ def _number(value: Any, *, source: str, link: int | None, name: str) -> float:
     """Return ``value`` as a finite float, or raise a ParameterError naming it."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(
-            f"{value!r} is not a number; a finite real number is allowed",
+            f"{shown(value)} is not a number; a finite real number is allowed",
             source=source, link=link, field=name, value=value, allowed="a finite number",
         )
     try:
@@ -130,7 +131,7 @@ class Link:
                 )
         if self.name is not None and (not isinstance(self.name, str)
                                       or not NAME.match(self.name)):
-            raise ParameterError(f"{self.name!r} is not allowed; a name of letters, digits, "
+            raise ParameterError(f"{shown(self.name)} is not allowed; a name of letters, digits, "
                                  "'_', '.' or '-' (starting with a letter or '_', at most 64) "
                                  "is", field="name", value=self.name, allowed=NAME.pattern,
                                  **kw)
@@ -183,7 +184,7 @@ class Arm:
             taken.add(name)
         if (not isinstance(self.name, str) or not self.name or len(self.name) > 100
                 or not self.name.isprintable()):
-            raise ParameterError(f"{self.name!r} is not a printable name of 1 to 100 "
+            raise ParameterError(f"{shown(self.name)} is not a printable name of 1 to 100 "
                                  "characters", source=self.source, field="name",
                                  value=self.name, allowed="a printable name")
         object.__setattr__(self, "gravity", parse_gravity(self.gravity, source=self.source))
@@ -201,7 +202,7 @@ class Arm:
 def parse_gravity(value: Any, *, source: str = "<python>") -> tuple[float, float, float]:
     """Return a gravity 3-vector of finite floats or raise a ParameterError."""
     if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or len(value) != 3:
-        raise ParameterError(f"{value!r} is not 3 numbers; [gx, gy, gz] in m/s² is allowed",
+        raise ParameterError(f"{shown(value)} is not 3 numbers; [gx, gy, gz] in m/s² is allowed",
                              source=source, field="gravity", value=value,
                              allowed="[gx, gy, gz]")
     return tuple(_number(v, source=source, link=None, name="gravity") for v in value)

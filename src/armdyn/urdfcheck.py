@@ -1,9 +1,12 @@
-"""URDF text as data: parsed without entities, its numbers and inertias checked.
+"""URDF text as data: parsed without entities, its tree, numbers and inertias checked.
 
 A URDF is a user's file: no DTD, entity or network access is ever resolved (a document
-that declares any is refused before parsing), every number armdyn relies on must be finite,
-and every joint must move some inertia, so that M is positive definite. Pinocchio's own
-parser would otherwise turn an unreadable ``<mass>`` into a massless link, silently.
+with a DOCTYPE, in any encoding, is refused), its size is capped (armdyn.limits), its
+kinematic tree is validated before Pinocchio sees it (one root, every link reached once,
+no loops, no missing links), every number armdyn relies on must be finite, inertias must
+be physical (positive semidefinite, triangle inequality), limits ordered, and every joint
+must move some inertia, so that M is positive definite. Pinocchio's own parser would
+otherwise turn an unreadable ``<mass>`` into a massless link silently, or crash on a loop.
 """
 
 from __future__ import annotations
@@ -16,6 +19,9 @@ import pinocchio as pin
 from lxml import etree
 
 from armdyn.errors import ModelError
+from armdyn.limits import check_joint_count, check_urdf_size, clip, shown
+
+INERTIA_TOL = 1e-6  # relative to the largest principal moment (URDFs round to ~6 digits)
 
 _NUMBERS = {  # element: (attribute, count) that must hold finite numbers
     "origin": (("xyz", 3), ("rpy", 3)),
@@ -31,13 +37,19 @@ def parse_urdf(text: str | bytes, where: str) -> etree._ElementTree:
     parser = etree.XMLParser(resolve_entities=False, load_dtd=False, no_network=True,
                              dtd_validation=False, huge_tree=False)
     data = text.encode("utf-8") if isinstance(text, str) else text
-    if re.search(rb"<!\s*(DOCTYPE|ENTITY)", data):
-        raise ModelError(f"{where}: URDF declares a DOCTYPE or XML entities; entities are "
+    refusal = ModelError(f"{where}: URDF declares a DOCTYPE or XML entities; entities are "
                          "never expanded, remove the declaration", value=where)
+    if re.search(rb"<!\s*(DOCTYPE|ENTITY)", data):
+        raise refusal
     try:
         tree = etree.ElementTree(etree.fromstring(data, parser))
     except etree.XMLSyntaxError as exc:
-        raise ModelError(f"{where}: malformed URDF: {exc}", value=where) from None
+        raise ModelError(f"{where}: malformed URDF: {clip(str(exc))}",
+                         value=where) from None
+    info = tree.docinfo
+    if info.doctype or info.internalDTD is not None or info.externalDTD is not None or any(
+            isinstance(node, etree._Entity) for node in tree.iter()):
+        raise refusal
     if tree.getroot().tag != "robot":
         raise ModelError(f"{where}: malformed URDF: root element is <{tree.getroot().tag}>, "
                          "<robot> is required", value=where)
@@ -64,7 +76,7 @@ def _owner(element: etree._Element) -> str:
     node = element
     while node is not None and node.tag not in ("link", "joint"):
         node = node.getparent()
-    return "the robot" if node is None else f"{node.tag} '{node.get('name', '?')}'"
+    return "the robot" if node is None else f"{node.tag} '{clip(node.get('name', '?'))}'"
 
 
 def check_numbers(tree: etree._ElementTree, where: str) -> None:
@@ -81,11 +93,12 @@ def check_numbers(tree: etree._ElementTree, where: str) -> None:
                 except ValueError:
                     values = []
                 if len(values) != count or not all(math.isfinite(v) for v in values):
-                    raise ModelError(f"{where}: {_owner(element)}: <{tag} {name}=\"{text}\">: "
-                                     f"{count} finite number{'s' * (count > 1)} required",
+                    raise ModelError(f"{where}: {_owner(element)}: <{tag} "
+                                     f"{name}=\"{clip(text)}\">: {count} finite "
+                                     f"number{'s' * (count > 1)} required",
                                      value=text, allowed=f"{count} finite numbers")
                 if tag == "mass" and values[0] < 0:
-                    raise ModelError(f"{where}: {_owner(element)}: mass {text} is negative; "
+                    raise ModelError(f"{where}: {_owner(element)}: mass {clip(text)} is negative; "
                                      "a mass >= 0 is required", value=text, allowed=">= 0")
 
 
@@ -103,3 +116,110 @@ def check_inertia(model: pin.Model, where: str) -> None:
             raise ModelError(f"{where}: joint '{joint}' moves no mass or inertia (links "
                              "without <inertial>?), so M(q) is singular; every joint must "
                              "carry a body with mass", value=joint, allowed="mass > 0")
+
+
+def _named(root: etree._Element, tag: str, where: str) -> dict[str, etree._Element]:
+    """Return the ``tag`` children of the robot by name; refuse missing or repeated names."""
+    out: dict[str, etree._Element] = {}
+    for element in root.iterfind(tag):
+        name = element.get("name")
+        if not name:
+            raise ModelError(f"{where}: a <{tag}> has no name; every {tag} needs a unique "
+                             "name", value=tag)
+        if name in out:
+            raise ModelError(f"{where}: {tag} {shown(name)} is defined twice; names must be "
+                             "unique", value=name)
+        out[name] = element
+    return out
+
+
+def check_tree(tree: etree._ElementTree, where: str) -> None:
+    """Refuse a URDF that is not one tree: one root, every link reached once, no loops.
+
+    Also refuses, before anything is built, a URDF above MAX_URDF_ELEMENTS elements or
+    with more than MAX_JOINTS movable joints.
+
+    Raises:
+        ModelError: Missing or repeated links, a link with two parents, a loop, several
+            roots or too many joints.
+    """
+    root = tree.getroot()
+    check_urdf_size(sum(1 for e in root if e.tag in ("link", "joint")), where)
+    links = _named(root, "link", where)
+    joints = _named(root, "joint", where)
+    check_joint_count(sum(j.get("type") != "fixed" for j in joints.values()), where)
+    if not links:
+        raise ModelError(f"{where}: the URDF has no <link>", value=where)
+    children: dict[str, list[str]] = {name: [] for name in links}
+    parent_of: dict[str, str] = {}
+    for name, joint in joints.items():
+        ends = []
+        for end in ("parent", "child"):
+            element = joint.find(end)
+            link = None if element is None else element.get("link")
+            if link not in links:
+                raise ModelError(f"{where}: joint {shown(name)}: {end} link {shown(link)} is "
+                                 "not defined; every joint joins two <link>s of the robot",
+                                 value=link, allowed=sorted(links)[:10])
+            ends.append(link)
+        parent, child = ends
+        if child in parent_of:
+            raise ModelError(f"{where}: link {shown(child)} is the child of joints "
+                             f"{shown(parent_of[child])} and {shown(name)}; a link has at most "
+                             "one parent joint (closed loops are not supported)", value=child)
+        parent_of[child] = name
+        children[parent].append(child)
+    roots = [name for name in links if name not in parent_of]
+    if len(roots) != 1:
+        what = "no root link (the joints form a loop)" if not roots else (
+            f"{len(roots)} root links ({', '.join(shown(r) for r in roots[:4])})")
+        raise ModelError(f"{where}: the URDF has {what}; one tree with one root link is "
+                         "required", value=len(roots), allowed="one root link")
+    seen, stack = set(), [roots[0]]
+    while stack:
+        link = stack.pop()
+        seen.add(link)
+        stack += children[link]
+    if len(seen) != len(links):
+        loop = sorted(set(links) - seen)
+        raise ModelError(f"{where}: links {', '.join(shown(x) for x in loop[:4])} are not "
+                         f"reached from the root link {shown(roots[0])} (a kinematic loop); "
+                         "one tree is required", value=loop[0], allowed="one tree")
+
+
+def check_physics(tree: etree._ElementTree, where: str, *, inertias: bool = True) -> None:
+    """Refuse unphysical inertias (not PSD, triangle inequality) and lower > upper limits.
+
+    A massless body with a zero inertia (example-robot-data's dummy links) is allowed.
+    Call after :func:`check_numbers`. ``inertias=False`` checks the limits only (for
+    example-robot-data's own files, some of whose hands carry unphysical inertias).
+
+    Raises:
+        ModelError: The first offending link or joint.
+    """
+    for link in tree.getroot().iterfind("link") if inertias else ():
+        element = link.find("inertial/inertia")
+        if element is None:
+            continue
+        get = {k: float(element.get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz",
+                                                       "izz")}
+        inertia = np.array([[get["ixx"], get["ixy"], get["ixz"]],
+                            [get["ixy"], get["iyy"], get["iyz"]],
+                            [get["ixz"], get["iyz"], get["izz"]]])
+        moments = np.linalg.eigvalsh(inertia)
+        tol = INERTIA_TOL * max(float(np.max(np.abs(moments))), 1e-300)
+        if moments[0] < -tol or moments[0] + moments[1] < moments[2] - tol:
+            problem = ("is not positive semidefinite" if moments[0] < -tol else
+                       "breaks the triangle inequality (I1 + I2 >= I3)")
+            raise ModelError(f"{where}: {_owner(element)}: inertia with principal moments "
+                             f"{', '.join(f'{m:.6g}' for m in moments)} kg·m² {problem}; a "
+                             "physical inertia is required", value=moments.tolist(),
+                             allowed="PSD with I1 + I2 >= I3")
+    for joint in tree.getroot().iterfind("joint"):
+        limit = joint.find("limit")
+        if joint.get("type") in ("revolute", "prismatic") and limit is not None:
+            lower, upper = float(limit.get("lower", "0")), float(limit.get("upper", "0"))
+            if lower > upper:
+                raise ModelError(f"{where}: {_owner(limit)}: limit lower {lower:g} > upper "
+                                 f"{upper:g}; lower <= upper is required",
+                                 value=(lower, upper), allowed="lower <= upper")

@@ -1,14 +1,119 @@
-"""Small shared helpers: atomic file writing and silencing of C-level stderr."""
+"""Small shared helpers: the one reader of user files, atomic writing, C-level stderr.
+
+Every user file (robot files of every kind, solution files, meshes) is read by
+:func:`read_user_bytes`: a regular file only (after resolving symlinks), read up to a byte
+cap while reading. Outputs are written by :func:`atomic_write_bytes`: never onto anything
+but a regular file, through a temporary file removed on any error, SIGINT or SIGTERM.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import re
+import signal
+import stat
 import tempfile
+import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
 from armdyn.errors import InputFileError
+from armdyn.limits import MAX_ROBOT_FILE_BYTES
+
+TEMP_MARK = ".armdyn-"  # temporary files are ".NAME.armdyn-XXXXXXXX.tmp"
+TEMP_SUFFIX = ".tmp"
+STALE_SECONDS = 86_400  # [s] temporary files older than this are left by a killed run
+_TEMP_NAME = re.compile(r"^\..+\.armdyn-[A-Za-z0-9_]{8}\.tmp$", re.S)
+_CHUNK = 1 << 20  # [bytes]
+
+
+def _kind(mode: int) -> str:
+    """Return what a non-regular file is, in words."""
+    for test, word in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return word
+    return "not a regular file"
+
+
+def read_user_bytes(path: str | os.PathLike[str], *, max_bytes: int = MAX_ROBOT_FILE_BYTES
+                    ) -> bytes:
+    """Read a user's file: a regular file after resolving symlinks, at most ``max_bytes``.
+
+    The cap is enforced while reading (``st_size`` is not trusted), and a FIFO is opened
+    without blocking, so a symlink to /dev/zero or a named pipe is refused at once.
+
+    Raises:
+        InputFileError: The file is missing, not a regular file, unreadable or too large.
+    """
+    path = Path(path)
+    try:
+        real = path.resolve(strict=True)
+        fd = os.open(real, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+    except FileNotFoundError:
+        raise InputFileError(f"{path}: no such file", value=str(path)) from None
+    except (OSError, RuntimeError) as exc:
+        reason = getattr(exc, "strerror", None) or "symlink loop"
+        raise InputFileError(f"{path}: cannot be read ({reason})", value=str(path)) from None
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        raise InputFileError(f"{path}: is {_kind(mode)}; only a regular file is read",
+                             value=str(path), allowed="a regular file")
+    with os.fdopen(fd, "rb") as handle:
+        chunks, size = [], 0
+        try:
+            while size <= max_bytes and (chunk := handle.read(min(_CHUNK, max_bytes + 1 - size))):
+                chunks.append(chunk)
+                size += len(chunk)
+        except OSError as exc:
+            raise InputFileError(f"{path}: cannot be read ({exc.strerror})",
+                                 value=str(path)) from None
+    if size > max_bytes:
+        raise InputFileError(f"{path}: larger than {max_bytes:,} bytes; a smaller file is "
+                             "required", value=str(path), allowed=f"<= {max_bytes} bytes")
+    return b"".join(chunks)
+
+
+def read_user_text(path: str | os.PathLike[str], *, max_bytes: int = MAX_ROBOT_FILE_BYTES
+                   ) -> str:
+    """Read a user's UTF-8 text file through :func:`read_user_bytes`, decoding strictly.
+
+    Raises:
+        InputFileError: As :func:`read_user_bytes`, or the file is not UTF-8.
+    """
+    data = read_user_bytes(path, max_bytes=max_bytes)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputFileError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason})",
+                             value=str(path), allowed="UTF-8 text") from None
+
+
+def check_target(path: str | os.PathLike[str]) -> Path:
+    """Raise InputFileError now if ``path`` cannot be written (before long work is done).
+
+    Allowed: a new file in an existing writable folder, or an existing regular file (or a
+    symlink to one, which is replaced). Never a folder, FIFO, device or socket.
+    """
+    if not os.fspath(path).strip():
+        raise InputFileError("empty output path; a file path is required", value=str(path),
+                             allowed="a file path")
+    path = Path(path)
+    folder = path.parent
+    with contextlib.suppress(OSError):
+        mode = os.stat(path).st_mode
+        if not stat.S_ISREG(mode):
+            raise InputFileError(f"{path}: is {_kind(mode)}; only a regular file (or a new "
+                                 "file) is written", value=str(path), allowed="a regular file")
+    if not folder.is_dir():
+        raise InputFileError(f"{path}: folder '{folder}' does not exist", value=str(path))
+    if not os.access(folder, os.W_OK):
+        raise InputFileError(f"{path}: folder '{folder}' is not writable", value=str(path))
+    return path
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
@@ -18,45 +123,91 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     or the whole new text.
 
     Raises:
-        InputFileError: The folder does not exist or is not writable.
+        InputFileError: The target is not a regular file, or the folder does not exist or
+            is not writable.
     """
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def check_target(path: str | os.PathLike[str]) -> Path:
-    """Raise InputFileError now if ``path`` cannot be written (before long work is done)."""
-    path = Path(path)
-    folder = path.parent
-    if path.is_dir():
-        raise InputFileError(f"{path}: is a folder; a file path is required", value=str(path))
-    if not folder.is_dir():
-        raise InputFileError(f"{path}: folder '{folder}' does not exist", value=str(path))
-    if not os.access(folder, os.W_OK):
-        raise InputFileError(f"{path}: folder '{folder}' is not writable", value=str(path))
-    return path
+class _Terminated(BaseException):
+    """SIGTERM while a temporary file exists: unwinds so that it is removed."""
+
+
+@contextlib.contextmanager
+def _sigterm_unwinds() -> Iterator[None]:
+    """Make SIGTERM raise (so ``finally`` blocks run) for the block; main thread only."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        raise _Terminated(signum)
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (see :func:`atomic_write_text`)."""
+    """Write ``data`` to ``path`` atomically (see :func:`atomic_write_text`).
+
+    Stale temporary files of killed runs are removed from the folder first
+    (:func:`clean_stale_temps`). SIGTERM during the write removes the temporary file and
+    ends the process with status 143.
+    """
     path = check_target(path)
     folder = path.parent
+    clean_stale_temps(folder)
+    tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+        with _sigterm_unwinds():
+            try:
+                fd, tmp = tempfile.mkstemp(prefix=f".{path.name}{TEMP_MARK}",
+                                           suffix=TEMP_SUFFIX, dir=folder)
+                with os.fdopen(fd, "wb") as handle:
+                    handle.write(data)
+                os.chmod(tmp, 0o644)
+                check_target(path)
+                os.replace(tmp, path)
+                tmp = None
+            finally:
+                if tmp is not None:
+                    with contextlib.suppress(OSError):
+                        os.unlink(tmp)
+    except _Terminated:
+        raise SystemExit(128 + signal.SIGTERM) from None
     except OSError as exc:
         raise InputFileError(f"{path}: cannot write ({exc.strerror})", value=str(path)) from None
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException as exc:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        if isinstance(exc, OSError):
-            raise InputFileError(f"{path}: cannot write ({exc.strerror})",
-                                 value=str(path)) from None
-        raise
     return path
+
+
+def clean_stale_temps(folder: str | os.PathLike[str], max_age: float = STALE_SECONDS) -> int:
+    """Remove armdyn's temporary files older than ``max_age`` seconds from ``folder``.
+
+    Only regular files owned by this user whose names carry armdyn's exact temporary
+    pattern (``.NAME.armdyn-XXXXXXXX.tmp``) are removed, through a descriptor of the
+    folder and without following symlinks. Returns how many were removed.
+    """
+    try:
+        dir_fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+    except OSError:
+        return 0
+    removed, now, uid = 0, time.time(), os.geteuid()
+    try:
+        for name in os.listdir(dir_fd):
+            if not _TEMP_NAME.match(name):
+                continue
+            with contextlib.suppress(OSError):
+                st = os.stat(name, dir_fd=dir_fd, follow_symlinks=False)
+                if (stat.S_ISREG(st.st_mode) and st.st_uid == uid
+                        and now - st.st_mtime > max_age):
+                    os.unlink(name, dir_fd=dir_fd)
+                    removed += 1
+    finally:
+        os.close(dir_fd)
+    return removed
 
 
 def cache_dir() -> Path:
@@ -68,25 +219,6 @@ def cache_dir() -> Path:
         return Path(os.environ["ARMDYN_CACHE_DIR"])
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(Path.home(), ".cache")
     return Path(base) / "armdyn"
-
-
-def read_user_text(path: Path, *, max_bytes: int | None = None) -> str:
-    """Read a user's UTF-8 text file, or raise an InputFileError naming it.
-
-    Args:
-        path: The file.
-        max_bytes: Refuse files larger than this (``None``: no limit).
-    """
-    try:
-        if max_bytes is not None and (size := path.stat().st_size) > max_bytes:
-            raise InputFileError(f"{path}: {size} bytes is larger than {max_bytes}; a "
-                                 "smaller file is required", value=str(path),
-                                 allowed=f"<= {max_bytes} bytes")
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputFileError(f"{path}: no such file", value=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputFileError(f"{path}: cannot be read ({exc})", value=str(path)) from None
 
 
 @contextlib.contextmanager

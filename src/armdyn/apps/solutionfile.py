@@ -7,7 +7,6 @@ Keys M, B, C (arrays of arrays) and G (a flat array) of expression strings, each
 
 from __future__ import annotations
 
-import json
 import os
 import tomllib
 from pathlib import Path
@@ -15,11 +14,12 @@ from typing import Any
 
 from armdyn.apps.solution import Solution, SolutionEntry, parse_expression
 from armdyn.errors import InputFileError, SolutionError, near_names
+from armdyn.limits import MAX_SOLUTION_FILE_BYTES, shown
+from armdyn.paramfile import json_load
 from armdyn.util import read_user_text
 
 TERMS = ("M", "B", "C", "G")
 METADATA = ("robot", "gravity", "parameters")  # keys of derive's JSON, ignored
-MAX_FILE_BYTES = 4_000_000  # a solution file larger than this is refused
 
 
 def _label(term: str, row: int, col: int | None, n: int) -> str:
@@ -57,7 +57,8 @@ def solution_from_dict(data: Any, n: int, *, source: str = "<python>") -> Soluti
         raise SolutionError(f"{source}: must be a table with keys M, B, C, G", value=source)
     for key in data:
         if key not in TERMS and key not in METADATA:
-            raise SolutionError(f"{source}: unknown key '{key}'{near_names(str(key), TERMS)}; "
+            raise SolutionError(f"{source}: unknown key {shown(key)}"
+                                f"{near_names(str(key)[:40], TERMS)}; "
                                 "allowed: M, B, C, G (and robot, gravity, parameters, which "
                                 "are ignored)", value=key, allowed=list(TERMS))
     for key in TERMS:
@@ -84,9 +85,11 @@ def solution_from_dict(data: Any, n: int, *, source: str = "<python>") -> Soluti
 
 
 def read_solution(path: str | os.PathLike[str], n: int) -> Solution:
-    """Read and parse a solution file for an n-joint arm (at most MAX_FILE_BYTES).
+    """Read and parse a solution file for an n-joint arm.
 
-    TOML, or JSON for a ``.json`` file (what ``armdyn derive --format json`` prints).
+    TOML, or JSON for a ``.json`` file (what ``armdyn derive --format json`` prints), read
+    through :func:`armdyn.util.read_user_text` (a regular file of at most
+    MAX_SOLUTION_FILE_BYTES); duplicate keys are refused in both.
 
     Raises:
         InputFileError: The file is missing, unreadable, too large or malformed.
@@ -97,14 +100,15 @@ def read_solution(path: str | os.PathLike[str], n: int) -> Solution:
         raise InputFileError(f"{path}: unknown kind of solution file '{path.suffix}'; "
                              "allowed: .toml, .json", value=str(path),
                              allowed=[".toml", ".json"])
-    text = read_user_text(path, max_bytes=MAX_FILE_BYTES)
+    text = read_user_text(path, max_bytes=MAX_SOLUTION_FILE_BYTES)
     kind = "JSON" if path.suffix.lower() == ".json" else "TOML"
     try:
-        data = json.loads(text) if kind == "JSON" else tomllib.loads(text)
+        data = json_load(text) if kind == "JSON" else tomllib.loads(text)
     except RecursionError:
         raise InputFileError(f"{path}: malformed {kind}: nested too deeply",
                              value=str(path)) from None
     except (ValueError, tomllib.TOMLDecodeError) as exc:
-        raise InputFileError(f"{path}: malformed {kind}: {exc}", value=str(path)) from None
+        detail = " ".join(str(exc).split())[:200]
+        raise InputFileError(f"{path}: malformed {kind}: {detail}", value=str(path)) from None
     return solution_from_dict(data, n, source=str(path))
 
