@@ -19,10 +19,13 @@ MAX_SOLUTION_FILE_BYTES = 4_000_000  # [bytes] solution files
 MAX_MESH_BYTES = 64_000_000  # [bytes] one mesh or texture (erd's largest mesh: 29 MB)
 MAX_JOINTS = 128  # movable joints of any robot (erd's largest, tiago_dual, has 101)
 MAX_URDF_ELEMENTS = 1024  # <link> plus <joint> elements of a URDF, fixed joints included
-MAX_SAMPLES = 100_000  # `check --samples`
-MAX_CHECK_WORK = 12_000_000  # configurations × n³ of one `check` (about 0.5 GB, 20 s)
+MAX_SAMPLES = 10_000  # `check --samples`
+MAX_CHECK_WORK = 16_000_000  # configurations × check_cost(n) of one `check` (16 s, 0.5 GB)
 DERIVE_MAX_DOF = 8  # `derive` above this many joints needs --force
+SYMBOLIC_MAX_DOF = DERIVE_MAX_DOF  # `check` skips its symbolic solver above this many joints
 DERIVE_SECONDS = {6: 12.0, 8: 37.0, 10: 130.0}  # [s] measured: random planar arms, 2 cores
+MAX_DIFFERENCE_TERMS = 2_000  # terms of one expanded `yours − expected` of check --solution
+MAX_DIFFERENCES_TOTAL = 6_000  # terms of all the expanded differences of one check
 MAX_SHOWN_CHARS = 80  # characters of a user value quoted in an error message
 
 _REPR = reprlib.Repr()
@@ -81,7 +84,8 @@ def check_samples(samples: int) -> None:
         ConfigurationError: ``samples`` is negative or above the cap.
     """
     if not 0 <= samples <= MAX_SAMPLES:
-        raise ConfigurationError(f"--samples {samples}: 0 to {MAX_SAMPLES} is allowed",
+        raise ConfigurationError(f"--samples {samples}: 0 to MAX_SAMPLES = {MAX_SAMPLES} is "
+                                 "allowed (more would take minutes)",
                                  value=samples, allowed=f"0..{MAX_SAMPLES}")
 
 
@@ -90,11 +94,19 @@ def special_configurations(n: int) -> int:
     return 3 + 2 * n
 
 
-def check_work(n: int, samples: int) -> None:
-    """Refuse a ``check`` whose workspace (configurations × n³) is above MAX_CHECK_WORK.
+def check_cost(n: int) -> int:
+    """Return the work of one configuration of ``check`` on n joints.
 
-    The finite-difference Christoffel symbols hold n³ numbers per configuration, so this
-    product bounds both the memory and the time of a check.
+    n³: the finite-difference Christoffel symbols and B hold n³ numbers per configuration
+    (memory); 1000 n: the per-joint Pinocchio calls (time); 25·2ⁿ up to SYMBOLIC_MAX_DOF
+    joints: evaluating the symbolic closed form, whose size doubles with each joint. One
+    unit is about 1 µs and 30 bytes (measured: erd:ur5, erd:panda, a 64-link arm).
+    """
+    return n**3 + 1000 * n + (25 * 2**n if n <= SYMBOLIC_MAX_DOF else 0)
+
+
+def check_work(n: int, samples: int) -> None:
+    """Refuse a ``check`` whose work (configurations × cost) is above MAX_CHECK_WORK.
 
     Raises:
         ConfigurationError: The check would exceed the budget; the message says the
@@ -102,16 +114,17 @@ def check_work(n: int, samples: int) -> None:
     """
     check_samples(samples)
     configurations = samples + special_configurations(n)
-    if configurations * n**3 <= MAX_CHECK_WORK:
+    work = configurations * check_cost(n)
+    if work <= MAX_CHECK_WORK:
         return
-    room = MAX_CHECK_WORK // n**3 - special_configurations(n)
+    room = MAX_CHECK_WORK // check_cost(n) - special_configurations(n)
     hint = (f"--samples {room} or fewer fits" if room >= 0 else
             f"a robot of {n} joints does not fit even without random samples")
     raise ConfigurationError(
-        f"check of {n} joints at {configurations} configurations needs "
-        f"{configurations} × {n}³ = {configurations * n**3:,} workspace entries; the limit is "
-        f"MAX_CHECK_WORK = {MAX_CHECK_WORK:,} (about 0.5 GB and 20 s); {hint}",
-        value=samples, allowed=f"configurations × n³ <= {MAX_CHECK_WORK}")
+        f"check of {n} joints at {configurations} configurations is {work:,} units of work "
+        f"({check_cost(n):,} per configuration); the limit is MAX_CHECK_WORK = "
+        f"{MAX_CHECK_WORK:,} (about 16 s and 0.5 GB); {hint}", value=samples,
+        allowed=f"configurations × {check_cost(n)} <= {MAX_CHECK_WORK}")
 
 
 def derive_estimate(n: int) -> str:

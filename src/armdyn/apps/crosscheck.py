@@ -25,13 +25,13 @@ import pinocchio as pin
 
 from armdyn.engine.explicit import explicit_form
 from armdyn.form import _pair_index, christoffel_matrix, velocity_torques
+from armdyn.limits import SYMBOLIC_MAX_DOF
 from armdyn.model import Robot
 
 DEFAULT_SAMPLES = 100  # random configurations of `armdyn check`
 EXACT_TOL = 1e-10  # relative, where the maths is exact
 FD_TOL = 1e-6  # relative, for finite differences
 FD_STEP = 1e-5  # [rad or m], central-difference step
-SYMBOLIC_MAX_DOF = 9  # the symbolic solver is skipped above this many joints
 SOLVERS = ("seed", "symbolic", "finite-diff", "identities")
 
 

@@ -211,6 +211,6 @@ def parse_expression(text: Any, n: int, *, where: str = "expression") -> sp.Expr
         raise builder.fail("a number in it is beyond the floating-point range (about 1e308)")
     if any(abs(float(p.exp)) > 4 * MAX_EXPONENT for p in expr.atoms(sp.Pow) if p.exp.is_number):
         raise builder.fail(f"a power in it has an exponent above {4 * MAX_EXPONENT}")
-    if expr.has(sp.I):
+    if expr.has(sp.I) or any(p.is_real is False for p in expr.atoms(sp.Pow) if p.is_number):
         raise builder.fail("expression is complex (a negative number to a fractional power?)")
     return expr

@@ -21,11 +21,11 @@ from armdyn.apps.crosscheck import DEFAULT_SAMPLES, SYMBOLIC_MAX_DOF, Samples, s
 from armdyn.apps.solution import Solution, SolutionEntry
 from armdyn.engine.explicit import explicit_form
 from armdyn.errors import SolutionError
+from armdyn.limits import MAX_DIFFERENCE_TERMS, MAX_DIFFERENCES_TOTAL
 from armdyn.model import Robot
 from armdyn.symbolic.notation import q_symbols, symbol
 
 SOLUTION_TOL = 1e-9  # relative to the largest |entry| of the term over the samples
-MAX_DIFFERENCE_TERMS = 5_000  # larger symbolic differences are not expanded
 
 
 @dataclass(frozen=True)
@@ -105,12 +105,25 @@ def _solution_values(robot: Robot, solution: Solution, q: np.ndarray) -> np.ndar
     f = sp.lambdify([*qs, *params], [e.expr for e in solution.entries], modules="numpy")
     with np.errstate(all="ignore"):
         out = f(*q.T, *[values[p] for p in params])
-        return np.array([np.broadcast_to(np.asarray(v, dtype=float), (q.shape[0],))
+        return np.array([np.broadcast_to(_real(v), (q.shape[0],))
                          for v in out]).reshape(len(solution.entries), q.shape[0])
 
 
-def _difference(robot: Robot, entry: SolutionEntry, derivation: Any) -> str | None:
-    """Return yours − expected from the symbolic derivation, or None when too large."""
+def _real(value: Any) -> np.ndarray:
+    """Return values as floats; complex ones (a root of a negative number) become NaN."""
+    arr = np.asarray(value)
+    if np.iscomplexobj(arr):
+        arr = np.where(arr.imag == 0, arr.real, np.nan)
+    return arr.astype(float)
+
+
+def _difference(robot: Robot, entry: SolutionEntry, derivation: Any,
+                budget: list[int]) -> str | None:
+    """Return yours − expected from the symbolic derivation, or None when too large.
+
+    ``budget`` holds the expansion terms left for the whole check (MAX_DIFFERENCES_TOTAL);
+    each difference takes its bound on the number of terms from it.
+    """
     from armdyn.symbolic.formats import to_solution_syntax
 
     expected = getattr(derivation, entry.term)[entry.row, entry.col]
@@ -118,8 +131,10 @@ def _difference(robot: Robot, entry: SolutionEntry, derivation: Any) -> str | No
     if symbol("g") not in derivation.parameters:  # gravity not along y: numeric in G
         yours = yours.subs(symbol("g"), float(robot.gravity[1]))
     diff = yours - expected
-    if expanded_size(diff) > MAX_DIFFERENCE_TERMS:
-        return None  # (a + b + …)**16 and the like: expanding would take too long
+    size = expanded_size(diff)
+    if size > MAX_DIFFERENCE_TERMS or size > budget[0]:
+        return None  # (a + b + …)**7 and the like: expanding would take too long
+    budget[0] -= size
     return to_solution_syntax(sp.factor_terms(sp.expand(diff)), robot.n)
 
 
@@ -147,6 +162,7 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
     if differences is None:
         differences = robot.arm is not None and robot.n <= SYMBOLIC_MAX_DOF
     derivation = None
+    budget = [MAX_DIFFERENCES_TOTAL]
     results = []
     for e, got in zip(solution.entries, yours):
         expected = refs[e.term][:, e.row, e.col]
@@ -160,7 +176,7 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
                 from armdyn.symbolic.derivation import derive
 
                 derivation = derive(robot)
-            diff = _difference(robot, e, derivation)
+            diff = _difference(robot, e, derivation, budget)
         results.append(EntryCheck(e.name, e.position, e.term, ok, float(got[worst]),
                                   float(expected[worst]), tuple(float(x) for x in
                                                                 smp.q[worst]), diff))
@@ -168,7 +184,8 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
         notes.append("yours − expected is given symbolically only for arms from parameters "
                      f"of up to {SYMBOLIC_MAX_DOF} joints")
     elif any(not r.ok and r.difference is None for r in results):
-        notes.append("yours − expected is not given where its expansion would be too large")
+        notes.append("yours − expected: difference too large to print where it is not given "
+                     f"(more than {MAX_DIFFERENCE_TERMS} terms, or {MAX_DIFFERENCES_TOTAL} in all)")
     return SolutionCheck(robot=robot.name, source=str(robot.source), solution=solution.source,
                          n=robot.n, gravity=tuple(float(g) for g in robot.gravity),
                          samples=smp, entries=tuple(results), notes=tuple(notes))

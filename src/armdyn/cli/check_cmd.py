@@ -164,9 +164,11 @@ def solution_json(result: Any) -> dict[str, Any]:
 def run(args: argparse.Namespace) -> int:
     """Run the check; return 0 when everything agrees, 1 otherwise."""
     from armdyn.apps import crosscheck
+    from armdyn.limits import check_work
 
     robot = load_robot(args)
     samples = DEFAULT_SAMPLES if args.samples is None else args.samples
+    check_work(robot.n, samples)
     if args.solution is not None:
         from armdyn.apps.solution_check import check_solution
         from armdyn.apps.solutionfile import read_solution

@@ -7,13 +7,15 @@ import json
 import sys
 
 from armdyn.cli.common import add_robot, load_robot
+from armdyn.limits import DERIVE_MAX_DOF, check_derive_size
 
 HELP = "derive the closed form M, B, C, G of ROBOT symbolically (sympy)"
 FORMATS = ("markdown", "latex", "python", "json", "toml")
-EXAMPLES = """\
+EXAMPLES = f"""\
 Arms from parameters files get symbolic L, r, m, Izz and g (the y-component of gravity);
 URDF and erd: robots keep the URDF's numbers. Results are cached (ARMDYN_CACHE_DIR,
-default ~/.cache/armdyn), so a second call is fast.
+default ~/.cache/armdyn), so a second call is fast. Arms of more than
+{DERIVE_MAX_DOF} joints need --force (the derivation takes minutes to hours).
 
 examples:
   armdyn derive                                   the default 3-link arm, markdown
@@ -24,7 +26,7 @@ examples:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ROBOT, --gravity, --format, -o and --quiet."""
+    """Add ROBOT, --gravity, --format, -o, --quiet and --force."""
     add_robot(parser)
     parser.add_argument("--format", choices=FORMATS, default="markdown",
                         help="output format (default: markdown)")
@@ -32,6 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write to FILE (atomically) instead of standard output")
     parser.add_argument("--quiet", action="store_true",
                         help="no progress messages on standard error")
+    parser.add_argument("--force", action="store_true",
+                        help=f"derive even above {DERIVE_MAX_DOF} joints (slow: minutes to "
+                        "hours)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -41,8 +46,9 @@ def run(args: argparse.Namespace) -> int:
     from armdyn.util import atomic_write_text, check_target
 
     robot = load_robot(args)
-    if args.output:
-        check_target(args.output)  # fail before a long derivation, not after
+    check_derive_size(robot.n, args.force)
+    if args.output is not None:
+        check_target(args.output)  # fail before a long derivation, not after; '' refused
 
     def progress(message: str) -> None:
         print(f"armdyn: {message}", file=sys.stderr, flush=True)
@@ -55,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
                   "python": formats.to_python, "toml": formats.to_toml}[args.format]
         text = render(d)
         text = text if text.endswith("\n") else text + "\n"
-    if args.output:
+    if args.output is not None:
         path = atomic_write_text(args.output, text)
         print(f"wrote {path} ({args.format}, {d.robot_name}, n = {d.n})")
     else:

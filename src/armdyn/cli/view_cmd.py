@@ -62,10 +62,10 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigurationError(f"--port {args.port}: 1…65535 is allowed", value=args.port)
     robot = load_robot(args)
     q = None if args.q is None else q_of(args, robot.n)
-    if args.html:
+    if args.html is not None:
         from armdyn.util import check_target
 
-        check_target(args.html)  # before the simulation, not after
+        check_target(args.html)  # before the simulation, not after; '' is refused
     trajectory = None
     if args.animate:
         trajectory = simulate(robot, args.animate, q, duration=args.duration, dt=args.dt)
@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
                        allow_outside_meshes=args.allow_outside_meshes)
     what = f"{robot.name}, " + (f"{args.animate} {args.duration:g} s" if args.animate
                                 else "at rest") + f", gravity {robot.gravity_text()}"
-    if args.html:
+    if args.html is not None:
         path = write_html(args.html, scene)
         print(f"visualisation: wrote {path} ({what})")
         return 0
