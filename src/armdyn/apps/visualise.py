@@ -3,7 +3,8 @@
 The scene is kept in this process by meshcat's own scene tree (:class:`SceneWindow`, a
 meshcat window without a server), so exporting static HTML needs no subprocess and no
 socket. :func:`serve` serves the same scene with meshcat's web server bound to 127.0.0.1.
-Mesh paths of a URDF are resolved inside the robot's own package folder only.
+Mesh paths of a URDF, and the images a mesh names, are resolved inside the robot's own
+package folder only (:mod:`armdyn.apps.meshes`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 from lxml import etree
 
+from armdyn.apps.meshes import mesh_file
 from armdyn.apps.simulate import Trajectory
 from armdyn.errors import ModelError
 from armdyn.model import Robot
@@ -34,36 +36,13 @@ COM_COLOR = 0x141414  # near-black: no hue, unlike the links
 BACKGROUND = ([0.93, 0.93, 0.93], [0.70, 0.70, 0.72])  # top, bottom (neutral greys)
 
 
-def _mesh_file(name: str, package_dir: Path | None, allow_outside: bool) -> Path:
-    """Resolve one URDF mesh ``filename`` and check it lies inside ``package_dir``."""
-    base = package_dir.resolve() if package_dir is not None else None
-    if name.startswith("package://"):
-        pkg, _, rest = name[len("package://"):].partition("/")
-        roots = [] if base is None else [base, *base.parents]
-        found = [r if r.name == pkg else r / pkg for r in roots
-                 if r.name == pkg or (r / pkg).is_dir()]
-        path = (found[0] / rest) if found else Path(name)
-    else:
-        path = Path(name[len("file://"):] if name.startswith("file://") else name)
-        if not path.is_absolute() and base is not None:
-            path = base / path
-    path = path.resolve()
-    if not allow_outside and (base is None or not path.is_relative_to(base)):
-        raise ModelError(f"mesh '{name}' resolves to {path}, outside the robot's package "
-                         f"folder {base}; only meshes inside it are loaded (pass "
-                         "--allow-outside-meshes to allow it)", value=name, allowed=str(base))
-    if not path.is_file():
-        raise ModelError(f"mesh '{name}': no such file {path}", value=name)
-    return path
-
-
 def visual_model(robot: Robot, *, allow_outside_meshes: bool = False) -> pin.GeometryModel:
     """Return the visual GeometryModel of ``robot``, mesh paths checked and made absolute."""
     root = etree.fromstring(robot.urdf.encode("utf-8"),
                             etree.XMLParser(resolve_entities=False, no_network=True))
     for mesh in root.iterfind("link/visual/geometry/mesh"):
-        mesh.set("filename", str(_mesh_file(mesh.get("filename", ""), robot.package_dir,
-                                            allow_outside_meshes)))
+        mesh.set("filename", str(mesh_file(mesh.get("filename", ""), robot.package_dir,
+                                           allow_outside_meshes)))
     xml = etree.tostring(root, encoding="unicode")
     try:
         return pin.buildGeomFromUrdfString(robot.model, xml, pin.GeometryType.VISUAL,
