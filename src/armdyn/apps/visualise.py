@@ -1,20 +1,16 @@
-"""The robot in the browser with meshcat: scene, static HTML export and a local server.
+"""The robot in the browser with meshcat: the scene and its static HTML export.
 
 The scene is kept in this process by meshcat's own scene tree (:class:`SceneWindow`, a
 meshcat window without a server), so exporting static HTML needs no subprocess and no
-socket. :func:`serve` serves the same scene with meshcat's web server bound to 127.0.0.1.
+socket; :mod:`armdyn.apps.server` serves the same scene live on 127.0.0.1.
 Mesh paths of a URDF, and the images a mesh names, are resolved inside the robot's own
 package folder only (:mod:`armdyn.apps.meshes`).
 """
 
 from __future__ import annotations
 
-import asyncio
 import os
-import signal
-import sys
 import types
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -27,9 +23,6 @@ from armdyn.errors import ModelError
 from armdyn.model import Robot
 from armdyn.util import atomic_write_text
 
-HOST = "127.0.0.1"
-DEFAULT_PORT = 7000
-MAX_PORT_TRIES = 100
 FPS = 30.0  # [1/s], animation frame rate
 ROOT = "armdyn"  # meshcat node of the whole robot (turned so that gravity points down)
 COM_COLOR = 0x141414  # near-black: no hue, unlike the links
@@ -242,38 +235,3 @@ def notebook_view(robot: object, q: object | None = None, motion: str | None = N
     robot = load(robot)
     trajectory = simulate(robot, motion, q) if motion else None
     return make_scene(robot, q, trajectory, **options).viewer.render_static(height=height)
-
-
-def serve(scene: Scene, port: int = DEFAULT_PORT,
-          ready: Callable[[str], None] = print) -> None:
-    """Serve ``scene`` with meshcat's web server on 127.0.0.1 until SIGINT or SIGTERM.
-
-    A busy port is skipped (the next one is tried); ``ready`` gets the URL used.
-    """
-    asyncio.run(_serve(scene, port, ready))
-
-
-async def _serve(scene: Scene, port: int, ready: Callable[[str], None]) -> None:
-    bridge = scene.viewer.window.bridge
-    app = bridge.make_app()
-    stop = asyncio.Event()
-    loop = asyncio.get_running_loop()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        loop.add_signal_handler(sig, stop.set)
-    for p in range(port, port + MAX_PORT_TRIES):
-        try:
-            server = app.listen(p, address=HOST)
-            break
-        except OSError:
-            print(f"meshcat: port {p} busy, trying {p + 1}", file=sys.stderr)
-    else:
-        raise ModelError(f"no free port in {port}…{port + MAX_PORT_TRIES - 1} on {HOST}",
-                         value=port)
-    bridge.web_url = f"http://{HOST}:{p}/static/"
-    ready(bridge.web_url)
-    try:
-        await stop.wait()
-    finally:
-        server.stop()
-        for ws in list(bridge.websocket_pool):
-            ws.close()

@@ -48,9 +48,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Write the HTML file or serve the scene; return 0."""
+    """Write the HTML file or serve the scene; return 0.
+
+    With ``--serve``, SIGINT and SIGTERM are taken from the very start, so the first one
+    always stops the command (during start-up or while serving).
+    """
+    if not args.serve:
+        return _run(args, None)
+    from armdyn.apps.server import StopRequest, check_port
+
+    check_port(args.port)
+    with StopRequest() as stop:
+        return _run(args, stop)
+
+
+def _run(args: argparse.Namespace, stop) -> int:
     from armdyn.apps.simulate import simulate
-    from armdyn.apps.visualise import make_scene, serve, write_html
+    from armdyn.apps.visualise import make_scene, write_html
 
     if args.animate is not None and args.animate not in MOTIONS:
         from armdyn.errors import near_names
@@ -58,8 +72,6 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigurationError(f"--animate '{args.animate}' is unknown"
                                  f"{near_names(args.animate, MOTIONS)}; allowed: "
                                  + ", ".join(MOTIONS), value=args.animate, allowed=MOTIONS)
-    if args.serve and not 1 <= args.port <= 65535:
-        raise ConfigurationError(f"--port {args.port}: 1…65535 is allowed", value=args.port)
     robot = load_robot(args)
     q = None if args.q is None else q_of(args, robot.n)
     if args.html is not None:
@@ -81,6 +93,8 @@ def run(args: argparse.Namespace) -> int:
     def ready(url: str) -> None:
         print(f"meshcat: serving {what} at {url} (Ctrl-C to stop)", flush=True)
 
-    serve(scene, args.port, ready)
+    from armdyn.apps.server import serve
+
+    serve(scene, args.port, ready, stop)
     print("meshcat: stopped", flush=True)
     return 0
