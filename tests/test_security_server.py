@@ -148,7 +148,13 @@ def test_the_first_signal_stops_the_server_every_time(arm):
     for pair in range(25):  # two servers at a time: start-up dominates
         ports = [24000 + 14 * pair, 24007 + 14 * pair]
         spawned = [_spawn(arm, port) for port in ports]
-        started = [_start(arm, port, proc) for port, proc in zip(ports, spawned)]
+        try:
+            started = [_start(arm, port, proc) for port, proc in zip(ports, spawned)]
+        except BaseException:
+            for proc in spawned:
+                proc.kill()
+                proc.wait()
+            raise
         for k, (proc, port) in enumerate(started):
             i = 2 * pair + k
             sig = signal.SIGTERM if i % 5 == 4 else signal.SIGINT

@@ -21,7 +21,7 @@ MAX_JOINTS = 128  # movable joints of any robot (erd's largest, tiago_dual, has 
 MAX_URDF_ELEMENTS = 1024  # <link> plus <joint> elements of a URDF, fixed joints included
 MAX_SAMPLES = 10_000  # `check --samples`
 MAX_CHECK_WORK = 16_000_000  # configurations × check_cost(n) of one `check` (16 s, 0.5 GB)
-DERIVE_MAX_DOF = 8  # `derive` above this many joints needs --force
+DERIVE_MAX_DOF = 9  # `derive` above this many joints needs --force (erd:panda has 9)
 SYMBOLIC_MAX_DOF = DERIVE_MAX_DOF  # `check` skips its symbolic solver above this many joints
 DERIVE_SECONDS = {6: 12.0, 8: 37.0, 10: 130.0}  # [s] measured: random planar arms, 2 cores
 MAX_DIFFERENCE_TERMS = 2_000  # terms of one expanded `yours − expected` of check --solution
@@ -145,7 +145,7 @@ def check_derive_size(n: int, force: bool) -> None:
         ArmdynError: ``n`` is above DERIVE_MAX_DOF and ``force`` is false.
     """
     if n > DERIVE_MAX_DOF and not force:
-        raise ArmdynError(f"derive of {n} joints would take {derive_estimate(n)} and "
-                          f"gigabytes of memory; at most DERIVE_MAX_DOF = {DERIVE_MAX_DOF} "
+        raise ArmdynError(f"derive of {n} joints would take {derive_estimate(n)} (measured "
+                          f"on symbolic arms); at most DERIVE_MAX_DOF = {DERIVE_MAX_DOF} "
                           "joints are derived without --force (pass --force to go ahead)",
                           value=n, allowed=f"<= {DERIVE_MAX_DOF} joints, or --force")

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 
 from armdyn.cli.common import add_robot, load_robot, q_of
 from armdyn.errors import ConfigurationError
@@ -97,4 +99,7 @@ def _run(args: argparse.Namespace, stop) -> int:
 
     serve(scene, args.port, ready, stop)
     print("meshcat: stopped", flush=True)
+    if stop is not None and stop.requested:
+        sys.stderr.flush()
+        os._exit(0)  # finalizing pinocchio.visualize's imports (trimesh …) takes seconds
     return 0
