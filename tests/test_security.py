@@ -148,3 +148,20 @@ def test_a_valid_parameters_file_reads_as_before(tmp_path):
                               for lk in arm.links))
     result = _attack("explicit", str(target), "--q", "0.1,0.2", "--json")
     assert result.returncode == 0 and '"M"' in result.stdout, f"valid TOML: {result.stderr}"
+
+
+def test_a_parameters_file_above_the_link_cap_is_refused_fast(tmp_path):
+    from armdyn.params import MAX_LINKS
+
+    target = tmp_path / "long.toml"
+    target.write_text(LINK * (MAX_LINKS + 1))
+    result = _attack("explicit", str(target), "--q", "0", budget=15)
+    assert_refused(result, f"{MAX_LINKS + 1} links given", f"1 to {MAX_LINKS} links",
+                   case="65 links")
+
+
+def test_a_thousand_link_parameters_file_is_refused_fast(tmp_path):
+    target = tmp_path / "huge.yaml"
+    target.write_text("links:\n" + "  - {L: 1.0, r: 0.5, m: 1.0, Izz: 0.1}\n" * 1000)
+    assert_refused(_attack("check", str(target), budget=15), "1000 links given",
+                   case="1000 links")

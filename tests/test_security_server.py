@@ -33,10 +33,25 @@ def arm(tmp_path_factory):
     return str(path)
 
 
+_SPAWNED: list[subprocess.Popen] = []
+
+
+@pytest.fixture(autouse=True)
+def _stop_what_was_started():
+    yield
+    while _SPAWNED:
+        proc = _SPAWNED.pop()
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait(timeout=30)
+
+
 def _spawn(arm: str, port: int):
-    return subprocess.Popen([sys.executable, "-m", "armdyn", "view", arm, "--serve", "--port",
+    proc = subprocess.Popen([sys.executable, "-m", "armdyn", "view", arm, "--serve", "--port",
                              str(port)], cwd=REPO, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, preexec_fn=_limit)
+    _SPAWNED.append(proc)
+    return proc
 
 
 def _start(arm: str, port: int, proc=None):
@@ -148,13 +163,7 @@ def test_the_first_signal_stops_the_server_every_time(arm):
     for pair in range(25):  # two servers at a time: start-up dominates
         ports = [24000 + 14 * pair, 24007 + 14 * pair]
         spawned = [_spawn(arm, port) for port in ports]
-        try:
-            started = [_start(arm, port, proc) for port, proc in zip(ports, spawned)]
-        except BaseException:
-            for proc in spawned:
-                proc.kill()
-                proc.wait()
-            raise
+        started = [_start(arm, port, proc) for port, proc in zip(ports, spawned)]
         for k, (proc, port) in enumerate(started):
             i = 2 * pair + k
             sig = signal.SIGTERM if i % 5 == 4 else signal.SIGINT
@@ -164,3 +173,4 @@ def test_the_first_signal_stops_the_server_every_time(arm):
             assert proc.returncode == 0, f"{case}: exit {proc.returncode}: {err[-500:]}"
             assert "Traceback" not in err, f"{case}: traceback: {err[-800:]}"
             assert not _listening(port), f"{case}: port {port} still listening"
+        _SPAWNED.clear()
