@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from armdyn.errors import ParameterError
+from armdyn.limits import shown
 
 MAX_LINKS = 64
 DEFAULT_GRAVITY = (0.0, -9.81, 0.0)  # [m/s²], y up: planar arms move in the x–y plane
@@ -28,7 +29,7 @@ def finite_number(value: Any, *, source: str, link: int | None, name: str) -> fl
     """Return ``value`` as a finite float, or raise a ParameterError naming it."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(
-            f"{value!r} is not a number; a finite real number is allowed",
+            f"{shown(value)} is not a number; a finite real number is allowed",
             source=source, link=link, field=name, value=value, allowed="a finite number",
         )
     try:
@@ -161,7 +162,7 @@ def parse_gravity(value: Any, *, source: str = "<python>") -> tuple[float, float
     if hasattr(value, "tolist") and getattr(value, "ndim", None) == 1:
         value = value.tolist()
     if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or len(value) != 3:
-        raise ParameterError(f"{value!r} is not 3 numbers; [gx, gy, gz] in m/s² is allowed",
+        raise ParameterError(f"{shown(value)} is not 3 numbers; [gx, gy, gz] in m/s² is allowed",
                              source=source, field="gravity", value=value,
                              allowed="[gx, gy, gz]")
     return tuple(finite_number(v, source=source, link=None, name="gravity") for v in value)
@@ -175,7 +176,7 @@ def validate_looks(link: Any, kw: dict[str, Any]) -> None:
         kw: ``source`` and ``link`` (its 1-based index) for the error messages.
     """
     if link.name is not None and (not isinstance(link.name, str) or not NAME.match(link.name)):
-        raise ParameterError(f"{link.name!r} is not allowed; a name of letters, digits, "
+        raise ParameterError(f"{shown(link.name)} is not allowed; a name of letters, digits, "
                              "'_', '.' or '-' (starting with a letter or '_', at most 64) "
                              "is", field="name", value=link.name, allowed=NAME.pattern, **kw)
     if not isinstance(link.limits, JointLimits):
@@ -224,7 +225,7 @@ def validate_chain(arm: Any, link_type: type) -> None:
         taken.add(name)
     if (not isinstance(arm.name, str) or not arm.name or len(arm.name) > 100
             or not arm.name.isprintable()):
-        raise ParameterError(f"{arm.name!r} is not a printable name of 1 to 100 "
+        raise ParameterError(f"{shown(arm.name)} is not a printable name of 1 to 100 "
                              "characters", source=arm.source, field="name",
                              value=arm.name, allowed="a printable name")
     object.__setattr__(arm, "gravity", parse_gravity(arm.gravity, source=arm.source))

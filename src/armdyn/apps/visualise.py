@@ -1,60 +1,32 @@
-"""The robot in the browser with meshcat: scene, static HTML export and a local server.
+"""The robot in the browser with meshcat: the scene and its static HTML export.
 
 The scene is kept in this process by meshcat's own scene tree (:class:`SceneWindow`, a
 meshcat window without a server), so exporting static HTML needs no subprocess and no
-socket. :func:`serve` serves the same scene with meshcat's web server bound to 127.0.0.1.
-Mesh paths of a URDF are resolved inside the robot's own package folder only.
+socket; :mod:`armdyn.apps.server` serves the same scene live on 127.0.0.1.
+Mesh paths of a URDF, and the images a mesh names, are resolved inside the robot's own
+package folder only (:mod:`armdyn.apps.meshes`).
 """
 
 from __future__ import annotations
 
-import asyncio
 import os
-import signal
-import sys
 import types
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 from lxml import etree
 
+from armdyn.apps.meshes import mesh_file
 from armdyn.apps.simulate import Trajectory
 from armdyn.errors import ModelError
 from armdyn.model import Robot
 from armdyn.util import atomic_write_text
 
-HOST = "127.0.0.1"
-DEFAULT_PORT = 7000
-MAX_PORT_TRIES = 100
 FPS = 30.0  # [1/s], animation frame rate
 ROOT = "armdyn"  # meshcat node of the whole robot (turned so that gravity points down)
 COM_COLOR = 0x141414  # near-black: no hue, unlike the links
 BACKGROUND = ([0.93, 0.93, 0.93], [0.70, 0.70, 0.72])  # top, bottom (neutral greys)
-
-
-def _mesh_file(name: str, package_dir: Path | None, allow_outside: bool) -> Path:
-    """Resolve one URDF mesh ``filename`` and check it lies inside ``package_dir``."""
-    base = package_dir.resolve() if package_dir is not None else None
-    if name.startswith("package://"):
-        pkg, _, rest = name[len("package://"):].partition("/")
-        roots = [] if base is None else [base, *base.parents]
-        found = [r if r.name == pkg else r / pkg for r in roots
-                 if r.name == pkg or (r / pkg).is_dir()]
-        path = (found[0] / rest) if found else Path(name)
-    else:
-        path = Path(name[len("file://"):] if name.startswith("file://") else name)
-        if not path.is_absolute() and base is not None:
-            path = base / path
-    path = path.resolve()
-    if not allow_outside and (base is None or not path.is_relative_to(base)):
-        raise ModelError(f"mesh '{name}' resolves to {path}, outside the robot's package "
-                         f"folder {base}; only meshes inside it are loaded (pass "
-                         "--allow-outside-meshes to allow it)", value=name, allowed=str(base))
-    if not path.is_file():
-        raise ModelError(f"mesh '{name}': no such file {path}", value=name)
-    return path
 
 
 def visual_model(robot: Robot, *, allow_outside_meshes: bool = False) -> pin.GeometryModel:
@@ -62,8 +34,8 @@ def visual_model(robot: Robot, *, allow_outside_meshes: bool = False) -> pin.Geo
     root = etree.fromstring(robot.urdf.encode("utf-8"),
                             etree.XMLParser(resolve_entities=False, no_network=True))
     for mesh in root.iterfind("link/visual/geometry/mesh"):
-        mesh.set("filename", str(_mesh_file(mesh.get("filename", ""), robot.package_dir,
-                                            allow_outside_meshes)))
+        mesh.set("filename", str(mesh_file(mesh.get("filename", ""), robot.package_dir,
+                                           allow_outside_meshes)))
     xml = etree.tostring(root, encoding="unicode")
     try:
         return pin.buildGeomFromUrdfString(robot.model, xml, pin.GeometryType.VISUAL,
@@ -263,38 +235,3 @@ def notebook_view(robot: object, q: object | None = None, motion: str | None = N
     robot = load(robot)
     trajectory = simulate(robot, motion, q) if motion else None
     return make_scene(robot, q, trajectory, **options).viewer.render_static(height=height)
-
-
-def serve(scene: Scene, port: int = DEFAULT_PORT,
-          ready: Callable[[str], None] = print) -> None:
-    """Serve ``scene`` with meshcat's web server on 127.0.0.1 until SIGINT or SIGTERM.
-
-    A busy port is skipped (the next one is tried); ``ready`` gets the URL used.
-    """
-    asyncio.run(_serve(scene, port, ready))
-
-
-async def _serve(scene: Scene, port: int, ready: Callable[[str], None]) -> None:
-    bridge = scene.viewer.window.bridge
-    app = bridge.make_app()
-    stop = asyncio.Event()
-    loop = asyncio.get_running_loop()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        loop.add_signal_handler(sig, stop.set)
-    for p in range(port, port + MAX_PORT_TRIES):
-        try:
-            server = app.listen(p, address=HOST)
-            break
-        except OSError:
-            print(f"meshcat: port {p} busy, trying {p + 1}", file=sys.stderr)
-    else:
-        raise ModelError(f"no free port in {port}…{port + MAX_PORT_TRIES - 1} on {HOST}",
-                         value=port)
-    bridge.web_url = f"http://{HOST}:{p}/static/"
-    ready(bridge.web_url)
-    try:
-        await stop.wait()
-    finally:
-        server.stop()
-        for ws in list(bridge.websocket_pool):
-            ws.close()

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 
 from armdyn.cli.common import add_robot, load_robot, q_of
 from armdyn.errors import ConfigurationError
@@ -48,9 +50,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Write the HTML file or serve the scene; return 0."""
+    """Write the HTML file or serve the scene; return 0.
+
+    With ``--serve``, SIGINT and SIGTERM are taken from the very start, so the first one
+    always stops the command (during start-up or while serving).
+    """
+    if not args.serve:
+        return _run(args, None)
+    from armdyn.apps.server import StopRequest, check_port
+
+    check_port(args.port)
+    with StopRequest() as stop:
+        return _run(args, stop)
+
+
+def _run(args: argparse.Namespace, stop) -> int:
     from armdyn.apps.simulate import simulate
-    from armdyn.apps.visualise import make_scene, serve, write_html
+    from armdyn.apps.visualise import make_scene, write_html
 
     if args.animate is not None and args.animate not in MOTIONS:
         from armdyn.errors import near_names
@@ -58,14 +74,12 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigurationError(f"--animate '{args.animate}' is unknown"
                                  f"{near_names(args.animate, MOTIONS)}; allowed: "
                                  + ", ".join(MOTIONS), value=args.animate, allowed=MOTIONS)
-    if args.serve and not 1 <= args.port <= 65535:
-        raise ConfigurationError(f"--port {args.port}: 1…65535 is allowed", value=args.port)
     robot = load_robot(args)
     q = None if args.q is None else q_of(args, robot.n)
-    if args.html:
+    if args.html is not None:
         from armdyn.util import check_target
 
-        check_target(args.html)  # before the simulation, not after
+        check_target(args.html)  # before the simulation, not after; '' is refused
     trajectory = None
     if args.animate:
         trajectory = simulate(robot, args.animate, q, duration=args.duration, dt=args.dt)
@@ -73,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
                        allow_outside_meshes=args.allow_outside_meshes)
     what = f"{robot.name}, " + (f"{args.animate} {args.duration:g} s" if args.animate
                                 else "at rest") + f", gravity {robot.gravity_text()}"
-    if args.html:
+    if args.html is not None:
         path = write_html(args.html, scene)
         print(f"visualisation: wrote {path} ({what})")
         return 0
@@ -81,6 +95,11 @@ def run(args: argparse.Namespace) -> int:
     def ready(url: str) -> None:
         print(f"meshcat: serving {what} at {url} (Ctrl-C to stop)", flush=True)
 
-    serve(scene, args.port, ready)
+    from armdyn.apps.server import serve
+
+    serve(scene, args.port, ready, stop)
     print("meshcat: stopped", flush=True)
+    if stop is not None and stop.requested:
+        sys.stderr.flush()
+        os._exit(0)  # finalizing pinocchio.visualize's imports (trimesh …) takes seconds
     return 0
