@@ -110,3 +110,8 @@ def captured_stderr_fd() -> Iterator[list[str]]:
             os.close(saved)
             sink.seek(0)
             out.append(sink.read().decode("utf-8", "replace"))
+
+
+def plural(count: int, word: str, many: str | None = None) -> str:
+    """Return ``"1 value"``, ``"2 values"`` (``many`` for irregular plurals: entry/entries)."""
+    return f"{count} {word if count == 1 else (many or word + 's')}"

@@ -18,6 +18,7 @@ import numpy as np
 import sympy as sp
 
 from armdyn.apps.crosscheck import DEFAULT_SAMPLES, SYMBOLIC_MAX_DOF, Samples, sample_configurations
+from armdyn.apps.diagnose import Diagnosis, Difference, diagnose
 from armdyn.apps.solution import Solution, SolutionEntry
 from armdyn.engine.explicit import explicit_form
 from armdyn.errors import SolutionError
@@ -65,6 +66,7 @@ class SolutionCheck:
     samples: Samples
     entries: tuple[EntryCheck, ...]
     notes: tuple[str, ...]
+    diagnoses: tuple[Diagnosis, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -109,10 +111,8 @@ def _solution_values(robot: Robot, solution: Solution, q: np.ndarray) -> np.ndar
                          for v in out]).reshape(len(solution.entries), q.shape[0])
 
 
-def _difference(robot: Robot, entry: SolutionEntry, derivation: Any) -> str | None:
+def _difference(robot: Robot, entry: SolutionEntry, derivation: Any) -> Difference | None:
     """Return yours − expected from the symbolic derivation, or None when too large."""
-    from armdyn.symbolic.formats import to_solution_syntax
-
     expected = getattr(derivation, entry.term)[entry.row, entry.col]
     yours = entry.expr
     if symbol("g") not in derivation.parameters:  # gravity not along y: numeric in G
@@ -120,7 +120,7 @@ def _difference(robot: Robot, entry: SolutionEntry, derivation: Any) -> str | No
     diff = yours - expected
     if expanded_size(diff) > MAX_DIFFERENCE_TERMS:
         return None  # (a + b + …)**16 and the like: expanding would take too long
-    return to_solution_syntax(sp.factor_terms(sp.expand(diff)), robot.n)
+    return Difference(sp.expand(diff), expected)
 
 
 def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_SAMPLES,
@@ -148,6 +148,7 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
         differences = robot.arm is not None and robot.n <= SYMBOLIC_MAX_DOF
     derivation = None
     results = []
+    symbolic: dict[str, Difference | None] = {}
     for e, got in zip(solution.entries, yours):
         expected = refs[e.term][:, e.row, e.col]
         err = np.where(np.isfinite(got), np.abs(got - expected), np.inf)
@@ -160,7 +161,12 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
                 from armdyn.symbolic.derivation import derive
 
                 derivation = derive(robot)
-            diff = _difference(robot, e, derivation)
+            from armdyn.symbolic.formats import to_solution_syntax
+
+            symbolic[e.name] = _difference(robot, e, derivation)
+            if symbolic[e.name] is not None:
+                diff = to_solution_syntax(sp.factor_terms(symbolic[e.name].difference),
+                                          robot.n)
         results.append(EntryCheck(e.name, e.position, e.term, ok, float(got[worst]),
                                   float(expected[worst]), tuple(float(x) for x in
                                                                 smp.q[worst]), diff))
@@ -169,9 +175,12 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
                      f"of up to {SYMBOLIC_MAX_DOF} joints")
     elif any(not r.ok and r.difference is None for r in results):
         notes.append("yours − expected is not given where its expansion would be too large")
+    found = diagnose(robot, solution, smp.q, yours, ref, [r.ok for r in results],
+                     rel_tol=SOLUTION_TOL, differences=symbolic if differences else None)
     return SolutionCheck(robot=robot.name, source=str(robot.source), solution=solution.source,
                          n=robot.n, gravity=tuple(float(g) for g in robot.gravity),
-                         samples=smp, entries=tuple(results), notes=tuple(notes))
+                         samples=smp, entries=tuple(results), notes=tuple(notes),
+                         diagnoses=found)
 
 
 def expanded_size(expr: sp.Expr) -> int:

@@ -32,7 +32,8 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(args)
     form = explicit_form(robot, q_of(args, robot.n))
     if args.json:
-        print(json.dumps(explicit_json(form, robot=robot.name)))
+        print(json.dumps(explicit_json(form, robot=robot.name, joints=robot.joint_names)))
     else:
-        print(explicit_text(form, robot=robot.name, source=robot.source))
+        print(explicit_text(form, robot=robot.name, source=robot.source,
+                            joints=robot.joint_names))
     return 0

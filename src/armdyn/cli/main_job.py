@@ -26,7 +26,7 @@ def sample_configuration(n: int) -> list[float]:
 
 def run(args: argparse.Namespace) -> int:
     """Run the main job; return its exit status."""
-    from armdyn.apps.report import explicit_text
+    from armdyn.apps.report import crosscheck_text, explicit_text
     from armdyn.engine.explicit import explicit_form
     from armdyn.errors import InputFileError
     from armdyn.model import load
@@ -43,9 +43,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"URDF: wrote {urdf_path}")
     print()
     form = explicit_form(robot, sample_configuration(robot.n))
-    print(explicit_text(form, robot=robot.name, source=robot.source))
+    print(explicit_text(form, robot=robot.name, source=robot.source,
+                        joints=robot.joint_names))
     from armdyn.apps.crosscheck import cross_check
-    from armdyn.cli.check_cmd import crosscheck_text
 
     check = cross_check(robot, samples=50)  # every independent solver vs Pinocchio
     print()

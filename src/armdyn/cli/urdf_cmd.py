@@ -28,6 +28,7 @@ def run(args: argparse.Namespace) -> int:
     from armdyn.paramfile import read_params
     from armdyn.params import EXTENSIONS
     from armdyn.urdf import urdf_string, write_urdf
+    from armdyn.util import plural
 
     source = args.robot or str(DEFAULT_PARAMS)
     if not source.lower().endswith(EXTENSIONS):
@@ -42,5 +43,5 @@ def run(args: argparse.Namespace) -> int:
         print(urdf_string(arm), end="")
     else:
         path = write_urdf(arm, args.output)
-        print(f"wrote {path} ({arm.n} links, {arm.name})")
+        print(f"wrote {path} ({plural(arm.n, 'link')}, {arm.name})")
     return 0
