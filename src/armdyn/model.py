@@ -9,6 +9,7 @@ urdfdom's parser messages are captured, never printed.
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -18,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 from lxml import etree
 
-from armdyn.errors import ArmdynError, InputFileError, ModelError, RobotNotFoundError
+from armdyn.errors import ArmdynError, InputFileError, ModelError, RobotNotFoundError, near_names
 from armdyn.paramfile import read_params
 from armdyn.params import BASE_LINK, EXTENSIONS, TIP_LINK, Arm, parse_gravity
 from armdyn.urdfcheck import check_inertia, check_numbers, parse_urdf, revolute_continuous
@@ -167,6 +168,20 @@ def erd_names() -> list[str]:
                   if not cls.free_flyer and cls.urdf_filename)
 
 
+ARM_JOINTS = (3, 9)  # an "arm" in the erd: error message has this many joints
+
+
+def _erd_hint(name: str) -> str:
+    """Return "did you mean", the arms (3–9 joints) and how to list every robot."""
+    from armdyn.robots import erd_robots
+
+    robots = erd_robots()
+    hint = near_names(name, [r.name for r in robots])
+    arms = [r.name for r in robots if r.supported and ARM_JOINTS[0] <= r.joints <= ARM_JOINTS[1]]
+    return (f"{hint}; arms: {', '.join(arms)}; 'armdyn robots' lists all "
+            f"{len(robots)} with their joint counts")
+
+
 def erd_urdf_path(name: str) -> tuple[Path, Path]:
     """Return the URDF path of example-robot-data's robot ``name`` and its package root.
 
@@ -177,31 +192,39 @@ def erd_urdf_path(name: str) -> tuple[Path, Path]:
 
     cls = ROBOTS.get(name)
     if cls is None:
-        raise RobotNotFoundError(f"erd:{name}: no such example-robot-data robot; known: "
-                                 + ", ".join(erd_names()), value=name, allowed=erd_names())
+        raise RobotNotFoundError(f"erd:{name}: no such example-robot-data robot"
+                                 + _erd_hint(name), value=name, allowed=erd_names())
     if cls.free_flyer:
         raise ModelError(f"erd:{name}: has a floating base (free-flyer root joint); only "
-                         "fixed-base arms are supported, e.g. " + ", ".join(erd_names()[:8]),
+                         "fixed-base robots are supported" + _erd_hint(name),
                          value=name, allowed=erd_names())
     if not cls.urdf_filename:
-        raise ModelError(f"erd:{name}: is described in SDF, not URDF; known URDF robots: "
-                         + ", ".join(erd_names()), value=name, allowed=erd_names())
+        raise ModelError(f"erd:{name}: is described in SDF, not URDF" + _erd_hint(name),
+                         value=name, allowed=erd_names())
     sub = os.path.join(cls.path, cls.urdf_subpath, cls.urdf_filename)
     root = Path(getModelPath(sub))
     return root / sub, root
 
 
-def load(robot: Any = None, gravity: Any = None) -> Robot:
+def load(robot: Any = None, gravity: Any = None,
+         lock: Mapping[str, float | None] | None = None) -> Robot:
     """Load a robot from any ROBOT form of DESIGN.md.
 
     Args:
         robot: ``None`` (the default 3-link arm), a parameters file (.toml/.yaml/.yml/.json),
             a .urdf file, ``"erd:NAME"``, an :class:`~armdyn.params.Arm` or a Robot.
         gravity: Gravity 3-vector [m/s²] overriding the default of that form.
+        lock: Joints to fix, {joint name: value [rad or m]} (None: 0 moved inside the
+            joint's limits); see :func:`lock_joints`.
 
     Raises:
         ArmdynError: Any bad input, with a one-line message.
     """
+    loaded = _load(robot, gravity)
+    return lock_joints(loaded, lock) if lock else loaded
+
+
+def _load(robot: Any, gravity: Any) -> Robot:
     if isinstance(robot, Robot):
         if gravity is None:
             return robot
@@ -237,3 +260,44 @@ def load(robot: Any = None, gravity: Any = None) -> Robot:
     raise InputFileError(f"{text}: unknown kind of robot '{path.suffix or text}'; allowed: a "
                          "parameters file (" + ", ".join(EXTENSIONS) + "), a .urdf file "
                          "or erd:NAME", value=text, allowed=[*EXTENSIONS, ".urdf", "erd:NAME"])
+
+
+def lock_joints(robot: Robot, lock: Mapping[str, float | None]) -> Robot:
+    """Return the robot with the named joints fixed (Pinocchio's ``buildReducedModel``).
+
+    Such as the Panda's fingers. The remaining joints keep their order in q; the URDF text
+    has the locked joints made fixed at their values (so derivations, caches and the
+    scene agree with the model). An arm from parameters becomes a URDF robot.
+
+    Args:
+        robot: The robot.
+        lock: {joint name: value [rad or m]}; a value of None is 0 moved inside the joint's
+            limits.
+
+    Raises:
+        ModelError: An unknown joint name, or every joint locked.
+    """
+    model = robot.model
+    names = list(model.names[1:])
+    q_ref = pin.neutral(model)
+    values: dict[str, float] = {}
+    for name, value in lock.items():
+        if name not in names:
+            raise ModelError(f"{robot.source}: --lock {name}: no such joint"
+                             f"{near_names(name, names)}; joints: {', '.join(names)}",
+                             value=name, allowed=names)
+        idx = model.joints[model.getJointId(name)].idx_q
+        if value is None:
+            value = min(max(0.0, model.lowerPositionLimit[idx]), model.upperPositionLimit[idx])
+        q_ref[idx] = values[name] = float(value)
+    if len(values) == len(names):
+        raise ModelError(f"{robot.source}: --lock fixes every joint ({', '.join(names)}); "
+                         "at least one must stay free", value=list(values), allowed=names)
+    reduced = pin.buildReducedModel(model, [model.getJointId(j) for j in values], q_ref)
+    reduced.gravity = model.gravity
+    from armdyn.urdfedit import fix_joints
+
+    fixed = ", ".join(f"{name} = {value:g}" for name, value in values.items())
+    return Robot(name=robot.name, model=reduced, source=f"{robot.source}; locked {fixed}",
+                 urdf_text=fix_joints(robot.urdf, values, robot.source), arm=None,
+                 package_dir=robot.package_dir, joint_names=tuple(reduced.names[1:]))

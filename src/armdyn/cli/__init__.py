@@ -11,14 +11,16 @@ import importlib
 import os
 import re
 import sys
+import traceback
 from collections.abc import Sequence
 from typing import Any
 
-from armdyn.errors import ArmdynError
+from armdyn.errors import ArmdynError, near_names
 
-COMMANDS = ("urdf", "explicit", "derive", "check", "view", "bench")
+COMMANDS = ("urdf", "explicit", "derive", "check", "view", "bench", "robots")
 _MODULES = {"urdf": "urdf_cmd", "explicit": "explicit_cmd", "derive": "derive_cmd",
-            "check": "check_cmd", "view": "view_cmd", "bench": "bench_cmd"}
+            "check": "check_cmd", "view": "view_cmd", "bench": "bench_cmd",
+            "robots": "robots_cmd"}
 EPILOG = """\
 ROBOT is a parameters file (.toml/.yaml/.yml/.json), a .urdf file or erd:NAME
 (example-robot-data, e.g. erd:ur5, erd:panda, erd:double_pendulum); omitted, the
@@ -30,7 +32,13 @@ examples:
   armdyn explicit --q 0.1,0.2,0.3
   armdyn explicit erd:ur5 --q 0,0,0,0,0,0 --json
   armdyn explicit arm.toml --q 0,1.57 --gravity 0,0,-9.81
+  armdyn explicit erd:panda --q 0,0,0,-1,0,1,0 --lock panda_finger_joint1 \
+      --lock panda_finger_joint2=0.02
+  armdyn robots                           the erd: robots with their joint counts
+
+ARMDYN_DEBUG=1 adds the traceback to every error.
 """
+_CHOICE = re.compile(r"invalid choice: '(?P<got>[^']*)' \(choose from (?P<choices>.*)\)$")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -45,7 +53,28 @@ class _Parser(argparse.ArgumentParser):
         self._negative_number_matcher = re.compile(r"^-\.?\d")
 
     def error(self, message: str) -> None:  # noqa: D102 - argparse's own contract
+        if os.environ.get("ARMDYN_DEBUG"):
+            traceback.print_stack(file=sys.stderr)
+        match = _CHOICE.search(message)
+        if match:
+            choices = re.findall(r"'([^']*)'", match["choices"])
+            message += near_names(match["got"], choices)
         self.exit(2, f"armdyn: error: {message}\n")
+
+    def unknown_options(self, extras: list[str], args: argparse.Namespace) -> None:
+        """Refuse arguments no parser took, with "did you mean" from the subcommand's options."""
+        parser = self._subparser(args)
+        options = [o for a in parser._actions for o in a.option_strings]
+        word = next((x.split("=")[0] for x in extras if x.startswith("-")), extras[0])
+        hint = near_names(word, options) if word.startswith("-") else ""
+        command = f" for 'armdyn {args.command}'" if args.command else ""
+        self.error(f"unrecognized arguments{command}: {' '.join(extras)}{hint}")
+
+    def _subparser(self, args: argparse.Namespace) -> argparse.ArgumentParser:
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction) and args.command:
+                return action.choices[args.command]
+        return self
 
 
 def _module(name: str):
@@ -85,7 +114,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``armdyn``; return the exit status (0 ok, 1 mismatch, 2 bad input)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extras = parser.parse_known_args(argv)
+    if extras:
+        parser.unknown_options(extras, args)
+    debug = bool(os.environ.get("ARMDYN_DEBUG"))
     try:
         if args.command is None:
             from armdyn.cli import main_job
@@ -93,6 +125,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return main_job.run(args)
         return args._run(args)
     except ArmdynError as exc:
+        if debug:
+            traceback.print_exc(file=sys.stderr)
         print(f"armdyn: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
@@ -100,9 +134,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:
         return 0
     except (ArithmeticError, ValueError, RecursionError, MemoryError, OSError) as exc:
-        if os.environ.get("ARMDYN_DEBUG"):
-            raise
+        if debug:
+            traceback.print_exc(file=sys.stderr)
         detail = " ".join(str(exc).split())[:300]
-        print(f"armdyn: error: cannot compute this input ({type(exc).__name__}: {detail}); "
-              "set ARMDYN_DEBUG=1 for the traceback", file=sys.stderr)
+        hint = "" if debug else "; set ARMDYN_DEBUG=1 for the traceback"
+        print(f"armdyn: error: cannot compute this input ({type(exc).__name__}: {detail})"
+              + hint, file=sys.stderr)
         return 2

@@ -1,4 +1,4 @@
-"""Arguments and parsing shared by the subcommands (ROBOT, --gravity, --q, --json)."""
+"""Arguments and parsing shared by the subcommands (ROBOT, --gravity, --lock, --q)."""
 
 from __future__ import annotations
 
@@ -7,16 +7,21 @@ import math
 import re
 
 from armdyn.errors import ConfigurationError
+from armdyn.util import plural
 
 _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|nan)$", re.I | re.A)
 
 
-def add_robot(parser: argparse.ArgumentParser) -> None:
-    """Add the optional positional ROBOT and ``--gravity``."""
+def add_robot(parser: argparse.ArgumentParser, *, lock: bool = True) -> None:
+    """Add the optional positional ROBOT, ``--gravity`` and (unless not) ``--lock``."""
     parser.add_argument("robot", nargs="?", default=None, metavar="ROBOT",
                         help="parameters file, .urdf file or erd:NAME (default: the 3-link "
                         "arm)")
     add_gravity(parser)
+    if lock:
+        parser.add_argument("--lock", action="append", default=None, metavar="NAME[=VALUE]",
+                            help="fix joint NAME at VALUE [rad or m] (default 0, moved inside "
+                            "its limits), e.g. --lock panda_finger_joint1; repeatable")
 
 
 def add_gravity(parser: argparse.ArgumentParser) -> None:
@@ -44,8 +49,9 @@ def parse_numbers(text: str, *, what: str, count: int | None = None) -> list[flo
                                      "numbers are allowed", value=part)
         values.append(value)
     if count is not None and len(values) != count:
-        raise ConfigurationError(f"{what} '{text}' has {len(values)} values; {count} are "
-                                 "required", value=text, allowed=count)
+        raise ConfigurationError(f"{what} '{text}' has {plural(len(values), 'value')}; "
+                                 f"{count} {'is' if count == 1 else 'are'} required",
+                                 value=text, allowed=count)
     return values
 
 
@@ -56,11 +62,27 @@ def gravity_of(args: argparse.Namespace) -> tuple[float, float, float] | None:
     return tuple(parse_numbers(args.gravity, what="--gravity", count=3))
 
 
+def lock_of(args: argparse.Namespace) -> dict[str, float | None]:
+    """Return ``--lock NAME[=VALUE]`` options as {name: value or None}."""
+    out: dict[str, float | None] = {}
+    for item in getattr(args, "lock", None) or ():
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not name:
+            raise ConfigurationError(f"--lock '{item}': no joint name; NAME or NAME=VALUE "
+                                     "is allowed", value=item, allowed="NAME[=VALUE]")
+        if name in out:
+            raise ConfigurationError(f"--lock {name}: given twice; each joint once",
+                                     value=name)
+        out[name] = parse_numbers(value, what=f"--lock {name}=", count=1)[0] if sep else None
+    return out
+
+
 def load_robot(args: argparse.Namespace):
-    """Load ROBOT with ``--gravity`` applied."""
+    """Load ROBOT with ``--gravity`` and ``--lock`` applied."""
     from armdyn.model import load
 
-    return load(args.robot, gravity=gravity_of(args))
+    return load(args.robot, gravity=gravity_of(args), lock=lock_of(args))
 
 
 def q_of(args: argparse.Namespace, n: int, *, option: str = "--q") -> list[float]:

@@ -16,7 +16,7 @@ examples:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ROBOT and -o."""
-    add_robot(parser)
+    add_robot(parser, lock=False)
     parser.add_argument("-o", "--output", required=True, metavar="FILE",
                         help="where to write the URDF ('-' for standard output)")
 

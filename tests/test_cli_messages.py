@@ -1,0 +1,99 @@
+"""Messages of the command line: "did you mean", singular/plural, ARMDYN_DEBUG tracebacks,
+the erd: error listing the arms, and `armdyn robots`."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from conftest import REPO, run_armdyn
+
+from armdyn.cli import main
+from armdyn.robots import erd_robots
+
+
+@pytest.mark.parametrize("args, message", [
+    (["explicti"], "invalid choice: 'explicti' (choose from 'urdf', 'explicit'"),
+    (["explicti"], "(did you mean 'explicit'?)"),
+    (["derive", "--format", "mardown"], "(did you mean 'markdown'?)"),
+    (["check", "--samles", "3"], "unrecognized arguments for 'armdyn check': --samles "
+                                 "(did you mean '--samples'?)"),
+    (["explicit", "--q", "0,0,0", "--jsn"], "(did you mean '--json'?)"),
+    (["explicit", "--q", "0"], "--q '0' has 1 value; 3 are required"),
+    (["explicit", "erd:panda", "--q", "0,0"], "--q '0,0' has 2 values; 9 are required"),
+    (["explicit", "--q", "0,0,0", "--lock", "joint1", "--lock", "joint2"],
+     "--q '0,0,0' has 3 values; 1 is required"),
+])
+def test_messages(args, message, capsys):
+    with pytest.raises(SystemExit) as info:
+        status = main(args)
+        raise SystemExit(status)
+    assert info.value.code == 2, f"{args}: exit {info.value.code}"
+    err = capsys.readouterr().err
+    assert err.startswith("armdyn: error: ") and err.count("\n") == 1, f"{args}: {err}"
+    assert message in err, f"{args}: {err}"
+
+
+def test_urdf_says_link_in_the_singular(tmp_path):
+    arm = tmp_path / "one.toml"
+    arm.write_text('name = "one"\n[[links]]\nL = 1.0\nr = 0.5\nm = 1.0\nIzz = 0.1\n')
+    out = run_armdyn("urdf", str(arm), "-o", str(tmp_path / "one.urdf"))
+    assert out.returncode == 0 and "(1 link, one)" in out.stdout, f"urdf: {out.stdout}"
+
+
+def _debug_run(*args):
+    env = dict(os.environ, ARMDYN_DEBUG="1")
+    return subprocess.run([sys.executable, "-m", "armdyn", *args], capture_output=True,
+                          text=True, cwd=REPO, timeout=120, env=env)
+
+
+@pytest.mark.parametrize("args", [["explicit", "--q", "1"], ["explicit", "erd:nosuch",
+                                                              "--q", "1"],
+                                  ["check", "--solution", "missing.toml"]])
+def test_debug_adds_the_traceback_to_input_errors(args):
+    out = _debug_run(*args)
+    assert out.returncode == 2, f"{args}: exit {out.returncode}"
+    assert "Traceback (most recent call last)" in out.stderr, f"{args}: {out.stderr}"
+    assert out.stderr.rstrip().splitlines()[-1].startswith("armdyn: error: "), (
+        f"{args}: the one-line error comes last: {out.stderr}")
+    plain = run_armdyn(*args)
+    assert "Traceback" not in plain.stderr and plain.stderr.count("\n") == 1, (
+        f"{args} without ARMDYN_DEBUG: {plain.stderr}")
+
+
+def test_erd_error_lists_the_arms_and_says_how_to_list_all(capsys):
+    assert main(["explicit", "erd:pand", "--q", "0"]) == 2, "exit 2"
+    err = capsys.readouterr().err
+    arms = [r.name for r in erd_robots() if r.supported and 3 <= r.joints <= 9]
+    assert "erd:pand: no such example-robot-data robot (did you mean 'panda'?)" in err, err
+    assert f"arms: {', '.join(arms)};" in err, f"arms listed: {err}"
+    assert "'armdyn robots' lists all" in err, f"how to list all: {err}"
+    assert "talos_full" not in err and "double_pendulum" not in err, f"arms only: {err}"
+    assert main(["explicit", "erd:talos", "--q", "0"]) == 2, "floating base: exit 2"
+    assert "floating base" in capsys.readouterr().err, "floating base named"
+
+
+def test_robots_command_lists_names_and_joint_counts():
+    out = run_armdyn("robots")
+    assert out.returncode == 0, out.stderr
+    rows = {line.split()[0]: line for line in out.stdout.splitlines()[1:-1]}
+    assert rows["erd:ur5"].split()[1] == "6" and rows["erd:panda"].split()[1] == "9", (
+        f"joint counts:\n{out.stdout}")
+    assert "not supported: floating base" in rows["erd:talos"], rows["erd:talos"]
+    assert all(len(line) <= 100 for line in out.stdout.splitlines()), "≤ 100 columns"
+    data = json.loads(run_armdyn("robots", "--json").stdout)
+    by_name = {r["name"]: r for r in data}
+    assert by_name["double_pendulum"] == {"name": "double_pendulum", "joints": 2,
+                                          "supported": True, "note": ""}, "json row"
+    assert len(data) == len(rows), "text and JSON list the same robots"
+
+
+def test_robot_joint_counts_match_pinocchio():
+    import armdyn
+
+    for r in erd_robots():
+        if r.name in ("ur5", "panda", "double_pendulum", "kinova", "z1"):
+            assert armdyn.load(f"erd:{r.name}").n == r.joints, f"{r.name}: joint count"
