@@ -65,11 +65,12 @@ def browser():
     pw.stop()
 
 
-def screenshot(browser, url: str, meshes: int, seek: float | None = None) -> np.ndarray:
+def screenshot(browser, url: str, meshes: int, seek: float | None = None,
+               size: tuple[int, int] = (640, 480)) -> np.ndarray:
     """Open ``url`` offline, wait for ``meshes`` meshes, return the RGB screenshot."""
     from PIL import Image
 
-    page = browser.new_page(viewport={"width": 640, "height": 480})
+    page = browser.new_page(viewport={"width": size[0], "height": size[1]})
     remote = []
 
     def offline(route):
@@ -196,5 +197,86 @@ def test_live_server_binds_localhost_and_leaves_nothing(browser, tmp_path):
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+        proc.stdout.close()
+        proc.stderr.close()
+
+
+FRAME = (1000, 700)  # [px], the window the framing rule is stated for
+FILL = 1 / 3  # the robot spans at least this much of the frame's width or height
+
+
+def robot_pixels(img: np.ndarray, control: np.ndarray) -> np.ndarray:
+    """Return where the picture differs from the control scene (the same without the arm)."""
+    return np.abs(img - control).max(axis=2) > 0.08
+
+
+def robot_extent(mask: np.ndarray) -> tuple[float, float]:
+    """Return the extent of the robot's pixels: (fraction of the width, of the height)."""
+    ys, xs = np.nonzero(mask)
+    if xs.size == 0:
+        return 0.0, 0.0
+    return (xs.max() - xs.min() + 1) / mask.shape[1], (ys.max() - ys.min() + 1) / mask.shape[0]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["three_link", "three_link free-fall", "erd:ur5",
+                                  "erd:panda"])
+def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
+    """The camera fits the robot (over its motion): its coloured pixels span at least a
+    third of a 1000 × 700 frame's width or height."""
+    from armdyn.apps.simulate import simulate
+
+    source, _, motion = name.partition(" ")
+    robot = armdyn.load(None if source == "three_link" else source)
+    traj = simulate(robot, motion, duration=4.0) if motion else None
+    page = write_html(tmp_path / "robot.html", make_scene(robot, trajectory=traj))
+    control = write_html(tmp_path / "control.html", make_scene(robot, trajectory=traj,
+                                                                arm=False))
+    empty = screenshot(browser, file_url(control), 0, size=FRAME)
+    seeks = [0.0, 1.0, 2.0, 3.0, 4.0] if motion else [None]
+    union = np.zeros(empty.shape[:2], dtype=bool)
+    for t in seeks:
+        img = screenshot(browser, file_url(page), robot.n, seek=t, size=FRAME)
+        union |= robot_pixels(img, empty)
+    width, height = robot_extent(union)
+    assert max(width, height) >= FILL, (
+        f"{name}: the robot spans {width:.0%} of the width and {height:.0%} of the height")
+    assert width < 0.98 and height < 0.98, f"{name}: the robot is cut off ({width}, {height})"
+    if robot.arm is None:
+        bare = screenshot(browser, file_url(write_html(tmp_path / "nogrid.html",
+                                                       _without_grid(robot))), 0, size=FRAME)
+        assert np.mean(robot_pixels(empty, bare)) > 0.002, f"{name}: the grid is drawn"
+
+
+def _without_grid(robot):
+    scene = make_scene(robot, arm=False)
+    scene.viewer["/Grid"].set_property("visible", False)
+    return scene
+
+
+def test_served_scene_is_framed_like_the_file(browser, tmp_path):
+    """--serve shows the same framing: the UR5 fills a third of the frame there too."""
+    robot = armdyn.load("erd:ur5")
+    control = write_html(tmp_path / "control.html", make_scene(robot, arm=False))
+    empty = screenshot(browser, file_url(control), 0, size=FRAME)
+    proc = subprocess.Popen([sys.executable, "-m", "armdyn", "view", "erd:ur5", "--serve",
+                             "--port", "7460"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        line = proc.stdout.readline()
+        match = re.search(r"http://127\.0\.0\.1:(\d+)/static/", line)
+        assert match, f"--serve printed {line!r}"
+        img = screenshot(browser, match.group(0), 7, size=FRAME)
+        width, height = robot_extent(robot_pixels(img, empty))
+        assert max(width, height) >= FILL, (
+            f"--serve ur5: spans {width:.0%} of the width and {height:.0%} of the height")
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
         proc.stdout.close()
         proc.stderr.close()

@@ -128,6 +128,7 @@ def test_file_writing_examples_run(tmp_path):
 def _requirements(dist: str, extra: str | None = None) -> set[str]:
     """The distributions ``dist`` (with ``extra``) needs, transitively, lower-case."""
     from importlib.metadata import PackageNotFoundError, requires
+
     from packaging.requirements import Requirement
 
     seen: set[str] = set()

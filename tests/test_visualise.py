@@ -67,7 +67,9 @@ def test_static_html_holds_each_link_in_its_colour_and_the_coms(n):
         assert np.allclose(T[:3, 3], [x, y, 0.0], atol=1e-12), f"n={n}: COM of link {i + 1}"
     root = [np.array(c["matrix"]).reshape(4, 4).T for c in cmds
             if c["type"] == "set_transform" and c["path"] == "/meshcat/armdyn"]
-    assert np.allclose(root[0], rot), f"n={n}: the robot is turned gravity-down"
+    assert np.allclose(root[-1][:3, :3], rot[:3, :3]), f"n={n}: turned gravity-down"
+    tip = root[-1] @ np.append(*[np.array([*planar_com(arm, q)[-1], 0.0]), 1.0])
+    assert abs(tip[1]) < 1e-12, f"n={n}: the arm's plane stays the camera's x-z plane"
 
 
 @pytest.mark.parametrize("g", [(0, -9.81, 0), (0, 0, -9.81), (0, 0, 9.81), (3, -4, 12)])
