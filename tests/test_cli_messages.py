@@ -97,3 +97,30 @@ def test_robot_joint_counts_match_pinocchio():
     for r in erd_robots():
         if r.name in ("ur5", "panda", "double_pendulum", "kinova", "z1"):
             assert armdyn.load(f"erd:{r.name}").n == r.joints, f"{r.name}: joint count"
+
+
+def test_one_joint_messages_are_singular():
+    import armdyn
+    from armdyn.apps.solutionfile import solution_from_dict
+    from armdyn.errors import ConfigurationError, SolutionError
+    from armdyn.params import random_arm
+
+    robot = armdyn.load(random_arm(1, 2))
+    with pytest.raises(ConfigurationError) as info:
+        armdyn.explicit_form(robot, [[0.0, 1.0]])
+    assert f"{robot.name} has 1 joint, so" in str(info.value), f"q shape: {info.value}"
+    with pytest.raises(SolutionError) as info:
+        solution_from_dict({"M": [["1"], ["2"]], "B": [[]], "C": [["0"]], "G": ["0"]}, 1)
+    assert "M must be 1×1 (1 row of 1 expression) for 1 joint; it has 2 rows" in str(
+        info.value), f"solution shape: {info.value}"
+
+
+@pytest.mark.slow
+def test_derive_markdown_of_the_panda_fits_in_100_columns():
+    import unicodedata
+
+    out = run_armdyn("derive", "erd:panda", "--quiet")
+    assert out.returncode == 0, out.stderr
+    widths = [sum(not unicodedata.combining(c) for c in line) for line in out.stdout.split("\n")]
+    assert max(widths) <= 100, f"derive markdown: a line of {max(widths)} columns"
+    assert "m11 = " in out.stdout and "\n      " in out.stdout, "entries wrap, indented"

@@ -15,6 +15,7 @@ import numpy as np
 
 from armdyn.errors import ConfigurationError
 from armdyn.model import Robot
+from armdyn.util import plural
 
 
 @lru_cache(maxsize=None)
@@ -128,7 +129,7 @@ def as_configuration(robot: Robot, q: object) -> np.ndarray:
                                  value=q, allowed=f"{robot.n} numbers") from None
     if arr.ndim not in (1, 2) or arr.shape[-1] != robot.n:
         raise ConfigurationError(
-            f"q has shape {arr.shape}; {robot.name} has {robot.n} joints, so (n,) = "
+            f"q has shape {arr.shape}; {robot.name} has {plural(robot.n, 'joint')}, so (n,) = "
             f"({robot.n},) or (N, {robot.n}) is allowed", value=arr.shape,
             allowed=f"({robot.n},) or (N, {robot.n})")
     if not np.all(np.isfinite(arr)):

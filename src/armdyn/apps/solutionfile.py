@@ -15,7 +15,7 @@ from typing import Any
 
 from armdyn.apps.solution import Solution, SolutionEntry, parse_expression
 from armdyn.errors import InputFileError, SolutionError, near_names
-from armdyn.util import read_user_text
+from armdyn.util import plural, read_user_text
 
 TERMS = ("M", "B", "C", "G")
 METADATA = ("robot", "gravity", "parameters")  # keys of derive's JSON, ignored
@@ -31,15 +31,17 @@ def _label(term: str, row: int, col: int | None, n: int) -> str:
 
 def _rows(value: Any, term: str, rows: int, cols: int, n: int, src: str) -> list[list[Any]]:
     shape = f"{rows}×{cols}"
-    what = f"{src}: {term} must be {shape} ({rows} rows of {cols} expressions) for {n} joints"
+    what = (f"{src}: {term} must be {shape} ({plural(rows, 'row')} of "
+            f"{plural(cols, 'expression')}) for {plural(n, 'joint')}")
     if cols == 0 and value == []:
         return [[] for _ in range(rows)]
     if not isinstance(value, list) or len(value) != rows:
-        got = f"{len(value)} rows" if isinstance(value, list) else type(value).__name__
+        got = plural(len(value), "row") if isinstance(value, list) else type(value).__name__
         raise SolutionError(f"{what}; it has {got}", value=term, allowed=shape)
     for i, row in enumerate(value):
         if not isinstance(row, list) or len(row) != cols:
-            got = f"{len(row)} entries" if isinstance(row, list) else f"a {type(row).__name__}"
+            got = (plural(len(row), "entry", "entries") if isinstance(row, list)
+                   else f"a {type(row).__name__}")
             raise SolutionError(f"{what}; row {term}[{i + 1}] has {got}", value=term,
                                 allowed=shape)
     return value

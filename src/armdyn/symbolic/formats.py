@@ -17,6 +17,7 @@ from sympy.printing.str import StrPrinter
 
 from armdyn.form import entry_name, pairs
 
+MARKDOWN_WIDTH = 100  # [columns] of a markdown line (entries wrap, indented)
 _TERMS = (("M", "(c) Kinetic energy matrix M(q), entries m_ij [kg·m²]"),
           ("B", "(d) Coriolis matrix B(q), entries 2b_ijk (j < k) [kg·m²]"),
           ("C", "(e) Centrifugal matrix C(q), entries b_ijj [kg·m²]"),
@@ -153,9 +154,10 @@ def _entries(d: Any, term: str):
 
 def to_markdown(d: Any) -> str:
     """Return the closed form as markdown in the order of the seed's parts (c)–(f)."""
-    lines = [f"# Explicit form of {d.robot_name}", ""] + [f"- {x}" for x in _header(d)]
-    lines += ["", "M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ, "
-              "[q̇q̇] = (" + ", ".join(f"q̇{j + 1}q̇{k + 1}" for j, k in pairs(d.n)) + ")", "",
+    lines = [f"# Explicit form of {d.robot_name}", ""]
+    lines += [w for x in _header(d) for w in _wrap(f"- {x}")]
+    lines += ["", *_wrap("M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ, [q̇q̇] = ("
+                         + ", ".join(f"q̇{j + 1}q̇{k + 1}" for j, k in pairs(d.n)) + ")"), "",
               "Shorthands: c1 = cos(q1), s12 = sin(q1 + q2), c123 = cos(q1 + q2 + q3) …", ""]
     for term, title in _TERMS:
         lines += [f"## {title}", ""]
@@ -165,9 +167,19 @@ def to_markdown(d: Any) -> str:
         lines.append("```text")
         for name, expr, alias in _entries(d, term):
             text = alias if expr is None else to_solution_syntax(expr, d.n)
-            lines.append(f"{name} = {text}")
+            lines += _wrap(f"{name} = {text}", " " * (len(name) + 3))
         lines += ["```", ""]
     return "\n".join(lines)
+
+
+def _wrap(line: str, indent: str = "  ") -> list[str]:
+    """Return a markdown line wrapped at spaces to MARKDOWN_WIDTH columns (text, not code)."""
+    import textwrap
+
+    if len(line) <= MARKDOWN_WIDTH:
+        return [line]
+    return textwrap.wrap(line, MARKDOWN_WIDTH, subsequent_indent=indent,
+                         break_long_words=False, break_on_hyphens=False)
 
 
 class _Latex(LatexPrinter):
