@@ -280,3 +280,14 @@ def test_served_scene_is_framed_like_the_file(browser, tmp_path):
                 proc.wait()
         proc.stdout.close()
         proc.stderr.close()
+
+
+def test_controls_start_closed(browser, tmp_path):
+    page_file = write_html(tmp_path / "arm.html", make_scene(armdyn.load(None)))
+    page = browser.new_page(viewport={"width": FRAME[0], "height": FRAME[1]})
+    try:
+        page.goto(file_url(page_file))
+        page.wait_for_function("() => window.viewer && viewer.gui", timeout=30_000)
+        assert page.evaluate("() => viewer.gui.closed") is True, "meshcat's controls closed"
+    finally:
+        page.close()
