@@ -143,7 +143,7 @@ BAD_ROBOTS = {
     "missing file": (None, "absent.toml", "absent.toml: no such file"),
     "missing urdf": (None, "absent.urdf", "absent.urdf: no such file"),
     "unknown extension": ("", "arm.txt", "unknown kind of robot '.txt'"),
-    "unknown erd": (None, "erd:nope", "erd:nope: no such example-robot-data robot; known: "),
+    "unknown erd": (None, "erd:nope", "erd:nope: no such example-robot-data robot; arms: "),
     "floating base": (BASE.replace('type="revolute"', 'type="floating"', 1), "f.urdf",
                       "joint 'joint1' (JointModelFreeFlyer)"),
     "malformed urdf": (BASE[:400], "m.urdf", "malformed URDF"),

@@ -10,8 +10,9 @@ import pytest
 import umsgpack
 
 import armdyn
+from armdyn.apps.framing import FOV, MARGIN, bounds, corners, up_rotation
 from armdyn.apps.simulate import simulate
-from armdyn.apps.visualise import FOV, MARGIN, make_scene, up_rotation
+from armdyn.apps.visualise import make_scene
 
 
 def _node(scene, path: str) -> dict:
@@ -53,7 +54,7 @@ def test_camera_sees_everything_the_robot_reaches(robot, motion):
     from armdyn.apps.simulate import default_pose
 
     qs = traj.subsample(30.0).q if traj is not None else [default_pose(robot)]
-    lo, hi = scene.bounds(qs)
+    lo, hi = bounds(robot.model, scene.gmodel, qs)
     pts = _points(robot, qs)
     assert np.all(pts >= lo - 1e-9) and np.all(pts <= hi + 1e-9), (
         f"{robot.name}: frame origins outside the box")
@@ -82,10 +83,8 @@ def test_grid_lies_below_the_lowest_point_and_is_off_for_planar_arms():
     ur5 = armdyn.load("erd:ur5")
     scene = make_scene(ur5, [0, -1.2, 1.2, 0, 0, 0])
     root = _transform(scene, "/meshcat/armdyn")
-    lo, hi = scene.bounds([[0, -1.2, 1.2, 0, 0, 0]])
-    from armdyn.apps.visualise import _corners
-
-    lowest = float(np.min((_corners(lo, hi) @ root[:3, :3].T + root[:3, 3])[:, 2]))
+    lo, hi = bounds(ur5.model, scene.gmodel, [[0, -1.2, 1.2, 0, 0, 0]])
+    lowest = float(np.min((corners(lo, hi) @ root[:3, :3].T + root[:3, 3])[:, 2]))
     grid = _transform(scene, "/Grid")
     assert np.allclose(grid[:3, :3], np.eye(3)), "ur5: grid in the plane ⊥ gravity"
     assert lowest - 0.01 <= grid[2, 3] < lowest, f"ur5: grid at {grid[2, 3]}, lowest {lowest}"

@@ -11,7 +11,8 @@ from conftest import run_armdyn
 
 import armdyn
 from armdyn.errors import ModelError
-from armdyn.model import lock_joints, robot_from_urdf
+from armdyn.lock import lock_joints
+from armdyn.model import robot_from_urdf
 from armdyn.params import random_arm
 
 CASES = [  # robot, {joint: value or None}

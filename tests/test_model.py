@@ -101,9 +101,12 @@ def test_unknown_erd_robot_lists_known():
     with pytest.raises(RobotNotFoundError) as info:
         load("erd:ur55")
     message = str(info.value)
-    assert message.startswith("erd:ur55: no such example-robot-data robot; known: "), message
-    for name in ("ur5", "panda", "double_pendulum"):
+    assert message.startswith("erd:ur55: no such example-robot-data robot (did you mean "
+                              "'ur5'?); arms: "), message
+    assert "'armdyn robots' lists all" in message, message
+    for name in ("ur5", "panda"):
         assert name in message and name in info.value.allowed, name
+    assert "double_pendulum" in info.value.allowed, "allowed: every loadable robot"
 
 
 def test_erd_floating_base_refused():

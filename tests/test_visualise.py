@@ -15,8 +15,9 @@ import pytest
 import umsgpack
 
 import armdyn
+from armdyn.apps.framing import up_rotation
 from armdyn.apps.simulate import simulate
-from armdyn.apps.visualise import Scene, make_scene, notebook_view, up_rotation, write_html
+from armdyn.apps.visualise import Scene, make_scene, notebook_view, write_html
 from armdyn.errors import ModelError
 from armdyn.params import random_arm
 from armdyn.urdf import link_color

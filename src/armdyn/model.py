@@ -215,13 +215,17 @@ def load(robot: Any = None, gravity: Any = None,
             a .urdf file, ``"erd:NAME"``, an :class:`~armdyn.params.Arm` or a Robot.
         gravity: Gravity 3-vector [m/s²] overriding the default of that form.
         lock: Joints to fix, {joint name: value [rad or m]} (None: 0 moved inside the
-            joint's limits); see :func:`lock_joints`.
+            joint's limits); see :func:`armdyn.lock.lock_joints`.
 
     Raises:
         ArmdynError: Any bad input, with a one-line message.
     """
     loaded = _load(robot, gravity)
-    return lock_joints(loaded, lock) if lock else loaded
+    if not lock:
+        return loaded
+    from armdyn.lock import lock_joints
+
+    return lock_joints(loaded, lock)
 
 
 def _load(robot: Any, gravity: Any) -> Robot:
@@ -261,43 +265,3 @@ def _load(robot: Any, gravity: Any) -> Robot:
                          "parameters file (" + ", ".join(EXTENSIONS) + "), a .urdf file "
                          "or erd:NAME", value=text, allowed=[*EXTENSIONS, ".urdf", "erd:NAME"])
 
-
-def lock_joints(robot: Robot, lock: Mapping[str, float | None]) -> Robot:
-    """Return the robot with the named joints fixed (Pinocchio's ``buildReducedModel``).
-
-    Such as the Panda's fingers. The remaining joints keep their order in q; the URDF text
-    has the locked joints made fixed at their values (so derivations, caches and the
-    scene agree with the model). An arm from parameters becomes a URDF robot.
-
-    Args:
-        robot: The robot.
-        lock: {joint name: value [rad or m]}; a value of None is 0 moved inside the joint's
-            limits.
-
-    Raises:
-        ModelError: An unknown joint name, or every joint locked.
-    """
-    model = robot.model
-    names = list(model.names[1:])
-    q_ref = pin.neutral(model)
-    values: dict[str, float] = {}
-    for name, value in lock.items():
-        if name not in names:
-            raise ModelError(f"{robot.source}: --lock {name}: no such joint"
-                             f"{near_names(name, names)}; joints: {', '.join(names)}",
-                             value=name, allowed=names)
-        idx = model.joints[model.getJointId(name)].idx_q
-        if value is None:
-            value = min(max(0.0, model.lowerPositionLimit[idx]), model.upperPositionLimit[idx])
-        q_ref[idx] = values[name] = float(value)
-    if len(values) == len(names):
-        raise ModelError(f"{robot.source}: --lock fixes every joint ({', '.join(names)}); "
-                         "at least one must stay free", value=list(values), allowed=names)
-    reduced = pin.buildReducedModel(model, [model.getJointId(j) for j in values], q_ref)
-    reduced.gravity = model.gravity
-    from armdyn.urdfedit import fix_joints
-
-    fixed = ", ".join(f"{name} = {value:g}" for name, value in values.items())
-    return Robot(name=robot.name, model=reduced, source=f"{robot.source}; locked {fixed}",
-                 urdf_text=fix_joints(robot.urdf, values, robot.source), arm=None,
-                 package_dir=robot.package_dir, joint_names=tuple(reduced.names[1:]))

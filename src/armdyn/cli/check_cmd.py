@@ -2,7 +2,9 @@
 
 Without ``--solution``: every independent solver against Pinocchio (a table of solver,
 term, max abs error, max rel error, tolerance, verdict). With it: every entry of the
-solution file against Pinocchio, each wrong entry named. Exit 0 all agree, 1 otherwise.
+solution file against Pinocchio, each wrong entry named, then the likely cause of the
+wrong entries of each term when one explains them (apps/diagnose.py). Exit 0 all agree,
+1 otherwise.
 """
 
 from __future__ import annotations

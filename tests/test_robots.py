@@ -1,0 +1,32 @@
+"""`armdyn robots` and armdyn.robots: example-robot-data's names with their joint counts."""
+
+from __future__ import annotations
+
+import json
+
+from conftest import run_armdyn
+
+from armdyn.robots import erd_robots
+
+
+def test_robots_command_lists_names_and_joint_counts():
+    out = run_armdyn("robots")
+    assert out.returncode == 0, out.stderr
+    rows = {line.split()[0]: line for line in out.stdout.splitlines()[1:-1]}
+    assert rows["erd:ur5"].split()[1] == "6" and rows["erd:panda"].split()[1] == "9", (
+        f"joint counts:\n{out.stdout}")
+    assert "not supported: floating base" in rows["erd:talos"], rows["erd:talos"]
+    assert all(len(line) <= 100 for line in out.stdout.splitlines()), "≤ 100 columns"
+    data = json.loads(run_armdyn("robots", "--json").stdout)
+    by_name = {r["name"]: r for r in data}
+    assert by_name["double_pendulum"] == {"name": "double_pendulum", "joints": 2,
+                                          "supported": True, "note": ""}, "json row"
+    assert len(data) == len(rows), "text and JSON list the same robots"
+
+
+def test_robot_joint_counts_match_pinocchio():
+    import armdyn
+
+    for r in erd_robots():
+        if r.name in ("ur5", "panda", "double_pendulum", "kinova", "z1"):
+            assert armdyn.load(f"erd:{r.name}").n == r.joints, f"{r.name}: joint count"
