@@ -18,6 +18,7 @@ import numpy as np
 import sympy as sp
 
 from armdyn.apps.crosscheck import DEFAULT_SAMPLES, SYMBOLIC_MAX_DOF, Samples, sample_configurations
+from armdyn.apps.diagnose import Diagnosis, Difference, diagnose
 from armdyn.apps.solution import Solution, SolutionEntry
 from armdyn.engine.explicit import explicit_form
 from armdyn.errors import SolutionError
@@ -65,6 +66,7 @@ class SolutionCheck:
     samples: Samples
     entries: tuple[EntryCheck, ...]
     notes: tuple[str, ...]
+    diagnoses: tuple[Diagnosis, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -126,14 +128,12 @@ def _real(value: Any) -> np.ndarray:
 
 
 def _difference(robot: Robot, entry: SolutionEntry, derivation: Any,
-                budget: list[int]) -> str | None:
+                budget: list[int]) -> Difference | None:
     """Return yours − expected from the symbolic derivation, or None when too large.
 
     ``budget`` holds the expansion terms left for the whole check (MAX_DIFFERENCES_TOTAL);
     each difference takes its bound on the number of terms from it.
     """
-    from armdyn.symbolic.formats import to_solution_syntax
-
     expected = getattr(derivation, entry.term)[entry.row, entry.col]
     yours = entry.expr
     if symbol("g") not in derivation.parameters:  # gravity not along y: numeric in G
@@ -143,7 +143,7 @@ def _difference(robot: Robot, entry: SolutionEntry, derivation: Any,
     if size > MAX_DIFFERENCE_TERMS or size > budget[0]:
         return None  # (a + b + …)**7 and the like: expanding would take too long
     budget[0] -= size
-    return to_solution_syntax(sp.factor_terms(sp.expand(diff)), robot.n)
+    return Difference(sp.expand(diff), expected)
 
 
 def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_SAMPLES,
@@ -173,6 +173,7 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
     derivation = None
     budget = [MAX_DIFFERENCES_TOTAL]
     results = []
+    symbolic: dict[str, Difference | None] = {}
     for e, got in zip(solution.entries, yours):
         expected = refs[e.term][:, e.row, e.col]
         err = np.where(np.isfinite(got), np.abs(got - expected), np.inf)
@@ -185,7 +186,12 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
                 from armdyn.symbolic.derivation import derive
 
                 derivation = derive(robot)
-            diff = _difference(robot, e, derivation, budget)
+            from armdyn.symbolic.formats import to_solution_syntax
+
+            symbolic[e.name] = _difference(robot, e, derivation, budget)
+            if symbolic[e.name] is not None:
+                diff = to_solution_syntax(sp.factor_terms(symbolic[e.name].difference),
+                                          robot.n)
         results.append(EntryCheck(e.name, e.position, e.term, ok, float(got[worst]),
                                   float(expected[worst]), tuple(float(x) for x in
                                                                 smp.q[worst]), diff))
@@ -195,9 +201,12 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
     elif any(not r.ok and r.difference is None for r in results):
         notes.append("yours − expected: difference too large to print where it is not given "
                      f"(more than {MAX_DIFFERENCE_TERMS} terms, or {MAX_DIFFERENCES_TOTAL} in all)")
+    found = diagnose(robot, solution, smp.q, yours, ref, [r.ok for r in results],
+                     rel_tol=SOLUTION_TOL, differences=symbolic if differences else None)
     return SolutionCheck(robot=robot.name, source=str(robot.source), solution=solution.source,
                          n=robot.n, gravity=tuple(float(g) for g in robot.gravity),
-                         samples=smp, entries=tuple(results), notes=tuple(notes))
+                         samples=smp, entries=tuple(results), notes=tuple(notes),
+                         diagnoses=found)
 
 
 def expanded_size(expr: sp.Expr) -> int:

@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 from lxml import etree
 
+from armdyn.apps import framing
 from armdyn.apps.meshes import mesh_file
 from armdyn.apps.simulate import Trajectory
 from armdyn.errors import ModelError
@@ -93,23 +94,6 @@ class SceneWindow:
         return self._call([b"get_scene"]).decode("utf-8")
 
 
-def up_rotation(gravity: np.ndarray) -> np.ndarray:
-    """Return the 4×4 rotation turning −gravity into +z (identity without gravity)."""
-    T = np.eye(4)
-    norm = float(np.linalg.norm(gravity))
-    if norm == 0.0:
-        return T
-    up, z = -np.asarray(gravity, float) / norm, np.array([0.0, 0.0, 1.0])
-    c = float(up @ z)
-    if c < -1 + 1e-12:
-        T[:3, :3] = np.diag([1.0, -1.0, -1.0])
-        return T
-    v = np.cross(up, z)
-    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    T[:3, :3] = np.eye(3) + vx + vx @ vx / (1 + c)
-    return T
-
-
 class Scene:
     """A robot in a meshcat viewer: its visuals, optional joint frames and COM markers.
 
@@ -130,16 +114,13 @@ class Scene:
         self.viewer["/Axes"].set_property("visible", False)
         self.viewer["/Background"].set_property("top_color", BACKGROUND[0])
         self.viewer["/Background"].set_property("bottom_color", BACKGROUND[1])
-        self.viewer[ROOT].set_transform(up_rotation(robot.gravity))
         self.data = robot.model.createData()
         self.gmodel = visual_model(robot, allow_outside_meshes=allow_outside_meshes)
         self.gdata = self.gmodel.createData()
         offsets = [np.linalg.norm(p.translation) for p in robot.model.jointPlacements]
         tip = [np.linalg.norm(f.placement.translation) for f in robot.model.frames]
         self.reach = max(float(sum(offsets)) + max(tip, default=0.0), 0.2)  # [m], extent
-        r = self.reach  # [m]; the camera's frame is y-up: (x, y, z) here is (x, −z, y) there,
-        self.viewer["/Cameras/default/rotated/<object>"].set_property(  # in front, above
-            "position", [0.4 * r, 0.5 * r, 1.2 * r])
+        self.frame([pin.neutral(robot.model)])
         self.joints = range(1, robot.model.njoints)
         self.bodies = [j for j in self.joints if robot.model.inertias[j].mass > 0]
         self.arm = arm
@@ -154,6 +135,10 @@ class Scene:
                 mg.Sphere(size), mg.MeshPhongMaterial(color=COM_COLOR))
         for j in self.joints if frames else ():
             self.viewer[f"{ROOT}/frames/{j}"].set_object(mg.triad(3 * size))
+
+    def frame(self, configurations: object) -> None:
+        """Fit the camera and the grid to the robot over ``configurations`` (rows of q)."""
+        framing.frame(self.viewer, ROOT, self.robot, self.gmodel, configurations)
 
     def placements(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """Return the 4×4 placement of every drawn node at ``q`` (in the ROOT frame)."""
@@ -207,9 +192,12 @@ def make_scene(robot: Robot, q: object | None = None, trajectory: Trajectory | N
 
     scene = Scene(robot, **options)
     if trajectory is not None:
+        scene.frame(trajectory.subsample(FPS).q)
         scene.animate(trajectory)
     else:
-        scene.display(default_pose(robot) if q is None else q)
+        q = default_pose(robot) if q is None else q
+        scene.frame([q])
+        scene.display(q)
     return scene
 
 
