@@ -17,52 +17,21 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
-import psutil
 import pytest
+from conftest import listening_addresses, stop_server
 
 import armdyn
 from armdyn.apps.visualise import Scene, make_scene, write_html
 from armdyn.params import random_arm
 from armdyn.urdf import link_color
 
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-                 "--disable-background-networking", "--disable-component-update",
-                 "--disable-sync", "--no-first-run"]
 HUE_TOL = 8.0  # [degrees]
 MIN_PIXELS = 20  # pixels of a link's hue for it to count as drawn (640×480 view)
 MESHES = "() => { let n = 0; if (!window.viewer) return -1; " \
          "viewer.scene.traverse(o => { if (o.isMesh) n++; }); return n; }"
-
-
-@pytest.fixture(scope="module")
-def browser():
-    """Headless Chromium; missing: fail under ARMDYN_CI=1, else skip."""
-    why = None
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError as exc:
-        why = f"playwright is not installed ({exc})"
-    if why is None and not os.path.exists(CHROMIUM):
-        why = f"{CHROMIUM} is missing (apt-get install -y chromium)"
-    if why is None:
-        pw = sync_playwright().start()
-        try:
-            chromium = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-        except Exception as exc:  # noqa: BLE001 - any launch failure means no browser
-            pw.stop()
-            why = f"chromium does not start: {str(exc).splitlines()[0]}"
-    if why is not None:
-        if os.environ.get("ARMDYN_CI") == "1":
-            pytest.fail(f"browser tests need Chromium under ARMDYN_CI=1: {why}")
-        pytest.skip(why)
-    yield chromium
-    chromium.close()
-    pw.stop()
 
 
 def screenshot(browser, url: str, meshes: int, seek: float | None = None) -> np.ndarray:
@@ -152,14 +121,6 @@ def test_erd_meshes_are_drawn(browser, tmp_path):
     assert drawn > 0.005, f"erd:ur5: meshes cover only {drawn:.3%} of the view"
 
 
-def tree_of(pid: int) -> list[psutil.Process]:
-    try:
-        root = psutil.Process(pid)
-        return [root, *root.children(recursive=True)]
-    except psutil.NoSuchProcess:
-        return []
-
-
 def test_live_server_binds_localhost_and_leaves_nothing(browser, tmp_path):
     busy = socket.socket()
     busy.bind(("127.0.0.1", 0))
@@ -175,22 +136,13 @@ def test_live_server_binds_localhost_and_leaves_nothing(browser, tmp_path):
         assert match, f"--serve printed {line!r}; stderr {proc.stderr.read()[:500]}"
         used = int(match.group(1))
         assert used != port, f"--serve: busy port {port} was not skipped"
-        listening = [c.laddr for p in tree_of(proc.pid)
-                     for c in p.net_connections("inet") if c.status == psutil.CONN_LISTEN]
+        listening = listening_addresses(proc.pid)
         assert listening and all(a.ip == "127.0.0.1" for a in listening), \
             f"--serve listens on {listening}"
         assert used in [a.port for a in listening], f"--serve: {used} not listening"
         counts = hue_counts(screenshot(browser, match.group(0), 4), 3)
         assert min(counts) >= MIN_PIXELS, f"live server: links drawn {counts}"
-        pids = [p.pid for p in tree_of(proc.pid)]
-        proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=20)
-        assert proc.returncode == 0, f"--serve after SIGTERM: exit {proc.returncode}"
-        deadline = time.monotonic() + 5
-        while any(psutil.pid_exists(p) for p in pids) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        left = [p for p in pids if psutil.pid_exists(p)]
-        assert left == [], f"--serve left processes {left} after SIGTERM"
+        stop_server(proc, "--serve")
     finally:
         busy.close()
         if proc.poll() is None:

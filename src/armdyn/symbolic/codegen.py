@@ -164,8 +164,14 @@ def _trig_definitions(used: list[sp.Symbol], q: tuple, half_angle: bool) -> list
     return kept[::-1]
 
 
-def batch_variants(derivation: object, modes: tuple[bool, ...] = (False, True)) -> dict:
-    """Return {half_angle: (lines, rows)} of :func:`batch_lines` for ``modes``, one CSE."""
+def batch_parts(derivation: object, modes: tuple[bool, ...] = (False, True)) -> dict:
+    """Return {half_angle: (definitions, outputs)} that ``batch`` is printed from, one CSE.
+
+    ``definitions`` are (symbol, expression) in evaluation order (sines and cosines, then
+    the common subexpressions); ``outputs`` are (target, expression) with targets
+    ``"M[:, i, j]"``, ``"B[:, i, p]"``, ``"C[:, i, j]"``, ``"G[:, i]"`` (0-based), entries
+    that are identically 0 left out.
+    """
     n = derivation.n
     npairs = n * (n - 1) // 2
     used: list = []
@@ -181,8 +187,14 @@ def batch_variants(derivation: object, modes: tuple[bool, ...] = (False, True)) 
                + [f"C[:, {i}, {j}]" for i in range(n) for j in range(n)]
                + [f"G[:, {i}]" for i in range(n)])
     outputs = [(t, e) for t, e in zip(targets, reduced) if not (e.is_Number and e == 0)]
-    return {half: _program(derivation, _trig_definitions(used, tuple(derivation.q), half)
-                           + list(temps), outputs) for half in modes}
+    return {half: (_trig_definitions(used, tuple(derivation.q), half) + list(temps), outputs)
+            for half in modes}
+
+
+def batch_variants(derivation: object, modes: tuple[bool, ...] = (False, True)) -> dict:
+    """Return {half_angle: (lines, rows)} of :func:`batch_lines` for ``modes``, one CSE."""
+    return {half: _program(derivation, *parts)
+            for half, parts in batch_parts(derivation, modes).items()}
 
 
 def _program(derivation: object, definitions: list, outputs: list) -> tuple[list[str], int]:
