@@ -76,6 +76,11 @@ class Page:
                            " s.value = String(v); s.dispatchEvent(new Event('input')); })",
                            [attr, [float(v) for v in values]])
 
+    def values(self, attr: str) -> np.ndarray:
+        """Return the values of the sliders ``[attr]`` (clamped to their ranges)."""
+        return np.array(self.page.evaluate(f"() => [...document.querySelectorAll("
+                                           f"'input[{attr}]')].map(s => s.valueAsNumber)"))
+
     def read(self, selector: str, key: str) -> dict:
         return self.page.evaluate("([sel, key]) => Object.fromEntries([...document."
                                   "querySelectorAll(sel)].map(e => [e.getAttribute(key), "
@@ -131,11 +136,10 @@ def test_cells_and_torques_equal_explicit_json(browser, pages, name):
     for seed in (1, 2):
         q = configuration(robot, seed)
         page.set("data-joint", q)
-        shown = page.page.evaluate("() => [...document.querySelectorAll('input[data-joint]')]"
-                                   ".map(s => s.valueAsNumber)")
+        shown = page.values("data-joint")
         # A range input keeps its value to about 15 digits: the page computes at that q.
         assert np.allclose(shown, q, rtol=1e-13, atol=0), f"{case}: sliders hold {shown}"
-        q = np.array(shown)
+        q = shown
         ref = explicit_json(name, q)
         cells, want = page.read("[data-entry]", "data-entry"), named(robot, ref)
         assert set(cells) == set(want), f"{case}: cells {sorted(set(cells) ^ set(want))[:6]}"
@@ -148,9 +152,11 @@ def test_cells_and_torques_equal_explicit_json(browser, pages, name):
             assert digits >= 6 or float(text) == 0.0, f"{case}: {entry} text {text!r}"
             assert abs(float(text) - float(value)) <= 1e-5 * abs(float(value)) + 1e-300, \
                 f"{case}: {entry} text {text!r} is not data-value {value}"
-        qd, qdd = np.linspace(-1.0, 0.8, robot.n), np.linspace(2.0, -3.0, robot.n)
+        qd, qdd = np.linspace(-1.0, 0.8, robot.n), np.linspace(2.0, -3.3, robot.n)
         page.set("data-rate", qd)
         page.set("data-accel", qdd)
+        qd, qdd = page.values("data-rate"), page.values("data-accel")  # within their ranges
+        assert np.all(qd != 0) and np.all(qdd != 0), f"{case}: q̇ {qd}, q̈ {qdd}"
         M, B, C = (np.array(ref[t], dtype=float).reshape(robot.n, -1) for t in "MBC")
         prods = np.array([qd[j] * qd[k] for j, k in pairs(robot.n)])
         parts = {"M": M @ qdd, "B": B @ prods if len(prods) else np.zeros(robot.n),
@@ -327,3 +333,19 @@ def test_serve_binds_localhost_shows_the_page_and_stops_on_sigterm(browser):
             proc.kill()
             proc.wait()
         proc.stdout.close()
+
+
+def test_screenshot_for_the_readme(browser, pages, tmp_path):
+    """Screenshot the default page; ARMDYN_DOCS_SCREENSHOT=PATH also writes it there."""
+    import os
+
+    page = Page(browser, pages(None).as_uri(), viewport=(1280, 720))
+    page.set("data-joint", [0.5, -0.9, 1.2])
+    page.set("data-rate", [0.8, -0.5, 1.0])
+    before = page.canvas()
+    target = Path(os.environ.get("ARMDYN_DOCS_SCREENSHOT", tmp_path / "explore.png"))
+    page.page.screenshot(path=str(target))
+    assert target.stat().st_size > 10_000, f"screenshot {target}: {target.stat().st_size} B"
+    assert np.mean(before.max(axis=2) - before.min(axis=2) > 0.35) > 0.001, \
+        "screenshot: no coloured link in the view"
+    page.close("default screenshot")

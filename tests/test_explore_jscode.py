@@ -131,3 +131,40 @@ def test_undefined_symbols_functions_and_non_finite_numbers_are_refused():
 def test_jscode_checks_its_sizes():
     with pytest.raises(ValueError, match="size 5 does not fit n = 2"):
         JsCode(n=2, rows=3, size=5, source="")
+
+
+def test_eliminated_entries_are_cached_and_read_back_as_data(tmp_path, monkeypatch):
+    from armdyn.symbolic import codegen
+
+    monkeypatch.setenv("ARMDYN_CACHE_DIR", str(tmp_path))
+    d = derive(armdyn.load(random_arm(3, seed=9)))
+    first = closed_form_js(d, "k1")
+    files = list((tmp_path / "js").glob("k1-*.json"))
+    assert len(files) == 1, f"cache files {files}"
+
+    def no_cse(*args, **kwargs):
+        raise AssertionError("the cached entries were not used")
+
+    monkeypatch.setattr(codegen, "batch_parts", no_cse)
+    assert closed_form_js(d, "k1") == first, "random_arm(3): cached code differs"
+
+
+@pytest.mark.parametrize("tamper", ["name", "node", "target", "garbage"])
+def test_a_tampered_cache_file_is_ignored(tmp_path, monkeypatch, tamper):
+    monkeypatch.setenv("ARMDYN_CACHE_DIR", str(tmp_path))
+    d = derive(armdyn.load(random_arm(2, seed=4)))
+    fresh = closed_form_js(d)
+    closed_form_js(d, "k2")
+    path = next((tmp_path / "js").glob("k2-*.json"))
+    data = json.loads(path.read_text())
+    if tamper == "name":
+        data["definitions"][0][0] = "alert(document.cookie)"
+    elif tamper == "node":
+        data["definitions"][0][1] = ["eval", ["S", "alert(1)"]]
+    elif tamper == "target":
+        data["outputs"][0][0] = "window.location"
+    text = "{not json" if tamper == "garbage" else json.dumps(data)
+    path.write_text(text)
+    got = closed_form_js(d, "k2")
+    assert got == fresh, f"{tamper}: a tampered cache changed the code"
+    assert "alert" not in got.source and "window" not in got.source, f"{tamper}: text leaked"

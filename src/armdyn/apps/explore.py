@@ -34,6 +34,7 @@ TOLERANCE = 1e-9  # relative, per term, of the page's self-test
 SELF_TEST = 3  # configurations the page checks at load
 SEED = 20260  # of the self-test's configurations
 ACCEL = 10.0  # [rad/s² or m/s²], range of the q̈ sliders
+ZOOM_OUT = 1.6  # camera distance over the view's (the scene has half the window's width)
 _PLACEHOLDER = re.compile(r"/\*\{\{(DATA|MESHCAT|CLOSED_FORM)\}\}\*/")
 
 
@@ -153,7 +154,8 @@ def page_data(robot: Robot, scene: object, derivation: object, code: object,
             "motions": joint_motions(robot), "nodes": geometry_nodes(scene),
             "tolerance": TOLERANCE, "selfTest": self_test_cases(robot),
             "symbolic": pack("\n".join(symbolic_entries(derivation)).encode("utf-8")),
-            "live": live, "commands": [] if live else scene_commands(scene)}
+            "zoomOut": ZOOM_OUT, "live": live,
+            "commands": [] if live else scene_commands(scene)}
 
 
 def meshcat_js() -> str:
