@@ -133,6 +133,11 @@ def test_cells_and_torques_equal_explicit_json(browser, pages, name):
     page = Page(browser, pages(name).as_uri())
     status = page.page.evaluate("() => document.getElementById('selftest').dataset.status")
     assert status == "pass", f"{case}: the page's self-test says {status}"
+    ranges = page.page.evaluate("() => [...document.querySelectorAll('input[type=range]"
+                                "[data-joint]')].map(s => [+s.min, +s.max, s.step])")
+    lo, hi = joint_ranges(robot)
+    assert ranges == [[a, b, "any"] for a, b in zip(lo.tolist(), hi.tolist())], \
+        f"{case}: joint sliders {ranges}"
     for seed in (1, 2):
         q = configuration(robot, seed)
         page.set("data-joint", q)
@@ -221,18 +226,14 @@ def test_update_after_a_slider_event_fits_one_frame_for_the_panda(browser, pages
     page.close("panda")
 
 
-def test_page_holds_no_external_url_and_fits_its_size(pages):
-    path = pages(None)
+@pytest.mark.parametrize("name", ROBOTS)
+def test_page_holds_no_external_url_and_fits_its_size(pages, name):
+    path = pages(name)
     text = path.read_text(encoding="utf-8")
     found = re.findall(r"""(?:src|href)\s*=\s*["']?\s*(?:https?:)?//[^"'\s>]*""", text, re.I)
-    assert found == [], f"default: external URLs {found[:5]}"
-    assert path.stat().st_size <= 3 * 2**20, f"default: {path.stat().st_size} B > 3 MB"
-
-
-@pytest.mark.slow
-def test_panda_page_fits_15_mb(pages):
-    size = pages(PANDA).stat().st_size
-    assert size <= 15 * 2**20, f"panda: page of {size} B > 15 MB"
+    assert found == [], f"{name}: external URLs {found[:5]}"
+    limit = {None: 3, PANDA: 15}.get(name, 15)  # [MB]
+    assert path.stat().st_size <= limit * 2**20, f"{name}: {path.stat().st_size} B > {limit} MB"
 
 
 def test_self_test_shows_a_red_banner_when_values_disagree(browser, pages, tmp_path):

@@ -143,15 +143,16 @@ def page_data(robot: Robot, scene: object, derivation: object, code: object,
     lo, hi = joint_ranges(robot)
     vmax = np.array(model.velocityLimit, dtype=float)
     vmax = np.where(np.isfinite(vmax) & (vmax > 0) & (vmax < 1e6), vmax, np.pi)
-    kinds = [m["kind"] for m in joint_motions(robot)]
+    motions = joint_motions(robot)
     return {"robot": robot.name, "source": robot.source, "n": robot.n,
             "gravity": [float(x) for x in robot.gravity],
-            "joints": [model.names[j] for j in range(1, model.njoints)], "kinds": kinds,
+            "joints": [model.names[j] for j in range(1, model.njoints)],
+            "kinds": [m["kind"] for m in motions],
             "lower": [float(x) for x in lo], "upper": [float(x) for x in hi],
             "q0": [float(x) for x in default_pose(robot)],
             "rate": [float(x) for x in vmax], "accel": ACCEL,
             "rows": code.rows, "size": code.size, "names": entry_names(robot.n),
-            "motions": joint_motions(robot), "nodes": geometry_nodes(scene),
+            "motions": motions, "nodes": geometry_nodes(scene),
             "tolerance": TOLERANCE, "selfTest": self_test_cases(robot),
             "symbolic": pack("\n".join(symbolic_entries(derivation)).encode("utf-8")),
             "zoomOut": ZOOM_OUT, "live": live,
@@ -212,7 +213,7 @@ class Explorer:
         """Write the self-contained page to ``path`` atomically; return the path."""
         return atomic_write_text(path, self.html())
 
-    def serve(self, port: int, ready: object = print) -> None:
+    def serve(self, port: int, ready: Callable[[str], None] = print) -> None:
         """Serve the page at ``/explore`` beside meshcat's live server until SIGINT/SIGTERM."""
         import tornado.web
 
