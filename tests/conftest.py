@@ -100,3 +100,110 @@ def stop_server(proc: subprocess.Popen, what: str) -> None:
         time.sleep(0.05)
     left = [p for p in pids if psutil.pid_exists(p)]
     assert left == [], f"{what} left processes {left} after SIGTERM"
+
+
+# Explorer pages in Chromium (test_explore_browser.py, test_explore_page.py).
+# The DH arm: replace "erd:panda" in EXPLORE_ROBOTS by a DH parameters file (e.g.
+# "urdf/stanford.toml") once the DH arms are merged; EXPLORE_PANDA stays for the timing test.
+EXPLORE_ROBOTS = [pytest.param(None, id="default"), pytest.param("erd:ur5", id="ur5"),
+                  pytest.param("erd:panda", marks=pytest.mark.slow, id="dh-placeholder-panda")]
+EXPLORE_PANDA = "erd:panda"
+
+
+@pytest.fixture(scope="session")
+def explore_pages(tmp_path_factory):
+    """Build each robot's explorer page once (``armdyn explore ROBOT --html``); a getter."""
+    folder, made = tmp_path_factory.mktemp("explore"), {}
+
+    def page(robot: str | None) -> Path:
+        if robot not in made:
+            path = folder / f"{(robot or 'default').replace(':', '_')}.html"
+            res = run_armdyn("explore", *([robot] if robot else []), "--html", str(path),
+                             timeout=1500)
+            assert res.returncode == 0, f"explore {robot}: {res.stderr[-2000:]}"
+            made[robot] = path
+        return made[robot]
+
+    return page
+
+
+class ExplorerPage:
+    """An explorer page open in Chromium, offline, its console errors collected."""
+
+    def __init__(self, browser, url: str, viewport=(1280, 800)) -> None:
+        self.page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]})
+        self.errors, self.remote = [], []
+        self.page.on("console", lambda m: m.type == "error" and self.errors.append(m.text))
+        self.page.on("pageerror", lambda e: self.errors.append(str(e)))
+        self.page.route("**/*", self._offline)
+        self.page.goto(url)
+        self.page.wait_for_function("() => document.body.dataset.ready === '1'",
+                                    timeout=120_000)
+
+    def _offline(self, route):
+        if route.request.url.startswith(("file:", "data:", "http://127.0.0.1", "ws://127.")):
+            return route.continue_()
+        self.remote.append(route.request.url)
+        return route.abort()
+
+    def set(self, attr: str, values) -> None:
+        """Set the sliders ``[attr=K]`` to ``values`` (value, then an input event)."""
+        self.page.evaluate("([attr, values]) => values.forEach((v, k) => { const s = "
+                           "document.querySelector(`input[type=range][${attr}=\"${k + 1}\"]`);"
+                           " s.value = String(v); s.dispatchEvent(new Event('input')); })",
+                           [attr, [float(v) for v in values]])
+
+    def values(self, attr: str):
+        """Return the values of the sliders ``[attr]`` (clamped to their ranges), an array."""
+        import numpy as np
+
+        return np.array(self.page.evaluate(f"() => [...document.querySelectorAll("
+                                           f"'input[{attr}]')].map(s => s.valueAsNumber)"))
+
+    def read(self, selector: str, key: str) -> dict:
+        return self.page.evaluate("([sel, key]) => Object.fromEntries([...document."
+                                  "querySelectorAll(sel)].map(e => [e.getAttribute(key), "
+                                  "[e.textContent, e.dataset.value]]))", [selector, key])
+
+    def canvas(self):
+        """Return the scene's canvas as an RGB array in [0, 1]."""
+        import io
+
+        import numpy as np
+        from PIL import Image
+
+        self.page.evaluate("() => new Promise(r => requestAnimationFrame(() => "
+                           "requestAnimationFrame(r)))")
+        png = self.page.locator("#meshcat-pane canvas").screenshot()
+        return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float) / 255.0
+
+    def close(self, case: str) -> None:
+        self.page.close()
+        assert self.errors == [], f"{case}: console errors {self.errors[:5]}"
+        assert self.remote == [], f"{case}: the page asked the network for {self.remote}"
+
+
+def explicit_json(robot: str | None, q) -> dict:
+    """Return ``armdyn explicit ROBOT --q … --json`` (a separate process)."""
+    import json
+
+    res = run_armdyn("explicit", *([robot] if robot else []), "--q",
+                     ",".join(repr(float(x)) for x in q), "--json")
+    assert res.returncode == 0, f"explicit {robot}: {res.stderr}"
+    return json.loads(res.stdout)
+
+
+def entries_by_name(robot, ref: dict) -> dict:
+    """Return {entry name: (term, value, scale of its term)} of ``explicit --json``."""
+    import numpy as np
+
+    from armdyn.form import entry_name
+
+    n, out = robot.n, {}
+    for term in "MBCG":
+        values = np.array(ref[term], dtype=float).reshape(n, -1)
+        scale = max(np.max(np.abs(values), initial=0.0), 1e-300)
+        for i in range(n):
+            for c in range(values.shape[1]):
+                out[entry_name(term, i, c, n)] = (term, float(values[i, c]), scale)
+    return out

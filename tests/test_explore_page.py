@@ -1,0 +1,154 @@
+"""``armdyn explore`` pages beyond their numbers: offline and small, the self-test banner,
+the symbolic entries, the notebook iframe, the live server and the README screenshot."""
+
+from __future__ import annotations
+
+import json
+import re
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import (
+    EXPLORE_PANDA,
+    EXPLORE_ROBOTS,
+    ExplorerPage,
+    entries_by_name,
+    explicit_json,
+    listening_addresses,
+    stop_server,
+)
+
+import armdyn
+
+REL = 1e-9
+DATA = re.compile(r'<script id="armdyn-data" type="application/json">(.*?)</script>', re.S)
+
+
+@pytest.mark.parametrize("name", EXPLORE_ROBOTS)
+def test_page_holds_no_external_url_and_fits_its_size(explore_pages, name):
+    path = explore_pages(name)
+    text = path.read_text(encoding="utf-8")
+    found = re.findall(r"""(?:src|href)\s*=\s*["']?\s*(?:https?:)?//[^"'\s>]*""", text, re.I)
+    assert found == [], f"{name}: external URLs {found[:5]}"
+    limit = {None: 3, EXPLORE_PANDA: 15}.get(name, 15)  # [MB]
+    assert path.stat().st_size <= limit * 2**20, f"{name}: {path.stat().st_size} B > {limit} MB"
+
+
+def test_self_test_shows_a_red_banner_when_values_disagree(browser, explore_pages, tmp_path):
+    from armdyn.apps.explore import script_json
+
+    text = explore_pages(None).read_text(encoding="utf-8")
+    data = json.loads(DATA.search(text).group(1))
+    banner = "() => !document.getElementById('banner').hidden"
+    for change, fails in ((1 + 1e-12, False), (1 + 1e-7, True)):
+        data["selfTest"][1]["values"][0] *= change
+        tampered = tmp_path / f"tampered{fails}.html"
+        tampered.write_text(DATA.sub(lambda m: m.group(0).replace(m.group(1), script_json(data)),
+                                     text), encoding="utf-8")
+        page = ExplorerPage(browser, tampered.as_uri())
+        status = page.page.evaluate("() => document.getElementById('selftest').dataset.status")
+        assert status == ("fail" if fails else "pass"), f"m11 × {change}: status {status}"
+        assert page.page.evaluate(banner) == fails, f"m11 × {change}: banner shown {not fails}"
+        page.page.close()
+        data["selfTest"][1]["values"][0] /= change
+
+
+def test_symbolic_entries_evaluate_to_the_cells(browser, explore_pages):
+    from armdyn.apps.solution import parse_expression
+    from armdyn.symbolic.derivation import derive
+
+    robot = armdyn.load(None)
+    values = {s.name: v for s, v in derive(robot).parameters.items()}
+    page = ExplorerPage(browser, explore_pages(None).as_uri())
+    q = [0.4, -0.9, 1.3]
+    page.set("data-joint", q)
+    page.page.click("#show-symbolic")
+    page.page.wait_for_function("() => document.body.dataset.symbolicLoaded === '1'")
+    visible = page.page.evaluate("() => getComputedStyle(document.querySelector("
+                                 "'[data-symbolic]')).display")
+    assert visible != "none", "default: the symbolic entries stay hidden when toggled on"
+    texts = page.read("[data-symbolic]", "data-symbolic")
+    cells = page.read("[data-entry]", "data-entry")
+    assert set(texts) == set(cells), "default: a cell without its symbolic entry"
+    subs = {**{f"q{k + 1}": x for k, x in enumerate(q)}, **values}
+    for entry, (text, _) in texts.items():
+        expr = parse_expression(text, robot.n, where=entry)
+        got = float(expr.subs({s: subs[s.name] for s in expr.free_symbols}))
+        assert got == pytest.approx(float(cells[entry][1]), rel=1e-12, abs=1e-12), \
+            f"default: {entry} = {text} gives {got}, the cell {cells[entry][1]}"
+    assert "c23" in texts["m11"][0], f"default: m11 is {texts['m11'][0]}, no shorthand c23"
+    assert "c123" in texts["G1"][0], f"default: G1 is {texts['G1'][0]}, no shorthand c123"
+    page.close("default symbolic")
+
+
+def test_notebook_iframe_runs_the_page(browser):
+    from armdyn.apps.explore import notebook_explore
+
+    html = notebook_explore(None, height=500).data
+    page = browser.new_page(viewport={"width": 1200, "height": 700})
+    try:
+        page.set_content(f"<html><body>{html}</body></html>")
+        frame = page.frames[1]
+        frame.wait_for_function("() => document.body.dataset.ready === '1'", timeout=60_000)
+        status = frame.evaluate("() => document.getElementById('selftest').dataset.status")
+        cells = frame.evaluate("() => document.querySelectorAll('[data-entry]').length")
+    finally:
+        page.close()
+    assert status == "pass", f"notebook iframe: self-test {status}"
+    assert cells == 3 * 3 + 3 * 3 + 3 * 3 + 3, f"notebook iframe: {cells} cells"
+
+
+def test_serve_binds_localhost_shows_the_page_and_stops_on_sigterm(browser):
+    busy = socket.socket()
+    busy.bind(("127.0.0.1", 0))
+    busy.listen()
+    port = busy.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "armdyn", "explore", "--serve", "--port",
+                             str(port)], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                            text=True, start_new_session=True)
+    try:
+        line = proc.stdout.readline()
+        match = re.search(r"http://127\.0\.0\.1:(\d+)/explore", line)
+        assert match, f"explore --serve printed {line!r}"
+        assert int(match.group(1)) != port, f"explore --serve: busy port {port} not skipped"
+        listening = listening_addresses(proc.pid)
+        assert listening and all(a.ip == "127.0.0.1" for a in listening), \
+            f"explore --serve listens on {listening}"
+        page = ExplorerPage(browser, match.group(0))
+        page.page.wait_for_function("() => { let n = 0; viewer.scene.traverse(o => "
+                                    "{ if (o.isMesh) n++; }); return n >= 4; }",
+                                    timeout=30_000)
+        page.set("data-joint", [0.3, 0.2, -0.4])
+        cells = page.read("[data-entry]", "data-entry")
+        want = entries_by_name(armdyn.load(None), explicit_json(None, [0.3, 0.2, -0.4]))
+        for entry, (_, value) in cells.items():
+            assert abs(float(value) - want[entry][1]) <= REL * want[entry][2], \
+                f"--serve: {entry} = {value}, explicit --json {want[entry][1]}"
+        page.close("explore --serve")
+        stop_server(proc, "explore --serve")
+    finally:
+        busy.close()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        proc.stdout.close()
+
+
+def test_screenshot_for_the_readme(browser, explore_pages, tmp_path):
+    """Screenshot the default page; ARMDYN_DOCS_SCREENSHOT=PATH also writes it there."""
+    import os
+
+    page = ExplorerPage(browser, explore_pages(None).as_uri(), viewport=(1280, 720))
+    page.set("data-joint", [0.5, -0.9, 1.2])
+    page.set("data-rate", [0.8, -0.5, 1.0])
+    before = page.canvas()
+    target = Path(os.environ.get("ARMDYN_DOCS_SCREENSHOT", tmp_path / "explore.png"))
+    page.page.screenshot(path=str(target))
+    assert target.stat().st_size > 10_000, f"screenshot {target}: {target.stat().st_size} B"
+    assert np.mean(before.max(axis=2) - before.min(axis=2) > 0.35) > 0.001, \
+        "screenshot: no coloured link in the view"
+    page.close("default screenshot")
