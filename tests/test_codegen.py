@@ -5,15 +5,18 @@ from __future__ import annotations
 import ast
 import math
 import re
-import types
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 import sympy as sp
 
-from armdyn.symbolic.codegen import batch_lines, generate, module_source, single_lines
+from armdyn.engine.loader import load_closed_form
+from armdyn.errors import ModelError
+from armdyn.symbolic.codegen import batch_lines, module_source
 from armdyn.symbolic.notation import q_symbols
+
+A_VALUE, G_VALUE = 0.1234567890123456789, -9.81
 
 
 @dataclass
@@ -28,85 +31,85 @@ class Toy:
     G: sp.Matrix
     parameters: dict
     robot_name: str = "toy"
+    gravity: tuple = (0.0, G_VALUE, 0.0)
 
 
-def toy():
+def toy(name="toy"):
     q1, q2 = q_symbols(2)
     a, g = sp.Symbol("a"), sp.Symbol("g")
     M = sp.Matrix([[a + sp.cos(q2) ** 2, sp.sin(q1 + q2) / 3], [sp.sin(q1 + q2) / 3, a]])
     B = sp.Matrix([[-2 * sp.sin(q2) * sp.cos(q2)], [sp.Rational(1, 7)]])
     C = sp.Matrix([[0, sp.sin(q2) ** 3], [sp.cos(q1) * sp.sin(q2), 0]])
     G = sp.Matrix([g * sp.cos(q1), g * sp.cos(q1 + q2) ** 4])
-    return Toy(2, (q1, q2), M, B, C, G, {a: 0.1234567890123456789, g: -9.81})
+    return Toy(2, (q1, q2), M, B, C, G, {a: A_VALUE, g: G_VALUE}, name)
 
 
-def expected(q1, q2):
-    a, g = 0.1234567890123456789, -9.81
+def expected(q1, q2, a=A_VALUE, g=G_VALUE):
     s12 = math.sin(q1 + q2) / 3
     return ([a + math.cos(q2) ** 2, s12, s12, a], [-2 * math.sin(q2) * math.cos(q2), 1 / 7],
             [0.0, math.sin(q2) ** 3, math.cos(q1) * math.sin(q2), 0.0],
             [g * math.cos(q1), g * math.cos(q1 + q2) ** 4])
 
 
-def module_of(source):
-    mod = types.ModuleType("generated_toy")
-    exec(compile(source, "generated_toy", "exec"), mod.__dict__)  # our own generated code
-    return mod
-
-
-def test_single_and_batch_equal_direct_evaluation():
-    mod = module_of(generate(toy()))
-    Q = np.random.default_rng(1).uniform(-3, 3, (7, 2))
-    M, B, C, G = np.zeros((7, 2, 2)), np.zeros((7, 2, 1)), np.zeros((7, 2, 2)), np.zeros((7, 2))
+@pytest.mark.parametrize("numbers", [True, False], ids=["numbers", "names"])
+def test_single_batch_and_explicit_form_equal_direct_evaluation(numbers):
+    mod = load_closed_form(module_source(toy(), numbers=numbers))
+    Q = np.vstack([np.random.default_rng(1).uniform(-3, 3, (7, 2)),  # and tan(q/2) → ±∞:
+                   [[np.pi, -np.pi], [3 * np.pi, 0.5], [1e6, -2e5], [np.pi / 2, 7.0]]])
+    m = len(Q)
+    M, B, C, G = np.zeros((m, 2, 2)), np.zeros((m, 2, 1)), np.zeros((m, 2, 2)), np.zeros((m, 2))
     mod.batch(Q, M, B, C, G)
+    whole = mod.namespace["explicit_form"](Q)
     for s, (q1, q2) in enumerate(Q):
-        em, eb, ec, eg = expected(q1, q2)
+        want = np.concatenate([np.ravel(x) for x in expected(q1, q2)])
         flat = np.array(mod.single(q1, q2))
-        want = np.array(em + eb + ec + eg)
-        assert np.allclose(flat, want, rtol=1e-14, atol=1e-15), f"single, sample {s}"
+        assert np.allclose(flat, want, rtol=1e-14, atol=1e-15), f"{numbers=}: single, sample {s}"
         got = np.concatenate([M[s].ravel(), B[s].ravel(), C[s].ravel(), G[s]])
-        assert np.allclose(got, want, rtol=1e-14, atol=1e-15), f"batch, sample {s}"
-        assert M[s, 1, 0] == M[s, 0, 1], f"sample {s}: M symmetric exactly"
+        assert np.allclose(got, want, rtol=1e-13, atol=1e-14), f"{numbers=}: batch, sample {s}"
+        assert M[s, 1, 0] == M[s, 0, 1], f"{numbers=}, sample {s}: M symmetric exactly"
+        one = mod.namespace["explicit_form"](Q[s])
+        for k, (x, y) in enumerate(zip(one, whole)):
+            assert np.array_equal(x, y[s]), f"{numbers=}, sample {s}: explicit_form term {k}"
+
+
+def test_names_mode_takes_overrides():
+    ns = load_closed_form(module_source(toy(), numbers=False)).namespace
+    assert ns["PARAMETERS"] == {"a": A_VALUE, "g": G_VALUE}, "PARAMETERS by name"
+    q = np.array([0.3, -1.2])
+    M, B, C, G = ns["explicit_form"](q, a=2.0, g=-1.62)
+    want = expected(*q, a=2.0, g=-1.62)
+    assert np.allclose(M.ravel(), want[0], rtol=1e-14), "override of a"
+    assert np.allclose(G, want[3], rtol=1e-14), "override of g"
+    with pytest.raises(TypeError, match="unknown parameters \\['b'\\]"):
+        ns["explicit_form"](q, b=1.0)
+    with pytest.raises(ValueError, match="q has shape"):
+        ns["explicit_form"](np.zeros(3))
 
 
 def test_source_is_plain_python_with_exact_numbers():
-    source = generate(toy(), header="made-up 2-joint form")
+    source = module_source(toy())
     tree = ast.parse(source)
     imports = [node for node in ast.walk(tree) if isinstance(node, (ast.Import, ast.ImportFrom))]
     names = sorted(getattr(node, "module", None) or node.names[0].name for node in imports)
     assert names == ["math", "numpy"], f"imports only math and numpy: {names}"
     assert "0.12345678901234568" in source, "parameter printed with 17 significant digits"
-    assert "made-up 2-joint form" in source, "header in the docstring"
-    mod = module_of(source)
-    assert mod.N_JOINTS == 2 and mod.N_ROWS >= 1, "module constants"
-    body = source.split("def batch", 1)[1]
+    mod = load_closed_form(source)
+    assert mod.n == 2 and mod.rows >= 1, "module constants"
+    assert mod.gravity == (0.0, G_VALUE, 0.0), "GRAVITY"
+    assert mod.namespace["ROBOT"] == "toy", "a name of the name rule is kept as a literal"
+    body = source.split("def batch", 1)[1].split("def explicit_form", 1)[0]
     rows = {int(k) for k in re.findall(r"\bw(\d+)\b", body)}
-    assert rows == set(range(mod.N_ROWS)), f"N_ROWS counts the workspace rows: {sorted(rows)}"
+    assert rows == set(range(mod.rows)), f"N_ROWS counts the workspace rows: {sorted(rows)}"
 
 
-@pytest.mark.parametrize("half_angle", [False, True], ids=["cos-sin", "half-angle"])
-def test_batch_builds_angle_sums_from_per_joint_trig(half_angle):
-    lines, _ = batch_lines(toy(), half_angle=half_angle)
-    batch = "\n".join(lines)
-    calls = re.findall(r"_np\.(cos|sin|tan)\(", batch)
-    if half_angle:
-        assert calls == ["tan", "tan"], f"one tangent per joint (n = 2), got {calls}"
-    else:
-        assert sorted(calls) == ["cos", "cos", "sin", "sin"], f"2n = 4 calls, got {calls}"
-    source = module_source("toy", 2, single_lines(toy()), (lines, _))
-    mod = module_of(source)
-    Q = np.vstack([np.random.default_rng(4).uniform(-3, 3, (5, 2)),  # and tan(q/2) → ±∞:
-                   [[np.pi, -np.pi], [3 * np.pi, 0.5], [1e6, -2e5], [np.pi / 2, 7.0]]])
-    M, B, C, G = np.zeros((9, 2, 2)), np.zeros((9, 2, 1)), np.zeros((9, 2, 2)), np.zeros((9, 2))
-    mod.batch(Q, M, B, C, G)
-    for s, (q1, q2) in enumerate(Q):
-        want = np.concatenate([np.ravel(x) for x in expected(q1, q2)])
-        got = np.concatenate([M[s].ravel(), B[s].ravel(), C[s].ravel(), G[s]])
-        assert np.allclose(got, want, rtol=1e-13, atol=1e-14), f"{half_angle=}, sample {s}"
+def test_batch_builds_angle_sums_from_one_tangent_per_joint():
+    lines, _ = batch_lines(toy())
+    calls = re.findall(r"_np\.(cos|sin|tan)\(", "\n".join(lines))
+    assert calls == ["tan", "tan"], f"one tangent per joint (n = 2), got {calls}"
 
 
 def test_batch_allocates_nothing_per_operation():
-    lines, _ = batch_lines(toy(), half_angle=True)
+    lines, _ = batch_lines(toy())
     body = [line.strip() for line in lines[6:]]
     for line in body:
         ok = (re.fullmatch(r"_np\.\w+\(.*, out=(w\d+|[MBCG]\[.*\])\)", line)
@@ -115,22 +118,25 @@ def test_batch_allocates_nothing_per_operation():
 
 
 def test_batch_skips_zero_entries_and_writes_the_rest_in_place():
-    batch = generate(toy()).split("def batch", 1)[1]
+    batch = "\n".join(batch_lines(toy())[0])
     assert "C[:, 0, 0]" not in batch and "C[:, 1, 1]" not in batch, "zero entries skipped"
     assert "out=M[:, 0, 0]" in batch, "an Add entry is written by its last ufunc"
     assert "B[:, 1, 0] = 0.14285714285714285" in batch, "a constant entry is assigned"
 
 
-def test_form_returns_the_explicit_form_of_single():
-    from armdyn.form import ExplicitForm
+def test_a_name_outside_the_name_rule_is_not_written():
+    source = module_source(toy('x"""; __import__("os").system("touch PWNED"); """#'))
+    assert "PWNED" not in source and "__import__" not in source, "the name is left out"
+    assert load_closed_form(source).namespace["ROBOT"] is None, "ROBOT = None instead"
 
-    mod = module_of(generate(toy()))
-    gravity = np.array([0.0, -9.81, 0.0])
-    mod.__dict__.update(_fromiter=np.fromiter, _new=object.__new__, _Form=ExplicitForm,
-                        _setdict=object.__setattr__, _gravity=gravity)
-    for s, q in enumerate(np.random.default_rng(5).uniform(-3, 3, (4, 2))):
-        form = mod.form(q, q.tolist())
-        flat = np.concatenate([form.M.ravel(), form.B.ravel(), form.C.ravel(), form.G])
-        assert np.array_equal(flat, np.array(mod.single(*q))), f"sample {s}: form = single"
-        assert form.M.shape == (2, 2) and form.B.shape == (2, 1), f"sample {s}: shapes"
-        assert form.q is q and form.gravity is gravity, f"sample {s}: q and gravity kept"
+
+@pytest.mark.parametrize("bad", ["__import__", "os.system", "a b", "x_1"])
+def test_symbols_that_are_not_armdyns_names_are_refused(bad):
+    d = toy()
+    d.parameters = {sp.Symbol(bad): 1.0}
+    d.G = sp.Matrix([sp.Symbol(bad), 0])
+    with pytest.raises(ModelError, match="not one of armdyn's symbol names"):
+        module_source(d, numbers=False)
+    with pytest.raises(ModelError, match="unknown symbol"):
+        module_source(Toy(2, d.q, d.M.subs(sp.Symbol("a"), sp.Symbol(bad)), d.B, d.C,
+                          sp.Matrix([0, 0]), {}))

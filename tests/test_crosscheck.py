@@ -110,15 +110,16 @@ def test_wrong_solver_is_caught(monkeypatch):
 
 
 def test_wrong_engine_is_caught(monkeypatch):
-    real = crosscheck.explicit_form
+    real = crosscheck.PinocchioEngine.batch
 
-    def wrong(robot, q):
-        form = real(robot, q)
+    def wrong(self, q):
+        form = real(self, q)
         C = form.C.copy()
         C[..., 1, 0] += 1e-3
-        return type(form)(q=form.q, M=form.M, B=form.B, C=C, G=form.G, gravity=form.gravity)
+        return type(form)(q=form.q, M=form.M, B=form.B, C=C, G=form.G, gravity=form.gravity,
+                          engine=form.engine)
 
-    monkeypatch.setattr(crosscheck, "explicit_form", wrong)
+    monkeypatch.setattr(crosscheck.PinocchioEngine, "batch", wrong)
     result = crosscheck.cross_check(armdyn.load(random_arm(2, 3)), samples=10)
     bad = {(r.solver, r.term) for r in result.rows if not r.ok}
     for row in [("symbolic", "C"), ("finite-diff", "C"),

@@ -9,6 +9,7 @@ import pinocchio as pin
 import pytest
 
 import armdyn
+from armdyn.apps.engines import explicit_form
 from armdyn.apps.simulate import (
     MOTIONS,
     aba_acceleration,
@@ -18,7 +19,6 @@ from armdyn.apps.simulate import (
     joint_ranges,
     simulate,
 )
-from armdyn.engine.explicit import explicit_form
 from armdyn.errors import ConfigurationError
 from armdyn.params import random_arm
 

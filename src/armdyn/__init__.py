@@ -1,10 +1,16 @@
 """armdyn: robot-arm dynamics in Khatib's explicit form, built on Pinocchio.
 
 M(q) q̈ + B(q) [q̇q̇] + C(q) [q̇²] + G(q) = τ, with M from CRBA, B and C from the Christoffel
-symbols and G from the generalized gravity of Pinocchio.
+symbols and G from the generalized gravity of Pinocchio. :func:`explicit_form` evaluates
+it with the engine asked for ("auto", "pinocchio" or "closed-form");
+:func:`compile` builds a robot's closed-form engine.
 """
 
-from armdyn.engine.explicit import explicit_form
+from armdyn.apps.engines import compile_closed_form as compile  # noqa: A004
+from armdyn.apps.engines import explicit_form
+from armdyn.engine.base import Engine
+from armdyn.engine.closed import ClosedFormEngine
+from armdyn.engine.reference import PinocchioEngine
 from armdyn.errors import ArmdynError
 from armdyn.form import ExplicitForm
 from armdyn.model import Robot, load
@@ -16,10 +22,14 @@ __version__ = "0.1.0"
 __all__ = [
     "Arm",
     "ArmdynError",
+    "ClosedFormEngine",
+    "Engine",
     "ExplicitForm",
     "Link",
+    "PinocchioEngine",
     "Robot",
     "__version__",
+    "compile",
     "explicit_form",
     "load",
     "read_params",

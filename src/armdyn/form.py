@@ -41,10 +41,11 @@ class ExplicitForm:
         C: Centrifugal matrix of [q̇²], (n, n) or (N, n, n) [kg·m²].
         G: Gravity torques, (n,) or (N, n) [N·m].
         gravity: Gravity vector used [m/s²].
+        engine: Name of the engine that computed it ("pinocchio" or "closed-form").
 
-    A batch's arrays need not be C-contiguous: from the generated closed form they are
-    views whose batch axis is last in memory (``np.ascontiguousarray`` gives a copy in C
-    order where one is needed).
+    A batch's arrays need not be C-contiguous: from the closed-form engine they are views
+    whose batch axis is last in memory (``np.ascontiguousarray`` gives a copy in C order
+    where one is needed).
     """
 
     q: np.ndarray
@@ -53,14 +54,7 @@ class ExplicitForm:
     C: np.ndarray
     G: np.ndarray
     gravity: np.ndarray
-
-    @classmethod
-    def _make(cls, q: np.ndarray, M: np.ndarray, B: np.ndarray, C: np.ndarray,
-              G: np.ndarray, gravity: np.ndarray) -> ExplicitForm:
-        """Build without the frozen ``__init__``'s per-field ``object.__setattr__`` calls."""
-        self = object.__new__(cls)
-        self.__dict__.update(q=q, M=M, B=B, C=C, G=G, gravity=gravity)
-        return self
+    engine: str
 
     @property
     def n(self) -> int:

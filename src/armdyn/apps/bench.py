@@ -86,19 +86,21 @@ def direct_calls(robot, unit_velocities: bool) -> Callable[[np.ndarray], None]:
     return calls
 
 
-def _single(case: str, robot, unit_velocities: bool, count: int, reps: int) -> Result:
-    from armdyn.engine.explicit import explicit_form
+def _single(case: str, robot, unit_velocities: bool, count: int, reps: int,
+            engine: str = "pinocchio") -> Result:
+    from armdyn.apps.engines import explicit_form
 
     q = np.random.default_rng(1).uniform(-np.pi, np.pi, robot.n)
     base = direct_calls(robot, unit_velocities)
-    us, base_us = _median_us(lambda: explicit_form(robot, q), count, reps,
+    us, base_us = _median_us(lambda: explicit_form(robot, q, engine), count, reps,
                              lambda: base(q), count)
     name = "crba + coriolis×" + ("n" if unit_velocities else "1") + " + gravity (direct)"
     return _result(case, robot.n, us, name, base_us)
 
 
-def _batch(case: str, robot, unit_velocities: bool, N: int, reps: int) -> list[Result]:
-    from armdyn.engine.explicit import explicit_form
+def _batch(case: str, robot, unit_velocities: bool, N: int, reps: int,
+           engine: str = "pinocchio") -> list[Result]:
+    from armdyn.apps.engines import explicit_form
 
     Q = np.random.default_rng(2).uniform(-np.pi, np.pi, (N, robot.n))
     base = direct_calls(robot, unit_velocities)
@@ -108,7 +110,7 @@ def _batch(case: str, robot, unit_velocities: bool, N: int, reps: int) -> list[R
         for q in loop_rows:
             base(q)
 
-    us, loop_us = _median_us(lambda: explicit_form(robot, Q), 1, reps, loop, 1)
+    us, loop_us = _median_us(lambda: explicit_form(robot, Q, engine), 1, reps, loop, 1)
     us, loop_us = us / N, loop_us / len(loop_rows)
     name = "crba + coriolis×" + ("n" if unit_velocities else "1") + " + gravity, Python loop"
     results = [_result(case, robot.n, us, name, loop_us)]
@@ -116,7 +118,7 @@ def _batch(case: str, robot, unit_velocities: bool, N: int, reps: int) -> list[R
         from armdyn.apps.seed import SeedParameters, seed_explicit
 
         p = SeedParameters.from_arm(robot.arm, robot.gravity)
-        us, seed_us = _median_us(lambda: explicit_form(robot, Q), 1, reps,
+        us, seed_us = _median_us(lambda: explicit_form(robot, Q, engine), 1, reps,
                                  lambda: seed_explicit(p, Q), 1)
         results.append(_result(case, robot.n, us / N, "seed closed form, numpy (by hand)",
                                seed_us / N))
@@ -173,7 +175,7 @@ def _rtb(robot, count: int, reps: int) -> Result | None:
         import roboticstoolbox as rtb
     except Exception:  # noqa: BLE001 - optional: any import failure skips the case
         return None
-    from armdyn.engine.explicit import explicit_form
+    from armdyn.apps.engines import explicit_form
 
     g = robot.gravity
     links = [rtb.RevoluteDH(a=lk.L, m=lk.m, r=[lk.r - lk.L, 0, 0],
@@ -195,9 +197,7 @@ def _rtb(robot, count: int, reps: int) -> Result | None:
 
 def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) -> list[Result]:
     """Run every case; ``quick``: smaller N and fewer repetitions (for tests)."""
-    from armdyn.engine import fast
-    from armdyn.engine.batch import work_of
-    from armdyn.engine.callplan import find_plan
+    from armdyn.apps.engines import compile_closed_form
     from armdyn.model import load
     from armdyn.params import planar_arm
 
@@ -205,26 +205,21 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     big_n, erd_n, breps = (2000, 100, 3) if quick else (100_000, 2000, 5)
     say = progress or (lambda _msg: None)
     three = load(None)
-
-    def warm(robot):
-        # what a hot robot gets after its first calls: its closed form or its call plan
-        work = work_of(robot)
-        work.closed = fast.closed_form(robot, build=True)
-        if work.planning:
-            work.use_plan(find_plan(robot.model))
-        return robot
+    compile_closed_form(three)  # built before timing
 
     results = []
     say("single-3link")
-    results.append(_single("single-3link", warm(three), False, count, reps))
+    results.append(_single("single-3link", three, False, count, reps, "closed-form"))
+    say("single-3link-pinocchio")
+    results.append(_single("single-3link-pin", three, False, count, reps))
     say("batch-3link")
-    results += _batch("batch-3link", three, False, big_n, breps)
+    results += _batch("batch-3link", three, False, big_n, breps, "closed-form")
     for n in (6, 12, 24):
         say(f"planar-{n}")
-        results.append(_single(f"planar-{n}", warm(load(planar_arm(n))), False,
+        results.append(_single(f"planar-{n}", load(planar_arm(n)), False,
                                max(20, count // n), reps))
     for name in ("ur5", "panda"):
-        robot = warm(load(f"erd:{name}"))
+        robot = load(f"erd:{name}")
         say(f"{name}-single")
         results.append(_single(f"{name}-single", robot, True, max(20, count // 10), reps))
         say(f"{name}-batch")

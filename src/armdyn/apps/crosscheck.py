@@ -1,6 +1,8 @@
 """Cross-checks of the explicit form: independent solvers, and solution files, vs Pinocchio.
 
-The engine (:func:`armdyn.engine.explicit.explicit_form`) is compared at reproducible random
+The reference engine (:class:`~armdyn.engine.reference.PinocchioEngine`, never generated
+code, so a check stays independent of the derivation it checks) is compared at
+reproducible random
 configurations (within finite joint limits, else [−π, π]) plus special ones (zero, all
 joints at ±π/2, each joint alone at ±π/2; clipped to the limits) with every solver that
 applies:
@@ -23,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from armdyn.engine.explicit import explicit_form
+from armdyn.engine.reference import PinocchioEngine
 from armdyn.form import _pair_index, christoffel_matrix, velocity_torques
 from armdyn.model import Robot
 
@@ -32,7 +34,6 @@ EXACT_TOL = 1e-10  # relative, where the maths is exact
 FD_TOL = 1e-6  # relative, for finite differences
 FD_STEP = 1e-5  # [rad or m], central-difference step
 SYMBOLIC_MAX_DOF = 9  # the symbolic solver is skipped above this many joints
-SOLVERS = ("seed", "symbolic", "finite-diff", "identities")
 
 
 @dataclass(frozen=True, eq=False)
@@ -216,7 +217,7 @@ def cross_check(robot: Robot, *, samples: int = DEFAULT_SAMPLES, seed: int = 0,
         symbolic: Run the symbolic solver (default: when n ≤ SYMBOLIC_MAX_DOF).
     """
     smp = sample_configurations(robot, samples, seed)
-    ref = explicit_form(robot, smp.q)
+    ref = PinocchioEngine(robot).batch(smp.q)
     rows: list[CheckRow] = []
     notes: list[str] = []
     names = ("M", "B", "C", "G")

@@ -1,7 +1,7 @@
 """Forward dynamics from the explicit form, integrated with fixed-step RK4.
 
 The explicit-form simulator solves q̈ = M⁻¹(τ − B[q̇q̇] − C[q̇²] − G) with M, B, C, G of
-:func:`armdyn.engine.explicit.explicit_form`; the ABA-based one uses ``pinocchio.aba`` with the
+:func:`armdyn.apps.engines.explicit_form`; the ABA-based one uses ``pinocchio.aba`` with the
 same stepping, so the two cross-check each other. Joint limits are not enforced in
 dynamic motions. Motions (``--animate``): ``free-fall`` (released at rest, no torque),
 ``sweep`` (each joint in turn through its range, kinematic) and ``hold`` (τ = G(q),
@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from armdyn.engine.explicit import explicit_form
+from armdyn.apps.engines import explicit_form
 from armdyn.errors import ConfigurationError, near_names
 from armdyn.form import as_configuration
 from armdyn.model import Robot, load

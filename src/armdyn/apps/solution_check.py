@@ -3,7 +3,7 @@
 Each entry of a parsed :class:`armdyn.apps.solution.Solution` is evaluated numerically at the
 configurations of :func:`armdyn.apps.crosscheck.sample_configurations` with the robot's
 parameter values (L, r, m, Izz of each link and g, the y-component of gravity) and
-compared with :func:`armdyn.engine.explicit.explicit_form`, relative to the largest magnitude
+compared with :class:`~armdyn.engine.reference.PinocchioEngine`, relative to the largest magnitude
 of its term. Wrong entries of parameter arms also get ``yours − expected`` simplified
 from the symbolic derivation, in the solution-file syntax.
 """
@@ -19,7 +19,7 @@ import sympy as sp
 
 from armdyn.apps.crosscheck import DEFAULT_SAMPLES, SYMBOLIC_MAX_DOF, Samples, sample_configurations
 from armdyn.apps.solution import Solution, SolutionEntry
-from armdyn.engine.explicit import explicit_form
+from armdyn.engine.reference import PinocchioEngine
 from armdyn.errors import SolutionError
 from armdyn.model import Robot
 from armdyn.symbolic.notation import q_symbols, symbol
@@ -139,7 +139,7 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
         SolutionError: The solution uses a parameter symbol the robot has no value for.
     """
     smp = sample_configurations(robot, samples, seed)
-    ref = explicit_form(robot, smp.q)
+    ref = PinocchioEngine(robot).batch(smp.q)
     yours = _solution_values(robot, solution, smp.q)
     refs = {"M": ref.M, "B": ref.B, "C": ref.C, "G": ref.G[:, :, None]}
     scales = {t: float(np.max(np.abs(a))) if a.size else 1.0 for t, a in refs.items()}

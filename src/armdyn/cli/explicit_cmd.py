@@ -1,4 +1,4 @@
-"""``armdyn explicit ROBOT --q Q1,Q2,… [--json]``: M, B, C, G at one configuration."""
+"""``armdyn explicit ROBOT --q Q1,Q2,… [--engine E] [--json]``: M, B, C, G at one q."""
 
 from __future__ import annotations
 
@@ -17,20 +17,25 @@ examples:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ROBOT, --q, --gravity and --json."""
+    """Add ROBOT, --q, --gravity, --engine and --json."""
+    from armdyn.apps.engines import ENGINES
+
     add_robot(parser)
     parser.add_argument("--q", required=True, metavar="Q1,Q2,…",
                         help="joint configuration, one number per joint [rad or m]")
+    parser.add_argument("--engine", choices=ENGINES, default="auto",
+                        help="engine: auto (Pinocchio for one configuration), pinocchio, "
+                        "closed-form (generated from the derivation; arms from parameters)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def run(args: argparse.Namespace) -> int:
     """Print the explicit form; return 0."""
+    from armdyn.apps.engines import explicit_form
     from armdyn.apps.report import explicit_json, explicit_text
-    from armdyn.engine.explicit import explicit_form
 
     robot = load_robot(args)
-    form = explicit_form(robot, q_of(args, robot.n))
+    form = explicit_form(robot, q_of(args, robot.n), engine=args.engine)
     if args.json:
         print(json.dumps(explicit_json(form, robot=robot.name)))
     else:

@@ -26,8 +26,8 @@ def sample_configuration(n: int) -> list[float]:
 
 def run(args: argparse.Namespace) -> int:
     """Run the main job; return its exit status."""
+    from armdyn.apps.engines import explicit_form
     from armdyn.apps.report import explicit_text
-    from armdyn.engine.explicit import explicit_form
     from armdyn.errors import InputFileError
     from armdyn.model import load
     from armdyn.urdf import write_urdf

@@ -1,1 +1,1 @@
-"""Engines: the explicit form evaluated by Pinocchio or by generated closed-form code."""
+"""Engines: :class:`~armdyn.engine.base.Engine`, the Pinocchio reference, closed forms."""

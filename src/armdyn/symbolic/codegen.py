@@ -1,31 +1,52 @@
-"""Python source of a robot's closed form: one scalar and one vectorised function.
+"""The one generator of closed-form code: a numpy module of a derivation.
 
-From a :class:`~armdyn.symbolic.derivation.Derivation` (its parameters substituted by their values)
-the entries of M, B, C, G go through one common-subexpression elimination and are printed
-twice: ``single(q1, …, qn)`` with :mod:`math` returns the flat tuple
-(M row-major, B, C, G) and ``form(q, qs)`` the same as an ExplicitForm in one call;
-``batch(q, M, B, C, G, W)`` with numpy fills the given zero-filled
-(m, …) arrays for the rows of q (m, n), every operation a ufunc writing into a row of the
-workspace W or straight into its output entry (:mod:`armdyn.symbolic.vectorcode`), skipping
-entries that are identically 0. Symmetric M entries are computed once. The module also
-states ``N_ROWS`` (the workspace rows batch needs, which bound a chunk's memory) and
-``N_JOINTS``.
-The source is made only from sympy expressions of a derivation, never from user text.
+From a :class:`~armdyn.symbolic.derivation.Derivation` the entries of M, B, C, G go
+through one common-subexpression elimination and are printed as:
+
+- ``single(q1, …, qn, P=PARAMETERS)`` with :mod:`math`: the flat tuple M (row-major), B,
+  C, G at one configuration;
+- ``batch(q, M, B, C, G, W=None, P=PARAMETERS)`` with numpy: fills the zero-filled
+  (m, …) arrays at the rows of q (m, n), every operation a ufunc writing into a row of
+  the workspace W or straight into its output entry (:mod:`armdyn.symbolic.vectorcode`),
+  entries that are identically 0 skipped; sines and cosines of joint-angle sums built
+  from one tangent of the half angle per joint (:func:`_trig_definitions`);
+- ``explicit_form(q, **overrides)``: (M, B, C, G) at q of shape (n,) or (N, n), a fixed
+  template around ``batch``.
+
+Symmetric M entries are computed once. The module states ``N_JOINTS``, ``N_ROWS`` (the
+workspace rows of ``batch``), ``GRAVITY``, ``PAIRS``, ``PARAMETERS`` and ``FORMAT``.
+With ``numbers=True`` the parameters' values are substituted before the elimination
+(:class:`~armdyn.engine.closed.ClosedFormEngine`'s code, ``PARAMETERS`` empty); with
+``numbers=False`` they stay names read from ``P`` (``armdyn derive --format python``).
+
+The source is made only from numbers, the fixed symbol names of DESIGN.md (checked
+against :data:`SYMBOL_NAME`) and, as a ``repr`` literal, a robot name that matches
+:data:`armdyn.params.NAME`; never from other user text. It is loaded by
+:func:`armdyn.engine.loader.load_closed_form`.
 """
 
 from __future__ import annotations
 
+import keyword
+import re
+
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-from armdyn.engine.fast import FORMAT
+from armdyn.errors import ModelError
+from armdyn.form import pairs
+from armdyn.params import NAME
+
+FORMAT = 5  # of the generated source; bump when it changes
+SYMBOL_NAME = re.compile(r"[A-Za-z]{1,4}[0-9]{0,3}")  # q1, L2, Izz3, g, rx1, Ixy2
 
 
 class _Printer(PythonCodePrinter):
     """Prints ``cos(x)``, ``x*x`` and floats with all 17 significant digits."""
 
     def __init__(self) -> None:
-        super().__init__({"fully_qualified_modules": False, "standard": "python3"})
+        super().__init__({"fully_qualified_modules": False, "standard": "python3",
+                          "order": "none"})
 
     def _print_Float(self, expr: sp.Float) -> str:
         return repr(float(expr))
@@ -44,62 +65,97 @@ class _Printer(PythonCodePrinter):
         return super()._print_Pow(expr, rational=rational)
 
 
-def entries(derivation: object) -> list[sp.Expr]:
-    """Return the flat list M (row-major), B, C, G with the parameters substituted."""
+def _checked_name(symbol: sp.Symbol) -> str:
+    """Return a symbol's name, or raise ModelError when it is not a fixed symbol name."""
+    name = symbol.name
+    if not SYMBOL_NAME.fullmatch(name) or keyword.iskeyword(name):
+        raise ModelError(f"symbol {name[:40]!r} is not one of armdyn's symbol names; "
+                         "no code is generated for it", value=name[:40],
+                         allowed=SYMBOL_NAME.pattern)
+    return name
+
+
+def entries(derivation: object, numbers: bool = True, check: bool = True) -> list[sp.Expr]:
+    """Return the flat list M (row-major), B, C, G (parameters substituted if ``numbers``).
+
+    ``check``: refuse a symbol other than the joint variables (and parameters).
+    """
     d = derivation
-    subs = {s: sp.Float(v) for s, v in d.parameters.items()}
-    exprs = list(d.M) + list(d.B) + list(d.C) + list(d.G)
-    return [sp.sympify(e).xreplace(subs) if subs else sp.sympify(e) for e in exprs]
+    subs = {s: sp.Float(v) for s, v in d.parameters.items()} if numbers else {}
+    exprs = [sp.sympify(e) for e in list(d.M) + list(d.B) + list(d.C) + list(d.G)]
+    exprs = [e.xreplace(subs) if subs else e for e in exprs]
+    allowed = set(d.q) | (set() if numbers else set(d.parameters))
+    for e in exprs if check else ():
+        for s in e.free_symbols - allowed:
+            raise ModelError(f"entry holds the unknown symbol {str(s)[:40]!r}",
+                             value=str(s)[:40], allowed=sorted(map(str, allowed)))
+    for s in allowed:
+        _checked_name(s)
+    return exprs
 
 
-def _reduced(derivation: object, prepare: object = None) -> tuple[list, list]:
-    """Return sympy.cse of the entries (the lower triangle of M repeating the upper).
+def _monomials(exprs: list) -> tuple[list, list]:
+    """Return (definitions, entries) with each distinct product of a sum's terms defined once.
 
-    ``prepare``, if given, maps the list of entries to a new list before the elimination.
+    The elimination of an expanded polynomial (a URDF robot's derivation: thousands of
+    terms c·cos(q2)·sin(q3)², …): linear in the number of terms, where sympy.cse takes
+    tens of seconds.
+    """
+    symbols = sp.numbered_symbols("x")
+    names: dict[sp.Expr, sp.Symbol] = {}
+    temps, reduced = [], []
+    for expr in exprs:
+        terms = []
+        for term in sp.Add.make_args(expr):
+            coeff, rest = term.as_coeff_Mul()
+            if rest == 1 or rest.is_Symbol:
+                terms.append(term)
+                continue
+            if rest not in names:
+                names[rest] = next(symbols)
+                temps.append((names[rest], rest))
+            terms.append(sp.Mul._from_args((coeff, names[rest])) if coeff != 1 else names[rest])
+        reduced.append(sp.Add._from_args(terms) if len(terms) > 1 else sp.Add(*terms))
+    return temps, reduced
+
+
+def reduced(derivation: object, numbers: bool = True) -> tuple[list, list]:
+    """Return the eliminated entries (the lower triangle of M repeating the upper).
+
+    sympy.cse for a derivation with symbolic parameters (an arm's: compact expressions
+    of angle sums); :func:`_monomials` for one without (a URDF robot's expanded
+    polynomials).
     """
     n = derivation.n
-    exprs = entries(derivation)
+    exprs = entries(derivation, numbers)
     for i in range(n):
         for j in range(i):
             exprs[i * n + j] = exprs[j * n + i]
-    if prepare is not None:
-        exprs = prepare(exprs)
+    if not derivation.parameters:
+        return _monomials(exprs)
     return sp.cse(exprs, symbols=sp.numbered_symbols("x"), order="none")
 
 
-def single_lines(derivation: object) -> list[str]:
-    """Return the lines of ``single(q1, …, qn)`` and of ``form(q, qs)`` (both with math).
+def _parameter_lines(derivation: object, numbers: bool) -> list[str]:
+    if numbers:
+        return []
+    return [f"    {_checked_name(s)} = P[{s.name!r}]" for s in derivation.parameters]
 
-    ``single`` returns the flat tuple M, B, C, G. ``form`` returns the ExplicitForm at q
-    (``qs`` = q.tolist()) in one frame: its names ``_fromiter``, ``_new``, ``_Form``,
-    ``_setdict`` and ``_gravity`` are bound by armdyn (:func:`armdyn.engine.singles.closed_single`).
+
+def single_lines(derivation: object, numbers: bool = True,
+                 eliminated: tuple[list, list] | None = None) -> list[str]:
+    """Return the lines of ``single(q1, …, qn, P=PARAMETERS)`` (flat tuple M, B, C, G).
+
+    ``eliminated``: :func:`reduced` of the derivation, when already computed.
     """
-    temps, reduced = _reduced(derivation)
+    temps, exprs = eliminated or reduced(derivation, numbers)
     pr = _Printer()
-    n, p = derivation.n, derivation.n * (derivation.n - 1) // 2
-    names = ", ".join(str(s) for s in derivation.q)
-    body = [f"    {s} = {pr.doprint(e)}" for s, e in temps]
-    values = ", ".join(pr.doprint(e) for e in reduced)
-    lines = [f"def single({names}):",
-             '    """Return the flat tuple M, B, C, G at one configuration."""']
-    lines += body + [f"    return ({values},)", "", ""]
-    total = 2 * n * n + n * p + n
-    if n == 3:  # rows 0–2, 3–5, 6–8 and 9 of one 10 × 3 array
-        parts = {"M": "_r[0:3]", "B": "_r[3:6]", "C": "_r[6:9]", "G": "_r[9]"}
-        shape = ".reshape(10, 3)"
-    else:
-        a, b, c = n * n, n * n + n * p, 2 * n * n + n * p
-        parts = {"M": f"_r[:{a}].reshape({n}, {n})", "B": f"_r[{a}:{b}].reshape({n}, {p})",
-                 "C": f"_r[{b}:{c}].reshape({n}, {n})", "G": f"_r[{c}:]"}
-        shape = ""
-    fields = ", ".join(f'"{k}": {v}' for k, v in parts.items())
-    lines += ["def form(q, qs):",
-              '    """Return the explicit form at q (qs = q.tolist()); _… bound by armdyn."""',
-              f"    {names}, = qs"] + body
-    lines += [f"    _r = _fromiter(({values},), float, {total}){shape}",
-              "    _f = _new(_Form)",
-              f'    _setdict(_f, "__dict__", {{"q": q, {fields}, "gravity": _gravity}})',
-              "    return _f"]
+    names = ", ".join(_checked_name(s) for s in derivation.q)
+    lines = [f"def single({names}, P=PARAMETERS):",
+             '    """Return the flat tuple M (row-major), B, C, G at one configuration."""']
+    lines += _parameter_lines(derivation, numbers)
+    lines += [f"    {s} = {pr.doprint(e)}" for s, e in temps]
+    lines.append(f"    return ({', '.join(pr.doprint(e) for e in exprs)},)")
     return lines
 
 
@@ -108,9 +164,9 @@ def _angle_sums(exprs: list, q: tuple) -> tuple[list, list[sp.Symbol]]:
 
     A vectorised cos or sin costs about ten times an addition, so ``cos(q1 + q2 + q3)`` is
     computed as ``c12*c3 - s12*s3`` from ``c12``, ``s12`` (made the same way) and the
-    per-joint ``c3``, ``s3`` (:func:`_trig_definitions`): 2n trigonometric calls at most,
-    whatever the number of sums. Returns the entries with the symbols in place of cos/sin,
-    and the symbols used.
+    per-joint ``c3``, ``s3`` (:func:`_trig_definitions`): one tangent per joint, whatever
+    the number of sums. Returns the entries with the symbols in place of cos/sin, and
+    the symbols used.
     """
     found: dict[sp.Expr, sp.Symbol] = {}
     for e in exprs:
@@ -122,13 +178,12 @@ def _angle_sums(exprs: list, q: tuple) -> tuple[list, list[sp.Symbol]]:
     return [sp.sympify(e).xreplace(found) for e in exprs], list(found.values())
 
 
-def _trig_definitions(used: list[sp.Symbol], q: tuple, half_angle: bool) -> list:
+def _trig_definitions(used: list[sp.Symbol], q: tuple) -> list:
     """Return the definitions (symbol, expression) of ``used`` in evaluation order.
 
-    Per joint ``_c3 = cos(q3)``, ``_s3 = sin(q3)``, or with ``half_angle`` from one tangent,
-    t = tan(q/2): cos q = (1 − t²)/(1 + t²), sin q = 2t/(1 + t²) (numpy's float64 tan is
-    SIMD-vectorised where its sin and cos are not, so this can be several times faster).
-    Sums by the angle-sum identities; what nothing uses is dropped.
+    Per joint one tangent t = tan(q/2): cos q = (1 − t²)/(1 + t²), sin q = 2t/(1 + t²)
+    (numpy's float64 tan is SIMD-vectorised where its sin and cos are not). Sums by the
+    angle-sum identities; what nothing uses is dropped.
     """
     defs: list[tuple[sp.Symbol, sp.Expr]] = []
     made: set[str] = set()
@@ -140,12 +195,8 @@ def _trig_definitions(used: list[sp.Symbol], q: tuple, half_angle: bool) -> list
         made.add(key)
         c, s = sym(f"_c{key}"), sym(f"_s{key}")
         if len(key) == 1:
-            angle = q[int(key) - 1]
-            if not half_angle:
-                defs.extend([(c, sp.cos(angle)), (s, sp.sin(angle))])
-                return
             t, tt, r = sym(f"_t{key}"), sym(f"_tt{key}"), sym(f"_r{key}")
-            defs.extend([(t, sp.tan(angle / 2)), (tt, t * t), (r, 1 / (1 + tt)),
+            defs.extend([(t, sp.tan(q[int(key) - 1] / 2)), (tt, t * t), (r, 1 / (1 + tt)),
                          (c, (1 - tt) * r), (s, 2 * t * r)])
             return
         head, last = key[:-1], key[-1]
@@ -164,41 +215,40 @@ def _trig_definitions(used: list[sp.Symbol], q: tuple, half_angle: bool) -> list
     return kept[::-1]
 
 
-def batch_variants(derivation: object, modes: tuple[bool, ...] = (False, True)) -> dict:
-    """Return {half_angle: (lines, rows)} of :func:`batch_lines` for ``modes``, one CSE."""
-    n = derivation.n
-    npairs = n * (n - 1) // 2
+def batch_lines(derivation: object, numbers: bool = True,
+                eliminated: tuple[list, list] | None = None) -> tuple[list[str], int]:
+    """Return the lines of ``batch`` and its number of workspace rows.
+
+    ``eliminated``: :func:`reduced` of the derivation, when already computed. Its
+    cos/sin of joint-angle sums are then replaced (:func:`_angle_sums`).
+    """
+    from armdyn.symbolic.vectorcode import Program
+
+    n, q = derivation.n, tuple(derivation.q)
+    npairs = len(pairs(n))
+    temps, exprs = eliminated or reduced(derivation, numbers)
     used: list = []
-
-    def prepare(exprs: list) -> list:
-        new, symbols = _angle_sums(exprs, tuple(derivation.q))
-        used.extend(symbols)
-        return new
-
-    temps, reduced = _reduced(derivation, prepare)
+    if n <= 9:
+        values, used = _angle_sums([e for _, e in temps] + list(exprs), q)
+        temps = [(s, v) for (s, _), v in zip(temps, values)]
+        exprs = values[len(temps):]
     targets = ([f"M[:, {i}, {j}]" for i in range(n) for j in range(n)]
                + [f"B[:, {i}, {p}]" for i in range(n) for p in range(npairs)]
                + [f"C[:, {i}, {j}]" for i in range(n) for j in range(n)]
                + [f"G[:, {i}]" for i in range(n)])
-    outputs = [(t, e) for t, e in zip(targets, reduced) if not (e.is_Number and e == 0)]
-    return {half: _program(derivation, _trig_definitions(used, tuple(derivation.q), half)
-                           + list(temps), outputs) for half in modes}
-
-
-def _program(derivation: object, definitions: list, outputs: list) -> tuple[list[str], int]:
-    """Return the lines of ``batch`` evaluating ``definitions`` then ``outputs``."""
-    from armdyn.symbolic.vectorcode import Program
-
-    n = derivation.n
-    statements = [(s, sp.sympify(e)) for s, e in definitions]
+    outputs = [(t, e) for t, e in zip(targets, exprs) if not (e.is_Number and e == 0)]
+    statements = [(s, sp.sympify(e)) for s, e in _trig_definitions(used, q) + list(temps)]
     last: dict[sp.Symbol, int] = {}
     for k, (_, e) in enumerate(statements + [(None, sp.sympify(e)) for _, e in outputs]):
         for s in e.free_symbols:
             last[s] = k
     prog = Program()
-    for s in derivation.q:
+    for s in q:
         prog.input(s)  # rows 0 … n−1 hold the joint angles
-    for s in [s for s in derivation.q if s not in last]:
+    if not numbers:
+        for s in derivation.parameters:
+            prog.scalar(s, _checked_name(s))
+    for s in [s for s in q if s not in last]:
         prog.release(s)
     for k, (target, e) in enumerate(statements + outputs):
         if isinstance(target, str):
@@ -208,38 +258,151 @@ def _program(derivation: object, definitions: list, outputs: list) -> tuple[list
         for s in [s for s in prog.names if last.get(s, -1) == k]:
             prog.release(s)  # read for the last time: its row is free again
     names = [f"w{k}" for k in range(prog.rows)]
-    lines = ["def batch(q, M, B, C, G, W=None):",
+    lines = ["def batch(q, M, B, C, G, W=None, P=PARAMETERS):",
              '    """Fill M, B, C, G (m, ...; zero-filled) at the rows of q (m, n)."""',
              "    if W is None:",
              f"        W = _np.empty(({prog.rows}, len(q)))",
-             f"    W[:{n}] = q.T",
-             f"    {', '.join(names)}, *_ = W"]
+             f"    W[:{n}] = q.T"]
+    lines += _parameter_lines(derivation, numbers)
+    if len(names) <= 200:  # one unpacking (Python allows at most 256 targets in one)
+        lines += [f"    {', '.join(names)}, *_ = W"]
+    else:
+        lines += [f"    {name} = W[{k}]" for k, name in enumerate(names)]
     lines += [f"    {line}" for line in prog.lines]
     return lines, prog.rows
 
 
-def batch_lines(derivation: object, half_angle: bool = False) -> tuple[list[str], int]:
-    """Return the lines of ``batch(q, M, B, C, G, W=None)`` and its number of workspace rows.
+def _polynomial(exprs: list, q: tuple) -> tuple[list, list] | None:
+    """Return (monomials, triplets) of entries that are polynomials in cos qj, sin qj, qj.
 
-    The arrays M, B, C, G are zero-filled by the caller (entries that are identically 0 are
-    skipped); ``W`` is a workspace of at least that many rows of len(q) (made when not
-    given). Every operation is a ufunc writing into a row of W or into its output entry
-    (:mod:`armdyn.symbolic.vectorcode`). Sines and cosines of joint-angle sums are built from the
-    per-joint ones (:func:`_angle_sums`; ``half_angle``: see :func:`_trig_definitions`).
+    A monomial is its exponents of (cos q1, sin q1, q1, cos q2, …); a triplet (entry,
+    monomial, coefficient). None when an entry is not such a polynomial.
     """
-    return batch_variants(derivation, (half_angle,))[half_angle]
+    variables: dict[sp.Expr, int] = {}
+    for qj in q:
+        for v in (sp.cos(qj), sp.sin(qj), qj):
+            variables[v] = len(variables)
+    index: dict[tuple[int, ...], int] = {}
+    triplets = []
+    for e, expr in enumerate(exprs):
+        for term in sp.Add.make_args(expr):
+            if term is sp.S.Zero:
+                continue
+            coeff, rest = term.as_coeff_Mul()
+            if not coeff.is_Number:
+                return None
+            mono = [0] * len(variables)
+            for factor in sp.Mul.make_args(rest):
+                if factor is sp.S.One:
+                    continue
+                base, exp = factor.as_base_exp()
+                if base not in variables or not exp.is_Integer or not 0 < int(exp) <= 64:
+                    return None  # every symbol is a joint variable: checked here
+                mono[variables[base]] += int(exp)
+            key = tuple(mono)
+            index.setdefault(key, len(index))
+            triplets.append((e, index[key], float(coeff)))
+    return list(index), triplets
 
 
-def module_source(name: str, n: int, single: list[str], batch: tuple[list[str], int],
-                  header: str = "") -> str:
-    """Return the module: docstring, imports, N_JOINTS, N_ROWS, FORMAT, single, batch."""
-    lines = [f'"""Closed form of {name} (generated by armdyn; do not edit).', "", header,
-             '"""', "", "from math import cos, sin, sqrt", "", "import numpy as _np", "",
-             f"N_JOINTS = {n}", f"N_ROWS = {batch[1]}", f"FORMAT = {FORMAT}", "", ""]
-    return "\n".join(lines + single + ["", ""] + batch[0]) + "\n"
+def table_lines(derivation: object) -> list[str] | None:
+    """Return ``single`` and ``batch`` of a parameter-free polynomial derivation, or None.
+
+    The layout of a URDF robot's expanded polynomials (thousands of terms, where
+    printing every term would take minutes): the table of distinct monomials, each
+    variable's powers gathered by index, times one coefficient matrix. ``N_ROWS`` is 0.
+    """
+    d = derivation
+    n, q = d.n, tuple(d.q)
+    if d.parameters:
+        return None
+    exprs = entries(d, True, check=False)
+    table = _polynomial(exprs, q)
+    if table is None:
+        return None
+    monos, triplets = table
+    used = [v for v in range(3 * n) if any(m[v] for m in monos)]
+    total, p = len(exprs), len(pairs(n))
+    lines = [f"_EXPONENTS = _np.array({[[m[v] for v in used] for m in monos]!r}, "
+             f"dtype=_np.intp).reshape({len(monos)}, {len(used)})",
+             f"_COEF = _np.zeros(({max(len(monos), 1)}, {total}))",
+             f"_np.add.at(_COEF, (_np.array({[t[1] for t in triplets]!r}, dtype=_np.intp), "
+             f"_np.array({[t[0] for t in triplets]!r}, dtype=_np.intp)), "
+             f"_np.array({[t[2] for t in triplets]!r}, dtype=_np.float64))",
+             "", "",
+             "def _flat(q):",
+             "    mono = _np.ones((len(q), _EXPONENTS.shape[0]))"]
+    for u, v in enumerate(used):
+        j, kind = divmod(v, 3)
+        column = (f"_np.cos(q[:, {j}:{j + 1}])", f"_np.sin(q[:, {j}:{j + 1}])",
+                  f"q[:, {j}:{j + 1}]")[kind]
+        top = max(m[v] for m in monos)
+        lines.append(f"    mono *= _np.power({column}, _np.arange({top + 1}))"
+                     f"[:, _EXPONENTS[:, {u}]]")
+    names = ", ".join(_checked_name(s) for s in q)
+    a, b, c = n * n, n * n + n * p, 2 * n * n + n * p
+    lines += ["    return mono @ _COEF", "", "",
+              f"def single({names}, P=PARAMETERS):",
+              '    """Return the flat tuple M (row-major), B, C, G at one configuration."""',
+              f"    return tuple(_flat(_np.array([[{names}]], dtype=_np.float64))[0].tolist())",
+              "", "",
+              "def batch(q, M, B, C, G, W=None, P=PARAMETERS):",
+              '    """Fill M, B, C, G (m, ...) at the rows of q (m, n)."""',
+              "    flat = _flat(q)",
+              f"    M[:] = flat[:, :{a}].reshape(len(q), {n}, {n})",
+              f"    B[:] = flat[:, {a}:{b}].reshape(len(q), {n}, {p})",
+              f"    C[:] = flat[:, {b}:{c}].reshape(len(q), {n}, {n})",
+              f"    G[:] = flat[:, {c}:]"]
+    return lines
 
 
-def generate(derivation: object, header: str = "") -> str:
-    """Return the source of the module described in the module docstring."""
-    return module_source(derivation.robot_name, derivation.n, single_lines(derivation),
-                         batch_lines(derivation), header)
+_TEMPLATE = '''
+
+def explicit_form(q, **overrides):
+    """Return (M, B, C, G) at q of shape (N_JOINTS,) or (count, N_JOINTS).
+
+    ``overrides`` replace PARAMETERS values by name.
+    """
+    unknown = sorted(set(overrides) - set(PARAMETERS))
+    if unknown:
+        raise TypeError(f"unknown parameters {unknown}; allowed: {sorted(PARAMETERS)}")
+    P = dict(PARAMETERS, **overrides)
+    q = _np.asarray(q, dtype=_np.float64)
+    if q.ndim not in (1, 2) or q.shape[-1] != N_JOINTS:
+        raise ValueError(f"q has shape {q.shape}; ({N_JOINTS},) or (count, {N_JOINTS}) is allowed")
+    Q = q.reshape(-1, N_JOINTS)
+    count = len(Q)
+    M = _np.zeros((count, N_JOINTS, N_JOINTS))
+    B = _np.zeros((count, N_JOINTS, len(PAIRS)))
+    C = _np.zeros((count, N_JOINTS, N_JOINTS))
+    G = _np.zeros((count, N_JOINTS))
+    batch(Q, M, B, C, G, None, P)
+    if q.ndim == 1:
+        return M[0], B[0], C[0], G[0]
+    return M, B, C, G
+'''
+
+
+def module_source(derivation: object, numbers: bool = True) -> str:
+    """Return the module described in the module docstring."""
+    d = derivation
+    name = d.robot_name if isinstance(d.robot_name, str) and NAME.match(d.robot_name) else None
+    params = {} if numbers else {_checked_name(s): float(v) for s, v in d.parameters.items()}
+    gravity = tuple(float(x) for x in d.gravity)
+    table = table_lines(d)
+    if table is None:
+        eliminated = reduced(d, numbers)
+        batch, rows = batch_lines(d, numbers, eliminated)
+        body = single_lines(d, numbers, eliminated) + ["", ""] + batch
+    else:
+        body, rows = table, 0
+    lines = ['"""Khatib\'s explicit form M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ.',
+             "",
+             "Generated by armdyn (do not edit); needs only numpy. ROBOT names the robot,",
+             "GRAVITY the gravity used [m/s²], PAIRS the 1-based (j, k) of B's columns.",
+             '"""', "", "from math import cos, sin, sqrt, tan", "", "import numpy as _np", "",
+             f"ROBOT = {name!r}", f"N_JOINTS = {int(d.n)}", f"N_ROWS = {rows}",
+             f"FORMAT = {FORMAT}", f"GRAVITY = {gravity!r}",
+             f"PAIRS = {tuple((j + 1, k + 1) for j, k in pairs(d.n))!r}",
+             f"PARAMETERS = {params!r}", "", ""]
+    return "\n".join(lines + body) + "\n" + _TEMPLATE

@@ -232,9 +232,11 @@ def numeric(derivation: Derivation) -> Callable[[np.ndarray], tuple[np.ndarray, 
     """Return f(q) -> (M, B, C, G) evaluating the derivation with numpy at its parameters.
 
     q of shape (n,) gives (n, n), (n, npairs), (n, n), (n,); q of shape (N, n) a leading N
-    axis on each. The code is :func:`armdyn.symbolic.formats.to_python`'s module, compiled
-    in memory.
+    axis on each. The code is the module of :func:`armdyn.symbolic.codegen.module_source`
+    (the derivation's entries as they are, parameters as numbers), compiled in memory by
+    :func:`armdyn.engine.loader.load_closed_form`.
     """
-    from armdyn.symbolic.pymodule import compile_module
+    from armdyn.engine.loader import load_closed_form
+    from armdyn.symbolic.codegen import module_source
 
-    return compile_module(derivation)["explicit_form"]
+    return load_closed_form(module_source(derivation, numbers=True)).namespace["explicit_form"]

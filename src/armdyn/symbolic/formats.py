@@ -253,6 +253,6 @@ def to_toml(d: Any) -> str:
 
 def to_python(d: Any) -> str:
     """Return a self-contained numpy module defining PARAMETERS and explicit_form(q)."""
-    from armdyn.symbolic.pymodule import python_source
+    from armdyn.symbolic.codegen import module_source
 
-    return python_source(d)
+    return module_source(d, numbers=False)

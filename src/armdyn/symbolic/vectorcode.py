@@ -8,7 +8,7 @@ would cost a page fault per 4 KiB each time the allocator hands memory back to t
 system). Subtractions are printed as ``subtract`` (not ``add`` of a negated term), integer
 powers as products, ``1/x`` as ``divide``. Only the node types sympy produces for the
 explicit form are accepted (numbers, symbols, +, ×, powers, cos/sin/tan, sqrt); anything
-else raises :class:`NotImplementedError`, and the caller falls back.
+else raises :class:`NotImplementedError`.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ class Program:
         """Start an empty program with no workspace rows in use."""
         self.lines: list[str] = []
         self.names: dict[sp.Symbol, str] = {}  # a defined symbol -> its row
+        self.scalars: dict[sp.Symbol, str] = {}  # a parameter -> its Python float's name
         self.free: list[str] = []
         self.rows = 0
 
@@ -40,6 +41,10 @@ class Program:
         """Give ``symbol`` a row of its own (filled by the caller) and return it."""
         self.names[symbol] = name = self.row()
         return name
+
+    def scalar(self, symbol: sp.Symbol, name: str) -> None:
+        """Read ``symbol`` as the Python number ``name`` (a parameter, not a row)."""
+        self.scalars[symbol] = name
 
     def release(self, symbol: sp.Symbol) -> None:
         """Hand the row of ``symbol`` back: nothing reads it after this point."""
@@ -69,7 +74,7 @@ class Program:
         if e.is_Number:
             return repr(float(e)), False
         if e.is_Symbol:
-            return self.names[e], False
+            return (self.names[e] if e in self.names else self.scalars[e]), False
         if e.is_Add:
             return self._add(e, out)
         if e.is_Mul:

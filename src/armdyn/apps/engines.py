@@ -1,0 +1,167 @@
+"""Choosing and building engines: :func:`explicit_form`, :func:`compile_closed_form`.
+
+``engine`` is one of :data:`ENGINES`:
+
+- ``"pinocchio"``: :class:`~armdyn.engine.reference.PinocchioEngine`, the reference;
+- ``"closed-form"``: :class:`~armdyn.engine.closed.ClosedFormEngine` of the robot's
+  derivation (:func:`compile_closed_form`: derived, generated and compiled on first use,
+  then kept in memory with the robot; arms from parameters files of at most
+  :data:`CLOSED_FORM_MAX_LINKS` links);
+- ``"auto"`` (the default): ``"closed-form"`` for a batch of at least :data:`AUTO_BATCH_N`
+  configurations of an arm that can have a closed form, when sympy is installed;
+  ``"pinocchio"`` otherwise. The rule reads only the robot, the shape of q and what is
+  installed, never call counts, timings or cache contents, so the same call gives the
+  same engine (and the same numbers) whatever ran before.
+
+Building a closed form checks it against Pinocchio at :data:`CHECK_SAMPLES`
+configurations (1e-10 relative per term) and refuses it otherwise.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import threading
+import weakref
+
+import numpy as np
+
+from armdyn.engine.base import Engine
+from armdyn.engine.closed import ClosedFormEngine
+from armdyn.engine.reference import PinocchioEngine
+from armdyn.errors import ArmdynError, ModelError
+from armdyn.form import ExplicitForm, as_configuration
+from armdyn.model import Robot, load
+
+ENGINES = ("auto", "pinocchio", "closed-form")
+AUTO_BATCH_N = 20_000  # batches from this size get the closed form under "auto"
+CLOSED_FORM_MAX_LINKS = 6  # larger arms: a derivation of several seconds (see README)
+CHECK_SAMPLES = 3  # configurations a new closed form is checked at
+CHECK_RTOL = 1e-10  # relative to each term's largest magnitude
+
+_CLOSED: weakref.WeakKeyDictionary[Robot, ClosedFormEngine] = weakref.WeakKeyDictionary()
+_LOCK = threading.Lock()
+_LOCAL = threading.local()
+_F64 = np.dtype(np.float64)
+
+
+class EngineError(ArmdynError):
+    """An engine that does not exist, or that the robot cannot have."""
+
+
+def closed_form_possible(robot: Robot) -> bool:
+    """Return whether ``robot`` can have a closed form (an arm of ≤ CLOSED_FORM_MAX_LINKS)."""
+    return robot.arm is not None and 1 <= robot.n <= CLOSED_FORM_MAX_LINKS
+
+
+def auto_engine(robot: Robot, shape: tuple[int, ...]) -> str:
+    """Return the engine "auto" picks for ``robot`` and q of ``shape`` (see module doc)."""
+    if (len(shape) == 2 and shape[0] >= AUTO_BATCH_N and closed_form_possible(robot)
+            and importlib.util.find_spec("sympy") is not None):
+        return "closed-form"
+    return "pinocchio"
+
+
+def pinocchio_engine(robot: Robot) -> PinocchioEngine:
+    """Return this thread's :class:`PinocchioEngine` of ``robot`` (made on first use)."""
+    engines = getattr(_LOCAL, "engines", None)
+    if engines is None:
+        engines = _LOCAL.engines = weakref.WeakKeyDictionary()
+    engine = engines.get(robot)
+    if engine is None:
+        engine = engines[robot] = PinocchioEngine(robot)
+    return engine
+
+
+def closed_form_source(robot: Robot) -> str:
+    """Return the generated source of ``robot``'s closed form (parameters as numbers)."""
+    from armdyn.symbolic.codegen import module_source
+    from armdyn.symbolic.derivation import derive
+
+    return module_source(derive(robot), numbers=True)
+
+
+def _checked(robot: Robot, engine: ClosedFormEngine) -> ClosedFormEngine:
+    """Return ``engine`` if it agrees with Pinocchio (single and batch), else raise."""
+    rng = np.random.default_rng(12345)
+    Q = np.vstack([np.zeros(robot.n), rng.uniform(-np.pi, np.pi, (CHECK_SAMPLES - 1, robot.n))])
+    want = PinocchioEngine(robot).batch(Q)
+    got = engine.batch(Q)
+    singles = [engine.single(q) for q in Q]
+    for term in "MBCG":
+        ref = getattr(want, term)
+        tol = CHECK_RTOL * max(float(np.abs(ref).max(initial=0.0)), 1e-9)
+        for label, values in (("batch", getattr(got, term)),
+                              ("single", np.array([getattr(f, term) for f in singles]))):
+            err = float(np.abs(values - ref).max(initial=0.0))
+            if not err <= tol:
+                raise ModelError(f"the generated closed form of {robot.name} disagrees with "
+                                 f"Pinocchio ({label} {term}: error {err:.3g} > {tol:.3g}); "
+                                 "use engine='pinocchio'", value=term, allowed="pinocchio")
+    return engine
+
+
+def compile_closed_form(robot: object) -> ClosedFormEngine:
+    """Return the robot's :class:`ClosedFormEngine`, built and checked on first use.
+
+    Args:
+        robot: A Robot or anything :func:`armdyn.load` takes.
+
+    Raises:
+        EngineError: The robot cannot have a closed form.
+        ModelError: The generated code disagrees with Pinocchio.
+    """
+    from armdyn.engine.loader import load_closed_form
+
+    robot = robot if isinstance(robot, Robot) else load(robot)
+    with _LOCK:
+        engine = _CLOSED.get(robot)
+        if engine is not None:
+            return engine
+        if not closed_form_possible(robot):
+            raise EngineError(
+                f"{robot.name} cannot have a closed form: only arms from parameters files "
+                f"with 1 to {CLOSED_FORM_MAX_LINKS} links can; use engine='pinocchio'",
+                value=robot.name, allowed="pinocchio")
+        module = load_closed_form(closed_form_source(robot))
+        engine = _CLOSED[robot] = _checked(robot, ClosedFormEngine(robot, module))
+        return engine
+
+
+def install_closed_form(robot: Robot, engine: ClosedFormEngine) -> None:
+    """Make ``engine`` the closed form :func:`compile_closed_form` returns for ``robot``."""
+    with _LOCK:
+        _CLOSED[robot] = engine
+
+
+def engine_for(robot: Robot, engine: str, shape: tuple[int, ...]) -> Engine:
+    """Return the engine named ``engine`` ("auto" resolved for q of ``shape``)."""
+    if engine == "auto":
+        engine = auto_engine(robot, shape)
+    if engine == "pinocchio":
+        return pinocchio_engine(robot)
+    if engine == "closed-form":
+        return compile_closed_form(robot)
+    raise EngineError(f"engine {engine!r} does not exist; allowed: {', '.join(ENGINES)}",
+                      value=engine, allowed=ENGINES)
+
+
+def explicit_form(robot: object, q: object, engine: str = "auto") -> ExplicitForm:
+    """Return M, B, C, G of ``robot`` at ``q`` (one configuration (n,) or a batch (N, n)).
+
+    Args:
+        robot: A :class:`~armdyn.model.Robot` or anything :func:`armdyn.load` takes.
+        q: Joint configuration(s) [rad for revolute, m for prismatic joints].
+        engine: "auto", "pinocchio" or "closed-form" (see the module docstring).
+
+    Raises:
+        ConfigurationError: q is not of shape (n,) or (N, n), or not finite numbers.
+        EngineError: An unknown engine, or a closed form the robot cannot have.
+    """
+    if not isinstance(robot, Robot):
+        robot = load(robot)
+    if not (type(q) is np.ndarray and q.dtype is _F64 and q.shape == (robot.n,)
+            and math.isfinite(sum(q.tolist()))):
+        q = as_configuration(robot, q)
+    chosen = engine_for(robot, engine, q.shape)
+    return chosen.single(q) if q.ndim == 1 else chosen.batch(q)

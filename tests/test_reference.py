@@ -1,0 +1,109 @@
+"""PinocchioEngine against finite differences and RNEA (nothing of armdyn's engines)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import close, configurations, finite_difference_terms
+
+import armdyn
+from armdyn.engine.reference import PinocchioEngine, pinocchio_terms
+from armdyn.engine.structure import zero_masks
+from armdyn.form import velocity_torques
+from armdyn.model import robot_from_urdf
+from armdyn.params import random_arm
+
+SLIDER_URDF = """<robot name="slider_arm">
+  <link name="base"/>
+  <link name="cart"><inertial><origin xyz="0.1 0.05 0"/><mass value="2.0"/>
+    <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.04"/></inertial></link>
+  <link name="arm"><inertial><origin xyz="0.4 0 0.1"/><mass value="1.5"/>
+    <inertia ixx="0.01" ixy="0.001" ixz="0" iyy="0.05" iyz="0" izz="0.06"/></inertial></link>
+  <link name="tip"><inertial><origin xyz="0.2 0.1 0"/><mass value="0.5"/>
+    <inertia ixx="0.004" ixy="0" ixz="0" iyy="0.003" iyz="0" izz="0.002"/></inertial></link>
+  <joint name="slide" type="prismatic"><parent link="base"/><child link="cart"/>
+    <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="shoulder" type="revolute"><parent link="cart"/><child link="arm"/>
+    <origin xyz="0.2 0 0" rpy="0.3 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="elbow" type="revolute"><parent link="arm"/><child link="tip"/>
+    <origin xyz="0.8 0 0"/><axis xyz="0 0.6 0.8"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+</robot>"""
+
+ROBOTS = [pytest.param(f"erd:{name}", id=name) for name in ("ur5", "panda", "double_pendulum")]
+ROBOTS += [pytest.param(random_arm(n, seed=400 + n), id=f"random{n}") for n in range(1, 7)]
+
+
+def load(source, gravity=None):
+    if source == "slider":
+        return robot_from_urdf(SLIDER_URDF, source="slider_arm.urdf", gravity=(0.5, -2, -9))
+    return armdyn.load(source, gravity=gravity)
+
+
+@pytest.mark.parametrize("gravity", [None, (1.5, -4.0, 8.0)], ids=["default", "override"])
+@pytest.mark.parametrize("source", [*ROBOTS, pytest.param("slider", id="slider")])
+def test_single_and_batch_match_finite_differences_and_rnea(source, gravity):
+    robot = load(source, gravity)
+    engine = PinocchioEngine(robot)
+    Q = configurations(robot, 4, 1)
+    batch = engine.batch(Q)
+    assert batch.engine == "pinocchio", f"{robot.name}: engine named"
+    model, data, n = robot.model, robot.model.createData(), robot.n
+    rng = np.random.default_rng(3)
+    for s, q in enumerate(Q):
+        case = f"{robot.name} (gravity {robot.gravity}), sample {s}"
+        one = engine.single(q)
+        M, B, C, G = finite_difference_terms(robot, q)
+        size = np.abs(M).max()  # [kg·m²]: B and C of a planar pendulum are close to 0
+        for name, exp, rtol, scale in (("M", M, 1e-12, None), ("B", B, 1e-6, size),
+                                       ("C", C, 1e-6, size), ("G", G, 1e-12, None)):
+            close(getattr(one, name), exp, f"{case}, single {name}", rtol, scale)
+            assert np.array_equal(getattr(batch, name)[s], getattr(one, name)), (
+                f"{case}: batch {name} equals single exactly")
+        qd = rng.uniform(-2, 2, n)
+        close(velocity_torques(one.B, one.C, qd) + one.G, pin.rnea(model, data, q, qd, 0 * qd),
+              f"{case}, B[q̇q̇] + C[q̇²] + G = rnea(q, q̇, 0)", 1e-11)
+        assert np.array_equal(one.M, one.M.T), f"{case}: M symmetric exactly"
+
+
+@pytest.mark.parametrize("source", ROBOTS)
+def test_structural_zeros_are_exactly_zero(source):
+    robot = load(source)
+    zero_b, zero_c = zero_masks(robot.n)
+    form = PinocchioEngine(robot).batch(configurations(robot, 5, 2))
+    assert np.all(form.B[:, zero_b] == 0.0), f"{robot.name}: structural zeros of B are 0.0"
+    assert np.all(form.C[:, zero_c] == 0.0), f"{robot.name}: structural zeros of C are 0.0"
+    assert np.all(np.signbit(form.C[:, zero_c]) == 0), f"{robot.name}: +0.0, not -0.0"
+
+
+def test_mirrored_mass_matrix_when_only_the_upper_triangle_is_filled():
+    robot = armdyn.load("erd:ur5")
+    engine = PinocchioEngine(robot)
+    engine.mirror = True  # what a Pinocchio whose crba leaves the lower triangle gets
+    q = configurations(robot, 1, 12)[0]
+    close(engine.single(q).M, finite_difference_terms(robot, q)[0], "mirrored M", 1e-12)
+
+
+def test_results_do_not_share_buffers():
+    robot = armdyn.load("erd:ur5")
+    engine = PinocchioEngine(robot)
+    Q = configurations(robot, 2, 2)
+    a, b = engine.single(Q[0]), engine.single(Q[1])
+    for name in "MBCGq":
+        assert not np.shares_memory(getattr(a, name), getattr(b, name)), f"{name} reused"
+    q = Q[0].copy()
+    form = engine.single(q)
+    q[:] = 0.0
+    assert np.array_equal(form.q, Q[0]), "the result keeps its own copy of q"
+
+
+def test_pinocchio_terms_is_the_engine():
+    robot = armdyn.load(random_arm(4, seed=3))
+    Q = configurations(robot, 3, 4)
+    form = PinocchioEngine(robot).batch(Q)
+    for name, got in zip("MBCG", pinocchio_terms(robot, Q)):
+        assert np.array_equal(got, getattr(form, name)), f"pinocchio_terms {name} (batch)"
+    for name, got in zip("MBCG", pinocchio_terms(robot, Q[0])):
+        assert np.array_equal(got, getattr(form, name)[0]), f"pinocchio_terms {name} (single)"
