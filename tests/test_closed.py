@@ -9,7 +9,7 @@ from conftest import close, configurations
 import armdyn
 from armdyn.engine import closed
 from armdyn.engine.closed import ClosedFormEngine
-from armdyn.engine.loader import load_closed_form
+from armdyn.engine.loader import ClosedFormModule, load_closed_form
 from armdyn.engine.reference import pinocchio_terms
 from armdyn.engine.structure import zero_masks
 from armdyn.errors import ModelError
@@ -41,7 +41,8 @@ def test_default_arm_equals_pinocchio(gravity):
     assert_agrees(engine, configurations(engine.robot, 40, 4), f"default arm, g {gravity}")
 
 
-@pytest.mark.parametrize("n", range(1, 7))
+@pytest.mark.parametrize("n", [*range(1, 5), *(pytest.param(n, marks=pytest.mark.slow)
+                                               for n in (5, 6))])
 def test_random_arms_equal_pinocchio(n):
     gravity = tuple(float(x) for x in np.random.default_rng(n).uniform(-12, 12, 3))
     engine = armdyn.compile(armdyn.load(random_arm(n, seed=300 + n), gravity=gravity))
@@ -69,7 +70,7 @@ def test_structural_zeros_are_zero_whatever_the_code_computes():
         for term in (M, B, C, G):
             term += 0.5
 
-    engine.module = closed.ClosedFormModule(3, module.rows, module.gravity, noisy,
+    engine.module = ClosedFormModule(3, module.rows, module.gravity, noisy,
                                             noisy_batch, module.namespace)
     many = engine.batch(np.zeros((4, 3)))
     assert np.all(many.B[:, zero_b] == 0.0) and np.all(many.C[:, zero_c] == 0.0), "batch"

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Callable
 from typing import Any
 
 import sympy as sp
@@ -125,10 +126,12 @@ def store(cache_key: str, d: Any) -> None:
         return
 
 
-def load(cache_key: str) -> Any:
-    """Return the cached derivation of ``cache_key``, or None."""
+def load(cache_key: str, build: Callable[..., Any]) -> Any:
+    """Return ``build(**fields)`` of the cached derivation of ``cache_key``, or None.
+
+    ``build`` is the derivation type (:class:`armdyn.symbolic.derivation.Derivation`).
+    """
     from armdyn.form import pairs
-    from armdyn.symbolic.derivation import Derivation
     from armdyn.symbolic.notation import q_symbols, symbol
 
     path = cache_dir() / f"{cache_key}.json"
@@ -141,7 +144,7 @@ def load(cache_key: str) -> Any:
         params = {}
         for name, value in data["parameters"]:
             params[symbol(name)] = float(value)
-        return Derivation(
+        return build(
             n=n, q=q_symbols(n), M=_matrix(data["M"], n, memo),
             B=_matrix(data["B"], len(pairs(n)), memo),
             C=_matrix(data["C"], n, memo), G=_matrix(data["G"], 1, memo), parameters=params,

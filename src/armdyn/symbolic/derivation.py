@@ -216,7 +216,7 @@ def derive(robot: object, *, symbolic: bool | None = None,
                          "file; a URDF robot derives with its own numbers",
                          value=robot.source, allowed="a parameters file (.toml/.yaml/.json)")
     key = derive_cache.key(robot, symbolic)
-    cached = derive_cache.load(key)
+    cached = derive_cache.load(key, Derivation)
     if cached is not None:
         if progress is not None:
             progress(f"read the derivation of {robot.name} from the cache")

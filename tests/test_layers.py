@@ -1,0 +1,94 @@
+"""Imports point down the layers only, and no module imports itself back (ast, lazy too).
+
+Layers, bottom up (docs/DESIGN.md, "Architecture"): core ``armdyn/*.py`` → ``engine/`` →
+``symbolic/`` → ``apps/`` → ``cli/``; the facade ``armdyn/__init__.py`` may import
+anything, and nothing imports it except for ``__version__``.
+"""
+
+from __future__ import annotations
+
+import ast
+
+import pytest
+from conftest import REPO
+
+PACKAGE = REPO / "src" / "armdyn"
+LAYERS = ("core", "engine", "symbolic", "apps", "cli")
+
+
+def module_name(path):
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def layer(name):
+    parts = name.split(".")
+    if len(parts) >= 2 and parts[1] in LAYERS:
+        return LAYERS.index(parts[1])
+    return 0
+
+
+def imports_of(path):
+    """Return {imported armdyn module: [names]} of every import in the file, lazy ones too."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    found = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name.startswith("armdyn"):
+                    found.setdefault(alias.name, [])
+        elif isinstance(node, ast.ImportFrom) and node.module and node.module.startswith(
+                "armdyn") and node.level == 0:
+            for alias in node.names:
+                sub = f"{node.module}.{alias.name}"
+                target = sub if (PACKAGE.parent / (sub.replace(".", "/") + ".py")).exists() \
+                    else node.module
+                found.setdefault(target, []).append(alias.name)
+    return found
+
+
+MODULES = {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
+GRAPH = {name: imports_of(path) for name, path in MODULES.items()}
+
+
+ENTRY_POINTS = ("armdyn", "armdyn.__main__")  # the facade and ``python -m armdyn``
+
+
+@pytest.mark.parametrize("name", [n for n in MODULES if n not in ENTRY_POINTS])
+def test_imports_point_down(name):
+    for target, names in GRAPH[name].items():
+        if target == "armdyn":
+            assert names == ["__version__"], f"{name} imports the facade for {names}"
+            continue
+        assert target in MODULES or target.rsplit(".", 1)[0] in MODULES, (
+            f"{name} imports {target}, which does not exist")
+        assert layer(target) <= layer(name), (
+            f"{name} (layer {LAYERS[layer(name)]}) imports {target} "
+            f"(layer {LAYERS[layer(target)]}), which is above it")
+
+
+def test_no_import_cycles():
+    edges = {name: {t for t in targets if t in MODULES and t != "armdyn" and t != name}
+             for name, targets in GRAPH.items() if name not in ENTRY_POINTS}
+    state, stack = {}, []
+
+    def visit(node):
+        state[node] = "open"
+        stack.append(node)
+        for nxt in sorted(edges.get(node, ())):
+            if state.get(nxt) == "open":
+                cycle = stack[stack.index(nxt):] + [nxt]
+                raise AssertionError("import cycle: " + " -> ".join(cycle))
+            if nxt not in state:
+                visit(nxt)
+        stack.pop()
+        state[node] = "done"
+
+    for node in sorted(edges):
+        if node not in state:
+            visit(node)
+
+
+def test_the_check_has_a_known_layer_for_every_folder():
+    folders = {p.parent.name for p in PACKAGE.rglob("*.py")} - {"armdyn"}
+    assert folders <= set(LAYERS), f"folders without a layer: {folders - set(LAYERS)}"
