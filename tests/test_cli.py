@@ -37,7 +37,9 @@ def test_explicit_json_equals_the_seed():
                         "--json")
     assert result.returncode == 0, result.stderr
     out = json.loads(result.stdout)
-    assert set(out) == {"robot", "q", "gravity", "pairs", "M", "B", "C", "G"}, "JSON keys"
+    assert set(out) == {"robot", "q", "gravity", "engine", "pairs", "M", "B", "C", "G"}, (
+        "JSON keys")
+    assert out["engine"] == "pinocchio", "one configuration: the Pinocchio engine"
     assert out["pairs"] == [[1, 2], [1, 3], [2, 3]], "1-based pairs"
     assert out["gravity"] == [0.0, -9.81, 0.0] and out["q"] == q, "gravity and q stated"
     p = SeedParameters.from_arm(armdyn.read_params(REPO / "urdf" / "three_link.toml"))
