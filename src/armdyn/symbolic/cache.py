@@ -4,15 +4,24 @@ Folder: ``$ARMDYN_CACHE_DIR``, else ``$XDG_CACHE_HOME/armdyn``, else ``~/.cache/
 Key: a SHA-256 of the robot's URDF text (an arm's parameters), its gravity, whether
 symbolic, armdyn's version and this format's version. Expressions are stored as JSON
 trees of a few node kinds (Add, Mul, Pow, cos, sin, symbols, integers, rationals,
-floats) and rebuilt by a reader
-that knows only those: nothing is ever evaluated. An unreadable or stale entry is ignored
-and derived again; a cache folder that cannot be written is skipped silently.
+floats) and rebuilt by a reader that knows only those, with symbol names of
+:data:`SYMBOL_NAME`, integers of at most :data:`MAX_DIGITS` digits, integer powers of
+numbers with exponents of at most :data:`MAX_EXPONENT` and at most :data:`MAX_NODES`
+nodes: nothing is ever evaluated. A file is read only when it is a regular file owned by
+this user, opened without following a symlink, in folders owned by this user that no
+one else can write; a cache root that others can write is refused (one line on stderr,
+then no cache). An unreadable, refused or stale entry is ignored and derived again
+(and overwritten); a cache folder that cannot be written is skipped silently.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
+import re
+import stat
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -20,7 +29,13 @@ import sympy as sp
 
 from armdyn.util import cache_dir
 
-FORMAT = 1
+FORMAT = 2
+SYMBOL_NAME = re.compile(r"[A-Za-z]{1,4}[0-9]{0,3}")  # q1, L2, Izz3, g, rx1
+MAX_DIGITS = 40  # of an integer, numerator or denominator
+MAX_EXPONENT = 64  # |exponent| of an integer power
+MAX_NODES = 2_000_000  # nodes decoded from one file
+MAX_BYTES = 256 * 2**20  # [B], size of one file
+MAX_JOINTS = 64
 _FUNCS = {"cos": sp.cos, "sin": sp.sin}
 _OPS = {"Add": sp.Add, "Mul": sp.Mul, "Pow": sp.Pow}
 
@@ -69,6 +84,10 @@ def decode(tree: Any, memo: dict | None = None) -> sp.Expr:
     """Rebuild an expression from :func:`encode`'s tree; raise ValueError on anything else."""
     if not isinstance(tree, list) or not tree or not isinstance(tree[0], str):
         raise ValueError("malformed cache node")
+    if memo is not None:
+        memo["#nodes"] = count = memo.get("#nodes", 0) + 1
+        if count > MAX_NODES:
+            raise ValueError("too many cache nodes")
     if memo is None or tree[0] in ("Add", "Mul"):
         return _decode(tree, memo)
     leaf = json.dumps(tree)
@@ -82,15 +101,17 @@ def _decode(tree: list, memo: dict | None) -> sp.Expr:
 
     kind, args = tree[0], tree[1:]
     if kind == "S" and len(args) == 1 and isinstance(args[0], str):
+        if not SYMBOL_NAME.fullmatch(args[0]):
+            raise ValueError("unknown symbol name in cache")
         try:
             return symbol(args[0])
         except KeyError:
             return sp.Symbol(args[0])
     if kind == "I" and len(args) == 1:
-        return sp.Integer(int(args[0]))
+        return sp.Integer(_integer(args[0]))
     if kind == "R" and len(args) == 2:
-        return sp.Rational(int(args[0]), int(args[1]))
-    if kind == "F" and len(args) == 1:
+        return sp.Rational(_integer(args[0]), _integer(args[1]))
+    if kind == "F" and len(args) == 1 and isinstance(args[0], str) and len(args[0]) <= 32:
         return sp.Float(float(args[0]))
     if kind == "pi" and not args:
         return sp.pi
@@ -98,10 +119,68 @@ def _decode(tree: list, memo: dict | None) -> sp.Expr:
         # Written by encode in sympy's canonical order: rebuilt as is, not re-evaluated.
         return _OPS[kind]._from_args([decode(a, memo) for a in args])
     if kind == "Pow" and len(args) == 2:
-        return sp.Pow(decode(args[0], memo), decode(args[1], memo))
+        base, exp = decode(args[0], memo), decode(args[1], memo)
+        if exp.is_Number and (not exp.is_Rational or abs(exp.p) > MAX_EXPONENT
+                              or exp.q > MAX_EXPONENT):
+            raise ValueError("cache exponent out of range")
+        return sp.Pow(base, exp)
     if kind in _FUNCS and len(args) == 1:
         return _FUNCS[kind](decode(args[0], memo))
     raise ValueError(f"unknown cache node {kind!r}")
+
+
+def _integer(text: Any) -> int:
+    """Return a decimal integer of at most MAX_DIGITS digits, or raise ValueError."""
+    if not isinstance(text, str) or not re.fullmatch(rf"-?[0-9]{{1,{MAX_DIGITS}}}", text):
+        raise ValueError("cache integer out of range")
+    return int(text)
+
+
+def _safe_folder(folder: Any) -> bool:
+    """Return whether ``folder`` is ours and writable by no one else (no symlink)."""
+    try:
+        info = os.lstat(folder)
+    except OSError:
+        return False
+    return (stat.S_ISDIR(info.st_mode) and not info.st_mode & 0o022
+            and (not hasattr(os, "getuid") or info.st_uid == os.getuid()))
+
+
+def usable_root() -> Any:
+    """Return the cache root if it may be used, else None (a refused root says so once)."""
+    root = cache_dir()
+    if not os.path.lexists(root):
+        return root
+    if _safe_folder(root):
+        return root
+    if str(root) not in _WARNED:
+        _WARNED.add(str(root))
+        print(f"armdyn: warning: cache folder {root} is not this user's own or others can "
+              "write it; working without the cache", file=sys.stderr)
+    return None
+
+
+_WARNED: set[str] = set()
+
+
+def _read(path: Any) -> str:
+    """Return a cache file's text: a regular file of ours, not written by others."""
+    flags = os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)
+    fd = os.open(path, flags)
+    try:
+        info = os.fstat(fd)
+        if (not stat.S_ISREG(info.st_mode) or info.st_mode & 0o022
+                or (hasattr(os, "getuid") and info.st_uid != os.getuid())):
+            raise ValueError("cache file refused")
+        data = b""
+        while len(data) <= MAX_BYTES:
+            chunk = os.read(fd, 1 << 20)
+            if not chunk:
+                return data.decode("utf-8")
+            data += chunk
+        raise ValueError("cache file too large")
+    finally:
+        os.close(fd)
 
 
 def _matrix(rows: list[list[Any]], cols: int, memo: dict) -> sp.Matrix:
@@ -119,8 +198,12 @@ def store(cache_key: str, d: Any) -> None:
                 "parameters": [[s.name, v] for s, v in d.parameters.items()],
                 **{name: [[encode(x, memo) for x in getattr(d, name).row(i)]
                           for i in range(d.n)] for name in ("M", "B", "C", "G")}}
-        folder = cache_dir()
-        folder.mkdir(parents=True, exist_ok=True)
+        folder = usable_root()
+        if folder is None:
+            return
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+        if not _safe_folder(folder):
+            return
         atomic_write_text(folder / f"{cache_key}.json", json.dumps(data))
     except Exception:  # noqa: BLE001 - the cache is best effort, never an error
         return
@@ -134,12 +217,17 @@ def load(cache_key: str, build: Callable[..., Any]) -> Any:
     from armdyn.form import pairs
     from armdyn.symbolic.notation import q_symbols, symbol
 
-    path = cache_dir() / f"{cache_key}.json"
+    root = usable_root()
+    if root is None or not _safe_folder(root):
+        return None
+    path = root / f"{cache_key}.json"
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(_read(path))
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             return None
         n = int(data["n"])
+        if not 1 <= n <= MAX_JOINTS:
+            return None
         memo: dict = {}
         params = {}
         for name, value in data["parameters"]:
@@ -150,5 +238,6 @@ def load(cache_key: str, build: Callable[..., Any]) -> Any:
             C=_matrix(data["C"], n, memo), G=_matrix(data["G"], 1, memo), parameters=params,
             symbolic=bool(data["symbolic"]), robot_name=str(data["robot"]),
             gravity=tuple(float(x) for x in data["gravity"]), source=str(data["source"]))
-    except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError):
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError,
+            UnicodeDecodeError):
         return None
