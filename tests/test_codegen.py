@@ -140,3 +140,47 @@ def test_symbols_that_are_not_armdyns_names_are_refused(bad):
     with pytest.raises(ModelError, match="unknown symbol"):
         module_source(Toy(2, d.q, d.M.subs(sp.Symbol("a"), sp.Symbol(bad)), d.B, d.C,
                           sp.Matrix([0, 0]), {}))
+
+
+HOSTILE_NAME = 'x"""; __import__("os").system("touch PWNED"); """#'
+TRICKS = ["'''", '"""', "\\\\", "\n", "#", "\x00", "\u2028"]
+
+
+@pytest.mark.parametrize("trick", TRICKS, ids=[repr(t) for t in TRICKS])
+def test_generated_source_has_only_the_expected_nodes(trick):
+    source = module_source(toy(f"arm{trick}{HOSTILE_NAME}"), numbers=False)
+    tree = ast.parse(source)
+    strings = [n.value for n in ast.walk(tree) if isinstance(n, ast.Constant)
+               and isinstance(n.value, str)]
+    assert not any("PWNED" in s or trick in s for s in strings if trick not in "#\n"), (
+        f"{trick!r}: no user text in any string literal")
+    assert "PWNED" not in source, f"{trick!r}: the name is not in the source"
+    calls = {n.func.id for n in ast.walk(tree) if isinstance(n, ast.Call)
+             and isinstance(n.func, ast.Name)}
+    assert calls <= {"cos", "sin", "tan", "sqrt", "len", "sorted", "set", "dict", "batch",
+                     "TypeError", "ValueError", "tuple", "float"}, f"{trick!r}: calls {calls}"
+    load_closed_form(source)  # the loader's own check of every node
+
+
+def test_hostile_urdf_robot_name_through_the_cli(tmp_path):
+    from conftest import run_armdyn
+
+    urdf = tmp_path / "arm.urdf"
+    made = run_armdyn("urdf", "urdf/three_link.toml", "-o", str(urdf))
+    assert made.returncode == 0, made.stderr
+    text = urdf.read_text()
+    name = 'x&#10;&quot;&quot;&quot;; __import__(&quot;os&quot;).system(&quot;touch PWNED&quot;)#'
+    urdf.write_text(text.replace('<robot name="three_link"', f'<robot name="{name}"', 1))
+    out = tmp_path / "mod.py"
+    derived = run_armdyn("derive", str(urdf), "--format", "python", "-o", str(out),
+                         cwd=tmp_path)
+    assert derived.returncode == 0, derived.stderr
+    ran = run_armdyn("check", str(urdf), "--samples", "3", cwd=tmp_path)
+    assert ran.returncode in (0, 1), ran.stderr
+    import subprocess
+    import sys
+
+    subprocess.run([sys.executable, "-c", "import mod; mod.explicit_form([0.1, 0.2, 0.3])"],
+                   cwd=tmp_path, check=True, capture_output=True)
+    assert not (tmp_path / "PWNED").exists(), "nothing executed"
+    assert "PWNED" not in out.read_text(), "the name is not in the module"
