@@ -114,6 +114,9 @@ def compile_closed_form(robot: object) -> ClosedFormEngine:
     from armdyn.engine.loader import load_closed_form
 
     robot = robot if isinstance(robot, Robot) else load(robot)
+    engine = _CLOSED.get(robot)
+    if engine is not None:
+        return engine
     with _LOCK:
         engine = _CLOSED.get(robot)
         if engine is not None:

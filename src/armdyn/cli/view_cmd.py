@@ -23,23 +23,27 @@ MOTIONS = ("free-fall", "sweep", "hold")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ROBOT, --html/--serve, --port, --animate, --q, --duration, --dt and markers."""
+    from armdyn.apps.simulate import DEFAULT_DT, DEFAULT_DURATION
+    from armdyn.apps.visualise import DEFAULT_PORT
+
     add_robot(parser)
     out = parser.add_mutually_exclusive_group(required=True)
     out.add_argument("--html", metavar="FILE", help="write one self-contained HTML file")
     out.add_argument("--serve", action="store_true",
                      help="serve the scene live on 127.0.0.1 until Ctrl-C")
-    parser.add_argument("--port", type=int, default=7000,
-                        help="first port to try with --serve (default 7000; busy ports "
-                        "are skipped)")
+    parser.add_argument("--port", type=int, default=DEFAULT_PORT,
+                        help=f"first port to try with --serve (default {DEFAULT_PORT}; busy "
+                        "ports are skipped)")
     parser.add_argument("--animate", metavar="MOTION", default=None,
                         help="animate a motion: " + ", ".join(MOTIONS))
     parser.add_argument("--q", metavar="Q1,Q2,…", default=None,
                         help="pose, or start of the motion [rad or m] (default: zero, "
                         "inside the joint limits)")
-    parser.add_argument("--duration", type=float, default=5.0, help="motion length [s] "
-                        "(default 5)")
-    parser.add_argument("--dt", type=float, default=1 / 240, help="integration step [s] "
-                        "(default 1/240; frames are subsampled to 30 per second)")
+    parser.add_argument("--duration", type=float, default=DEFAULT_DURATION,
+                        help=f"motion length [s] (default {DEFAULT_DURATION:g})")
+    parser.add_argument("--dt", type=float, default=DEFAULT_DT, help="integration step [s] "
+                        f"(default 1/{1 / DEFAULT_DT:g}; frames are subsampled to 30 per "
+                        "second)")
     parser.add_argument("--frames", action="store_true", help="draw the joint frames")
     parser.add_argument("--com", action="store_true",
                         help="mark each body's centre of mass with a sphere")
