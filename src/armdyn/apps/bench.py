@@ -210,7 +210,7 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     results = []
     say("single-3link")
     results.append(_single("single-3link", three, False, count, reps, "closed-form"))
-    say("single-3link-pinocchio")
+    say("single-3link-pin")
     results.append(_single("single-3link-pin", three, False, count, reps))
     say("batch-3link")
     results += _batch("batch-3link", three, False, big_n, breps, "closed-form")
