@@ -11,8 +11,8 @@ from conftest import run_armdyn
 from armdyn.apps.bench import Result, machine, markdown, table
 
 CASES = {"single-3link", "single-3link-pin", "batch-3link", "planar-6", "planar-12",
-         "planar-24", "ur5-single", "ur5-batch", "panda-single", "panda-batch", "derive-3link", "derive-6link",
-         "main-job"}
+         "planar-24", "ur5-single", "ur5-batch", "panda-single", "panda-batch",
+         "derive-3link", "derive-6link", "main-job"}
 KEYS = {"case", "n", "armdyn_us", "baseline", "baseline_us", "ratio"}
 
 
