@@ -28,8 +28,9 @@ def planted(folder, robot, change):
 
 
 HOSTILE = {
-    "python in a symbol name": lambda d: d["G"][0].__setitem__(0, [
-        "S", "__import__('os').system('touch PWNED')"]),
+    "python in a symbol name": lambda d: d["G"][0].__setitem__(
+        0, ["S", "__import__('os').system('touch PWNED')"]
+    ),
     "huge power": lambda d: d["G"][0].__setitem__(0, ["Pow", ["I", "10"], ["I", "100000000000"]]),
     "huge integer": lambda d: d["G"][0].__setitem__(0, ["I", "9" * 5000]),
     "unknown node": lambda d: d["G"][0].__setitem__(0, ["exec", ["S", "q1"]]),

@@ -30,8 +30,13 @@ def assert_agrees(engine, Q, case):
     for s, q in enumerate(Q[:4]):
         one = engine.single(q)
         for name, exp in zip("MBCG", ref):
-            close(getattr(one, name), exp[s], f"{case}, single {s}, {name}", RTOL,
-                  scale=max(np.abs(exp).max(initial=0.0), 1e-300))
+            close(
+                getattr(one, name),
+                exp[s],
+                f"{case}, single {s}, {name}",
+                RTOL,
+                scale=max(np.abs(exp).max(initial=0.0), 1e-300),
+            )
         assert np.array_equal(one.gravity, robot.gravity), f"{case}: gravity reported"
 
 
@@ -41,8 +46,9 @@ def test_default_arm_equals_pinocchio(gravity):
     assert_agrees(engine, configurations(engine.robot, 40, 4), f"default arm, g {gravity}")
 
 
-@pytest.mark.parametrize("n", [*range(1, 5), *(pytest.param(n, marks=pytest.mark.slow)
-                                               for n in (5, 6))])
+@pytest.mark.parametrize(
+    "n", [*range(1, 5), *(pytest.param(n, marks=pytest.mark.slow) for n in (5, 6))]
+)
 def test_random_arms_equal_pinocchio(n):
     gravity = tuple(float(x) for x in np.random.default_rng(n).uniform(-12, 12, 3))
     engine = armdyn.compile(armdyn.load(random_arm(n, seed=300 + n), gravity=gravity))
@@ -70,8 +76,9 @@ def test_structural_zeros_are_zero_whatever_the_code_computes():
         for term in (M, B, C, G):
             term += 0.5
 
-    engine.module = ClosedFormModule(3, module.rows, module.gravity, noisy,
-                                            noisy_batch, module.namespace)
+    engine.module = ClosedFormModule(
+        3, module.rows, module.gravity, noisy, noisy_batch, module.namespace
+    )
     many = engine.batch(np.zeros((4, 3)))
     assert np.all(many.B[:, zero_b] == 0.0) and np.all(many.C[:, zero_c] == 0.0), "batch"
     assert np.all(many.C[:, ~zero_c] != 0.0), "batch: the other entries are the code's"
@@ -107,6 +114,7 @@ def test_a_module_for_another_arm_size_is_refused():
 def test_batch_layout_is_one_block_with_the_batch_axis_last():
     q, M, B, C, G = closed.batch_arrays(5, 3)
     assert M.shape == (5, 3, 3) and B.shape == (5, 3, 3) and G.shape == (5, 3), "shapes"
+
     def root(a):
         while a.base is not None:
             a = a.base

@@ -51,11 +51,11 @@ def test_explicit_form_names_its_engine_and_engines_agree():
     assert armdyn.explicit_form(robot, Q[0]).engine == "pinocchio", "auto, one q"
     zero_b, zero_c = zero_masks(4)
     for name in "MBCG":
-        close(getattr(closed_form, name), getattr(pin_form, name), f"closed vs pin {name}",
-              1e-12)
+        close(getattr(closed_form, name), getattr(pin_form, name), f"closed vs pin {name}", 1e-12)
     for form in (pin_form, closed_form):
         assert np.all(form.B[:, zero_b] == 0.0) and np.all(form.C[:, zero_c] == 0.0), (
-            f"{form.engine}: structural zeros exactly 0.0")
+            f"{form.engine}: structural zeros exactly 0.0"
+        )
     one = armdyn.explicit_form(robot, Q[0], engine="closed-form")
     for name in "MBCG":
         close(getattr(one, name), getattr(closed_form, name)[0], f"closed single {name}", 1e-14)
@@ -73,8 +73,10 @@ def test_a_big_batch_under_auto_uses_the_closed_form(monkeypatch):
 
 
 def test_bad_engine_names_and_impossible_closed_forms_are_refused():
-    with pytest.raises(engines.EngineError, match="engine 'fast' does not exist; allowed: "
-                       "auto, pinocchio, closed-form"):
+    with pytest.raises(
+        engines.EngineError,
+        match="engine 'fast' does not exist; allowed: auto, pinocchio, closed-form",
+    ):
         armdyn.explicit_form(None, [0, 0, 0], engine="fast")
     with pytest.raises(engines.EngineError, match="ur5 cannot have a closed form"):
         armdyn.explicit_form("erd:ur5", np.zeros(6), engine="closed-form")
@@ -117,7 +119,8 @@ def test_a_wrong_closed_form_does_not_change_the_check():
     honest = crosscheck.cross_check(robot, samples=10)
     engines.install_closed_form(robot, _wrong_closed_form(robot))
     assert armdyn.explicit_form(robot, np.zeros((2, 3)), engine="closed-form").M[0, 0, 0] != (
-        pytest.approx(armdyn.explicit_form(robot, np.zeros(3)).M[0, 0])), "installed, wrong"
+        pytest.approx(armdyn.explicit_form(robot, np.zeros(3)).M[0, 0])
+    ), "installed, wrong"
     again = crosscheck.cross_check(robot, samples=10)
     assert again.ok and honest.ok, "check's verdict unchanged by a wrong closed form"
     assert [r.max_abs for r in again.rows] == [r.max_abs for r in honest.rows], "same figures"
@@ -128,11 +131,13 @@ def test_a_wrong_closed_form_does_not_change_the_check():
 def test_check_catches_a_wrong_derivation_even_with_its_closed_form(monkeypatch):
     robot = armdyn.load(None)
     d = derive(robot)
-    wrong = replace(d, C=d.C + sp.Matrix(3, 3, lambda i, j: symbol("L1") if i == j == 0
-                                         else 0))  # b_111 = L1: a wrong structural zero
+    wrong = replace(
+        d, C=d.C + sp.Matrix(3, 3, lambda i, j: symbol("L1") if i == j == 0 else 0)
+    )  # b_111 = L1: a wrong structural zero
     monkeypatch.setattr("armdyn.symbolic.derivation.derive", lambda *a, **k: wrong)
     engines.install_closed_form(
-        robot, ClosedFormEngine(robot, load_closed_form(module_source(wrong, numbers=True))))
+        robot, ClosedFormEngine(robot, load_closed_form(module_source(wrong, numbers=True)))
+    )
     result = crosscheck.cross_check(robot, samples=10)
     verdicts = result.solver_verdicts()
     assert verdicts["symbolic"] is False, "the wrong b_111 of the derivation is caught"

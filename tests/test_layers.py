@@ -37,12 +37,19 @@ def imports_of(path):
             for alias in node.names:
                 if alias.name.startswith("armdyn"):
                     found.setdefault(alias.name, [])
-        elif isinstance(node, ast.ImportFrom) and node.module and node.module.startswith(
-                "armdyn") and node.level == 0:
+        elif (
+            isinstance(node, ast.ImportFrom)
+            and node.module
+            and node.module.startswith("armdyn")
+            and node.level == 0
+        ):
             for alias in node.names:
                 sub = f"{node.module}.{alias.name}"
-                target = sub if (PACKAGE.parent / (sub.replace(".", "/") + ".py")).exists() \
+                target = (
+                    sub
+                    if (PACKAGE.parent / (sub.replace(".", "/") + ".py")).exists()
                     else node.module
+                )
                 found.setdefault(target, []).append(alias.name)
     return found
 
@@ -61,15 +68,20 @@ def test_imports_point_down(name):
             assert names == ["__version__"], f"{name} imports the facade for {names}"
             continue
         assert target in MODULES or target.rsplit(".", 1)[0] in MODULES, (
-            f"{name} imports {target}, which does not exist")
+            f"{name} imports {target}, which does not exist"
+        )
         assert layer(target) <= layer(name), (
             f"{name} (layer {LAYERS[layer(name)]}) imports {target} "
-            f"(layer {LAYERS[layer(target)]}), which is above it")
+            f"(layer {LAYERS[layer(target)]}), which is above it"
+        )
 
 
 def test_no_import_cycles():
-    edges = {name: {t for t in targets if t in MODULES and t != "armdyn" and t != name}
-             for name, targets in GRAPH.items() if name not in ENTRY_POINTS}
+    edges = {
+        name: {t for t in targets if t in MODULES and t != "armdyn" and t != name}
+        for name, targets in GRAPH.items()
+        if name not in ENTRY_POINTS
+    }
     state, stack = {}, []
 
     def visit(node):
@@ -77,7 +89,7 @@ def test_no_import_cycles():
         stack.append(node)
         for nxt in sorted(edges.get(node, ())):
             if state.get(nxt) == "open":
-                cycle = stack[stack.index(nxt):] + [nxt]
+                cycle = stack[stack.index(nxt) :] + [nxt]
                 raise AssertionError("import cycle: " + " -> ".join(cycle))
             if nxt not in state:
                 visit(nxt)

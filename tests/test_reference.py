@@ -57,14 +57,23 @@ def test_single_and_batch_match_finite_differences_and_rnea(source, gravity):
         one = engine.single(q)
         M, B, C, G = finite_difference_terms(robot, q)
         size = np.abs(M).max()  # [kg·m²]: B and C of a planar pendulum are close to 0
-        for name, exp, rtol, scale in (("M", M, 1e-12, None), ("B", B, 1e-6, size),
-                                       ("C", C, 1e-6, size), ("G", G, 1e-12, None)):
+        for name, exp, rtol, scale in (
+            ("M", M, 1e-12, None),
+            ("B", B, 1e-6, size),
+            ("C", C, 1e-6, size),
+            ("G", G, 1e-12, None),
+        ):
             close(getattr(one, name), exp, f"{case}, single {name}", rtol, scale)
             assert np.array_equal(getattr(batch, name)[s], getattr(one, name)), (
-                f"{case}: batch {name} equals single exactly")
+                f"{case}: batch {name} equals single exactly"
+            )
         qd = rng.uniform(-2, 2, n)
-        close(velocity_torques(one.B, one.C, qd) + one.G, pin.rnea(model, data, q, qd, 0 * qd),
-              f"{case}, B[q̇q̇] + C[q̇²] + G = rnea(q, q̇, 0)", 1e-11)
+        close(
+            velocity_torques(one.B, one.C, qd) + one.G,
+            pin.rnea(model, data, q, qd, 0 * qd),
+            f"{case}, B[q̇q̇] + C[q̇²] + G = rnea(q, q̇, 0)",
+            1e-11,
+        )
         assert np.array_equal(one.M, one.M.T), f"{case}: M symmetric exactly"
 
 

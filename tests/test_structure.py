@@ -16,12 +16,14 @@ def generic_christoffel(n):
     m = {}
     for i in range(n):
         for j in range(i, n):
-            m[i, j] = m[j, i] = sp.Function(f"m{i}{j}")(*q[i + 1:]) if i + 1 < n else sp.Symbol(
-                f"c{i}{j}")
+            m[i, j] = m[j, i] = (
+                sp.Function(f"m{i}{j}")(*q[i + 1 :]) if i + 1 < n else sp.Symbol(f"c{i}{j}")
+            )
 
     def b(i, j, k):
-        return sp.simplify((sp.diff(m[i, j], q[k]) + sp.diff(m[i, k], q[j])
-                            - sp.diff(m[j, k], q[i])) / 2)
+        return sp.simplify(
+            (sp.diff(m[i, j], q[k]) + sp.diff(m[i, k], q[j]) - sp.diff(m[j, k], q[i])) / 2
+        )
 
     return b
 

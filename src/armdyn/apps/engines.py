@@ -56,8 +56,12 @@ def closed_form_possible(robot: Robot) -> bool:
 
 def auto_engine(robot: Robot, shape: tuple[int, ...]) -> str:
     """Return the engine "auto" picks for ``robot`` and q of ``shape`` (see module doc)."""
-    if (len(shape) == 2 and shape[0] >= AUTO_BATCH_N and closed_form_possible(robot)
-            and importlib.util.find_spec("sympy") is not None):
+    if (
+        len(shape) == 2
+        and shape[0] >= AUTO_BATCH_N
+        and closed_form_possible(robot)
+        and importlib.util.find_spec("sympy") is not None
+    ):
         return "closed-form"
     return "pinocchio"
 
@@ -91,13 +95,19 @@ def _checked(robot: Robot, engine: ClosedFormEngine) -> ClosedFormEngine:
     for term in "MBCG":
         ref = getattr(want, term)
         tol = CHECK_RTOL * max(float(np.abs(ref).max(initial=0.0)), 1e-9)
-        for label, values in (("batch", getattr(got, term)),
-                              ("single", np.array([getattr(f, term) for f in singles]))):
+        for label, values in (
+            ("batch", getattr(got, term)),
+            ("single", np.array([getattr(f, term) for f in singles])),
+        ):
             err = float(np.abs(values - ref).max(initial=0.0))
             if not err <= tol:
-                raise ModelError(f"the generated closed form of {robot.name} disagrees with "
-                                 f"Pinocchio ({label} {term}: error {err:.3g} > {tol:.3g}); "
-                                 "use engine='pinocchio'", value=term, allowed="pinocchio")
+                raise ModelError(
+                    f"the generated closed form of {robot.name} disagrees with "
+                    f"Pinocchio ({label} {term}: error {err:.3g} > {tol:.3g}); "
+                    "use engine='pinocchio'",
+                    value=term,
+                    allowed="pinocchio",
+                )
     return engine
 
 
@@ -125,7 +135,9 @@ def compile_closed_form(robot: object) -> ClosedFormEngine:
             raise EngineError(
                 f"{robot.name} cannot have a closed form: only arms from parameters files "
                 f"with 1 to {CLOSED_FORM_MAX_LINKS} links can; use engine='pinocchio'",
-                value=robot.name, allowed="pinocchio")
+                value=robot.name,
+                allowed="pinocchio",
+            )
         module = load_closed_form(closed_form_source(robot))
         engine = _CLOSED[robot] = _checked(robot, ClosedFormEngine(robot, module))
         return engine
@@ -145,8 +157,11 @@ def engine_for(robot: Robot, engine: str, shape: tuple[int, ...]) -> Engine:
         return pinocchio_engine(robot)
     if engine == "closed-form":
         return compile_closed_form(robot)
-    raise EngineError(f"engine {engine!r} does not exist; allowed: {', '.join(ENGINES)}",
-                      value=engine, allowed=ENGINES)
+    raise EngineError(
+        f"engine {engine!r} does not exist; allowed: {', '.join(ENGINES)}",
+        value=engine,
+        allowed=ENGINES,
+    )
 
 
 def explicit_form(robot: object, q: object, engine: str = "auto") -> ExplicitForm:
@@ -163,8 +178,12 @@ def explicit_form(robot: object, q: object, engine: str = "auto") -> ExplicitFor
     """
     if not isinstance(robot, Robot):
         robot = load(robot)
-    if not (type(q) is np.ndarray and q.dtype is _F64 and q.shape == (robot.n,)
-            and math.isfinite(sum(q.tolist()))):
+    if not (
+        type(q) is np.ndarray
+        and q.dtype is _F64
+        and q.shape == (robot.n,)
+        and math.isfinite(sum(q.tolist()))
+    ):
         q = as_configuration(robot, q)
     chosen = engine_for(robot, engine, q.shape)
     return chosen.single(q) if q.ndim == 1 else chosen.batch(q)

@@ -35,9 +35,13 @@ def batch_arrays(rows: int, n: int) -> tuple[np.ndarray, ...]:
     p = n * (n - 1) // 2
     block = np.zeros((n + 2 * n * n + n * p + n, rows))
     q, M, B, C, G = np.split(block, np.cumsum([n, n * n, n * p, n * n]))
-    return (q.T, M.reshape(n, n, rows).transpose(2, 0, 1),
-            B.reshape(n, p, rows).transpose(2, 0, 1), C.reshape(n, n, rows).transpose(2, 0, 1),
-            G.T)
+    return (
+        q.T,
+        M.reshape(n, n, rows).transpose(2, 0, 1),
+        B.reshape(n, p, rows).transpose(2, 0, 1),
+        C.reshape(n, n, rows).transpose(2, 0, 1),
+        G.T,
+    )
 
 
 class ClosedFormEngine(Engine):
@@ -53,25 +57,32 @@ class ClosedFormEngine(Engine):
         """
         n = robot.n
         if module.n != n:
-            raise ModelError(f"closed form for {module.n} joints given for {robot.name} "
-                             f"({n} joints)", value=module.n, allowed=n)
+            raise ModelError(
+                f"closed form for {module.n} joints given for {robot.name} ({n} joints)",
+                value=module.n,
+                allowed=n,
+            )
         self.robot, self.module, self.n, self.p = robot, module, n, len(pairs(n))
         self.values = module.single
         nn, p = n * n, self.p
         self.cuts = (nn, nn + n * p, 2 * nn + n * p, 2 * nn + n * p + n)
         self.zero_b, self.zero_c = zero_masks(n)
-        self.zeros = np.concatenate([nn + np.flatnonzero(self.zero_b),
-                                     nn + n * p + np.flatnonzero(self.zero_c)])
+        self.zeros = np.concatenate(
+            [nn + np.flatnonzero(self.zero_b), nn + n * p + np.flatnonzero(self.zero_c)]
+        )
         self.gravity = list(module.gravity)
 
     def _gravity(self) -> np.ndarray:
         """Return the robot's gravity, or raise ModelError if the code is for another."""
         gravity = self.robot.gravity
         if gravity.tolist() != self.gravity:
-            raise ModelError(f"the closed form of {self.robot.name} was generated for gravity "
-                             f"{tuple(self.gravity)} m/s², the robot has {tuple(gravity)}; "
-                             "compile it again", value=tuple(gravity),
-                             allowed=tuple(self.gravity))
+            raise ModelError(
+                f"the closed form of {self.robot.name} was generated for gravity "
+                f"{tuple(self.gravity)} m/s², the robot has {tuple(gravity)}; "
+                "compile it again",
+                value=tuple(gravity),
+                allowed=tuple(self.gravity),
+            )
         return gravity
 
     def single(self, q: np.ndarray) -> ExplicitForm:
@@ -80,8 +91,15 @@ class ClosedFormEngine(Engine):
         n, (a, b, c, total) = self.n, self.cuts
         flat = np.fromiter(self.values(*q.tolist()), float, total)
         flat[self.zeros] = 0.0
-        return ExplicitForm(q.copy(), flat[:a].reshape(n, n), flat[a:b].reshape(n, self.p),
-                            flat[b:c].reshape(n, n), flat[c:], gravity, self.name)
+        return ExplicitForm(
+            q.copy(),
+            flat[:a].reshape(n, n),
+            flat[a:b].reshape(n, self.p),
+            flat[b:c].reshape(n, n),
+            flat[c:],
+            gravity,
+            self.name,
+        )
 
     def chunk(self) -> int:
         """Return the configurations per chunk that keep the workspace under TEMP_BYTES."""

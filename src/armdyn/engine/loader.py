@@ -29,20 +29,80 @@ import numpy as np
 
 from armdyn.errors import ArmdynError
 
-NUMPY_NAMES = frozenset({
-    "add", "subtract", "multiply", "divide", "negative", "power", "sqrt", "cos", "sin",
-    "tan", "copyto", "empty", "zeros", "ones", "array", "arange", "asarray", "float64",
-    "intp"})
+NUMPY_NAMES = frozenset(
+    {
+        "add",
+        "subtract",
+        "multiply",
+        "divide",
+        "negative",
+        "power",
+        "sqrt",
+        "cos",
+        "sin",
+        "tan",
+        "copyto",
+        "empty",
+        "zeros",
+        "ones",
+        "array",
+        "arange",
+        "asarray",
+        "float64",
+        "intp",
+    }
+)
 ATTRIBUTES = NUMPY_NAMES | {"T", "shape", "ndim", "reshape", "tolist", "at"}
 MATH_NAMES = frozenset({"cos", "sin", "tan", "sqrt"})
-BUILTINS = {"len": len, "float": float, "tuple": tuple, "sorted": sorted, "set": set, "dict": dict,
-            "ValueError": ValueError, "TypeError": TypeError}
-_NODES = (ast.Module, ast.Expr, ast.Constant, ast.Import, ast.ImportFrom, ast.alias,
-          ast.Assign, ast.AugAssign, ast.FunctionDef, ast.arguments, ast.arg, ast.Return, ast.Tuple,
-          ast.List, ast.Dict, ast.Name, ast.Load, ast.Store, ast.BinOp, ast.UnaryOp,
-          ast.Call, ast.keyword, ast.Attribute, ast.Subscript, ast.Slice, ast.Starred,
-          ast.If, ast.Compare, ast.IfExp, ast.BoolOp, ast.Raise, ast.JoinedStr,
-          ast.FormattedValue, ast.operator, ast.unaryop, ast.cmpop, ast.boolop)
+BUILTINS = {
+    "len": len,
+    "float": float,
+    "tuple": tuple,
+    "sorted": sorted,
+    "set": set,
+    "dict": dict,
+    "ValueError": ValueError,
+    "TypeError": TypeError,
+}
+_NODES = (
+    ast.Module,
+    ast.Expr,
+    ast.Constant,
+    ast.Import,
+    ast.ImportFrom,
+    ast.alias,
+    ast.Assign,
+    ast.AugAssign,
+    ast.FunctionDef,
+    ast.arguments,
+    ast.arg,
+    ast.Return,
+    ast.Tuple,
+    ast.List,
+    ast.Dict,
+    ast.Name,
+    ast.Load,
+    ast.Store,
+    ast.BinOp,
+    ast.UnaryOp,
+    ast.Call,
+    ast.keyword,
+    ast.Attribute,
+    ast.Subscript,
+    ast.Slice,
+    ast.Starred,
+    ast.If,
+    ast.Compare,
+    ast.IfExp,
+    ast.BoolOp,
+    ast.Raise,
+    ast.JoinedStr,
+    ast.FormattedValue,
+    ast.operator,
+    ast.unaryop,
+    ast.cmpop,
+    ast.boolop,
+)
 
 
 class GeneratedCodeError(ArmdynError):
@@ -75,8 +135,9 @@ def check_source(source: str) -> ast.Module:
     try:
         tree = ast.parse(source)
     except SyntaxError as exc:
-        raise GeneratedCodeError(f"generated code does not parse: {exc.msg}",
-                                 value=exc.lineno) from None
+        raise GeneratedCodeError(
+            f"generated code does not parse: {exc.msg}", value=exc.lineno
+        ) from None
     defined = set(BUILTINS) | {"_np"} | MATH_NAMES
     for node in ast.walk(tree):
         if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
@@ -93,35 +154,46 @@ def check_source(source: str) -> ast.Module:
 
 def _check_node(node: ast.AST, defined: set[str]) -> None:
     def refuse(what: str) -> None:
-        raise GeneratedCodeError(f"generated code holds {what} (line "
-                                 f"{getattr(node, 'lineno', '?')}); only arithmetic, "
-                                 "math/numpy calls and literals are allowed", value=what,
-                                 allowed="the generator's node types")
+        raise GeneratedCodeError(
+            f"generated code holds {what} (line "
+            f"{getattr(node, 'lineno', '?')}); only arithmetic, "
+            "math/numpy calls and literals are allowed",
+            value=what,
+            allowed="the generator's node types",
+        )
 
     if not isinstance(node, _NODES):
         refuse(f"a {type(node).__name__} node")
     if isinstance(node, ast.Import) and [(a.name, a.asname) for a in node.names] != [
-            ("numpy", "_np")]:
+        ("numpy", "_np")
+    ]:
         refuse("an import other than numpy as _np")
-    if isinstance(node, ast.ImportFrom) and (node.module != "math" or node.level or any(
-            a.name not in MATH_NAMES or a.asname for a in node.names)):
+    if isinstance(node, ast.ImportFrom) and (
+        node.module != "math"
+        or node.level
+        or any(a.name not in MATH_NAMES or a.asname for a in node.names)
+    ):
         refuse("an import other than math's cos, sin, tan, sqrt")
     if isinstance(node, ast.Name) and (node.id.startswith("__") or node.id not in defined):
         refuse(f"the unknown name {node.id[:40]!r}")
     if isinstance(node, ast.Attribute) and node.attr not in ATTRIBUTES:
         refuse(f"the attribute {node.attr[:40]!r}")
-    if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and (
-            node.value.id == "_np") and node.attr not in NUMPY_NAMES:
+    if (
+        isinstance(node, ast.Attribute)
+        and isinstance(node.value, ast.Name)
+        and (node.value.id == "_np")
+        and node.attr not in NUMPY_NAMES
+    ):
         refuse(f"numpy's {node.attr[:40]!r}")
     if isinstance(node, ast.FunctionDef) and (node.decorator_list or node.name.startswith("__")):
         refuse(f"the function {node.name[:40]!r}")
-    if isinstance(node, ast.Constant) and not isinstance(
-            node.value, (int, float, str, type(None))):
+    if isinstance(node, ast.Constant) and not isinstance(node.value, (int, float, str, type(None))):
         refuse(f"a {type(node.value).__name__} literal")
 
 
-def _import(name: str, globals_: Any = None, locals_: Any = None, fromlist: Any = (),
-            level: int = 0) -> Any:
+def _import(
+    name: str, globals_: Any = None, locals_: Any = None, fromlist: Any = (), level: int = 0
+) -> Any:
     if level == 0 and name == "numpy":
         return np
     if level == 0 and name == "math":
@@ -137,16 +209,21 @@ def load_closed_form(source: str) -> ClosedFormModule:
             of the contract.
     """
     code = compile(check_source(source), "<armdyn closed form>", "exec")
-    namespace: dict[str, Any] = {"__builtins__": {**BUILTINS, "__import__": _import},
-                                 "__name__": "armdyn_closed_form"}
+    namespace: dict[str, Any] = {
+        "__builtins__": {**BUILTINS, "__import__": _import},
+        "__name__": "armdyn_closed_form",
+    }
     exec(code, namespace)  # checked above: arithmetic and math/numpy calls only
     try:
         n, rows = int(namespace["N_JOINTS"]), int(namespace["N_ROWS"])
         gravity = tuple(float(x) for x in namespace["GRAVITY"])
         single, batch = namespace["single"], namespace["batch"]
     except (KeyError, TypeError, ValueError) as exc:
-        raise GeneratedCodeError(f"generated code lacks {exc}", value=str(exc),
-                                 allowed="N_JOINTS, N_ROWS, GRAVITY, single, batch") from None
+        raise GeneratedCodeError(
+            f"generated code lacks {exc}",
+            value=str(exc),
+            allowed="N_JOINTS, N_ROWS, GRAVITY, single, batch",
+        ) from None
     if len(gravity) != 3:
         raise GeneratedCodeError("generated GRAVITY is not a 3-vector", value=gravity)
     return ClosedFormModule(n, rows, gravity, single, batch, namespace)

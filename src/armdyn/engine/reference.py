@@ -30,9 +30,16 @@ def christoffel_tables(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     nn, zero = n * n, (n - 1) * n * n
     zero_b, zero_c = zero_masks(n)
-    idx_b = np.array([[zero if zero_b[i, col] else (k - 1) * nn + i * n + j
-                       for col, (j, k) in enumerate(pairs(n))] for i in range(n)],
-                     dtype=np.intp).reshape(n, len(pairs(n)))
+    idx_b = np.array(
+        [
+            [
+                zero if zero_b[i, col] else (k - 1) * nn + i * n + j
+                for col, (j, k) in enumerate(pairs(n))
+            ]
+            for i in range(n)
+        ],
+        dtype=np.intp,
+    ).reshape(n, len(pairs(n)))
     idx_c = np.empty((n, n), dtype=np.intp)
     for i in range(n):
         idx_c[i, 0] = (i - 1) * nn if i >= 1 else zero  # b_i11 = −b_11i
@@ -64,8 +71,7 @@ class PinocchioEngine(Engine):
         self.velocities = [np.ascontiguousarray(2.0 * e) for e in np.eye(n)[1:]]
         self.idx_b, self.idx_c, self.scale_c = christoffel_tables(n)
         self.stack = np.zeros((n - 1) * n * n + 1)
-        self.blocks = [self.stack[k * n * n:(k + 1) * n * n].reshape(n, n)
-                       for k in range(n - 1)]
+        self.blocks = [self.stack[k * n * n : (k + 1) * n * n].reshape(n, n) for k in range(n - 1)]
         probe = pin.crba(self.model, self.data, np.linspace(0.3, 0.9, n))
         self.mirror = not np.array_equal(probe, probe.T)  # older Pinocchio: upper only
 

@@ -39,10 +39,12 @@ def zero_masks(n: int) -> tuple[np.ndarray, np.ndarray]:
 
     The arrays are read-only and shared.
     """
-    b_mask = np.array([[structural_zero(i, j, k) for j, k in pairs(n)] for i in range(n)],
-                      dtype=bool).reshape(n, len(pairs(n)))
-    c_mask = np.array([[structural_zero(i, j, j) for j in range(n)] for i in range(n)],
-                      dtype=bool).reshape(n, n)
+    b_mask = np.array(
+        [[structural_zero(i, j, k) for j, k in pairs(n)] for i in range(n)], dtype=bool
+    ).reshape(n, len(pairs(n)))
+    c_mask = np.array(
+        [[structural_zero(i, j, j) for j in range(n)] for i in range(n)], dtype=bool
+    ).reshape(n, n)
     b_mask.setflags(write=False)
     c_mask.setflags(write=False)
     return b_mask, c_mask
