@@ -37,9 +37,10 @@ def test_explicit_json_equals_the_seed():
                         "--json")
     assert result.returncode == 0, result.stderr
     out = json.loads(result.stdout)
-    assert set(out) == {"robot", "joints", "q", "gravity", "pairs", "M", "B", "C", "G"}, (
-        "JSON keys")
+    assert set(out) == {"robot", "joints", "q", "gravity", "engine", "pairs", "M", "B", "C",
+                        "G"}, "JSON keys"
     assert out["joints"] == ["joint1", "joint2", "joint3"], "joints in q's order"
+    assert out["engine"] == "pinocchio", "one configuration: the Pinocchio engine"
     assert out["pairs"] == [[1, 2], [1, 3], [2, 3]], "1-based pairs"
     assert out["gravity"] == [0.0, -9.81, 0.0] and out["q"] == q, "gravity and q stated"
     p = SeedParameters.from_arm(armdyn.read_params(REPO / "urdf" / "three_link.toml"))
@@ -257,7 +258,7 @@ def test_unexpected_numeric_failure_is_one_line(monkeypatch, capsys):
     def boom(*_args, **_kwargs):
         raise OverflowError("math range error")
 
-    monkeypatch.setattr("armdyn.engine.explicit.explicit_form", boom)
+    monkeypatch.setattr("armdyn.apps.engines.explicit_form", boom)
     assert main(["explicit", "--q", "0,0,0"]) == 2, "exit 2"
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith("armdyn: error: cannot compute this input "

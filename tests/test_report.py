@@ -55,12 +55,13 @@ def test_round_off_prints_as_zero_in_text_and_stays_in_json():
     form = armdyn.explicit_form(robot, [0.5, -0.4, 0.8])
     B = form.B.copy()
     B[1, 0] = 2.685752138e-17 * np.abs(B).max()
-    tiny = ExplicitForm(form.q, form.M, B, form.C, form.G, form.gravity)
+    tiny = ExplicitForm(form.q, form.M, B, form.C, form.G, form.gravity, form.engine)
     text = explicit_text(tiny, robot="three_link", source="x")
     assert re.search(r"2b_212 = +0(\s|$)", text), f"round-off shown as data:\n{text}"
     above = B.copy()
     above[1, 0] = 1e-12 * np.abs(B).max()
-    text = explicit_text(ExplicitForm(form.q, form.M, above, form.C, form.G, form.gravity),
+    text = explicit_text(ExplicitForm(form.q, form.M, above, form.C, form.G, form.gravity,
+                                      form.engine),
                          robot="three_link", source="x")
     assert f"2b_212 = {above[1, 0]: .10g}" in text, "an entry above round-off is printed"
     assert explicit_json(tiny, robot="three_link")["B"][1][0] == B[1, 0], "JSON keeps it"

@@ -95,7 +95,8 @@ def explicit_text(form: ExplicitForm, *, robot: str, source: str,
     if joints:
         lines += wrap(("joint: " if n == 1 else "joints (q's order): ") + ", ".join(joints))
     lines += wrap("q = " + _q_text(form.q))
-    lines += ["gravity = (" + ", ".join(f"{g:g}" for g in form.gravity) + ") m/s²", "",
+    lines += ["gravity = (" + ", ".join(f"{g:g}" for g in form.gravity) + ") m/s²",
+              f"engine: {form.engine}", "",
               "M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ", ""]
     lines += _matrix("M", "M(q): kinetic energy matrix, entries m_ij [kg·m²]", form.M)
     lines.append("")
@@ -127,6 +128,7 @@ def explicit_json(form: ExplicitForm, *, robot: str,
         "joints": list(joints),
         "q": _plain(form.q),
         "gravity": _plain(form.gravity),
+        "engine": form.engine,
         "pairs": [[j + 1, k + 1] for j, k in form.pairs],
         "M": _plain(form.M),
         "B": _plain(form.B),

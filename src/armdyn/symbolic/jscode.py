@@ -203,7 +203,7 @@ def closed_form_js(derivation: object, cache_key: str | None = None) -> JsCode:
 
     parts = _load_parts(cache_key) if cache_key else None
     if parts is None:
-        parts = batch_parts(derivation, (False,))[False]
+        parts = batch_parts(derivation)
         if cache_key:
             _store_parts(cache_key, *parts)
     return function_source(tuple(derivation.q), *parts)
