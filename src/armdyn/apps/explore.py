@@ -80,15 +80,16 @@ def flat_form(form: object) -> list[float]:
 
 def self_test_cases(robot: Robot) -> list[dict]:
     """Return :data:`SELF_TEST` configurations inside the limits with their explicit form."""
-    from armdyn.apps.simulate import joint_ranges
     from armdyn.apps.engines import explicit_form
+    from armdyn.apps.simulate import joint_ranges
 
     lo, hi = joint_ranges(robot)
     rng = np.random.default_rng(SEED)
     cases = []
     for _ in range(SELF_TEST):
         q = lo + (hi - lo) * rng.random(robot.n)
-        cases.append({"q": [float(x) for x in q], "values": flat_form(explicit_form(robot, q, engine="pinocchio"))})
+        form = explicit_form(robot, q, engine="pinocchio")
+        cases.append({"q": [float(x) for x in q], "values": flat_form(form)})
     return cases
 
 
