@@ -113,6 +113,7 @@ def test_batch_allocates_nothing_per_operation():
     body = [line.strip() for line in lines[6:]]
     for line in body:
         ok = (re.fullmatch(r"_np\.\w+\(.*, out=(w\d+|[MBCG]\[.*\])\)", line)
+              or re.fullmatch(r"_np\.copyto\((w\d+|[MBCG]\[.*\]), w\d+\)", line)
               or re.fullmatch(r"[MBCG]\[[^]]*\] = (w\d+|-?[\d.e-]+)", line))
         assert ok, f"every statement writes into the workspace or an output: {line!r}"
 

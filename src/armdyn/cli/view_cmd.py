@@ -26,7 +26,7 @@ MOTIONS = ("free-fall", "sweep", "hold")
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ROBOT, --html/--serve, --port, --animate, --q, --duration, --dt and markers."""
     from armdyn.apps.simulate import DEFAULT_DT, DEFAULT_DURATION
-    from armdyn.apps.visualise import DEFAULT_PORT
+    from armdyn.apps.server import DEFAULT_PORT
 
     add_robot(parser)
     out = parser.add_mutually_exclusive_group(required=True)

@@ -215,6 +215,23 @@ def _trig_definitions(used: list[sp.Symbol], q: tuple) -> list:
     return kept[::-1]
 
 
+def _inline_angle_sums(temps: list, exprs: list, q: tuple) -> tuple[list, list]:
+    """Put back the eliminated sums of joint angles (x1 = q1 + q2), so that cos(x1) reads
+    as the angle sum cos(q1 + q2) that :func:`_angle_sums` computes from tangents."""
+    sums: dict[sp.Symbol, sp.Expr] = {}
+    kept = []
+    for symbol, value in temps:
+        value = sp.sympify(value).xreplace(sums)
+        terms = sp.Add.make_args(value)
+        if len(terms) > 1 and all(t in q for t in terms) and len(set(terms)) == len(terms):
+            sums[symbol] = value
+        else:
+            kept.append((symbol, value))
+    if not sums:
+        return temps, exprs
+    return kept, [sp.sympify(e).xreplace(sums) for e in exprs]
+
+
 def batch_parts(derivation: object, numbers: bool = True,
                 eliminated: tuple[list, list] | None = None) -> tuple[list, list]:
     """Return (definitions, outputs) that ``batch`` is printed from (one CSE).
@@ -229,6 +246,7 @@ def batch_parts(derivation: object, numbers: bool = True,
     n, q = derivation.n, tuple(derivation.q)
     npairs = len(pairs(n))
     temps, exprs = eliminated or reduced(derivation, numbers)
+    temps, exprs = _inline_angle_sums(temps, exprs, q)
     used: list = []
     if n <= 9:
         values, used = _angle_sums([e for _, e in temps] + list(exprs), q)
