@@ -17,7 +17,7 @@ import weakref
 import numpy as np
 import pinocchio as pin
 
-from armdyn.engine import callplan, fast, singles
+from armdyn.engine import callplan, fast, parallel, singles
 from armdyn.engine.explicit import WORKS
 from armdyn.form import ExplicitForm, pairs
 from armdyn.model import Robot
@@ -62,7 +62,7 @@ class Work:
         self.gravity = robot.gravity
         self.gravity.setflags(write=False)
         self.calls = 0
-        self.hot = fast.eligible(robot)  # single calls are counted until the code is built
+        self.hot = fast.eligible(robot) and robot.arm is not None  # single calls are counted
         self.plan: callplan.CallPlan | None = None  # fewer Coriolis calls (armdyn.engine.callplan)
         self.planning = robot.arm is None and 3 <= n <= callplan.MAX_JOINTS
         self.closed = fast.closed_form(robot, build=False)
@@ -110,7 +110,7 @@ class Work:
 
     def _refresh(self) -> None:
         """Bind ``single`` to the path in use (armdyn.engine.singles), counting while it must."""
-        if self._closed is not None:
+        if self._closed is not None and self._closed.fast_single:
             self.single = singles.closed_single(self)
             return
         self.lean = singles.pinocchio_single(self)
@@ -122,12 +122,17 @@ class Work:
         return self.lean(q, qs) if self.hot or self.planning else self.single(q, qs)
 
     # -- a batch -------------------------------------------------------------------------
-    def batch(self, Q: np.ndarray) -> ExplicitForm:
-        """Return the explicit form at every row of ``Q`` (N, n), evaluated in chunks."""
+    def batch(self, Q: np.ndarray, workers: int | None = None) -> ExplicitForm:
+        """Return the explicit form at every row of ``Q`` (N, n), evaluated in chunks.
+
+        The closed-form path shares its chunks among ``workers`` threads
+        (:mod:`armdyn.engine.parallel`; None: all available cores from PARALLEL_N rows).
+        """
         Q = np.ascontiguousarray(Q)
         N, n, p = Q.shape[0], self.n, self.p
         closed = self.closed
-        if closed is None and N >= BATCH_BUILD_N:
+        if closed is None and N >= (BATCH_BUILD_N if self.robot.arm is not None
+                                    else fast.TREE_BUILD_N):
             closed = self.closed = fast.closed_form(self.robot, build=True)
         if closed is None and self.planning and N >= PLAN_AFTER:
             self.use_plan(callplan.find_plan(self.model))
@@ -149,12 +154,15 @@ class Work:
             M, B = np.zeros((N, n, n)), np.zeros((N, n, p))
             C, G = np.zeros((N, n, n)), np.zeros((N, n))
             chunk = PIN_CHUNK
-        work = closed.workspace(min(chunk, N)) if closed is not None else None
-        for start in range(0, N, chunk):
-            part = slice(start, min(N, start + chunk))
-            if closed is not None:
-                closed.batch_into(Q[part], M[part], B[part], C[part], G[part], work)
-            else:
+        if closed is not None:
+            threads = parallel.workers_for(N, chunk, workers)
+            spaces = [closed.workspace(min(chunk, N)) for _ in range(threads)]
+            parallel.run_chunks(N, chunk, lambda part, k: closed.batch_into(
+                Q[part], M[part], B[part], C[part], G[part], spaces[k]), threads)
+        else:
+            parallel.workers_for(N, chunk, workers)  # a bad value is refused on every path
+            for start in range(0, N, chunk):
+                part = slice(start, min(N, start + chunk))
                 self._pin_chunk(Q[part], M[part], B[part], C[part], G[part])
         return ExplicitForm._make(Q.copy() if q is None else q, M, B, C, G, self.gravity)
 

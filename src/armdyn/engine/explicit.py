@@ -25,7 +25,7 @@ _F64 = np.dtype(np.float64)
 WORKS: dict[int, Any] = {}  # id(robot) -> armdyn.engine.batch.Work, dropped when the robot is
 
 
-def explicit_form(robot: object, q: object) -> ExplicitForm:
+def explicit_form(robot: object, q: object, *, workers: int | None = None) -> ExplicitForm:
     """Return M, B, C, G of ``robot`` at ``q`` (one configuration (n,) or a batch (N, n)).
 
     One configuration costs the Pinocchio calls it needs (CRBA, n Coriolis matrices,
@@ -35,6 +35,8 @@ def explicit_form(robot: object, q: object) -> ExplicitForm:
     Args:
         robot: A :class:`~armdyn.model.Robot` or anything :func:`armdyn.load` takes.
         q: Joint configuration(s) [rad for revolute, m for prismatic joints].
+        workers: Threads of a closed-form batch (None: all available cores for large
+            batches; :mod:`armdyn.engine.parallel`). Results do not depend on it.
     """
     work = WORKS.get(id(robot))  # only a live Robot can have the id of a key
     if work is None:
@@ -49,4 +51,4 @@ def explicit_form(robot: object, q: object) -> ExplicitForm:
     q = as_configuration(robot, q)
     if q.ndim == 1:
         return work.single(q.copy(), q.tolist())
-    return work.batch(q)
+    return work.batch(q, workers)

@@ -35,25 +35,36 @@ import numpy as np
 
 FORMAT = 4  # of the generated source (armdyn.symbolic.codegen); bump when it changes
 MAX_LINKS = 6  # arms with more links stay on Pinocchio
+MAX_TREE_REVOLUTE = 7  # URDF robots with more revolute joints stay on Pinocchio
+MAX_TREE_JOINTS = 9  # … and with more joints in all
+TREE_BUILD_N = 100_000  # batch size from which a URDF robot gets its closed form built
+_ONE_AXIS = {"RX", "RY", "RZ", "PX", "PY", "PZ", "RevoluteUnaligned", "PrismaticUnaligned"}
 CHECK_SAMPLES = 5  # configurations the generated code is checked at
 RTOL = 1e-11  # relative tolerance of that check (per term, against its largest entry)
 
 _MEMORY: weakref.WeakKeyDictionary[Any, ClosedForm | None] = weakref.WeakKeyDictionary()
 _SOURCES = ("symbolic/codegen.py", "symbolic/derivation.py", "symbolic/treeform.py",
-            "symbolic/trigpoly.py", "engine/fast.py", "symbolic/vectorcode.py")
+            "symbolic/trigpoly.py", "engine/fast.py", "symbolic/vectorcode.py",
+            "symbolic/treecode.py")
 
 
 class ClosedForm:
     """A robot's imported, checked generated code."""
 
-    def __init__(self, module: Any, n: int, gravity: np.ndarray, path: Path) -> None:
-        """Wrap the generated ``module`` of an ``n``-joint arm made for ``gravity``."""
+    def __init__(self, module: Any, n: int, gravity: np.ndarray, path: Path,
+                 fast_single: bool = True) -> None:
+        """Wrap the generated ``module`` of an ``n``-joint arm made for ``gravity``.
+
+        ``fast_single``: its ``single`` beats the Pinocchio calls (arms from parameters;
+        for URDF robots only the batch does).
+        """
         self.module, self.n, self.path = module, n, path
         self.gravity = tuple(float(x) for x in gravity)
         self.values = module.single  # values(q1, …, qn) -> flat tuple M, B, C, G
         self._batch = module.batch
         self.rows = int(module.N_ROWS)  # workspace rows of one batch call
         self.total = n * n * 2 + n * (n * (n - 1) // 2) + n
+        self.fast_single = fast_single  # whether single configurations use it too
 
     def single(self, qs: list[float]) -> np.ndarray:
         """Return the flat array M (row-major), B, C, G at one configuration."""
@@ -110,8 +121,21 @@ def cache_folder() -> Path:
 
 
 def eligible(robot: Any) -> bool:
-    """Return whether ``robot`` may get generated code (an arm of ≤ MAX_LINKS links)."""
-    return robot.arm is not None and 1 <= robot.n <= MAX_LINKS
+    """Return whether ``robot`` may get generated code, from its structure alone.
+
+    An arm from parameters with 1 … MAX_LINKS links, or a URDF robot whose joints are all
+    revolute or prismatic (one degree of freedom each), at most MAX_TREE_REVOLUTE of them
+    revolute and MAX_TREE_JOINTS in all (UR5, UR10, Panda with its fingers, Kinova,
+    7-joint arms such as xArm7 and Z1). Decided before anything is derived.
+    """
+    if robot.arm is not None:
+        return 1 <= robot.n <= MAX_LINKS
+    kinds = [joint.shortname().removeprefix("JointModel") for joint in robot.model.joints[1:]]
+    if not kinds or len(kinds) > MAX_TREE_JOINTS or len(kinds) != robot.model.nv:
+        return False
+    if not all(kind in _ONE_AXIS for kind in kinds):
+        return False
+    return sum(kind[0] == "R" for kind in kinds) <= MAX_TREE_REVOLUTE
 
 
 def key(robot: Any) -> str:
@@ -120,7 +144,8 @@ def key(robot: Any) -> str:
 
     here = Path(__file__).parent.parent
     sources = [hashlib.sha256((here / name).read_bytes()).hexdigest() for name in _SOURCES]
-    text = json.dumps({"arm": repr(robot.arm), "n": robot.n,
+    what = repr(robot.arm) if robot.arm is not None else robot.urdf  # the URDF fixes the model
+    text = json.dumps({"arm": what, "n": robot.n,
                        "gravity": [float(x) for x in robot.gravity], "version": __version__,
                        "format": FORMAT, "sources": sources})
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
@@ -151,8 +176,11 @@ def _timed(lines: list[str], name: str, call: Any) -> float:
     return best
 
 
-def _generate(robot: Any) -> str:
-    """Derive both forms and print the faster single and the faster batch of the two."""
+def _generate(robot: Any, progress: Any = None) -> str:
+    """Derive both forms and print the faster single and the faster batch of the two.
+
+    A URDF robot has only the numeric form. ``progress`` is called with each step.
+    """
     from armdyn.symbolic.codegen import batch_variants, module_source, single_lines
     from armdyn.symbolic.derivation import derive
 
@@ -161,8 +189,10 @@ def _generate(robot: Any) -> str:
     out = batch_arrays(rows, n)[1:]
     qs = [Q[s].tolist() for s in range(200)]
     singles, batches = [], []
-    for symbolic in (True, False):
-        d = derive(robot, symbolic=symbolic)
+    for symbolic in (True, False) if robot.arm is not None else (False,):
+        d = derive(robot, symbolic=symbolic, progress=progress)
+        if progress is not None:
+            progress(f"generating the {'symbolic' if symbolic else 'numeric'} code")
         one = single_lines(d)
         singles.append((_timed(one, "single", lambda f: [f(*q) for q in qs]), symbolic, one))
         for half, many in batch_variants(d).items():
@@ -174,6 +204,21 @@ def _generate(robot: Any) -> str:
     header = (f"single from the {kind[one[1]]} derivation, batch from the {kind[many[1][0]]} "
               f"one (per-joint {trig}); gravity {[float(x) for x in robot.gravity]} m/s².")
     return module_source(robot.name, n, one[2], many[2], header)
+
+
+def build_progress(name: str, after: float = 1.0) -> Any:
+    """Return progress(message): each step on stderr once the build has taken ``after`` s."""
+    import sys
+
+    start = time.perf_counter()
+
+    def progress(message: str) -> None:
+        elapsed = time.perf_counter() - start
+        if elapsed > after:
+            print(f"armdyn: building the closed form of {name} ({elapsed:.1f} s): {message}",
+                  file=sys.stderr, flush=True)
+
+    return progress
 
 
 def _check(robot: Any, form: ClosedForm) -> bool:
@@ -192,24 +237,29 @@ def _check(robot: Any, form: ClosedForm) -> bool:
     p = n * (n - 1) // 2
     _, M, B, C, G = batch_arrays(len(Q), n)
     form.batch_into(Q, M, B, C, G)
-    for s, q in enumerate(Q):
+    refs, got = [], []
+    for q in Q:
         ref_m = pin.crba(model, data, q)
         ref_m = np.triu(ref_m) + np.triu(ref_m, 1).T
         b = np.stack([pin.computeCoriolisMatrix(model, data, q, e) for e in np.eye(n)], -1)
-        ref = (ref_m, np.array([[2 * b[i, j, k] for j in range(n) for k in range(j + 1, n)]
-                                for i in range(n)]).reshape(n, p),
-               np.array([[b[i, j, j] for j in range(n)] for i in range(n)]),
-               pin.computeGeneralizedGravity(model, data, q))
+        refs.append((ref_m, np.array([[2 * b[i, j, k] for j in range(n) for k in range(j + 1, n)]
+                                      for i in range(n)]).reshape(n, p),
+                     np.array([[b[i, j, j] for j in range(n)] for i in range(n)]),
+                     pin.computeGeneralizedGravity(model, data, q)))
         flat = form.single(q.tolist())
         f = bound(q, q.tolist())
         if not np.array_equal(np.concatenate([f.M.ravel(), f.B.ravel(), f.C.ravel(), f.G]), flat):
             return False  # form() must hold exactly what single() returns
-        got_single = np.split(flat, np.cumsum([n * n, n * p, n * n]))
-        for got_b, got_s, exp in zip((M[s], B[s], C[s], G[s]), got_single, ref):
-            tol = RTOL * max(np.abs(exp).max(initial=0.0), 1e-9)
-            if (np.abs(got_b - exp).max(initial=0.0) > tol
-                    or np.abs(got_s.reshape(exp.shape) - exp).max(initial=0.0) > tol):
-                return False
+        got.append(np.split(flat, np.cumsum([n * n, n * p, n * n])))
+    # Each term against its largest magnitude over the samples (at q = 0 a term may be
+    # round-off only, e.g. an upright arm's G).
+    for t, batch in enumerate((M, B, C, G)):
+        exp = np.array([r[t] for r in refs])
+        tol = RTOL * max(np.abs(exp).max(initial=0.0), 1e-9)
+        single = np.array([g[t] for g in got]).reshape(exp.shape)
+        if (np.abs(batch - exp).max(initial=0.0) > tol
+                or np.abs(single - exp).max(initial=0.0) > tol):
+            return False
     return True
 
 
@@ -234,11 +284,13 @@ def closed_form(robot: Any, *, build: bool) -> ClosedForm | None:
                 return None
             from armdyn.util import atomic_write_text
 
-            source = _generate(robot)
+            progress = build_progress(robot.name)
+            source = _generate(robot, progress)
+            progress("written to the cache")
             path.parent.mkdir(parents=True, exist_ok=True)
             atomic_write_text(path, source)
         module = _import(path, f"armdyn_generated_{k[:20]}")
-        form = ClosedForm(module, robot.n, robot.gravity, path)
+        form = ClosedForm(module, robot.n, robot.gravity, path, robot.arm is not None)
         if module.N_JOINTS != robot.n or not _check(robot, form):
             form = None
             path.unlink(missing_ok=True)  # a later build derives it again

@@ -20,6 +20,8 @@ from sympy.printing.pycode import PythonCodePrinter
 
 from armdyn.engine.fast import FORMAT
 
+_UNPACK = 200  # workspace rows named per unpacking statement of the batch
+
 
 class _Printer(PythonCodePrinter):
     """Prints ``cos(x)``, ``x*x`` and floats with all 17 significant digits."""
@@ -56,9 +58,19 @@ def _reduced(derivation: object, prepare: object = None) -> tuple[list, list]:
     """Return sympy.cse of the entries (the lower triangle of M repeating the upper).
 
     ``prepare``, if given, maps the list of entries to a new list before the elimination.
+    A numeric derivation (polynomials in cos q, sin q and q) is eliminated by
+    :func:`armdyn.symbolic.treecode.nested` instead: far fewer operations, in a fraction of
+    the time.
     """
     n = derivation.n
     exprs = entries(derivation)
+    if not derivation.symbolic:
+        from armdyn.symbolic.treecode import nested
+
+        try:
+            return nested(exprs, derivation.q)
+        except NotImplementedError:  # not such polynomials: sympy's elimination below
+            pass
     for i in range(n):
         for j in range(i):
             exprs[i * n + j] = exprs[j * n + i]
@@ -212,8 +224,10 @@ def _program(derivation: object, definitions: list, outputs: list) -> tuple[list
              '    """Fill M, B, C, G (m, ...; zero-filled) at the rows of q (m, n)."""',
              "    if W is None:",
              f"        W = _np.empty(({prog.rows}, len(q)))",
-             f"    W[:{n}] = q.T",
-             f"    {', '.join(names)}, *_ = W"]
+             f"    W[:{n}] = q.T"]
+    for start in range(0, len(names), _UNPACK):  # Python unpacks at most 256 names at once
+        group = names[start:start + _UNPACK]
+        lines.append(f"    {', '.join(group)}, *_ = W[{start}:{start + len(group)}]")
     lines += [f"    {line}" for line in prog.lines]
     return lines, prog.rows
 
