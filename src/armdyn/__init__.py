@@ -4,6 +4,7 @@ M(q) q̈ + B(q) [q̇q̇] + C(q) [q̇²] + G(q) = τ, with M from CRBA, B and C f
 symbols and G from the generalized gravity of Pinocchio.
 """
 
+from armdyn.apps.torques import Torques, torques
 from armdyn.engine.explicit import explicit_form
 from armdyn.errors import ArmdynError
 from armdyn.form import ExplicitForm
@@ -19,8 +20,10 @@ __all__ = [
     "ExplicitForm",
     "Link",
     "Robot",
+    "Torques",
     "__version__",
     "explicit_form",
     "load",
     "read_params",
+    "torques",
 ]

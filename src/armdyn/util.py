@@ -89,6 +89,27 @@ def read_user_text(path: Path, *, max_bytes: int | None = None) -> str:
         raise InputFileError(f"{path}: cannot be read ({exc})", value=str(path)) from None
 
 
+def read_user_bytes(path: str | os.PathLike[str], *, max_bytes: int) -> bytes:
+    """Read a user's file as bytes, or raise an InputFileError naming it.
+
+    Args:
+        path: The file.
+        max_bytes: Refuse files larger than this.
+    """
+    path = Path(path)
+    try:
+        with path.open("rb") as handle:
+            data = handle.read(max_bytes + 1)
+    except FileNotFoundError:
+        raise InputFileError(f"{path}: no such file", value=str(path)) from None
+    except OSError as exc:
+        raise InputFileError(f"{path}: cannot be read ({exc.strerror})", value=str(path)) from None
+    if len(data) > max_bytes:
+        raise InputFileError(f"{path}: larger than {max_bytes:,} bytes; a smaller file is "
+                             "required", value=str(path), allowed=f"<= {max_bytes} bytes")
+    return data
+
+
 @contextlib.contextmanager
 def captured_stderr_fd() -> Iterator[list[str]]:
     """Capture what C++ code writes to file descriptor 2 (e.g. urdfdom's parser noise).

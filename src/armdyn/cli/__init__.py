@@ -16,9 +16,10 @@ from typing import Any
 
 from armdyn.errors import ArmdynError
 
-COMMANDS = ("urdf", "explicit", "derive", "check", "view", "bench")
+COMMANDS = ("urdf", "explicit", "derive", "check", "view", "bench", "torques")
 _MODULES = {"urdf": "urdf_cmd", "explicit": "explicit_cmd", "derive": "derive_cmd",
-            "check": "check_cmd", "view": "view_cmd", "bench": "bench_cmd"}
+            "check": "check_cmd", "view": "view_cmd", "bench": "bench_cmd",
+            "torques": "torques_cmd"}
 EPILOG = """\
 ROBOT is a parameters file (.toml/.yaml/.yml/.json), a .urdf file or erd:NAME
 (example-robot-data, e.g. erd:ur5, erd:panda, erd:double_pendulum); omitted, the

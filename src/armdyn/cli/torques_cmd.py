@@ -1,0 +1,132 @@
+"""``armdyn torques ROBOT TRAJ [-o FILE] [--plot FILE.png]``: τ and its split along a trajectory."""
+
+from __future__ import annotations
+
+import argparse
+import io
+from pathlib import Path
+
+from armdyn.cli.common import add_gravity
+from armdyn.errors import ArmdynError
+
+HELP = "joint torques τ = M q̈ + B[q̇q̇] + C[q̇²] + G along a trajectory file"
+EXAMPLES = """\
+TRAJ is a .csv or .npy table, one row per sample, with either
+  3n columns  q1..qn, qd1..qdn, qdd1..qdn   (positions, velocities, accelerations), or
+  n+1 columns t, q1..qn                      (time [s], strictly increasing; positions):
+              qd and qdd are numpy.gradient(., t, edge_order=2) applied once and twice
+              (second-order central differences, second-order one-sided at the ends).
+A .csv may start with a header naming these columns (any order); otherwise, and in a
+.npy, the columns are in the order above. Units: rad (m for prismatic joints), s.
+
+-o FILE.csv|.npy writes one row per sample: tau1..n, M_qdd1..n, B_qdqd1..n, C_qdsq1..n,
+G1..n (τ, M q̈, B[q̇q̇], C[q̇²], G; N·m or N). Without -o a summary is printed.
+
+examples:
+  armdyn torques erd:ur5 traj.csv -o torques.csv
+  armdyn torques urdf/three_link.toml traj.npy --plot torques.png
+"""
+OUTPUTS = (".csv", ".npy")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ROBOT, TRAJ, -o, --plot, --workers and --gravity."""
+    parser.add_argument("robot", metavar="ROBOT", help="parameters file, .urdf file or erd:NAME")
+    parser.add_argument("trajectory", metavar="TRAJ", help="the trajectory (.csv or .npy)")
+    parser.add_argument("-o", "--output", metavar="FILE", default=None,
+                        help="write τ and its split per sample (.csv or .npy)")
+    parser.add_argument("--plot", metavar="FILE.png", default=None,
+                        help="plot τ and its split per joint (PNG, matplotlib)")
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="threads of the batch (default: all available cores)")
+    add_gravity(parser)
+
+
+def _suffix(path: str, allowed: tuple[str, ...], option: str) -> Path:
+    out = Path(path)
+    if out.suffix.lower() not in allowed:
+        raise ArmdynError(f"{option} {path}: '{out.suffix or out.name}' is not allowed; "
+                          f"{' or '.join(allowed)} is", value=path, allowed=list(allowed))
+    return out
+
+
+def _columns(n: int) -> list[str]:
+    from armdyn.apps.torques import PARTS
+
+    return [f"{part}{i}" for part in PARTS for i in range(1, n + 1)]
+
+
+def _write(result, path: Path) -> None:
+    import numpy as np
+
+    from armdyn.util import atomic_write_bytes, atomic_write_text
+
+    table = result.table()
+    if path.suffix.lower() == ".npy":
+        buffer = io.BytesIO()
+        np.save(buffer, table, allow_pickle=False)
+        atomic_write_bytes(path, buffer.getvalue())
+        return
+    text = io.StringIO()
+    header = ",".join(_columns(result.q.shape[-1]))
+    np.savetxt(text, table, fmt="%.17g", delimiter=",", header=header, comments="")
+    atomic_write_text(path, text.getvalue())
+
+
+def _plot(result, path: Path, robot_name: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from armdyn.util import atomic_write_bytes
+
+    n = result.q.shape[-1]
+    fig, axes = plt.subplots(n, 1, sharex=True, figsize=(8, 1.8 * n + 1), squeeze=False)
+    parts = ((result.tau, "τ", "k"), (result.inertial, "M q̈", "C0"),
+             (result.coriolis, "B[q̇q̇]", "C1"), (result.centrifugal, "C[q̇²]", "C2"),
+             (result.gravity_torque, "G", "C3"))
+    for i, ax in enumerate(axes[:, 0]):
+        for values, label, color in parts:
+            ax.plot(values[:, i], label=label, color=color, lw=1.5 if label == "τ" else 1.0)
+        ax.set_ylabel(f"joint {i + 1}")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(ncol=5, fontsize="small", loc="upper right")
+    axes[0, 0].set_title(f"{robot_name}: torques, gravity {list(result.gravity)} m/s²")
+    axes[-1, 0].set_xlabel("sample")
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=100)
+    plt.close(fig)
+    atomic_write_bytes(path, buffer.getvalue())
+
+
+def run(args: argparse.Namespace) -> int:
+    """Evaluate the torques; write or print them; return 0."""
+    import numpy as np
+
+    from armdyn.apps.torques import read_trajectory, torques
+    from armdyn.cli.common import load_robot
+
+    output = _suffix(args.output, OUTPUTS, "-o") if args.output else None
+    plot = _suffix(args.plot, (".png",), "--plot") if args.plot else None
+    robot = load_robot(args)
+    q, qd, qdd = read_trajectory(args.trajectory, robot.n)
+    result = torques(robot, q, qd, qdd, workers=args.workers)
+    gravity = f"gravity {list(result.gravity)} m/s²"
+    if output is not None:
+        _write(result, output)
+        print(f"wrote {output}: {len(q)} samples × {5 * robot.n} columns (τ, M q̈, B[q̇q̇], "
+              f"C[q̇²], G) of {robot.name}; {gravity}")
+    if plot is not None:
+        _plot(result, plot, robot.name)
+        print(f"wrote {plot}")
+    if output is None:
+        peak = np.abs(result.tau).max(axis=0)
+        print(f"{robot.name}: {len(q)} samples; {gravity}")
+        for i in range(robot.n):
+            print(f"  joint {i + 1}: max |τ| = {peak[i]:.6g}  (max |M q̈| "
+                  f"{np.abs(result.inertial[:, i]).max():.6g}, |B[q̇q̇]| "
+                  f"{np.abs(result.coriolis[:, i]).max():.6g}, |C[q̇²]| "
+                  f"{np.abs(result.centrifugal[:, i]).max():.6g}, |G| "
+                  f"{np.abs(result.gravity_torque[:, i]).max():.6g})")
+    return 0
