@@ -162,7 +162,10 @@ def test_single_configurations_stay_on_pinocchio() -> None:
     work.closed = fast.closed_form(robot, build=True)
     q = np.linspace(-1, 1, robot.n)
     one = armdyn.explicit_form(robot, q)
-    assert work.single is work.lean, "ur5: one configuration is computed by Pinocchio"
+    lean = work.lean(q.copy(), q.tolist())
+    for term in "MBCG":
+        assert np.array_equal(getattr(one, term), getattr(lean, term)), (
+            f"ur5: one configuration's {term} is computed by Pinocchio")
     many = armdyn.explicit_form(robot, np.vstack([q, q]))
     assert math.isclose(np.abs(many.M[0] - one.M).max() + 1.0, 1.0, abs_tol=1e-12), (
         "ur5: batch and single agree")

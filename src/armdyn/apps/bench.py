@@ -208,8 +208,9 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
 
     def warm(robot):
         # what a hot robot gets after its first calls: its closed form or its call plan
+        # (a URDF robot's closed form, for batches, only in the full run: it takes seconds)
         work = work_of(robot)
-        work.closed = fast.closed_form(robot, build=True)
+        work.closed = fast.closed_form(robot, build=robot.arm is not None or not quick)
         if work.planning:
             work.use_plan(find_plan(robot.model))
         return robot
@@ -232,6 +233,9 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     for n in (3, 6):
         say(f"derive-{n}link")
         results.append(_derive(f"derive-{n}link", n, 1 if quick else 3))
+    from armdyn.apps import bench_batch
+
+    results += bench_batch.run(quick, say)
     say("main-job")
     results.append(_main_job(1 if quick else 3))
     rtb_result = _rtb(three, count, reps)
@@ -242,10 +246,10 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
 
 def table(results: list[Result]) -> str:
     """Return the results as a readable text table."""
-    head = f"{'case':<14} {'n':>3} {'armdyn µs':>12} {'baseline µs':>12} {'ratio':>7}  baseline"
+    head = f"{'case':<16} {'n':>3} {'armdyn µs':>12} {'baseline µs':>12} {'ratio':>7}  baseline"
     rows = [head, "-" * len(head)]
     for r in results:
-        rows.append(f"{r.case:<14} {r.n:>3} {r.armdyn_us:>12.3f} {r.baseline_us:>12.3f} "
+        rows.append(f"{r.case:<16} {r.n:>3} {r.armdyn_us:>12.3f} {r.baseline_us:>12.3f} "
                     f"{r.ratio:>7.3f}  {r.baseline}")
     return "\n".join(rows)
 

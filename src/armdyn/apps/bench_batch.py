@@ -1,0 +1,157 @@
+"""Benchmark cases of closed-form batches for real robots (part of ``armdyn bench``).
+
+For each robot (erd:ur5 and erd:panda; a 2-joint robot with ``quick``), a batch of N
+configurations through :func:`armdyn.explicit_form` with the robot's closed form, against
+
+- ``closed``: the Pinocchio calls giving the same information (CRBA, the Coriolis matrix
+  at each unit velocity, the gravity) in a Python loop;
+- ``lambdify``: ``sympy.lambdify`` (numpy) of armdyn's own derivation of the robot, the
+  naive peer (same entries, evaluated term by term);
+- ``write``: the memory-write bound of the output: ``np.empty`` and ``fill`` of arrays of
+  the sizes of M, B, C, G.
+
+Also ``workers``: N = 10⁶ (10⁴ with ``quick``) on all available cores against
+``workers=1`` (3-link arm and erd:ur5), and ``build``: the first build of a robot's closed
+form in an empty cache against loading it from the cache (cold vs warm).
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from armdyn.apps.bench import Result, _median_us, _result, direct_calls
+
+
+def short(name: str) -> str:
+    """Return the case prefix of a robot: ``erd:ur5`` → ``ur5``, the 2-joint pendulum ``dpend``."""
+    name = name.removeprefix("erd:")
+    return "dpend" if name == "double_pendulum" else name
+
+
+def _closed(robot):
+    """Return ``robot`` with its closed form in use (built if needed)."""
+    from armdyn.engine import fast
+    from armdyn.engine.batch import work_of
+
+    work = work_of(robot)
+    work.closed = fast.closed_form(robot, build=True)
+    return robot
+
+
+def _lambdified(robot) -> Callable[[np.ndarray], list]:
+    """Return f(Q) evaluating every entry of armdyn's derivation with sympy.lambdify."""
+    import sympy as sp
+
+    from armdyn.symbolic.derivation import derive
+
+    d = derive(robot, symbolic=False)
+    entries = [sp.sympify(e) for e in list(d.M) + list(d.B) + list(d.C) + list(d.G)]
+    f = sp.lambdify(list(d.q), entries, "numpy")
+    return lambda Q: f(*Q.T)
+
+
+def _write_bound(N: int, n: int) -> Callable[[], None]:
+    p = n * (n - 1) // 2
+
+    def write() -> None:
+        for shape in ((N, n, n), (N, n, p), (N, n, n), (N, n)):
+            np.empty(shape).fill(0.5)
+
+    return write
+
+
+def robot_cases(name: str, N: int, reps: int) -> list[Result]:
+    """Return the ``closed``, ``lambdify`` and ``write`` cases of one robot."""
+    from armdyn.engine.explicit import explicit_form
+    from armdyn.model import load
+
+    robot = _closed(load(name))
+    n, tag = robot.n, short(name)
+    Q = np.random.default_rng(4).uniform(-np.pi, np.pi, (N, n))
+    batch = lambda: explicit_form(robot, Q)  # noqa: E731
+    base = direct_calls(robot, True)
+    rows = Q[: max(1, N // 20)]
+
+    def loop() -> None:
+        for q in rows:
+            base(q)
+
+    lam = _lambdified(robot)
+    us, loop_us = _median_us(batch, 1, reps, loop, 1)
+    results = [_result(f"{tag}-closed", n, us / N,
+                       "crba + coriolis×n + gravity, Python loop", loop_us / len(rows))]
+    us, lam_us = _median_us(batch, 1, reps, lambda: lam(Q), 1)
+    results.append(_result(f"{tag}-lambdify", n, us / N, "sympy.lambdify of the derivation",
+                           lam_us / N))
+    us, write_us = _median_us(batch, 1, reps, _write_bound(N, n), 1)
+    results.append(_result(f"{tag}-write", n, us / N, "np.empty + fill of M, B, C, G",
+                           write_us / N))
+    return results
+
+
+def workers_case(name: str, robot, N: int, reps: int) -> Result:
+    """Return all available cores against ``workers=1`` on N configurations."""
+    from armdyn.engine.explicit import explicit_form
+    from armdyn.engine.parallel import available_workers
+
+    robot = _closed(robot)
+    Q = np.random.default_rng(5).uniform(-np.pi, np.pi, (N, robot.n))
+    cores = available_workers()
+    us, one_us = _median_us(lambda: explicit_form(robot, Q, workers=cores), 1, reps,
+                            lambda: explicit_form(robot, Q, workers=1), 1)
+    return _result(f"{name}-workers", robot.n, us / N, f"workers=1 (armdyn on {cores} cores)",
+                   one_us / N)
+
+
+def build_case(name: str, reps: int) -> Result:
+    """Return the cold build of a closed form (empty cache) against a warm cache load [µs]."""
+    from armdyn.engine import fast
+    from armdyn.model import load
+
+    old = os.environ.get("ARMDYN_CACHE_DIR")
+    cold, warm = [], []
+    try:
+        for _ in range(reps):
+            with tempfile.TemporaryDirectory(prefix="armdyn-bench-build-") as tmp:
+                os.environ["ARMDYN_CACHE_DIR"] = tmp
+                t = time.perf_counter()
+                fast.closed_form(load(name), build=True)
+                cold.append((time.perf_counter() - t) * 1e6)
+                t = time.perf_counter()
+                fast.closed_form(load(name), build=False)
+                warm.append((time.perf_counter() - t) * 1e6)
+    finally:
+        if old is None:
+            os.environ.pop("ARMDYN_CACHE_DIR", None)
+        else:
+            os.environ["ARMDYN_CACHE_DIR"] = old
+    robot = load(name)
+    return _result(f"build-{short(name)}", robot.n, statistics.median(cold),
+                   "closed form from the cache (warm)", statistics.median(warm))
+
+
+def run(quick: bool = False, progress: Callable[[str], None] | None = None) -> list[Result]:
+    """Run the cases of this module; ``quick``: a 2-joint robot and tiny N."""
+    from armdyn.model import load
+
+    say = progress or (lambda _msg: None)
+    robots = ("erd:double_pendulum",) if quick else ("erd:ur5", "erd:panda")
+    N, big, reps = (2000, 10_000, 3) if quick else (100_000, 1_000_000, 5)
+    results: list[Result] = []
+    for name in robots:
+        say(f"{short(name)}-closed")
+        results += robot_cases(name, N, reps)
+    for name in ("3link", "erd:double_pendulum" if quick else "erd:ur5"):
+        tag = short(name)
+        say(f"{tag}-workers")
+        results.append(workers_case(tag, load(None if name == "3link" else name), big, reps))
+    build = "erd:double_pendulum" if quick else "erd:ur5"
+    say(f"build-{short(build)}")
+    results.append(build_case(build, 1 if quick else 3))
+    return results
