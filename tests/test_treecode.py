@@ -169,3 +169,23 @@ def test_single_configurations_stay_on_pinocchio() -> None:
     many = armdyn.explicit_form(robot, np.vstack([q, q]))
     assert math.isclose(np.abs(many.M[0] - one.M).max() + 1.0, 1.0, abs_tol=1e-12), (
         "ur5: batch and single agree")
+
+
+def test_batch_memory_is_its_result_plus_bounded_workspaces() -> None:
+    import tracemalloc
+
+    robot = armdyn.load("erd:ur5")
+    from armdyn.engine import batch
+
+    batch.work_of(robot).closed = fast.closed_form(robot, build=True)
+    Q = np.random.default_rng(9).uniform(-np.pi, np.pi, (60_000, robot.n))
+    tracemalloc.start()
+    try:
+        form = armdyn.explicit_form(robot, Q, workers=2)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    result = sum(getattr(form, t).nbytes for t in "qMBCG")
+    assert peak - result <= 16 * 2**20, (
+        f"ur5, N = 60,000: {(peak - result) / 2**20:.1f} MiB beyond the result (workspaces of "
+        "a few chunks, whatever N)")

@@ -10,13 +10,14 @@ is importable; never a dependency), a warm-cache derivation, and a bare ``import
 
 from __future__ import annotations
 
+import contextlib
 import os
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -123,30 +124,37 @@ def _batch(case: str, robot, unit_velocities: bool, N: int, reps: int) -> list[R
     return results
 
 
+@contextlib.contextmanager
+def empty_cache() -> Iterator[None]:
+    """Run the block with ARMDYN_CACHE_DIR set to a fresh temporary folder (then restored)."""
+    old = os.environ.get("ARMDYN_CACHE_DIR")
+    try:
+        with tempfile.TemporaryDirectory(prefix="armdyn-bench-") as tmp:
+            os.environ["ARMDYN_CACHE_DIR"] = tmp
+            yield
+    finally:
+        if old is None:
+            os.environ.pop("ARMDYN_CACHE_DIR", None)
+        else:
+            os.environ["ARMDYN_CACHE_DIR"] = old
+
+
 def _derive(case: str, n: int, reps: int) -> Result:
     """Cold-cache symbolic derivation (a fresh cache folder each time) vs a warm one."""
     from armdyn.model import load
     from armdyn.params import planar_arm
     from armdyn.symbolic.derivation import derive
 
-    old = os.environ.get("ARMDYN_CACHE_DIR")
     cold, warm = [], []
-    try:
-        for _ in range(reps):
-            with tempfile.TemporaryDirectory(prefix="armdyn-bench-") as tmp:
-                os.environ["ARMDYN_CACHE_DIR"] = tmp
-                robot = load(planar_arm(n))
-                t = time.perf_counter()
-                derive(robot)
-                cold.append((time.perf_counter() - t) * 1e6)
-                t = time.perf_counter()
-                derive(robot)
-                warm.append((time.perf_counter() - t) * 1e6)
-    finally:
-        if old is None:
-            os.environ.pop("ARMDYN_CACHE_DIR", None)
-        else:
-            os.environ["ARMDYN_CACHE_DIR"] = old
+    for _ in range(reps):
+        with empty_cache():
+            robot = load(planar_arm(n))
+            t = time.perf_counter()
+            derive(robot)
+            cold.append((time.perf_counter() - t) * 1e6)
+            t = time.perf_counter()
+            derive(robot)
+            warm.append((time.perf_counter() - t) * 1e6)
     return _result(case, n, statistics.median(cold), "derive, warm cache",
                    statistics.median(warm))
 

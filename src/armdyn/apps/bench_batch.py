@@ -17,15 +17,13 @@ form in an empty cache against loading it from the cache (cold vs warm).
 
 from __future__ import annotations
 
-import os
 import statistics
-import tempfile
 import time
 from collections.abc import Callable
 
 import numpy as np
 
-from armdyn.apps.bench import Result, _median_us, _result, direct_calls
+from armdyn.apps.bench import Result, _median_us, _result, direct_calls, empty_cache
 
 
 def short(name: str) -> str:
@@ -114,23 +112,15 @@ def build_case(name: str, reps: int) -> Result:
     from armdyn.engine import fast
     from armdyn.model import load
 
-    old = os.environ.get("ARMDYN_CACHE_DIR")
     cold, warm = [], []
-    try:
-        for _ in range(reps):
-            with tempfile.TemporaryDirectory(prefix="armdyn-bench-build-") as tmp:
-                os.environ["ARMDYN_CACHE_DIR"] = tmp
-                t = time.perf_counter()
-                fast.closed_form(load(name), build=True)
-                cold.append((time.perf_counter() - t) * 1e6)
-                t = time.perf_counter()
-                fast.closed_form(load(name), build=False)
-                warm.append((time.perf_counter() - t) * 1e6)
-    finally:
-        if old is None:
-            os.environ.pop("ARMDYN_CACHE_DIR", None)
-        else:
-            os.environ["ARMDYN_CACHE_DIR"] = old
+    for _ in range(reps):
+        with empty_cache():
+            t = time.perf_counter()
+            fast.closed_form(load(name), build=True)
+            cold.append((time.perf_counter() - t) * 1e6)
+            t = time.perf_counter()
+            fast.closed_form(load(name), build=False)
+            warm.append((time.perf_counter() - t) * 1e6)
     robot = load(name)
     return _result(f"build-{short(name)}", robot.n, statistics.median(cold),
                    "closed form from the cache (warm)", statistics.median(warm))
