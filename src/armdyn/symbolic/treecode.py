@@ -10,13 +10,17 @@ at a time,
     p = Σ_a  k_a · P_a(joint j) · p_a(the remaining joints),
 
 where P_a is a power product of joint j's variables (c_j² s_j, q_j, …, computed once per
-batch) and each p_a is again such a polynomial. Every sub-polynomial is stored scaled to
-its leading coefficient, so the sub-polynomials that recur across the entries of M, B, C
-and G (up to a factor; a robot's entries share the composite inertias of their subtrees)
-are evaluated once. Both joint orders (base first, tip first) are built and the one with
-fewer operations is kept. The result is a list of definitions ``symbol = expression`` and
-the flat entries (M row-major, B, C, G) as expressions of those symbols: the elimination
-:mod:`armdyn.symbolic.codegen` prints for numeric derivations.
+batch) and each p_a is again such a polynomial. Sub-polynomials are identified up to a
+factor (scaled to their largest coefficient): one that recurs across the entries of M, B,
+C and G (a robot's entries share the composite inertias of their subtrees) is evaluated
+once into a row of its own; one used once is written inline, its factor multiplied into
+its own coefficients (no extra product). Both joint orders (base first, tip first) are
+built and the one with fewer operations is kept (UR5: tip first, ~1.5k operations);
+above :data:`TIP_FIRST_MAX` joints only base first (Panda, 9 joints: ~10.6k operations
+base first, ~50k tip first, which also takes three times as long to build). The result
+is a list of definitions ``symbol = expression`` and the flat entries (M row-major, B, C,
+G) as expressions of those symbols: the elimination :mod:`armdyn.symbolic.codegen`
+prints for numeric derivations.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from collections.abc import Sequence
 
 import sympy as sp
 
+TIP_FIRST_MAX = 6  # joints up to which the tip-first order is tried too
 Monomial = tuple[int, ...]
 Terms = dict[Monomial, float]
 
@@ -175,7 +180,8 @@ def nested(entries: Sequence[sp.Expr], q: Sequence[sp.Symbol]) -> tuple[list, li
         for j in range(i):
             polys[i * n + j] = polys[j * n + i]
     best = None
-    for order in (tuple(range(n)), tuple(reversed(range(n)))):
+    orders = [tuple(range(n))] + ([tuple(reversed(range(n)))] if n <= TIP_FIRST_MAX else [])
+    for order in orders:
         builder = _Builder(q, order)
         roots = [builder.node(p) if p else None for p in polys]
         for root in roots:
