@@ -102,6 +102,10 @@ def test_cli_writes_csv_from_a_shuffled_header(tmp_path) -> None:
     proc = run_armdyn("torques", "erd:ur5", str(tmp_path / "traj.csv"), "-o", str(out))
     assert proc.returncode == 0, f"ur5 csv: {proc.stderr}"
     assert "gravity [0.0, 0.0, -9.81]" in proc.stdout, "ur5 csv: the gravity used is stated"
+    engines = ("engine: closed form",  # when another test has cached it
+               "engine: Pinocchio (its closed form is built from 100,000 samples)")
+    assert any(e in proc.stdout for e in engines), (
+        f"ur5 csv: the engine, and why it is not the closed form: {proc.stdout}")
     header = out.read_text().splitlines()[0].split(",")
     assert header[:2] == ["tau1", "tau2"] and header[-1] == "G6", f"ur5 csv: header {header}"
     written = np.loadtxt(out, delimiter=",", skiprows=1)

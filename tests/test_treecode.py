@@ -151,6 +151,10 @@ def test_closed_form_batch_equals_pinocchio(name: str, tilted_path: str) -> None
 def test_eligibility_is_structural() -> None:
     assert fast.eligible(armdyn.load("erd:panda")), "7 revolute + 2 prismatic joints"
     assert not fast.eligible(armdyn.load("erd:baxter")), "19 joints"
+    assert fast.why_not(armdyn.load("erd:baxter")) == (
+        "19 joints, 15 revolute; closed forms are generated for at most 9 joints, 7 of them "
+        "revolute"), "baxter: the reason is stated"
+    assert fast.why_not(armdyn.load("erd:ur5")) is None, "ur5: no reason"
     assert fast.eligible(armdyn.load("erd:talos_arm")), "a 7-joint arm"
 
 

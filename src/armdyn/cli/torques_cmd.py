@@ -100,6 +100,18 @@ def _plot(result, path: Path, robot_name: str) -> None:
     atomic_write_bytes(path, buffer.getvalue())
 
 
+def _engine(robot) -> str:
+    """Return which engine computed the batch, and why not the closed form if it is not."""
+    from armdyn.engine import fast
+    from armdyn.engine.batch import BATCH_BUILD_N, work_of
+
+    if work_of(robot).closed is not None:
+        return "engine: closed form"
+    least = BATCH_BUILD_N if robot.arm is not None else fast.TREE_BUILD_N
+    reason = fast.why_not(robot) or f"its closed form is built from {least:,} samples"
+    return f"engine: Pinocchio ({reason})"
+
+
 def run(args: argparse.Namespace) -> int:
     """Evaluate the torques; write or print them; return 0."""
     import numpy as np
@@ -112,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(args)
     q, qd, qdd = read_trajectory(args.trajectory, robot.n)
     result = torques(robot, q, qd, qdd, workers=args.workers)
-    gravity = f"gravity {list(result.gravity)} m/s²"
+    gravity = f"gravity {list(result.gravity)} m/s²; {_engine(robot)}"
     if output is not None:
         _write(result, output)
         print(f"wrote {output}: {len(q)} samples × {5 * robot.n} columns (τ, M q̈, B[q̇q̇], "

@@ -126,16 +126,29 @@ def eligible(robot: Any) -> bool:
     An arm from parameters with 1 … MAX_LINKS links, or a URDF robot whose joints are all
     revolute or prismatic (one degree of freedom each), at most MAX_TREE_REVOLUTE of them
     revolute and MAX_TREE_JOINTS in all (UR5, UR10, Panda with its fingers, Kinova,
-    7-joint arms such as xArm7 and Z1). Decided before anything is derived.
+    7-joint arms such as xArm7 and Z1). Decided before anything is derived; see
+    :func:`why_not` for the reason of a refusal.
     """
+    return why_not(robot) is None
+
+
+def why_not(robot: Any) -> str | None:
+    """Return why ``robot`` stays on Pinocchio (one sentence), or None when it is eligible."""
     if robot.arm is not None:
-        return 1 <= robot.n <= MAX_LINKS
+        if 1 <= robot.n <= MAX_LINKS:
+            return None
+        return f"{robot.n} links; closed forms are generated for at most {MAX_LINKS}"
+    names = list(robot.model.names)[1:]
     kinds = [joint.shortname().removeprefix("JointModel") for joint in robot.model.joints[1:]]
-    if not kinds or len(kinds) > MAX_TREE_JOINTS or len(kinds) != robot.model.nv:
-        return False
-    if not all(kind in _ONE_AXIS for kind in kinds):
-        return False
-    return sum(kind[0] == "R" for kind in kinds) <= MAX_TREE_REVOLUTE
+    for name, kind in zip(names, kinds):
+        if kind not in _ONE_AXIS:
+            return (f"joint '{name}' is {kind}; closed forms are generated for revolute and "
+                    "prismatic joints only")
+    revolute = sum(kind[0] == "R" for kind in kinds)
+    if len(kinds) > MAX_TREE_JOINTS or revolute > MAX_TREE_REVOLUTE:
+        return (f"{len(kinds)} joints, {revolute} revolute; closed forms are generated for "
+                f"at most {MAX_TREE_JOINTS} joints, {MAX_TREE_REVOLUTE} of them revolute")
+    return None
 
 
 def key(robot: Any) -> str:
