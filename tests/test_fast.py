@@ -12,7 +12,7 @@ import pytest
 from conftest import run_armdyn
 
 import armdyn
-from armdyn.engine import batch, fast
+from armdyn.engine import batch, eligibility, fast
 from armdyn.params import planar_arm, random_arm
 
 GRAVITIES = [None, (0.0, 9.81, 0.0), (3.0, -7.0, 2.0), (0.0, 0.0, -9.81)]
@@ -159,10 +159,10 @@ def test_generation_failure_falls_back_to_pinocchio(monkeypatch):
 
 
 def test_only_arms_up_to_max_links_are_eligible():
-    assert fast.closed_form(armdyn.load("erd:ur5"), build=True) is None, "URDF robot"
-    big = armdyn.load(planar_arm(fast.MAX_LINKS + 1))
-    assert fast.closed_form(big, build=True) is None, f"{fast.MAX_LINKS + 1} links"
-    assert fast.eligible(armdyn.load(planar_arm(fast.MAX_LINKS))), "MAX_LINKS links"
+    assert fast.closed_form(armdyn.load("erd:baxter"), build=True) is None, "19-joint URDF"
+    big = armdyn.load(planar_arm(eligibility.MAX_LINKS + 1))
+    assert fast.closed_form(big, build=True) is None, f"{eligibility.MAX_LINKS + 1} links"
+    assert eligibility.eligible(armdyn.load(planar_arm(eligibility.MAX_LINKS))), "MAX_LINKS links"
 
 
 def test_changed_model_gravity_is_noticed_by_a_batch():

@@ -15,7 +15,7 @@ import sympy as sp
 import yourdfpy
 
 import armdyn
-from armdyn.engine import fast
+from armdyn.engine import eligibility, fast
 from armdyn.form import pairs
 from armdyn.params import random_arm
 from armdyn.symbolic import treecode
@@ -127,7 +127,7 @@ def tilted_path(tmp_path_factory) -> str:
 @pytest.mark.parametrize("name", _robots())
 def test_closed_form_batch_equals_pinocchio(name: str, tilted_path: str) -> None:
     robot = armdyn.load(tilted_path if name == "tilted" else name)
-    assert fast.eligible(robot), f"{name}: eligible by its structure"
+    assert eligibility.eligible(robot), f"{name}: eligible by its structure"
     form = fast.closed_form(robot, build=True)
     assert form is not None, f"{name}: closed form built"
     assert not form.fast_single, f"{name}: single configurations stay on Pinocchio"
@@ -146,16 +146,6 @@ def test_closed_form_batch_equals_pinocchio(name: str, tilted_path: str) -> None
         zeros = np.all(got == 0.0, axis=0)
         tiny = np.all(np.abs(want) <= 1e-14 * max(scale, 1e-300), axis=0)
         assert np.array_equal(zeros, tiny), f"{name}: {term}'s exact zeros are Pinocchio's"
-
-
-def test_eligibility_is_structural() -> None:
-    assert fast.eligible(armdyn.load("erd:panda")), "7 revolute + 2 prismatic joints"
-    assert not fast.eligible(armdyn.load("erd:baxter")), "19 joints"
-    assert fast.why_not(armdyn.load("erd:baxter")) == (
-        "19 joints, 15 revolute; closed forms are generated for at most 9 joints, 7 of them "
-        "revolute"), "baxter: the reason is stated"
-    assert fast.why_not(armdyn.load("erd:ur5")) is None, "ur5: no reason"
-    assert fast.eligible(armdyn.load("erd:talos_arm")), "a 7-joint arm"
 
 
 def test_single_configurations_stay_on_pinocchio() -> None:

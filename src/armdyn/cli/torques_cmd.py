@@ -102,13 +102,13 @@ def _plot(result, path: Path, robot_name: str) -> None:
 
 def _engine(robot) -> str:
     """Return which engine computed the batch, and why not the closed form if it is not."""
-    from armdyn.engine import fast
+    from armdyn.engine import eligibility
     from armdyn.engine.batch import BATCH_BUILD_N, work_of
 
     if work_of(robot).closed is not None:
         return "engine: closed form"
-    least = BATCH_BUILD_N if robot.arm is not None else fast.TREE_BUILD_N
-    reason = fast.why_not(robot) or f"its closed form is built from {least:,} samples"
+    least = BATCH_BUILD_N if robot.arm is not None else eligibility.TREE_BUILD_N
+    reason = eligibility.why_not(robot) or f"its closed form is built from {least:,} samples"
     return f"engine: Pinocchio ({reason})"
 
 

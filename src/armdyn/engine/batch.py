@@ -17,7 +17,7 @@ import weakref
 import numpy as np
 import pinocchio as pin
 
-from armdyn.engine import callplan, fast, parallel, singles
+from armdyn.engine import callplan, eligibility, fast, parallel, singles
 from armdyn.engine.explicit import WORKS
 from armdyn.form import ExplicitForm, pairs
 from armdyn.model import Robot
@@ -62,7 +62,7 @@ class Work:
         self.gravity = robot.gravity
         self.gravity.setflags(write=False)
         self.calls = 0
-        self.hot = fast.eligible(robot) and robot.arm is not None  # single calls are counted
+        self.hot = eligibility.eligible(robot) and robot.arm is not None  # single calls are counted
         self.plan: callplan.CallPlan | None = None  # fewer Coriolis calls (armdyn.engine.callplan)
         self.planning = robot.arm is None and 3 <= n <= callplan.MAX_JOINTS
         self.closed = fast.closed_form(robot, build=False)
@@ -132,7 +132,7 @@ class Work:
         N, n, p = Q.shape[0], self.n, self.p
         closed = self.closed
         if closed is None and N >= (BATCH_BUILD_N if self.robot.arm is not None
-                                    else fast.TREE_BUILD_N):
+                                    else eligibility.TREE_BUILD_N):
             closed = self.closed = fast.closed_form(self.robot, build=True)
         if closed is None and self.planning and N >= PLAN_AFTER:
             self.use_plan(callplan.find_plan(self.model))

@@ -1,13 +1,14 @@
 """Compiled closed forms: generated code for arms from parameters, cached on disk.
 
-For an arm built from parameters with at most :data:`MAX_LINKS` links, the closed form of
-:func:`armdyn.symbolic.derivation.derive` is turned into Python source by
-:mod:`armdyn.symbolic.codegen`,
+For a robot that :func:`armdyn.engine.eligibility.eligible` admits (arms from parameters of
+at most 6 links; URDF robots of revolute and prismatic joints, at most 7 revolute and 9 in
+all), the closed form of :func:`armdyn.symbolic.derivation.derive` is turned into Python
+source by :mod:`armdyn.symbolic.codegen`,
 written once to ``<cache dir>/fast/<key>.py`` and imported with importlib (and kept in
 memory per robot). The key is a SHA-256 of the arm's parameters, the robot's gravity,
 armdyn's version and the sources of the modules that derive and print the code, so a
-changed arm, gravity or generator never reuses old code. The symbolic (seed-like, angle
-sums) and the numeric (per-joint sines and cosines) derivation are both printed and the
+changed arm, gravity or generator never reuses old code. For an arm the symbolic (seed-like,
+angle sums) and the numeric (per-joint sines and cosines) derivation are both printed and the
 faster single and the faster batch of the two (timed here; the batch both with per-joint
 cos/sin and with the half-angle tangent, see :func:`armdyn.symbolic.codegen.batch_lines`) are kept.
 
@@ -33,12 +34,9 @@ from typing import Any
 
 import numpy as np
 
+from armdyn.engine.eligibility import eligible
+
 FORMAT = 4  # of the generated source (armdyn.symbolic.codegen); bump when it changes
-MAX_LINKS = 6  # arms with more links stay on Pinocchio
-MAX_TREE_REVOLUTE = 7  # URDF robots with more revolute joints stay on Pinocchio
-MAX_TREE_JOINTS = 9  # … and with more joints in all
-TREE_BUILD_N = 100_000  # batch size from which a URDF robot gets its closed form built
-_ONE_AXIS = {"RX", "RY", "RZ", "PX", "PY", "PZ", "RevoluteUnaligned", "PrismaticUnaligned"}
 CHECK_SAMPLES = 5  # configurations the generated code is checked at
 RTOL = 1e-11  # relative tolerance of that check (per term, against its largest entry)
 
@@ -118,37 +116,6 @@ def cache_folder() -> Path:
     from armdyn.util import cache_dir
 
     return cache_dir() / "fast"
-
-
-def eligible(robot: Any) -> bool:
-    """Return whether ``robot`` may get generated code, from its structure alone.
-
-    An arm from parameters with 1 … MAX_LINKS links, or a URDF robot whose joints are all
-    revolute or prismatic (one degree of freedom each), at most MAX_TREE_REVOLUTE of them
-    revolute and MAX_TREE_JOINTS in all (UR5, UR10, Panda with its fingers, Kinova,
-    7-joint arms such as xArm7 and Z1). Decided before anything is derived; see
-    :func:`why_not` for the reason of a refusal.
-    """
-    return why_not(robot) is None
-
-
-def why_not(robot: Any) -> str | None:
-    """Return why ``robot`` stays on Pinocchio (one sentence), or None when it is eligible."""
-    if robot.arm is not None:
-        if 1 <= robot.n <= MAX_LINKS:
-            return None
-        return f"{robot.n} links; closed forms are generated for at most {MAX_LINKS}"
-    names = list(robot.model.names)[1:]
-    kinds = [joint.shortname().removeprefix("JointModel") for joint in robot.model.joints[1:]]
-    for name, kind in zip(names, kinds):
-        if kind not in _ONE_AXIS:
-            return (f"joint '{name}' is {kind}; closed forms are generated for revolute and "
-                    "prismatic joints only")
-    revolute = sum(kind[0] == "R" for kind in kinds)
-    if len(kinds) > MAX_TREE_JOINTS or revolute > MAX_TREE_REVOLUTE:
-        return (f"{len(kinds)} joints, {revolute} revolute; closed forms are generated for "
-                f"at most {MAX_TREE_JOINTS} joints, {MAX_TREE_REVOLUTE} of them revolute")
-    return None
 
 
 def key(robot: Any) -> str:

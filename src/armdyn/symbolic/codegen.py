@@ -58,19 +58,18 @@ def _reduced(derivation: object, prepare: object = None) -> tuple[list, list]:
     """Return sympy.cse of the entries (the lower triangle of M repeating the upper).
 
     ``prepare``, if given, maps the list of entries to a new list before the elimination.
-    A numeric derivation (polynomials in cos q, sin q and q) is eliminated by
-    :func:`armdyn.symbolic.treecode.nested` instead: far fewer operations, in a fraction of
-    the time.
+    Entries that are polynomials in cos q_j, sin q_j and q_j (a numeric derivation) are
+    eliminated by :func:`armdyn.symbolic.treecode.nested` instead: far fewer operations, in
+    a fraction of the time.
     """
+    from armdyn.symbolic.treecode import nested
+
     n = derivation.n
     exprs = entries(derivation)
-    if not derivation.symbolic:
-        from armdyn.symbolic.treecode import nested
-
-        try:
-            return nested(exprs, derivation.q)
-        except NotImplementedError:  # not such polynomials: sympy's elimination below
-            pass
+    try:
+        return nested(exprs, derivation.q)
+    except NotImplementedError:  # not such polynomials (e.g. angle sums): sympy's cse below
+        pass
     for i in range(n):
         for j in range(i):
             exprs[i * n + j] = exprs[j * n + i]
