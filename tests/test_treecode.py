@@ -61,6 +61,15 @@ def test_nested_equals_the_entries(n: int) -> None:
             assert outputs[k] == 0, f"n={n}: entry {k} is identically 0"
 
 
+def test_nested_again_returns_the_same_form_in_new_lists() -> None:
+    d = derive(armdyn.load(random_arm(2, seed=5)), symbolic=False)
+    exprs = [sp.sympify(e) for e in list(d.M) + list(d.B) + list(d.C) + list(d.G)]
+    first = treecode.nested(exprs, d.q)
+    first[0].clear()
+    again = treecode.nested(exprs, d.q)
+    assert again[0] and again == treecode._nested(exprs, d.q), "the remembered form, intact"
+
+
 def test_nested_shares_m_symmetric_entries() -> None:
     d = derive(armdyn.load(random_arm(3, seed=4)), symbolic=False)
     exprs = [sp.sympify(e) for e in list(d.M) + list(d.B) + list(d.C) + list(d.G)]

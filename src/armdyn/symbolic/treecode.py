@@ -29,6 +29,7 @@ from collections.abc import Sequence
 
 import sympy as sp
 
+_LAST: list = []  # [(key, definitions, outputs)] of the last call of nested
 TIP_FIRST_MAX = 6  # joints up to which the tip-first order is tried too
 Monomial = tuple[int, ...]
 Terms = dict[Monomial, float]
@@ -174,6 +175,16 @@ def nested(entries: Sequence[sp.Expr], q: Sequence[sp.Symbol]) -> tuple[list, li
     Raises:
         NotImplementedError: An entry that is not a polynomial (see :func:`polynomial`).
     """
+    key = (tuple(entries), tuple(q))
+    last = _LAST[0] if _LAST else None
+    if last is not None and last[0] == key:  # the single and the batch of a build share it
+        return list(last[1]), list(last[2])
+    definitions, outputs = _nested(entries, q)
+    _LAST[:] = [(key, definitions, outputs)]
+    return list(definitions), list(outputs)
+
+
+def _nested(entries: Sequence[sp.Expr], q: Sequence[sp.Symbol]) -> tuple[list, list]:
     n = len(q)
     polys = [polynomial(e, q) for e in entries]
     for i in range(n):
