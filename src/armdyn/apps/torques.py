@@ -45,15 +45,15 @@ class Torques:
         gravity: Gravity used [m/s²].
     """
 
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-    inertial: np.ndarray
-    coriolis: np.ndarray
-    centrifugal: np.ndarray
-    gravity_torque: np.ndarray
-    tau: np.ndarray
-    gravity: tuple[float, float, float]
+    q: np.ndarray  # [rad or m]
+    qd: np.ndarray  # [rad/s or m/s]
+    qdd: np.ndarray  # [rad/s² or m/s²]
+    inertial: np.ndarray  # [N·m or N]
+    coriolis: np.ndarray  # [N·m or N]
+    centrifugal: np.ndarray  # [N·m or N]
+    gravity_torque: np.ndarray  # [N·m or N]
+    tau: np.ndarray  # [N·m or N]
+    gravity: tuple[float, float, float]  # [m/s²]
 
     def __post_init__(self) -> None:
         """Check that every array has the shape of q."""
