@@ -188,3 +188,9 @@ def test_bad_output_suffix_and_workers(tmp_path, capsys) -> None:
         code = main(["torques", THREE_LINK, str(tmp_path / "ok.csv"), *extra])
         err = capsys.readouterr().err
         assert code == 2 and message in err, f"{extra}: {err}"
+
+
+def test_torques_checks_its_shapes_on_construction() -> None:
+    a, b = np.zeros((4, 3)), np.zeros((4, 2))
+    with pytest.raises(ValueError, match=r"tau has shape \(4, 2\), q \(4, 3\)"):
+        armdyn.Torques(a, a, a, a, a, a, a, b, gravity=(0.0, 0.0, -9.81))
