@@ -12,8 +12,8 @@ from armdyn.apps.bench import Result, machine, markdown, table
 
 CASES = {"single-3link", "batch-3link", "planar-6", "planar-12", "planar-24", "ur5-single",
          "ur5-batch", "panda-single", "panda-batch", "derive-3link", "derive-6link",
-         "main-job", "dpend-closed", "dpend-lambdify", "dpend-write", "3link-workers",
-         "dpend-workers", "build-dpend"}
+         "main-job", "dpend-closed", "dpend-lambdify", "dpend-write", "dpend-workers",
+         "build-dpend"}
 KEYS = {"case", "n", "armdyn_us", "baseline", "baseline_us", "ratio"}
 
 

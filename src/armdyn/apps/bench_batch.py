@@ -11,8 +11,9 @@ configurations through :func:`armdyn.explicit_form` with the robot's closed form
   the sizes of M, B, C, G.
 
 Also ``workers``: N = 10⁶ (10⁴ with ``quick``) on all available cores against
-``workers=1`` (3-link arm and erd:ur5), and ``build``: the first build of a robot's closed
-form in an empty cache against loading it from the cache (cold vs warm).
+``workers=1`` (3-link arm and erd:ur5; the pendulum with ``quick``), and ``build``: the
+first build of a robot's closed form in an empty cache against loading it from the cache
+(cold vs warm).
 """
 
 from __future__ import annotations
@@ -127,7 +128,7 @@ def build_case(name: str, reps: int) -> Result:
 
 
 def run(quick: bool = False, progress: Callable[[str], None] | None = None) -> list[Result]:
-    """Run the cases of this module; ``quick``: a 2-joint robot and tiny N."""
+    """Run the cases of this module; ``quick``: only the 2-joint pendulum, tiny N."""
     from armdyn.model import load
 
     say = progress or (lambda _msg: None)
@@ -137,7 +138,7 @@ def run(quick: bool = False, progress: Callable[[str], None] | None = None) -> l
     for name in robots:
         say(f"{short(name)}-closed")
         results += robot_cases(name, N, reps)
-    for name in ("3link", "erd:double_pendulum" if quick else "erd:ur5"):
+    for name in ("erd:double_pendulum",) if quick else ("3link", "erd:ur5"):
         tag = short(name)
         say(f"{tag}-workers")
         results.append(workers_case(tag, load(None if name == "3link" else name), big, reps))
