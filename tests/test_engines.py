@@ -16,6 +16,7 @@ from armdyn.apps import crosscheck, engines
 from armdyn.apps.solution_check import check_solution
 from armdyn.apps.solutionfile import read_solution
 from armdyn.cli import main
+from armdyn.engine import eligibility
 from armdyn.engine.closed import ClosedFormEngine
 from armdyn.engine.loader import load_closed_form
 from armdyn.engine.structure import zero_masks
@@ -30,7 +31,7 @@ SEED_FILE = REPO / "solutions" / "seed_three_link.toml"
 
 def test_auto_rule_reads_only_robot_shape_and_what_is_installed(monkeypatch):
     arm, urdf = armdyn.load(None), armdyn.load("erd:ur5")
-    big = armdyn.load(planar_arm(engines.CLOSED_FORM_MAX_LINKS + 1))
+    big = armdyn.load(planar_arm(eligibility.MAX_LINKS + 1))
     N = engines.AUTO_BATCH_N
     assert engines.auto_engine(arm, (3,)) == "pinocchio", "one configuration"
     assert engines.auto_engine(arm, (N - 1, 3)) == "pinocchio", "a batch below N"
@@ -78,8 +79,10 @@ def test_bad_engine_names_and_impossible_closed_forms_are_refused():
         match="engine 'fast' does not exist; allowed: auto, pinocchio, closed-form",
     ):
         armdyn.explicit_form(None, [0, 0, 0], engine="fast")
-    with pytest.raises(engines.EngineError, match="ur5 cannot have a closed form"):
-        armdyn.explicit_form("erd:ur5", np.zeros(6), engine="closed-form")
+    with pytest.raises(engines.EngineError, match="cannot have a closed form: 7 links"):
+        armdyn.explicit_form(planar_arm(7), np.zeros(7), engine="closed-form")
+    with pytest.raises(engines.EngineError, match="cannot have a closed form: 19 joints"):
+        armdyn.explicit_form("erd:baxter", np.zeros(19), engine="closed-form")
 
 
 def _explicit_outputs(capsys):

@@ -8,6 +8,7 @@ it with the engine asked for ("auto", "pinocchio" or "closed-form");
 
 from armdyn.apps.engines import compile_closed_form as compile  # noqa: A004
 from armdyn.apps.engines import explicit_form
+from armdyn.apps.torques import Torques, torques
 from armdyn.engine.base import Engine
 from armdyn.engine.closed import ClosedFormEngine
 from armdyn.engine.reference import PinocchioEngine
@@ -28,9 +29,11 @@ __all__ = [
     "Link",
     "PinocchioEngine",
     "Robot",
+    "Torques",
     "__version__",
     "compile",
     "explicit_form",
     "load",
     "read_params",
+    "torques",
 ]

@@ -14,9 +14,9 @@ from __future__ import annotations
 import numpy as np
 import yourdfpy
 
+from armdyn.colors import BASE_COLOR, link_color
 from armdyn.dh import DHArm, rot_x, rot_z
 from armdyn.params import BASE_LINK, TIP_LINK
-from armdyn.urdf import BASE_COLOR, link_color
 
 SEGMENT_MIN = 1e-9  # [m], shorter offsets get no visual
 

@@ -8,14 +8,15 @@ agree with the model.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from lxml import etree
 
 from armdyn.errors import ModelError, near_names
-from armdyn.model import Robot
 from armdyn.urdfcheck import parse_urdf
 
 _MOVING = ("revolute", "continuous", "prismatic")
@@ -66,7 +67,7 @@ def fix_joints(urdf: str, values: Mapping[str, float], where: str) -> str:
     return etree.tostring(tree, encoding="unicode")
 
 
-def lock_joints(robot: Robot, lock: Mapping[str, float | None]) -> Robot:
+def lock_joints(robot: Any, lock: Mapping[str, float | None]) -> Any:
     """Return the robot with the named joints fixed (Pinocchio's ``buildReducedModel``).
 
     Such as the Panda's fingers. The remaining joints keep their order in q; the URDF text
@@ -74,7 +75,8 @@ def lock_joints(robot: Robot, lock: Mapping[str, float | None]) -> Robot:
     scene agree with the model). An arm from parameters becomes a URDF robot.
 
     Args:
-        robot: The robot.
+        robot: The :class:`~armdyn.model.Robot` (this module sits below armdyn.model, which
+            calls it from ``load``).
         lock: {joint name: value [rad or m]}; a value of None is 0 moved inside the joint's
             limits.
 
@@ -100,6 +102,6 @@ def lock_joints(robot: Robot, lock: Mapping[str, float | None]) -> Robot:
     reduced = pin.buildReducedModel(model, [model.getJointId(j) for j in values], q_ref)
     reduced.gravity = model.gravity
     fixed = ", ".join(f"{name} = {value:g}" for name, value in values.items())
-    return Robot(name=robot.name, model=reduced, source=f"{robot.source}; locked {fixed}",
-                 urdf_text=fix_joints(robot.urdf, values, robot.source), arm=None,
-                 package_dir=robot.package_dir, joint_names=tuple(reduced.names[1:]))
+    return dataclasses.replace(robot, model=reduced, source=f"{robot.source}; locked {fixed}",
+                               urdf_text=fix_joints(robot.urdf, values, robot.source),
+                               arm=None, dh=None, joint_names=tuple(reduced.names[1:]))

@@ -5,10 +5,12 @@
 - ``"pinocchio"``: :class:`~armdyn.engine.reference.PinocchioEngine`, the reference;
 - ``"closed-form"``: :class:`~armdyn.engine.closed.ClosedFormEngine` of the robot's
   derivation (:func:`compile_closed_form`: derived, generated and compiled on first use,
-  then kept in memory with the robot; arms from parameters files of at most
-  :data:`CLOSED_FORM_MAX_LINKS` links);
+  then kept in memory with the robot; robots that
+  :func:`armdyn.engine.eligibility.eligible` admits by their joint count and types);
 - ``"auto"`` (the default): ``"closed-form"`` for a batch of at least :data:`AUTO_BATCH_N`
-  configurations of an arm that can have a closed form, when sympy is installed;
+  configurations of an arm from a parameters file, or
+  :data:`~armdyn.engine.eligibility.TREE_BUILD_N` of another eligible robot (URDF, erd:,
+  DH), when sympy is installed;
   ``"pinocchio"`` otherwise. The rule reads only the robot, the shape of q and what is
   installed, never call counts, timings or cache contents, so the same call gives the
   same engine (and the same numbers) whatever ran before.
@@ -26,8 +28,10 @@ import weakref
 
 import numpy as np
 
+from armdyn.engine import eligibility
 from armdyn.engine.base import Engine
 from armdyn.engine.closed import ClosedFormEngine
+from armdyn.engine.parallel import workers_for
 from armdyn.engine.reference import PinocchioEngine
 from armdyn.errors import ArmdynError, ModelError
 from armdyn.form import ExplicitForm, as_configuration
@@ -35,7 +39,6 @@ from armdyn.model import Robot, load
 
 ENGINES = ("auto", "pinocchio", "closed-form")
 AUTO_BATCH_N = 20_000  # batches from this size get the closed form under "auto"
-CLOSED_FORM_MAX_LINKS = 6  # larger arms: a derivation of several seconds (see README)
 CHECK_SAMPLES = 3  # configurations a new closed form is checked at
 CHECK_RTOL = 1e-10  # relative to each term's largest magnitude
 
@@ -50,15 +53,20 @@ class EngineError(ArmdynError):
 
 
 def closed_form_possible(robot: Robot) -> bool:
-    """Return whether ``robot`` can have a closed form (an arm of ≤ CLOSED_FORM_MAX_LINKS)."""
-    return robot.arm is not None and 1 <= robot.n <= CLOSED_FORM_MAX_LINKS
+    """Return whether ``robot`` can have a closed form (:func:`eligibility.eligible`)."""
+    return eligibility.eligible(robot)
+
+
+def auto_batch_n(robot: Robot) -> int:
+    """Return the batch size from which "auto" uses the closed form of ``robot``."""
+    return AUTO_BATCH_N if robot.arm is not None else eligibility.TREE_BUILD_N
 
 
 def auto_engine(robot: Robot, shape: tuple[int, ...]) -> str:
     """Return the engine "auto" picks for ``robot`` and q of ``shape`` (see module doc)."""
     if (
         len(shape) == 2
-        and shape[0] >= AUTO_BATCH_N
+        and shape[0] >= auto_batch_n(robot)
         and closed_form_possible(robot)
         and importlib.util.find_spec("sympy") is not None
     ):
@@ -133,8 +141,8 @@ def compile_closed_form(robot: object) -> ClosedFormEngine:
             return engine
         if not closed_form_possible(robot):
             raise EngineError(
-                f"{robot.name} cannot have a closed form: only arms from parameters files "
-                f"with 1 to {CLOSED_FORM_MAX_LINKS} links can; use engine='pinocchio'",
+                f"{robot.name} cannot have a closed form: {eligibility.why_not(robot)}; "
+                "use engine='pinocchio'",
                 value=robot.name,
                 allowed="pinocchio",
             )
@@ -164,13 +172,17 @@ def engine_for(robot: Robot, engine: str, shape: tuple[int, ...]) -> Engine:
     )
 
 
-def explicit_form(robot: object, q: object, engine: str = "auto") -> ExplicitForm:
+def explicit_form(
+    robot: object, q: object, engine: str = "auto", *, workers: int | None = None
+) -> ExplicitForm:
     """Return M, B, C, G of ``robot`` at ``q`` (one configuration (n,) or a batch (N, n)).
 
     Args:
         robot: A :class:`~armdyn.model.Robot` or anything :func:`armdyn.load` takes.
         q: Joint configuration(s) [rad for revolute, m for prismatic joints].
         engine: "auto", "pinocchio" or "closed-form" (see the module docstring).
+        workers: Threads of a closed-form batch (None: all available cores from
+            :data:`armdyn.engine.parallel.PARALLEL_N` rows); the results do not depend on it.
 
     Raises:
         ConfigurationError: q is not of shape (n,) or (N, n), or not finite numbers.
@@ -186,4 +198,9 @@ def explicit_form(robot: object, q: object, engine: str = "auto") -> ExplicitFor
     ):
         q = as_configuration(robot, q)
     chosen = engine_for(robot, engine, q.shape)
-    return chosen.single(q) if q.ndim == 1 else chosen.batch(q)
+    if q.ndim == 1:
+        return chosen.single(q)
+    if isinstance(chosen, ClosedFormEngine):
+        return chosen.batch(q, workers)
+    workers_for(q.shape[0], 1, workers)  # a bad value is refused on every engine
+    return chosen.batch(q)

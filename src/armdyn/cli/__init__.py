@@ -17,10 +17,11 @@ from typing import Any
 
 from armdyn.errors import ArmdynError, near_names
 
-COMMANDS = ("urdf", "explicit", "derive", "check", "view", "explore", "bench", "robots")
+COMMANDS = ("urdf", "explicit", "derive", "check", "view", "explore", "torques", "bench",
+            "robots")
 _MODULES = {"urdf": "urdf_cmd", "explicit": "explicit_cmd", "derive": "derive_cmd",
             "check": "check_cmd", "view": "view_cmd", "explore": "explore_cmd",
-            "bench": "bench_cmd", "robots": "robots_cmd"}
+            "torques": "torques_cmd", "bench": "bench_cmd", "robots": "robots_cmd"}
 EPILOG = """\
 ROBOT is a parameters file (.toml/.yaml/.yml/.json), a .urdf file or erd:NAME
 (example-robot-data, e.g. erd:ur5, erd:panda, erd:double_pendulum); omitted, the

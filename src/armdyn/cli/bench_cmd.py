@@ -27,6 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark; print a table (or JSON); return 0."""
+    from armdyn.apps import bench_batch
     from armdyn.apps.bench import machine, markdown, run_all, table
 
     def progress(message: str) -> None:
@@ -34,6 +35,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {message} …", file=sys.stderr, flush=True)
 
     results = run_all(quick=args.quick, progress=progress)
+    results += bench_batch.run(args.quick, progress)
     if args.json:
         print(json.dumps([r.as_dict() for r in results]))
     elif args.markdown:

@@ -16,6 +16,7 @@ import numpy as np
 
 from armdyn.engine.base import Engine
 from armdyn.engine.loader import ClosedFormModule
+from armdyn.engine.parallel import run_chunks, workers_for
 from armdyn.engine.structure import zero_masks
 from armdyn.errors import ModelError
 from armdyn.form import ExplicitForm, pairs
@@ -106,20 +107,31 @@ class ClosedFormEngine(Engine):
         rows = self.module.rows
         return int(max(MIN_CHUNK, min(MAX_CHUNK, TEMP_BYTES // (8 * (rows + 8)))))
 
-    def batch(self, Q: np.ndarray) -> ExplicitForm:
-        """Return the explicit form at every row of ``Q`` (N, n), in chunks."""
+    def batch(self, Q: np.ndarray, workers: int | None = None) -> ExplicitForm:
+        """Return the explicit form at every row of ``Q`` (N, n), in chunks.
+
+        Args:
+            Q: Configurations (N, n).
+            workers: Threads sharing the chunks (:mod:`armdyn.engine.parallel`; None: all
+                available cores from PARALLEL_N rows, one below). The chunks do not depend
+                on it, so neither do the results.
+        """
         gravity = self._gravity()
         Q = np.ascontiguousarray(Q, dtype=float)
         N = Q.shape[0]
         q, M, B, C, G = batch_arrays(N, self.n)
         q[...] = Q
         chunk = min(self.chunk(), max(N, 1))
+        threads = workers_for(N, chunk, workers)
         # rows padded by 64 B so that they do not all start at the same offset modulo 4 KiB
-        work = np.empty((self.module.rows, chunk + 8))[:, :chunk]
+        spaces = [np.empty((self.module.rows, chunk + 8))[:, :chunk] for _ in range(threads)]
         run = self.module.batch
-        for start in range(0, N, chunk):
-            part = slice(start, min(N, start + chunk))
-            run(Q[part], M[part], B[part], C[part], G[part], work[:, : part.stop - start])
+
+        def fill(part: slice, worker: int) -> None:
+            run(Q[part], M[part], B[part], C[part], G[part],
+                spaces[worker][:, : part.stop - part.start])
+
+        run_chunks(N, chunk, fill, threads)
         B[:, self.zero_b] = 0.0
         C[:, self.zero_c] = 0.0
         return ExplicitForm(q, M, B, C, G, gravity, self.name)

@@ -40,6 +40,8 @@ from armdyn.params import NAME
 FORMAT = 5  # of the generated source; bump when it changes
 SYMBOL_NAME = re.compile(r"[A-Za-z]{1,4}[0-9]{0,3}")  # q1, L2, Izz3, g, rx1, Ixy2
 
+_UNPACK = 200  # workspace rows named per unpacking statement of the batch
+
 
 class _Printer(PythonCodePrinter):
     """Prints ``cos(x)``, ``x*x`` and floats with all 17 significant digits."""
@@ -123,16 +125,22 @@ def reduced(derivation: object, numbers: bool = True) -> tuple[list, list]:
     """Return the eliminated entries (the lower triangle of M repeating the upper).
 
     sympy.cse for a derivation with symbolic parameters (an arm's: compact expressions
-    of angle sums); :func:`_monomials` for one without (a URDF robot's expanded
-    polynomials).
+    of angle sums); for one without (a URDF robot's expanded polynomials in cos q_j,
+    sin q_j and q_j) :func:`armdyn.symbolic.treecode.nested`'s shared nested form (far
+    fewer operations, in a fraction of the time), else :func:`_monomials`.
     """
+    from armdyn.symbolic.treecode import nested
+
     n = derivation.n
     exprs = entries(derivation, numbers)
     for i in range(n):
         for j in range(i):
             exprs[i * n + j] = exprs[j * n + i]
     if not derivation.parameters:
-        return _monomials(exprs)
+        try:
+            return nested(exprs, derivation.q)
+        except NotImplementedError:  # not such polynomials: one name per distinct product
+            return _monomials(exprs)
     return sp.cse(exprs, symbols=sp.numbered_symbols("x"), order="none")
 
 
@@ -216,8 +224,11 @@ def _trig_definitions(used: list[sp.Symbol], q: tuple) -> list:
 
 
 def _inline_angle_sums(temps: list, exprs: list, q: tuple) -> tuple[list, list]:
-    """Put back the eliminated sums of joint angles (x1 = q1 + q2), so that cos(x1) reads
-    as the angle sum cos(q1 + q2) that :func:`_angle_sums` computes from tangents."""
+    """Put back the eliminated sums of joint angles (x1 = q1 + q2).
+
+    So cos(x1) reads as the angle sum cos(q1 + q2) that :func:`_angle_sums` computes from
+    the per-joint tangents.
+    """
     sums: dict[sp.Symbol, sp.Expr] = {}
     kept = []
     for symbol, value in temps:
@@ -302,88 +313,8 @@ def batch_lines(derivation: object, numbers: bool = True,
     return lines, prog.rows
 
 
-def _polynomial(exprs: list, q: tuple) -> tuple[list, list] | None:
-    """Return (monomials, triplets) of entries that are polynomials in cos qj, sin qj, qj.
-
-    A monomial is its exponents of (cos q1, sin q1, q1, cos q2, …); a triplet (entry,
-    monomial, coefficient). None when an entry is not such a polynomial.
-    """
-    variables: dict[sp.Expr, int] = {}
-    for qj in q:
-        for v in (sp.cos(qj), sp.sin(qj), qj):
-            variables[v] = len(variables)
-    index: dict[tuple[int, ...], int] = {}
-    triplets = []
-    for e, expr in enumerate(exprs):
-        for term in sp.Add.make_args(expr):
-            if term is sp.S.Zero:
-                continue
-            coeff, rest = term.as_coeff_Mul()
-            if not coeff.is_Number:
-                return None
-            mono = [0] * len(variables)
-            for factor in sp.Mul.make_args(rest):
-                if factor is sp.S.One:
-                    continue
-                base, exp = factor.as_base_exp()
-                if base not in variables or not exp.is_Integer or not 0 < int(exp) <= 64:
-                    return None  # every symbol is a joint variable: checked here
-                mono[variables[base]] += int(exp)
-            key = tuple(mono)
-            index.setdefault(key, len(index))
-            triplets.append((e, index[key], float(coeff)))
-    return list(index), triplets
 
 
-def table_lines(derivation: object) -> list[str] | None:
-    """Return ``single`` and ``batch`` of a parameter-free polynomial derivation, or None.
-
-    The layout of a URDF robot's expanded polynomials (thousands of terms, where
-    printing every term would take minutes): the table of distinct monomials, each
-    variable's powers gathered by index, times one coefficient matrix. ``N_ROWS`` is 0.
-    """
-    d = derivation
-    n, q = d.n, tuple(d.q)
-    if d.parameters:
-        return None
-    exprs = entries(d, True, check=False)
-    table = _polynomial(exprs, q)
-    if table is None:
-        return None
-    monos, triplets = table
-    used = [v for v in range(3 * n) if any(m[v] for m in monos)]
-    total, p = len(exprs), len(pairs(n))
-    lines = [f"_EXPONENTS = _np.array({[[m[v] for v in used] for m in monos]!r}, "
-             f"dtype=_np.intp).reshape({len(monos)}, {len(used)})",
-             f"_COEF = _np.zeros(({max(len(monos), 1)}, {total}))",
-             f"_np.add.at(_COEF, (_np.array({[t[1] for t in triplets]!r}, dtype=_np.intp), "
-             f"_np.array({[t[0] for t in triplets]!r}, dtype=_np.intp)), "
-             f"_np.array({[t[2] for t in triplets]!r}, dtype=_np.float64))",
-             "", "",
-             "def _flat(q):",
-             "    mono = _np.ones((len(q), _EXPONENTS.shape[0]))"]
-    for u, v in enumerate(used):
-        j, kind = divmod(v, 3)
-        column = (f"_np.cos(q[:, {j}:{j + 1}])", f"_np.sin(q[:, {j}:{j + 1}])",
-                  f"q[:, {j}:{j + 1}]")[kind]
-        top = max(m[v] for m in monos)
-        lines.append(f"    mono *= _np.power({column}, _np.arange({top + 1}))"
-                     f"[:, _EXPONENTS[:, {u}]]")
-    names = ", ".join(_checked_name(s) for s in q)
-    a, b, c = n * n, n * n + n * p, 2 * n * n + n * p
-    lines += ["    return mono @ _COEF", "", "",
-              f"def single({names}, P=PARAMETERS):",
-              '    """Return the flat tuple M (row-major), B, C, G at one configuration."""',
-              f"    return tuple(_flat(_np.array([[{names}]], dtype=_np.float64))[0].tolist())",
-              "", "",
-              "def batch(q, M, B, C, G, W=None, P=PARAMETERS):",
-              '    """Fill M, B, C, G (m, ...) at the rows of q (m, n)."""',
-              "    flat = _flat(q)",
-              f"    M[:] = flat[:, :{a}].reshape(len(q), {n}, {n})",
-              f"    B[:] = flat[:, {a}:{b}].reshape(len(q), {n}, {p})",
-              f"    C[:] = flat[:, {b}:{c}].reshape(len(q), {n}, {n})",
-              f"    G[:] = flat[:, {c}:]"]
-    return lines
 
 
 _TEMPLATE = '''
@@ -419,13 +350,9 @@ def module_source(derivation: object, numbers: bool = True) -> str:
     name = d.robot_name if isinstance(d.robot_name, str) and NAME.match(d.robot_name) else None
     params = {} if numbers else {_checked_name(s): float(v) for s, v in d.parameters.items()}
     gravity = tuple(float(x) for x in d.gravity)
-    table = table_lines(d)
-    if table is None:
-        eliminated = reduced(d, numbers)
-        batch, rows = batch_lines(d, numbers, eliminated)
-        body = single_lines(d, numbers, eliminated) + ["", ""] + batch
-    else:
-        body, rows = table, 0
+    eliminated = reduced(d, numbers)
+    batch, rows = batch_lines(d, numbers, eliminated)
+    body = single_lines(d, numbers, eliminated) + ["", ""] + batch
     lines = ['"""Khatib\'s explicit form M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ.',
              "",
              "Generated by armdyn (do not edit); needs only numpy. ROBOT names the robot,",

@@ -14,7 +14,7 @@ sums (the seed's c23 …). URDF and erd: robots keep the URDF's numbers
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from itertools import accumulate
 
 import numpy as np
@@ -24,46 +24,11 @@ from sympy.simplify.fu import TR8
 from armdyn.errors import ModelError
 from armdyn.form import pairs
 from armdyn.model import Robot, load
+from armdyn.symbolic.derived import Derivation
 from armdyn.symbolic.notation import parameter_symbols, q_symbols, symbol
 
 Progress = Callable[[str], None] | None
 DH_SYMBOLIC_MAX = 6  # DH tables with more joints derive with their numbers by default
-
-
-@dataclass(frozen=True, eq=False)
-class Derivation:
-    """The closed form of one robot.
-
-    Attributes:
-        n: Number of joints.
-        q: Joint symbols (q1, …, qn).
-        M: Kinetic energy matrix, n × n.
-        B: Coriolis matrix, n × n(n−1)/2, B[i, (j,k)] = 2 b_ijk (pairs of explicit.pairs).
-        C: Centrifugal matrix, n × n, C[i, j] = b_ijj.
-        G: Gravity vector, n × 1.
-        parameters: {symbol: value} of the symbolic parameters ({} for URDF robots).
-        symbolic: Whether the robot's parameters are symbols.
-        robot_name: The robot's name.
-        gravity: Gravity used [m/s²].
-        source: Where the robot came from.
-    """
-
-    n: int
-    q: tuple[sp.Symbol, ...]
-    M: sp.Matrix
-    B: sp.Matrix
-    C: sp.Matrix
-    G: sp.Matrix
-    parameters: dict
-    symbolic: bool
-    robot_name: str
-    gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    source: str = ""
-
-    @property
-    def g_symbolic(self) -> bool:
-        """Whether G is written with the seed's symbol g (gravity along y)."""
-        return symbol("g") in self.parameters
 
 
 def gravity_along_y(gravity: object) -> bool:

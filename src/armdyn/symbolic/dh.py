@@ -30,7 +30,7 @@ from sympy.polys.rings import ring
 
 from armdyn.dh import DHArm
 from armdyn.form import pairs
-from armdyn.symbolic.derivation import Derivation
+from armdyn.symbolic.derived import Derivation
 from armdyn.symbolic.fourier import product_to_sum, trig_function
 from armdyn.symbolic.notation import q_symbols, symbol
 
