@@ -19,7 +19,6 @@ from armdyn.params import planar_arm
 from armdyn.urdf import urdf_string
 
 PAYLOAD = 'x"""; __import__("os").system("touch PWNED"); """#'
-ENGINE = pytest.mark.xfail(strict=False, reason="fixed on the engine branch")
 
 
 def _params_text(name: str) -> str:
@@ -52,7 +51,6 @@ def _commands(robot: str, tmp_path) -> list[list[str]]:
             ["derive", robot, "--quiet", "--format", "python", "-o", str(tmp_path / "mod.py")]]
 
 
-@ENGINE
 @pytest.mark.parametrize("carrier", ["toml name", "urdf name", "file name"])
 @pytest.mark.parametrize("command", ["check", "view", "derive"])
 def test_a_payload_in_the_robot_is_never_executed(tmp_path, carrier, command):
