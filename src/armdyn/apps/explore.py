@@ -218,7 +218,7 @@ class Explorer:
         """Serve the page at ``/explore`` beside meshcat's live server until SIGINT/SIGTERM."""
         import tornado.web
 
-        from armdyn.apps.visualise import serve
+        from armdyn.apps.server import serve
 
         page = self.html(live=True)
 

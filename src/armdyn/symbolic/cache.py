@@ -30,13 +30,13 @@ import sympy as sp
 from armdyn.util import cache_dir
 
 FORMAT = 2
-SYMBOL_NAME = re.compile(r"[A-Za-z]{1,4}[0-9]{0,3}")  # q1, L2, Izz3, g, rx1
+SYMBOL_NAME = re.compile(r"_?[A-Za-z]{1,4}[0-9]{0,6}")  # q1, L2, Izz3, g, rx1; x120, _c12
 MAX_DIGITS = 40  # of an integer, numerator or denominator
 MAX_EXPONENT = 64  # |exponent| of an integer power
 MAX_NODES = 2_000_000  # nodes decoded from one file
 MAX_BYTES = 256 * 2**20  # [B], size of one file
 MAX_JOINTS = 64
-_FUNCS = {"cos": sp.cos, "sin": sp.sin}
+_FUNCS = {"cos": sp.cos, "sin": sp.sin, "tan": sp.tan}
 _OPS = {"Add": sp.Add, "Mul": sp.Mul, "Pow": sp.Pow}
 
 

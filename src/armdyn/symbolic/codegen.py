@@ -121,7 +121,7 @@ def _monomials(exprs: list) -> tuple[list, list]:
     return temps, reduced
 
 
-def reduced(derivation: object, numbers: bool = True) -> tuple[list, list]:
+def reduced(derivation: object, numbers: bool = True, nest: bool = True) -> tuple[list, list]:
     """Return the eliminated entries (the lower triangle of M repeating the upper).
 
     sympy.cse for a derivation with symbolic parameters (an arm's: compact expressions
@@ -137,6 +137,8 @@ def reduced(derivation: object, numbers: bool = True) -> tuple[list, list]:
         for j in range(i):
             exprs[i * n + j] = exprs[j * n + i]
     if not derivation.parameters:
+        if not nest:
+            return _monomials(exprs)
         try:
             return nested(exprs, derivation.q)
         except NotImplementedError:  # not such polynomials: one name per distinct product
@@ -244,7 +246,8 @@ def _inline_angle_sums(temps: list, exprs: list, q: tuple) -> tuple[list, list]:
 
 
 def batch_parts(derivation: object, numbers: bool = True,
-                eliminated: tuple[list, list] | None = None) -> tuple[list, list]:
+                eliminated: tuple[list, list] | None = None,
+                nest: bool = True) -> tuple[list, list]:
     """Return (definitions, outputs) that ``batch`` is printed from (one CSE).
 
     ``definitions`` are (symbol, expression) in evaluation order (sines and cosines, then
@@ -256,7 +259,7 @@ def batch_parts(derivation: object, numbers: bool = True,
     """
     n, q = derivation.n, tuple(derivation.q)
     npairs = len(pairs(n))
-    temps, exprs = eliminated or reduced(derivation, numbers)
+    temps, exprs = eliminated or reduced(derivation, numbers, nest)
     temps, exprs = _inline_angle_sums(temps, exprs, q)
     used: list = []
     if n <= 9:

@@ -12,7 +12,9 @@ codegen's ``single``); entries identically 0 are never written. The text holds n
 (every float with 17 significant digits), the names ``q``, ``w``, ``out`` and the
 functions ``Math.cos``, ``Math.sin``, ``Math.tan``, ``Math.sqrt`` and ``Math.pow`` only:
 every sympy symbol becomes a workspace slot, and a symbol that is neither a joint nor
-defined before use, or a function outside that list, is refused.
+defined before use, or a function outside that list, is refused. URDF robots' entries
+are eliminated product by product here (``nest=False``), not in the numpy batch's shared
+nested form.
 """
 
 from __future__ import annotations
@@ -203,7 +205,7 @@ def closed_form_js(derivation: object, cache_key: str | None = None) -> JsCode:
 
     parts = _load_parts(cache_key) if cache_key else None
     if parts is None:
-        parts = batch_parts(derivation)
+        parts = batch_parts(derivation, nest=False)  # see the module docstring
         if cache_key:
             _store_parts(cache_key, *parts)
     return function_source(tuple(derivation.q), *parts)
