@@ -16,19 +16,27 @@ os.environ.setdefault("ARMDYN_CACHE_DIR", tempfile.mkdtemp(prefix="armdyn-test-c
 REPO = Path(__file__).resolve().parents[1]
 
 
-def run_armdyn(*args: str, cwd: str | os.PathLike[str] | None = None,
-               timeout: float = 300) -> subprocess.CompletedProcess[str]:
+def run_armdyn(
+    *args: str, cwd: str | os.PathLike[str] | None = None, timeout: float = 300
+) -> subprocess.CompletedProcess[str]:
     """Run ``armdyn ARGS`` in a subprocess (the installed entry point's module)."""
-    return subprocess.run([sys.executable, "-m", "armdyn", *args], capture_output=True,
-                          text=True, cwd=cwd or REPO, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "armdyn", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd or REPO,
+        timeout=timeout,
+    )
 
 
 def toml_text(data: dict) -> str:
     """Write a dict of (nested lists of) strings as TOML, for solution files in tests."""
+
     def arr(v):
         if isinstance(v, list):
             return "[" + ", ".join(arr(x) for x in v) + "]"
         return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
+
     return "".join(f"{k} = {arr(v)}\n" for k, v in data.items())
 
 
@@ -130,7 +138,7 @@ def dh_reference(arm, q, gravity):
 
     jvs = [jv(c, k) for k, c in enumerate(coms)]
     jws = [jw(k) for k in range(n)]
-    M = np.diag([link.Jm * link.gear ** 2 for link in arm.links])
+    M = np.diag([link.Jm * link.gear**2 for link in arm.links])
     G = np.zeros(n)
     for link, jvk, jwk, ik in zip(arm.links, jvs, jws, inertias):
         M = M + link.m * jvk.T @ jvk + jwk.T @ ik @ jwk
@@ -165,8 +173,12 @@ def dh_reference(arm, q, gravity):
     return M, B, C, G
 
 
-def run_bounded(*args: str, cwd: str | os.PathLike[str] | None = None, timeout: float = 60,
-                memory: int = 1 << 30) -> subprocess.CompletedProcess[str]:
+def run_bounded(
+    *args: str,
+    cwd: str | os.PathLike[str] | None = None,
+    timeout: float = 60,
+    memory: int = 1 << 30,
+) -> subprocess.CompletedProcess[str]:
     """Run ``armdyn ARGS`` with its address space capped (RLIMIT_AS) and a timeout.
 
     For hostile-input tests: a regression then fails (MemoryError, timeout) instead of
@@ -177,8 +189,14 @@ def run_bounded(*args: str, cwd: str | os.PathLike[str] | None = None, timeout: 
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
 
-    return subprocess.run([sys.executable, "-m", "armdyn", *args], capture_output=True,
-                          text=True, cwd=cwd or REPO, timeout=timeout, preexec_fn=limit)
+    return subprocess.run(
+        [sys.executable, "-m", "armdyn", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd or REPO,
+        timeout=timeout,
+        preexec_fn=limit,
+    )
 
 
 def assert_refused(result: subprocess.CompletedProcess[str], *needles: str, case: str) -> None:
@@ -186,7 +204,8 @@ def assert_refused(result: subprocess.CompletedProcess[str], *needles: str, case
     lines = result.stderr.splitlines()
     assert result.returncode == 2, f"{case}: exit {result.returncode}, stderr {result.stderr!r}"
     assert len(lines) == 1 and lines[0].startswith("armdyn: error: "), (
-        f"{case}: not one error line: {result.stderr[:2000]!r}")
+        f"{case}: not one error line: {result.stderr[:2000]!r}"
+    )
     assert "Traceback" not in result.stderr, f"{case}: traceback"
     for needle in needles:
         assert needle in lines[0], f"{case}: {needle!r} not in {lines[0]!r}"
@@ -194,9 +213,15 @@ def assert_refused(result: subprocess.CompletedProcess[str], *needles: str, case
 
 # Headless Chromium for the browser tests (test_browser.py, test_explore_browser.py).
 CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-                 "--disable-background-networking", "--disable-component-update",
-                 "--disable-sync", "--no-first-run"]
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
 
 
 @pytest.fixture(scope="module")
@@ -240,8 +265,12 @@ def listening_addresses(pid: int) -> list:
     """Return the addresses the process tree of ``pid`` listens on."""
     import psutil
 
-    return [c.laddr for p in tree_of(pid) for c in p.net_connections("inet")
-            if c.status == psutil.CONN_LISTEN]
+    return [
+        c.laddr
+        for p in tree_of(pid)
+        for c in p.net_connections("inet")
+        if c.status == psutil.CONN_LISTEN
+    ]
 
 
 def stop_server(proc: subprocess.Popen, what: str) -> None:
@@ -263,11 +292,15 @@ def stop_server(proc: subprocess.Popen, what: str) -> None:
 
 
 # Explorer pages in Chromium (test_explore_browser.py, test_explore_page.py).
-# The DH arm: replace "erd:panda" in EXPLORE_ROBOTS by a DH parameters file (e.g.
-# "urdf/stanford.toml") once the DH arms are merged; EXPLORE_PANDA stays for the timing test.
-EXPLORE_ROBOTS = [pytest.param(None, id="default"), pytest.param("erd:ur5", id="ur5"),
-                  pytest.param("erd:panda", marks=pytest.mark.slow, id="dh-placeholder-panda")]
+# The default arm, a URDF robot and a DH arm; the Panda (7 joints) for the timing and size
+# tests, whose page takes a minute to build: its tests share one xdist worker (loadgroup).
+EXPLORE_ROBOTS = [
+    pytest.param(None, id="default"),
+    pytest.param("erd:ur5", id="ur5"),
+    pytest.param("urdf/stanford.toml", id="dh-stanford"),
+]
 EXPLORE_PANDA = "erd:panda"
+PANDA_GROUP = pytest.mark.xdist_group("explore-panda")
 
 
 @pytest.fixture(scope="session")
@@ -278,8 +311,9 @@ def explore_pages(tmp_path_factory):
     def page(robot: str | None) -> Path:
         if robot not in made:
             path = folder / f"{(robot or 'default').replace(':', '_')}.html"
-            res = run_armdyn("explore", *([robot] if robot else []), "--html", str(path),
-                             timeout=1500)
+            res = run_armdyn(
+                "explore", *([robot] if robot else []), "--html", str(path), timeout=1500
+            )
             assert res.returncode == 0, f"explore {robot}: {res.stderr[-2000:]}"
             made[robot] = path
         return made[robot]
@@ -297,8 +331,7 @@ class ExplorerPage:
         self.page.on("pageerror", lambda e: self.errors.append(str(e)))
         self.page.route("**/*", self._offline)
         self.page.goto(url)
-        self.page.wait_for_function("() => document.body.dataset.ready === '1'",
-                                    timeout=120_000)
+        self.page.wait_for_function("() => document.body.dataset.ready === '1'", timeout=120_000)
 
     def _offline(self, route):
         if route.request.url.startswith(("file:", "data:", "http://127.0.0.1", "ws://127.")):
@@ -308,22 +341,30 @@ class ExplorerPage:
 
     def set(self, attr: str, values) -> None:
         """Set the sliders ``[attr=K]`` to ``values`` (value, then an input event)."""
-        self.page.evaluate("([attr, values]) => values.forEach((v, k) => { const s = "
-                           "document.querySelector(`input[type=range][${attr}=\"${k + 1}\"]`);"
-                           " s.value = String(v); s.dispatchEvent(new Event('input')); })",
-                           [attr, [float(v) for v in values]])
+        self.page.evaluate(
+            "([attr, values]) => values.forEach((v, k) => { const s = "
+            'document.querySelector(`input[type=range][${attr}="${k + 1}"]`);'
+            " s.value = String(v); s.dispatchEvent(new Event('input')); })",
+            [attr, [float(v) for v in values]],
+        )
 
     def values(self, attr: str):
         """Return the values of the sliders ``[attr]`` (clamped to their ranges), an array."""
         import numpy as np
 
-        return np.array(self.page.evaluate(f"() => [...document.querySelectorAll("
-                                           f"'input[{attr}]')].map(s => s.valueAsNumber)"))
+        return np.array(
+            self.page.evaluate(
+                f"() => [...document.querySelectorAll('input[{attr}]')].map(s => s.valueAsNumber)"
+            )
+        )
 
     def read(self, selector: str, key: str) -> dict:
-        return self.page.evaluate("([sel, key]) => Object.fromEntries([...document."
-                                  "querySelectorAll(sel)].map(e => [e.getAttribute(key), "
-                                  "[e.textContent, e.dataset.value]]))", [selector, key])
+        return self.page.evaluate(
+            "([sel, key]) => Object.fromEntries([...document."
+            "querySelectorAll(sel)].map(e => [e.getAttribute(key), "
+            "[e.textContent, e.dataset.value]]))",
+            [selector, key],
+        )
 
     def canvas(self):
         """Return the scene's canvas as an RGB array in [0, 1]."""
@@ -332,8 +373,9 @@ class ExplorerPage:
         import numpy as np
         from PIL import Image
 
-        self.page.evaluate("() => new Promise(r => requestAnimationFrame(() => "
-                           "requestAnimationFrame(r)))")
+        self.page.evaluate(
+            "() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
+        )
         png = self.page.locator("#meshcat-pane canvas").screenshot()
         return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float) / 255.0
 
@@ -347,8 +389,13 @@ def explicit_json(robot: str | None, q) -> dict:
     """Return ``armdyn explicit ROBOT --q … --json`` (a separate process)."""
     import json
 
-    res = run_armdyn("explicit", *([robot] if robot else []), "--q",
-                     ",".join(repr(float(x)) for x in q), "--json")
+    res = run_armdyn(
+        "explicit",
+        *([robot] if robot else []),
+        "--q",
+        ",".join(repr(float(x)) for x in q),
+        "--json",
+    )
     assert res.returncode == 0, f"explicit {robot}: {res.stderr}"
     return json.loads(res.stdout)
 

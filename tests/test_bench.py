@@ -10,10 +10,26 @@ from conftest import run_armdyn
 
 from armdyn.apps.bench import Result, machine, markdown, table
 
-CASES = {"single-3link", "single-3link-pin", "batch-3link", "planar-6", "planar-12",
-         "planar-24", "ur5-single", "ur5-batch", "panda-single", "panda-batch",
-         "derive-3link", "derive-6link", "main-job", "dpend-closed", "dpend-lambdify",
-         "dpend-write", "dpend-workers", "build-dpend"}
+CASES = {
+    "single-3link",
+    "single-3link-pin",
+    "batch-3link",
+    "planar-6",
+    "planar-12",
+    "planar-24",
+    "ur5-single",
+    "ur5-batch",
+    "panda-single",
+    "panda-batch",
+    "derive-3link",
+    "derive-6link",
+    "main-job",
+    "dpend-closed",
+    "dpend-lambdify",
+    "dpend-write",
+    "dpend-workers",
+    "build-dpend",
+}
 KEYS = {"case", "n", "armdyn_us", "baseline", "baseline_us", "ratio"}
 
 
@@ -32,7 +48,8 @@ def test_every_case_is_present_with_its_baselines(quick_json):
     assert set(cases) == want, f"cases: {sorted(set(cases) ^ want)} differ"
     batch3 = {r["baseline"] for r in quick_json if r["case"] == "batch-3link"}
     assert len(batch3) == 2 and any("seed" in b for b in batch3), (
-        f"batch-3link against the Pinocchio loop and the seed's numpy form: {batch3}")
+        f"batch-3link against the Pinocchio loop and the seed's numpy form: {batch3}"
+    )
     sizes = {r["case"]: r["n"] for r in quick_json}
     assert (sizes["planar-6"], sizes["planar-12"], sizes["planar-24"]) == (6, 12, 24), "n"
     assert (sizes["ur5-single"], sizes["panda-single"], sizes["single-3link"]) == (6, 9, 3), "n"
@@ -45,7 +62,8 @@ def test_each_object_has_the_fields_and_ratio_is_armdyn_over_baseline(quick_json
         assert r["armdyn_us"] > 0 and r["baseline_us"] > 0, f"{case}: positive times"
         assert isinstance(r["baseline"], str) and r["baseline"], f"{case}: baseline named"
         assert r["ratio"] == pytest.approx(r["armdyn_us"] / r["baseline_us"], rel=1e-12), (
-            f"{case}: ratio = armdyn_us / baseline_us")
+            f"{case}: ratio = armdyn_us / baseline_us"
+        )
 
 
 def test_table_lists_every_result_and_machine_names_the_versions(quick_json):
@@ -64,7 +82,8 @@ def test_markdown_table_for_the_readme(quick_json):
     results = [Result(**r) for r in quick_json]
     lines = markdown(results).splitlines()
     assert lines[0].startswith("Measured with `armdyn bench` on ") and "nproc" in lines[0], (
-        "the machine is named")
+        "the machine is named"
+    )
     assert lines[2].startswith("| case | n | armdyn µs |"), "header row"
     assert len(lines) == len(results) + 4, "machine, blank, header, rule, one row per result"
     assert all(line.count("|") == 7 for line in lines[2:]), "six columns in every row"

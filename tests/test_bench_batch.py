@@ -15,8 +15,9 @@ def test_lambdify_peer_computes_the_explicit_form() -> None:
     values = bench_batch._lambdified(robot)(Q)
     form = armdyn.explicit_form(robot, Q, workers=1)
     n = robot.n
-    flat = np.hstack([form.M.reshape(50, -1), form.B.reshape(50, -1), form.C.reshape(50, -1),
-                      form.G])
+    flat = np.hstack(
+        [form.M.reshape(50, -1), form.B.reshape(50, -1), form.C.reshape(50, -1), form.G]
+    )
     got = np.column_stack([np.broadcast_to(v, 50) for v in values])
     assert got.shape == flat.shape == (50, 2 * n * n + n * (n * (n - 1) // 2) + n), "every entry"
     scale = np.abs(flat).max()
@@ -34,7 +35,8 @@ def test_write_bound_fills_arrays_of_the_output_sizes(monkeypatch) -> None:
 def test_robot_cases_name_their_baselines() -> None:
     results = bench_batch.robot_cases("erd:double_pendulum", 500, 1)
     assert [r.case for r in results] == ["dpend-closed", "dpend-lambdify", "dpend-write"], (
-        "three cases per robot")
+        "three cases per robot"
+    )
     for r in results:
         assert r.n == 2 and r.armdyn_us > 0 and r.baseline_us > 0, f"{r.case}: positive times"
         assert r.ratio == pytest.approx(r.armdyn_us / r.baseline_us, rel=1e-12), f"{r.case}"

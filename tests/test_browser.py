@@ -30,12 +30,15 @@ from armdyn.urdf import link_color
 
 HUE_TOL = 8.0  # [degrees]
 MIN_PIXELS = 20  # pixels of a link's hue for it to count as drawn (640×480 view)
-MESHES = "() => { let n = 0; if (!window.viewer) return -1; " \
-         "viewer.scene.traverse(o => { if (o.isMesh) n++; }); return n; }"
+MESHES = (
+    "() => { let n = 0; if (!window.viewer) return -1; "
+    "viewer.scene.traverse(o => { if (o.isMesh) n++; }); return n; }"
+)
 
 
-def screenshot(browser, url: str, meshes: int, seek: float | None = None,
-               size: tuple[int, int] = (640, 480)) -> np.ndarray:
+def screenshot(
+    browser, url: str, meshes: int, seek: float | None = None, size: tuple[int, int] = (640, 480)
+) -> np.ndarray:
     """Open ``url`` offline, wait for ``meshes`` meshes, return the RGB screenshot."""
     from PIL import Image
 
@@ -54,8 +57,9 @@ def screenshot(browser, url: str, meshes: int, seek: float | None = None,
         page.wait_for_function(f"() => ({MESHES})() >= {meshes}", timeout=30_000)
         if seek is not None:
             page.evaluate(f"() => {{ viewer.animator.pause(); viewer.animator.seek({seek}); }}")
-        page.evaluate("() => new Promise(r => requestAnimationFrame(() => "
-                      "requestAnimationFrame(r)))")
+        page.evaluate(
+            "() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
+        )
         png = page.screenshot()
     finally:
         page.close()
@@ -98,9 +102,23 @@ def test_static_html_draws_each_link_colour(browser, tmp_path, case):
 
 def test_cli_animation_later_frame_changes_the_picture(browser, tmp_path):
     out = tmp_path / "fall.html"
-    res = subprocess.run([sys.executable, "-m", "armdyn", "view", "--html", str(out),
-                          "--animate", "free-fall", "--duration", "3"],
-                         capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "armdyn",
+            "view",
+            "--html",
+            str(out),
+            "--animate",
+            "free-fall",
+            "--duration",
+            "3",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 0, f"view --animate: {res.stderr}"
     first = screenshot(browser, file_url(out), 4, seek=0.0)
     later = screenshot(browser, file_url(out), 4, seek=1.0)
@@ -127,10 +145,25 @@ def test_live_server_binds_localhost_and_leaves_nothing(browser, tmp_path):
     busy.bind(("127.0.0.1", 0))
     busy.listen()
     port = busy.getsockname()[1]
-    proc = subprocess.Popen([sys.executable, "-m", "armdyn", "view", "--serve", "--port",
-                             str(port), "--animate", "hold", "--q", "0.3,0.3,0.3"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "armdyn",
+            "view",
+            "--serve",
+            "--port",
+            str(port),
+            "--animate",
+            "hold",
+            "--q",
+            "0.3,0.3,0.3",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         line = proc.stdout.readline()
         match = re.search(r"http://127\.0\.0\.1:(\d+)/static/", line)
@@ -138,8 +171,9 @@ def test_live_server_binds_localhost_and_leaves_nothing(browser, tmp_path):
         used = int(match.group(1))
         assert used != port, f"--serve: busy port {port} was not skipped"
         listening = listening_addresses(proc.pid)
-        assert listening and all(a.ip == "127.0.0.1" for a in listening), \
+        assert listening and all(a.ip == "127.0.0.1" for a in listening), (
             f"--serve listens on {listening}"
+        )
         assert used in [a.port for a in listening], f"--serve: {used} not listening"
         counts = hue_counts(screenshot(browser, match.group(0), 4), 3)
         assert min(counts) >= MIN_PIXELS, f"live server: links drawn {counts}"
@@ -171,8 +205,7 @@ def robot_extent(mask: np.ndarray) -> tuple[float, float]:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["three_link", "three_link free-fall", "erd:ur5",
-                                  "erd:panda"])
+@pytest.mark.parametrize("name", ["three_link", "three_link free-fall", "erd:ur5", "erd:panda"])
 def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
     """The camera fits the robot (over its motion): its coloured pixels span at least a
     third of a 1000 × 700 frame's width or height."""
@@ -182,8 +215,7 @@ def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
     robot = armdyn.load(None if source == "three_link" else source)
     traj = simulate(robot, motion, duration=4.0) if motion else None
     page = write_html(tmp_path / "robot.html", make_scene(robot, trajectory=traj))
-    control = write_html(tmp_path / "control.html", make_scene(robot, trajectory=traj,
-                                                                arm=False))
+    control = write_html(tmp_path / "control.html", make_scene(robot, trajectory=traj, arm=False))
     empty = screenshot(browser, file_url(control), 0, size=FRAME)
     seeks = [0.0, 1.0, 2.0, 3.0, 4.0] if motion else [None]
     union = np.zeros(empty.shape[:2], dtype=bool)
@@ -192,11 +224,16 @@ def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
         union |= robot_pixels(img, empty)
     width, height = robot_extent(union)
     assert max(width, height) >= FILL, (
-        f"{name}: the robot spans {width:.0%} of the width and {height:.0%} of the height")
+        f"{name}: the robot spans {width:.0%} of the width and {height:.0%} of the height"
+    )
     assert width < 0.98 and height < 0.98, f"{name}: the robot is cut off ({width}, {height})"
     if robot.arm is None:
-        bare = screenshot(browser, file_url(write_html(tmp_path / "nogrid.html",
-                                                       _without_grid(robot))), 0, size=FRAME)
+        bare = screenshot(
+            browser,
+            file_url(write_html(tmp_path / "nogrid.html", _without_grid(robot))),
+            0,
+            size=FRAME,
+        )
         assert np.mean(robot_pixels(empty, bare)) > 0.002, f"{name}: the grid is drawn"
 
 
@@ -211,9 +248,13 @@ def test_served_scene_is_framed_like_the_file(browser, tmp_path):
     robot = armdyn.load("erd:ur5")
     control = write_html(tmp_path / "control.html", make_scene(robot, arm=False))
     empty = screenshot(browser, file_url(control), 0, size=FRAME)
-    proc = subprocess.Popen([sys.executable, "-m", "armdyn", "view", "erd:ur5", "--serve",
-                             "--port", "7460"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "armdyn", "view", "erd:ur5", "--serve", "--port", "7460"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         line = proc.stdout.readline()
         match = re.search(r"http://127\.0\.0\.1:(\d+)/static/", line)
@@ -221,7 +262,8 @@ def test_served_scene_is_framed_like_the_file(browser, tmp_path):
         img = screenshot(browser, match.group(0), 7, size=FRAME)
         width, height = robot_extent(robot_pixels(img, empty))
         assert max(width, height) >= FILL, (
-            f"--serve ur5: spans {width:.0%} of the width and {height:.0%} of the height")
+            f"--serve ur5: spans {width:.0%} of the width and {height:.0%} of the height"
+        )
     finally:
         if proc.poll() is None:
             proc.send_signal(signal.SIGTERM)

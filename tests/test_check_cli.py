@@ -23,8 +23,13 @@ DEFAULT = str(REPO / "urdf" / "three_link.toml")
 def arm_toml(arm, path: Path) -> Path:
     lines = [f'name = "{arm.name}"', f"gravity = {list(arm.gravity)}"]
     for link in arm.links:
-        lines += ["[[links]]", f"L = {link.L!r}", f"r = {link.r!r}", f"m = {link.m!r}",
-                  f"Izz = {link.Izz!r}"]
+        lines += [
+            "[[links]]",
+            f"L = {link.L!r}",
+            f"r = {link.r!r}",
+            f"m = {link.m!r}",
+            f"Izz = {link.Izz!r}",
+        ]
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
 
@@ -36,9 +41,22 @@ def seed_data() -> dict:
 def test_check_default_arm_table(capsys):
     assert main(["check", "--samples", "20", "--seed", "4"]) == 0, "default arm: exit"
     out = capsys.readouterr().out
-    for text in ("robot: three_link", "samples: 20 random (seed 4)", "gravity = (0, -9.81, 0)",
-                 "solver", "term", "max abs error", "max rel error", "tolerance", "verdict",
-                 "seed ", "symbolic ", "finite-diff ", "identities ", "verdict: ok"):
+    for text in (
+        "robot: three_link",
+        "samples: 20 random (seed 4)",
+        "gravity = (0, -9.81, 0)",
+        "solver",
+        "term",
+        "max abs error",
+        "max rel error",
+        "tolerance",
+        "verdict",
+        "seed ",
+        "symbolic ",
+        "finite-diff ",
+        "identities ",
+        "verdict: ok",
+    ):
         assert text in out, f"armdyn check: {text!r} missing from\n{out}"
 
 
@@ -57,7 +75,8 @@ def test_check_json(capsys):
     assert data["ok"] is True and data["robot"] == "2dof_planar", f"json: {data['robot']}"
     assert data["gravity"] == [0.0, 0.0, -9.81], "json: gravity"
     assert data["samples"] == {"random": crosscheck.DEFAULT_SAMPLES, "special": 7, "seed": 0}, (
-        f"json: default samples {data['samples']}")
+        f"json: default samples {data['samples']}"
+    )
     assert set(data["solvers"]) >= {"finite-diff", "identities"}, "json: solvers"
     assert all(c["ok"] for c in data["checks"]), "json: checks"
 
@@ -151,22 +170,27 @@ def test_derive_json_fed_back_to_check(tmp_path, capsys, robot):
     assert main(["derive", robot, "--format", "json", "--quiet", "-o", str(path)]) == 0, robot
     capsys.readouterr()
     assert main(["check", robot, "--solution", str(path), "--samples", "10"]) == 0, (
-        f"{robot}: its own derivation, as JSON, passes the check")
+        f"{robot}: its own derivation, as JSON, passes the check"
+    )
     assert "agree with Pinocchio" in capsys.readouterr().out, robot
     data = json.loads(path.read_text())
     data["G"][0] = data["G"][0] + " + 1"
     path.write_text(json.dumps(data))
     assert main(["check", robot, "--solution", str(path), "--samples", "10"]) == 1, (
-        f"{robot}: a changed G1 in the JSON is caught")
+        f"{robot}: a changed G1 in the JSON is caught"
+    )
     assert "wrong (1):\n  G1" in capsys.readouterr().out, robot
 
 
-@pytest.mark.parametrize(("name", "content", "fragment"), [
-    ("s.toml", None, "no such file"),
-    ("s.toml", "M = [[", "malformed TOML"),
-    ("s.json", '{"M": [', "malformed JSON"),
-    ("s.yaml", "M: []", "unknown kind of solution file '.yaml'; allowed: .toml, .json"),
-])
+@pytest.mark.parametrize(
+    ("name", "content", "fragment"),
+    [
+        ("s.toml", None, "no such file"),
+        ("s.toml", "M = [[", "malformed TOML"),
+        ("s.json", '{"M": [', "malformed JSON"),
+        ("s.yaml", "M: []", "unknown kind of solution file '.yaml'; allowed: .toml, .json"),
+    ],
+)
 def test_solution_file_errors(tmp_path, capsys, name, content, fragment):
     path = tmp_path / name
     if content is not None:
@@ -189,7 +213,8 @@ def test_main_job_runs_the_cross_check(tmp_path, capsys, monkeypatch):
     out = capsys.readouterr().out
     assert "cross-check (armdyn check):" in out, f"main job: no cross-check\n{out}"
     assert out.count("verdict: ok: 4 solvers (seed, symbolic, finite-diff, identities)") == 1, (
-        f"main job: verdict line\n{out}")
+        f"main job: verdict line\n{out}"
+    )
     real = crosscheck._seed_terms
 
     def wrong(robot, q):

@@ -33,12 +33,12 @@ def test_every_command_is_registered():
 
 def test_explicit_json_equals_the_seed():
     q = [0.4, -1.2, 2.2]
-    result = run_armdyn("explicit", "urdf/three_link.toml", "--q", ",".join(map(str, q)),
-                        "--json")
+    result = run_armdyn("explicit", "urdf/three_link.toml", "--q", ",".join(map(str, q)), "--json")
     assert result.returncode == 0, result.stderr
     out = json.loads(result.stdout)
-    assert set(out) == {"robot", "joints", "q", "gravity", "engine", "pairs", "M", "B", "C",
-                        "G"}, "JSON keys"
+    assert set(out) == {"robot", "joints", "q", "gravity", "engine", "pairs", "M", "B", "C", "G"}, (
+        "JSON keys"
+    )
     assert out["joints"] == ["joint1", "joint2", "joint3"], "joints in q's order"
     assert out["engine"] == "pinocchio", "one configuration: the Pinocchio engine"
     assert out["pairs"] == [[1, 2], [1, 3], [2, 3]], "1-based pairs"
@@ -64,11 +64,24 @@ def test_explicit_text_labels_entries(capsys):
 
 
 def test_explicit_gravity_option(capsys):
-    assert main(["explicit", "erd:double_pendulum", "--q", "0.3,0.1", "--json",
-                 "--gravity", "0,0,-1.62"]) == 0
+    assert (
+        main(
+            [
+                "explicit",
+                "erd:double_pendulum",
+                "--q",
+                "0.3,0.1",
+                "--json",
+                "--gravity",
+                "0,0,-1.62",
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
-    moon = armdyn.explicit_form(armdyn.load("erd:double_pendulum", gravity=(0, 0, -1.62)),
-                                [0.3, 0.1])
+    moon = armdyn.explicit_form(
+        armdyn.load("erd:double_pendulum", gravity=(0, 0, -1.62)), [0.3, 0.1]
+    )
     assert out["gravity"] == [0.0, 0.0, -1.62], "--gravity is stated"
     assert np.allclose(out["G"], moon.G, rtol=1e-15), "--gravity is used"
 
@@ -89,8 +102,13 @@ def test_main_job(tmp_path):
     urdf = tmp_path / "out" / "three_link.urdf"
     assert urdf.read_text() == (REPO / "urdf" / "three_link.urdf").read_text(), "URDF written"
     assert f"URDF: wrote {urdf}" in result.stdout, "says where the URDF went"
-    for needle in ("M(q): kinetic energy matrix", "B(q): Coriolis matrix",
-                   "C(q): centrifugal matrix", "G(q): gravity vector", "gravity = (0, -9.81, 0)"):
+    for needle in (
+        "M(q): kinetic energy matrix",
+        "B(q): Coriolis matrix",
+        "C(q): centrifugal matrix",
+        "G(q): gravity vector",
+        "gravity = (0, -9.81, 0)",
+    ):
         assert needle in result.stdout, f"main job prints {needle!r}"
 
 
@@ -107,19 +125,30 @@ BAD_PARAMS = {
     "malformed TOML": ("a.toml", "[[links]\nL = 1", "a.toml: malformed TOML"),
     "malformed YAML": ("a.yaml", "links: [", "a.yaml: malformed YAML"),
     "malformed JSON": ("a.json", '{"links": [}', "a.json: malformed JSON"),
-    "missing field": ("a.toml", "[[links]]\nL = 1.0\nr = 0.5\nm = 1.0\n",
-                      "link 1: field 'Izz': missing"),
-    "unknown field": ("a.toml", GOOD + "mass = 3\n",
-                      "unknown field 'mass'"),
+    "missing field": (
+        "a.toml",
+        "[[links]]\nL = 1.0\nr = 0.5\nm = 1.0\n",
+        "link 1: field 'Izz': missing",
+    ),
+    "unknown field": ("a.toml", GOOD + "mass = 3\n", "unknown field 'mass'"),
     "near name": ("a.toml", GOOD.replace("Izz", "izz"), "did you mean 'Izz'?"),
-    "negative mass": ("a.toml", GOOD.replace("m = 2.0", "m = -2.0"),
-                      "field 'm': -2 is not allowed; it must be >= 1e-12 kg"),
+    "negative mass": (
+        "a.toml",
+        GOOD.replace("m = 2.0", "m = -2.0"),
+        "field 'm': -2 is not allowed; it must be >= 1e-12 kg",
+    ),
     "zero length": ("a.toml", GOOD.replace("L = 1.0", "L = 0.0"), "field 'L': 0 is not allowed"),
-    "NaN inertia": ("a.toml", GOOD.replace("Izz = 0.2", "Izz = nan"),
-                    "field 'Izz': nan is not finite"),
+    "NaN inertia": (
+        "a.toml",
+        GOOD.replace("Izz = 0.2", "Izz = nan"),
+        "field 'Izz': nan is not finite",
+    ),
     "inf mass": ("a.toml", GOOD.replace("m = 2.0", "m = inf"), "field 'm': inf is not finite"),
-    "string number": ("a.toml", GOOD.replace("m = 2.0", 'm = "two"'),
-                      "field 'm': 'two' is not a number"),
+    "string number": (
+        "a.toml",
+        GOOD.replace("m = 2.0", 'm = "two"'),
+        "field 'm': 'two' is not a number",
+    ),
     "zero links": ("a.toml", "links = []\n", "0 links given; 1 to 64 links are allowed"),
     "no links": ("a.json", "{}", "field 'links': missing"),
 }
@@ -145,11 +174,17 @@ BAD_ROBOTS = {
     "missing urdf": (None, "absent.urdf", "absent.urdf: no such file"),
     "unknown extension": ("", "arm.txt", "unknown kind of robot '.txt'"),
     "unknown erd": (None, "erd:nope", "erd:nope: no such example-robot-data robot; arms: "),
-    "floating base": (BASE.replace('type="revolute"', 'type="floating"', 1), "f.urdf",
-                      "joint 'joint1' (JointModelFreeFlyer)"),
+    "floating base": (
+        BASE.replace('type="revolute"', 'type="floating"', 1),
+        "f.urdf",
+        "joint 'joint1' (JointModelFreeFlyer)",
+    ),
     "malformed urdf": (BASE[:400], "m.urdf", "malformed URDF"),
-    "entity": ('<!DOCTYPE r [<!ENTITY x "y">]><robot name="&x;"/>', "e.urdf",
-               "declares a DOCTYPE or XML entities"),
+    "entity": (
+        '<!DOCTYPE r [<!ENTITY x "y">]><robot name="&x;"/>',
+        "e.urdf",
+        "declares a DOCTYPE or XML entities",
+    ),
 }
 
 
@@ -165,31 +200,38 @@ def test_bad_robots(tmp_path, case):
         assert "ur5" in line and "panda" in line, "lists the known robots"
 
 
-@pytest.mark.parametrize(("args", "needle"), [
-    (["explicit", "--q", "0.1,0.2"], "--q '0.1,0.2' has 2 values; 3 are required"),
-    (["explicit", "--q", "0.1,x,0.2"], "'x' is not a number"),
-    (["explicit", "--q", "0.1,nan,0.2"], "'nan' is not finite"),
-    (["explicit"], "the following arguments are required: --q"),
-    (["explicit", "--q", "0,0,0", "--gravity", "0,-9.81"], "--gravity '0,-9.81' has 2 values"),
-    (["explicit", "--q", "0,0,0", "--gravity", "a,b,c"], "'a' is not a number"),
-    (["frobnicate"], "invalid choice: 'frobnicate'"),
-])
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["explicit", "--q", "0.1,0.2"], "--q '0.1,0.2' has 2 values; 3 are required"),
+        (["explicit", "--q", "0.1,x,0.2"], "'x' is not a number"),
+        (["explicit", "--q", "0.1,nan,0.2"], "'nan' is not finite"),
+        (["explicit"], "the following arguments are required: --q"),
+        (["explicit", "--q", "0,0,0", "--gravity", "0,-9.81"], "--gravity '0,-9.81' has 2 values"),
+        (["explicit", "--q", "0,0,0", "--gravity", "a,b,c"], "'a' is not a number"),
+        (["frobnicate"], "invalid choice: 'frobnicate'"),
+    ],
+)
 def test_bad_options(args, needle):
     line = one_line_error(run_armdyn(*args), " ".join(args))
     assert needle in line, f"{args}: {line}"
 
 
 def test_urdf_unwritable_output(tmp_path):
-    line = one_line_error(run_armdyn("urdf", "urdf/three_link.toml", "-o",
-                                     str(tmp_path / "no" / "such" / "dir" / "a.urdf")),
-                          "unwritable -o")
+    line = one_line_error(
+        run_armdyn(
+            "urdf", "urdf/three_link.toml", "-o", str(tmp_path / "no" / "such" / "dir" / "a.urdf")
+        ),
+        "unwritable -o",
+    )
     assert "does not exist" in line, line
     assert not (tmp_path / "no").exists(), "nothing created"
 
 
 def test_urdf_command_refuses_urdf_input(tmp_path):
-    line = one_line_error(run_armdyn("urdf", "urdf/three_link.urdf", "-o",
-                                     str(tmp_path / "x.urdf")), "urdf of a urdf")
+    line = one_line_error(
+        run_armdyn("urdf", "urdf/three_link.urdf", "-o", str(tmp_path / "x.urdf")), "urdf of a urdf"
+    )
     assert "takes a parameters file" in line, line
     assert not (tmp_path / "x.urdf").exists(), "no file"
 
@@ -212,8 +254,9 @@ def test_explicit_text_of_one_joint(tmp_path, value, capsys):
     assert Path(path).exists()
 
 
-@pytest.mark.parametrize("args", [["derive", "erd:ur5", "-o"], ["view", "--animate", "free-fall",
-                                                               "--html"]])
+@pytest.mark.parametrize(
+    "args", [["derive", "erd:ur5", "-o"], ["view", "--animate", "free-fall", "--html"]]
+)
 def test_unwritable_output_fails_before_the_work(tmp_path, args):
     target = str(tmp_path / "missing" / "out.txt")
     line = one_line_error(run_armdyn(*args, target), " ".join(args))
@@ -225,7 +268,8 @@ def test_negative_values_need_no_equals_sign(capsys):
     assert main(["explicit", "--q", "-1,0.5,-0.25", "--gravity", "-9.81,0,0", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["q"] == [-1.0, 0.5, -0.25] and out["gravity"] == [-9.81, 0.0, 0.0], (
-        "--q -1,… and --gravity -9.81,… are values, not options")
+        "--q -1,… and --gravity -9.81,… are values, not options"
+    )
 
 
 def test_json_has_no_negative_zero(capsys):
@@ -261,5 +305,6 @@ def test_unexpected_numeric_failure_is_one_line(monkeypatch, capsys):
     monkeypatch.setattr("armdyn.apps.engines.explicit_form", boom)
     assert main(["explicit", "--q", "0,0,0"]) == 2, "exit 2"
     err = capsys.readouterr().err.splitlines()
-    assert len(err) == 1 and err[0].startswith("armdyn: error: cannot compute this input "
-                                               "(OverflowError: math range error)"), err
+    assert len(err) == 1 and err[0].startswith(
+        "armdyn: error: cannot compute this input (OverflowError: math range error)"
+    ), err

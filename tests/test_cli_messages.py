@@ -14,18 +14,25 @@ from armdyn.cli import main
 from armdyn.robots import erd_robots
 
 
-@pytest.mark.parametrize("args, message", [
-    (["explicti"], "invalid choice: 'explicti' (choose from 'urdf', 'explicit'"),
-    (["explicti"], "(did you mean 'explicit'?)"),
-    (["derive", "--format", "mardown"], "(did you mean 'markdown'?)"),
-    (["check", "--samles", "3"], "unrecognized arguments for 'armdyn check': --samles "
-                                 "(did you mean '--samples'?)"),
-    (["explicit", "--q", "0,0,0", "--jsn"], "(did you mean '--json'?)"),
-    (["explicit", "--q", "0"], "--q '0' has 1 value; 3 are required"),
-    (["explicit", "erd:panda", "--q", "0,0"], "--q '0,0' has 2 values; 9 are required"),
-    (["explicit", "--q", "0,0,0", "--lock", "joint1", "--lock", "joint2"],
-     "--q '0,0,0' has 3 values; 1 is required"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["explicti"], "invalid choice: 'explicti' (choose from 'urdf', 'explicit'"),
+        (["explicti"], "(did you mean 'explicit'?)"),
+        (["derive", "--format", "mardown"], "(did you mean 'markdown'?)"),
+        (
+            ["check", "--samles", "3"],
+            "unrecognized arguments for 'armdyn check': --samles (did you mean '--samples'?)",
+        ),
+        (["explicit", "--q", "0,0,0", "--jsn"], "(did you mean '--json'?)"),
+        (["explicit", "--q", "0"], "--q '0' has 1 value; 3 are required"),
+        (["explicit", "erd:panda", "--q", "0,0"], "--q '0,0' has 2 values; 9 are required"),
+        (
+            ["explicit", "--q", "0,0,0", "--lock", "joint1", "--lock", "joint2"],
+            "--q '0,0,0' has 3 values; 1 is required",
+        ),
+    ],
+)
 def test_messages(args, message, capsys):
     with pytest.raises(SystemExit) as info:
         status = main(args)
@@ -45,22 +52,35 @@ def test_urdf_says_link_in_the_singular(tmp_path):
 
 def _debug_run(*args):
     env = dict(os.environ, ARMDYN_DEBUG="1")
-    return subprocess.run([sys.executable, "-m", "armdyn", *args], capture_output=True,
-                          text=True, cwd=REPO, timeout=120, env=env)
+    return subprocess.run(
+        [sys.executable, "-m", "armdyn", *args],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=120,
+        env=env,
+    )
 
 
-@pytest.mark.parametrize("args", [["explicit", "--q", "1"], ["explicit", "erd:nosuch",
-                                                              "--q", "1"],
-                                  ["check", "--solution", "missing.toml"]])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["explicit", "--q", "1"],
+        ["explicit", "erd:nosuch", "--q", "1"],
+        ["check", "--solution", "missing.toml"],
+    ],
+)
 def test_debug_adds_the_traceback_to_input_errors(args):
     out = _debug_run(*args)
     assert out.returncode == 2, f"{args}: exit {out.returncode}"
     assert "Traceback (most recent call last)" in out.stderr, f"{args}: {out.stderr}"
     assert out.stderr.rstrip().splitlines()[-1].startswith("armdyn: error: "), (
-        f"{args}: the one-line error comes last: {out.stderr}")
+        f"{args}: the one-line error comes last: {out.stderr}"
+    )
     plain = run_armdyn(*args)
     assert "Traceback" not in plain.stderr and plain.stderr.count("\n") == 1, (
-        f"{args} without ARMDYN_DEBUG: {plain.stderr}")
+        f"{args} without ARMDYN_DEBUG: {plain.stderr}"
+    )
 
 
 def test_erd_error_lists_the_arms_and_says_how_to_list_all(capsys):
@@ -87,8 +107,9 @@ def test_one_joint_messages_are_singular():
     assert f"{robot.name} has 1 joint, so" in str(info.value), f"q shape: {info.value}"
     with pytest.raises(SolutionError) as info:
         solution_from_dict({"M": [["1"], ["2"]], "B": [[]], "C": [["0"]], "G": ["0"]}, 1)
-    assert "M must be 1×1 (1 row of 1 expression) for 1 joint; it has 2 rows" in str(
-        info.value), f"solution shape: {info.value}"
+    assert "M must be 1×1 (1 row of 1 expression) for 1 joint; it has 2 rows" in str(info.value), (
+        f"solution shape: {info.value}"
+    )
 
 
 @pytest.mark.slow

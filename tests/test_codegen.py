@@ -46,16 +46,23 @@ def toy(name="toy"):
 
 def expected(q1, q2, a=A_VALUE, g=G_VALUE):
     s12 = math.sin(q1 + q2) / 3
-    return ([a + math.cos(q2) ** 2, s12, s12, a], [-2 * math.sin(q2) * math.cos(q2), 1 / 7],
-            [0.0, math.sin(q2) ** 3, math.cos(q1) * math.sin(q2), 0.0],
-            [g * math.cos(q1), g * math.cos(q1 + q2) ** 4])
+    return (
+        [a + math.cos(q2) ** 2, s12, s12, a],
+        [-2 * math.sin(q2) * math.cos(q2), 1 / 7],
+        [0.0, math.sin(q2) ** 3, math.cos(q1) * math.sin(q2), 0.0],
+        [g * math.cos(q1), g * math.cos(q1 + q2) ** 4],
+    )
 
 
 @pytest.mark.parametrize("numbers", [True, False], ids=["numbers", "names"])
 def test_single_batch_and_explicit_form_equal_direct_evaluation(numbers):
     mod = load_closed_form(module_source(toy(), numbers=numbers))
-    Q = np.vstack([np.random.default_rng(1).uniform(-3, 3, (7, 2)),  # and tan(q/2) → ±∞:
-                   [[np.pi, -np.pi], [3 * np.pi, 0.5], [1e6, -2e5], [np.pi / 2, 7.0]]])
+    Q = np.vstack(
+        [
+            np.random.default_rng(1).uniform(-3, 3, (7, 2)),  # and tan(q/2) → ±∞:
+            [[np.pi, -np.pi], [3 * np.pi, 0.5], [1e6, -2e5], [np.pi / 2, 7.0]],
+        ]
+    )
     m = len(Q)
     M, B, C, G = np.zeros((m, 2, 2)), np.zeros((m, 2, 1)), np.zeros((m, 2, 2)), np.zeros((m, 2))
     mod.batch(Q, M, B, C, G)
@@ -112,9 +119,11 @@ def test_batch_allocates_nothing_per_operation():
     lines, _ = batch_lines(toy())
     body = [line.strip() for line in lines[6:]]
     for line in body:
-        ok = (re.fullmatch(r"_np\.\w+\(.*, out=(w\d+|[MBCG]\[.*\])\)", line)
-              or re.fullmatch(r"_np\.copyto\((w\d+|[MBCG]\[.*\]), w\d+\)", line)
-              or re.fullmatch(r"[MBCG]\[[^]]*\] = (w\d+|-?[\d.e-]+)", line))
+        ok = (
+            re.fullmatch(r"_np\.\w+\(.*, out=(w\d+|[MBCG]\[.*\])\)", line)
+            or re.fullmatch(r"_np\.copyto\((w\d+|[MBCG]\[.*\]), w\d+\)", line)
+            or re.fullmatch(r"[MBCG]\[[^]]*\] = (w\d+|-?[\d.e-]+)", line)
+        )
         assert ok, f"every statement writes into the workspace or an output: {line!r}"
 
 
@@ -139,8 +148,9 @@ def test_symbols_that_are_not_armdyns_names_are_refused(bad):
     with pytest.raises(ModelError, match="not one of armdyn's symbol names"):
         module_source(d, numbers=False)
     with pytest.raises(ModelError, match="unknown symbol"):
-        module_source(Toy(2, d.q, d.M.subs(sp.Symbol("a"), sp.Symbol(bad)), d.B, d.C,
-                          sp.Matrix([0, 0]), {}))
+        module_source(
+            Toy(2, d.q, d.M.subs(sp.Symbol("a"), sp.Symbol(bad)), d.B, d.C, sp.Matrix([0, 0]), {})
+        )
 
 
 HOSTILE_NAME = 'x"""; __import__("os").system("touch PWNED"); """#'
@@ -151,15 +161,33 @@ TRICKS = ["'''", '"""', "\\\\", "\n", "#", "\x00", "\u2028"]
 def test_generated_source_has_only_the_expected_nodes(trick):
     source = module_source(toy(f"arm{trick}{HOSTILE_NAME}"), numbers=False)
     tree = ast.parse(source)
-    strings = [n.value for n in ast.walk(tree) if isinstance(n, ast.Constant)
-               and isinstance(n.value, str)]
+    strings = [
+        n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)
+    ]
     assert not any("PWNED" in s or trick in s for s in strings if trick not in "#\n"), (
-        f"{trick!r}: no user text in any string literal")
+        f"{trick!r}: no user text in any string literal"
+    )
     assert "PWNED" not in source, f"{trick!r}: the name is not in the source"
-    calls = {n.func.id for n in ast.walk(tree) if isinstance(n, ast.Call)
-             and isinstance(n.func, ast.Name)}
-    assert calls <= {"cos", "sin", "tan", "sqrt", "len", "sorted", "set", "dict", "batch",
-                     "TypeError", "ValueError", "tuple", "float"}, f"{trick!r}: calls {calls}"
+    calls = {
+        n.func.id
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call) and isinstance(n.func, ast.Name)
+    }
+    assert calls <= {
+        "cos",
+        "sin",
+        "tan",
+        "sqrt",
+        "len",
+        "sorted",
+        "set",
+        "dict",
+        "batch",
+        "TypeError",
+        "ValueError",
+        "tuple",
+        "float",
+    }, f"{trick!r}: calls {calls}"
     load_closed_form(source)  # the loader's own check of every node
 
 
@@ -170,18 +198,21 @@ def test_hostile_urdf_robot_name_through_the_cli(tmp_path):
     made = run_armdyn("urdf", "urdf/three_link.toml", "-o", str(urdf))
     assert made.returncode == 0, made.stderr
     text = urdf.read_text()
-    name = 'x&#10;&quot;&quot;&quot;; __import__(&quot;os&quot;).system(&quot;touch PWNED&quot;)#'
+    name = "x&#10;&quot;&quot;&quot;; __import__(&quot;os&quot;).system(&quot;touch PWNED&quot;)#"
     urdf.write_text(text.replace('<robot name="three_link"', f'<robot name="{name}"', 1))
     out = tmp_path / "mod.py"
-    derived = run_armdyn("derive", str(urdf), "--format", "python", "-o", str(out),
-                         cwd=tmp_path)
+    derived = run_armdyn("derive", str(urdf), "--format", "python", "-o", str(out), cwd=tmp_path)
     assert derived.returncode == 0, derived.stderr
     ran = run_armdyn("check", str(urdf), "--samples", "3", cwd=tmp_path)
     assert ran.returncode in (0, 1), ran.stderr
     import subprocess
     import sys
 
-    subprocess.run([sys.executable, "-c", "import mod; mod.explicit_form([0.1, 0.2, 0.3])"],
-                   cwd=tmp_path, check=True, capture_output=True)
+    subprocess.run(
+        [sys.executable, "-c", "import mod; mod.explicit_form([0.1, 0.2, 0.3])"],
+        cwd=tmp_path,
+        check=True,
+        capture_output=True,
+    )
     assert not (tmp_path / "PWNED").exists(), "nothing executed"
     assert "PWNED" not in out.read_text(), "the name is not in the module"

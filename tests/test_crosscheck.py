@@ -18,8 +18,11 @@ ERD = ["erd:ur5", "erd:panda", "erd:double_pendulum"]
 
 
 def failing(result) -> list[str]:
-    return [f"{r.solver} {r.term}: rel {r.max_rel:.3g} > {r.tolerance:g} {r.note}"
-            for r in result.rows if not r.ok]
+    return [
+        f"{r.solver} {r.term}: rel {r.max_rel:.3g} > {r.tolerance:g} {r.note}"
+        for r in result.rows
+        if not r.ok
+    ]
 
 
 def test_default_arm_all_solvers_agree():
@@ -27,7 +30,8 @@ def test_default_arm_all_solvers_agree():
     assert result.ok, f"default arm: {failing(result)}"
     solvers = result.solver_verdicts()
     assert set(solvers) == {"seed", "symbolic", "finite-diff", "identities"}, (
-        f"default arm: solvers run: {sorted(solvers)}")
+        f"default arm: solvers run: {sorted(solvers)}"
+    )
     terms = {(r.solver, r.term) for r in result.rows}
     for solver in ("seed", "symbolic"):
         for term in "MBCG":
@@ -52,7 +56,8 @@ def test_erd_robots_agree(name):
     assert result.ok, f"{name}: {failing(result)}"
     solvers = set(result.solver_verdicts())
     assert {"finite-diff", "identities"} <= solvers and "seed" not in solvers, (
-        f"{name}: solvers {sorted(solvers)}")
+        f"{name}: solvers {sorted(solvers)}"
+    )
     if robot.n > crosscheck.SYMBOLIC_MAX_DOF:
         assert "symbolic" not in solvers, f"{name}: symbolic should be skipped"
         assert any("symbolic: skipped" in note for note in result.notes), f"{name}: no note"
@@ -66,7 +71,8 @@ def test_symbolic_solver_skipped_above_the_limit():
     assert result.ok, f"random{n}: {failing(result)}"
     assert "symbolic" not in set(result.solver_verdicts()), f"random{n}: symbolic skipped"
     assert any(f"symbolic: skipped, {n} joints" in note for note in result.notes), (
-        f"random{n}: the skip is stated")
+        f"random{n}: the skip is stated"
+    )
 
 
 def test_samples_reproducible_within_limits_and_special():
@@ -75,7 +81,7 @@ def test_samples_reproducible_within_limits_and_special():
     b = crosscheck.sample_configurations(panda, 50, seed=7)
     c = crosscheck.sample_configurations(panda, 50, seed=8)
     assert np.array_equal(a.q, b.q) and np.array_equal(a.qd, b.qd), "panda: same seed"
-    assert not np.array_equal(a.q[a.special:], c.q[c.special:]), "panda: other seed"
+    assert not np.array_equal(a.q[a.special :], c.q[c.special :]), "panda: other seed"
     n = panda.n
     assert a.special == 3 + 2 * n and a.q.shape == (3 + 2 * n + 50, n), "panda: counts"
     lo, hi = panda.model.lowerPositionLimit, panda.model.upperPositionLimit
@@ -86,10 +92,11 @@ def test_samples_reproducible_within_limits_and_special():
     three = crosscheck.sample_configurations(armdyn.load(), 5, seed=0)
     assert np.array_equal(three.q[0], np.zeros(3)), "default arm: zero"
     assert np.allclose(three.q[1], math.pi / 2) and np.allclose(three.q[2], -math.pi / 2), (
-        "default arm: ±π/2 (within its limits)")
+        "default arm: ±π/2 (within its limits)"
+    )
     pend = armdyn.load("erd:double_pendulum")  # its URDF limits are 0..0: unusable
     rand = crosscheck.sample_configurations(pend, 200, seed=0)
-    r = rand.q[rand.special:]
+    r = rand.q[rand.special :]
     assert np.all(np.abs(r) <= math.pi) and np.ptp(r) > 5.0, "double_pendulum: [-π, π]"
 
 
@@ -116,13 +123,17 @@ def test_wrong_engine_is_caught(monkeypatch):
         form = real(self, q)
         C = form.C.copy()
         C[..., 1, 0] += 1e-3
-        return type(form)(q=form.q, M=form.M, B=form.B, C=C, G=form.G, gravity=form.gravity,
-                          engine=form.engine)
+        return type(form)(
+            q=form.q, M=form.M, B=form.B, C=C, G=form.G, gravity=form.gravity, engine=form.engine
+        )
 
     monkeypatch.setattr(crosscheck.PinocchioEngine, "batch", wrong)
     result = crosscheck.cross_check(armdyn.load(random_arm(2, 3)), samples=10)
     bad = {(r.solver, r.term) for r in result.rows if not r.ok}
-    for row in [("symbolic", "C"), ("finite-diff", "C"),
-                ("identities", "B[qdqd]+C[qd^2]+G = rnea(q,qd,0)")]:
+    for row in [
+        ("symbolic", "C"),
+        ("finite-diff", "C"),
+        ("identities", "B[qdqd]+C[qd^2]+G = rnea(q,qd,0)"),
+    ]:
         assert row in bad, f"engine with a wrong C: {row} not caught; failing {sorted(bad)}"
     assert ("identities", "M symmetric") not in bad, "engine C: M rows unaffected"

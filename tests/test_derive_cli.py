@@ -22,11 +22,20 @@ def seed_transcription():
     c1, c2, c3 = sp.cos(q1), sp.cos(q2), sp.cos(q3)
     c12, c23, c123 = sp.cos(q1 + q2), sp.cos(q2 + q3), sp.cos(q1 + q2 + q3)
     s2, s3, s23 = sp.sin(q2), sp.sin(q3), sp.sin(q2 + q3)
-    m11 = (m1 * r1**2 + I1 + m2 * (r2**2 + L1**2 + 2 * L1 * r2 * c2) + I2
-           + m3 * (r3**2 + L1**2 + L2**2 + 2 * (L1 * L2 * c2 + L1 * r3 * c23 + L2 * r3 * c3))
-           + I3)
-    m12 = (m2 * (r2**2 + L1 * r2 * c2) + I2
-           + m3 * (r3**2 + L2**2 + L1 * L2 * c2 + L1 * r3 * c23 + 2 * L2 * r3 * c3) + I3)
+    m11 = (
+        m1 * r1**2
+        + I1
+        + m2 * (r2**2 + L1**2 + 2 * L1 * r2 * c2)
+        + I2
+        + m3 * (r3**2 + L1**2 + L2**2 + 2 * (L1 * L2 * c2 + L1 * r3 * c23 + L2 * r3 * c3))
+        + I3
+    )
+    m12 = (
+        m2 * (r2**2 + L1 * r2 * c2)
+        + I2
+        + m3 * (r3**2 + L2**2 + L1 * L2 * c2 + L1 * r3 * c23 + 2 * L2 * r3 * c3)
+        + I3
+    )
     m13 = m3 * (r3**2 + L1 * r3 * c23 + L2 * r3 * c3) + I3
     m22 = m2 * r2**2 + I2 + m3 * (r3**2 + L2**2 + 2 * L2 * r3 * c3) + I3
     m23 = m3 * (r3**2 + L2 * r3 * c3) + I3
@@ -34,16 +43,25 @@ def seed_transcription():
     M = [[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]]
     b112 = -2 * (m2 * L1 * r2 * s2 + m3 * L1 * (L2 * s2 + r3 * s23))
     b113 = -2 * m3 * (L1 * r3 * s23 + L2 * r3 * s3)
-    B = [[b112, b113, b113],
-         [0, -2 * m3 * L2 * r3 * s3, -2 * m3 * L2 * r3 * s3],
-         [2 * m3 * L2 * r3 * s3, 0, 0]]
-    C = [[0, -m2 * L1 * r2 * s2 - m3 * L1 * (L2 * s2 + r3 * s23),
-          -m3 * (L1 * r3 * s23 + L2 * r3 * s3)],
-         [m2 * L1 * r2 * s2 + m3 * L1 * (L2 * s2 + r3 * s23), 0, -m3 * L2 * r3 * s3],
-         [m3 * (L1 * r3 * s23 + L2 * r3 * s3), m3 * L2 * r3 * s3, 0]]
-    G = [-(m1 * r1 * c1 + m2 * (L1 * c1 + r2 * c12) + m3 * (L1 * c1 + L2 * c12 + r3 * c123)) * g,
-         -(m2 * r2 * c12 + m3 * (L2 * c12 + r3 * c123)) * g,
-         -m3 * r3 * c123 * g]
+    B = [
+        [b112, b113, b113],
+        [0, -2 * m3 * L2 * r3 * s3, -2 * m3 * L2 * r3 * s3],
+        [2 * m3 * L2 * r3 * s3, 0, 0],
+    ]
+    C = [
+        [
+            0,
+            -m2 * L1 * r2 * s2 - m3 * L1 * (L2 * s2 + r3 * s23),
+            -m3 * (L1 * r3 * s23 + L2 * r3 * s3),
+        ],
+        [m2 * L1 * r2 * s2 + m3 * L1 * (L2 * s2 + r3 * s23), 0, -m3 * L2 * r3 * s3],
+        [m3 * (L1 * r3 * s23 + L2 * r3 * s3), m3 * L2 * r3 * s3, 0],
+    ]
+    G = [
+        -(m1 * r1 * c1 + m2 * (L1 * c1 + r2 * c12) + m3 * (L1 * c1 + L2 * c12 + r3 * c123)) * g,
+        -(m2 * r2 * c12 + m3 * (L2 * c12 + r3 * c123)) * g,
+        -m3 * r3 * c123 * g,
+    ]
     return {"M": M, "B": B, "C": C, "G": G}
 
 
@@ -58,8 +76,9 @@ def parse_entry(text):
         else:
             assert re.fullmatch(r"(q|L|r|m|Izz)[1-3]|g", name), f"unexpected name {name}"
             local[name] = sp.Symbol(name, real=True)
-    return sp.parse_expr(text, local_dict=local, global_dict={"Integer": sp.Integer,
-                                                              "Float": sp.Float})
+    return sp.parse_expr(
+        text, local_dict=local, global_dict={"Integer": sp.Integer, "Float": sp.Float}
+    )
 
 
 def test_json_of_three_link_is_the_seed(capsys):
@@ -71,8 +90,9 @@ def test_json_of_three_link_is_the_seed(capsys):
         for i, row in enumerate(seed[term]):
             for j, expected in enumerate(row):
                 got = parse_entry(data[term][i][j])
-                assert sp.simplify(got - expected) == 0, \
+                assert sp.simplify(got - expected) == 0, (
                     f"{term}[{i + 1},{j + 1}]: {data[term][i][j]} is not the seed's {expected}"
+                )
     for i, expected in enumerate(seed["G"]):
         assert sp.simplify(parse_entry(data["G"][i]) - expected) == 0, f"G{i + 1} differs"
 
@@ -89,7 +109,8 @@ def test_output_file_and_progress(tmp_path, capsys):
     assert main(["derive", "urdf/three_link.toml", "--format", "toml", "-o", str(target)]) == 0
     captured = capsys.readouterr()
     assert captured.out == f"wrote {target} (toml, three_link, n = 3)\n", (
-        "with -o only the note of what was written goes to stdout")
+        "with -o only the note of what was written goes to stdout"
+    )
     assert "deriving" in captured.err, f"progress expected on stderr: {captured.err!r}"
     assert target.read_text().startswith("# robot: three_link"), "toml file: header"
     assert main(["derive", "urdf/three_link.toml", "--format", "toml", "-o", str(target)]) == 0
@@ -97,18 +118,33 @@ def test_output_file_and_progress(tmp_path, capsys):
 
 
 def test_gravity_option_is_stated(capsys):
-    assert main(["derive", "urdf/three_link.toml", "--gravity", "1,-9.81,0", "--quiet",
-                 "--format", "json"]) == 0
+    assert (
+        main(
+            [
+                "derive",
+                "urdf/three_link.toml",
+                "--gravity",
+                "1,-9.81,0",
+                "--quiet",
+                "--format",
+                "json",
+            ]
+        )
+        == 0
+    )
     data = json.loads(capsys.readouterr().out)
     assert data["gravity"] == [1.0, -9.81, 0.0], f"gravity stated: {data['gravity']}"
     assert "g" not in data["parameters"], "off-axis gravity: numeric, no g symbol"
 
 
-@pytest.mark.parametrize("argv,needle", [
-    (["derive", "--format", "pdf"], "invalid choice: 'pdf'"),
-    (["derive", "nothere.toml"], "nothere.toml: no such file"),
-    (["derive", "erd:nosuchrobot"], "no such example-robot-data robot"),
-])
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["derive", "--format", "pdf"], "invalid choice: 'pdf'"),
+        (["derive", "nothere.toml"], "nothere.toml: no such file"),
+        (["derive", "erd:nosuchrobot"], "no such example-robot-data robot"),
+    ],
+)
 def test_bad_input_is_one_line_exit_2(argv, needle, capsys):
     try:
         status = main(argv)
@@ -126,4 +162,3 @@ def test_bad_output_folder_leaves_nothing(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "does not exist" in err and err.count("\n") == 1, f"bad -o: {err!r}"
     assert not target.parent.exists(), "bad -o: nothing may be created"
-

@@ -16,10 +16,29 @@ from armdyn.errors import ParameterError
 from armdyn.paramfile import arm_from_dict, read_params
 from armdyn.params import Arm, JointLimits
 
-LINK = {"joint": "revolute", "a": 0.3, "alpha": math.pi / 2, "d": 0.1, "theta": 0.2, "m": 2.0,
-        "com": [0.01, 0.02, -0.05], "Ixx": 0.02, "Iyy": 0.03, "Izz": 0.04, "Ixy": 0.001}
-SLIDE = {"joint": "prismatic", "a": 0.1, "m": 1.0, "com": [0.0, 0.0, -0.2], "Ixx": 0.01,
-         "Iyy": 0.01, "Izz": 0.001, "limits": {"lower": 0.1, "upper": 0.8}}
+LINK = {
+    "joint": "revolute",
+    "a": 0.3,
+    "alpha": math.pi / 2,
+    "d": 0.1,
+    "theta": 0.2,
+    "m": 2.0,
+    "com": [0.01, 0.02, -0.05],
+    "Ixx": 0.02,
+    "Iyy": 0.03,
+    "Izz": 0.04,
+    "Ixy": 0.001,
+}
+SLIDE = {
+    "joint": "prismatic",
+    "a": 0.1,
+    "m": 1.0,
+    "com": [0.0, 0.0, -0.2],
+    "Ixx": 0.01,
+    "Iyy": 0.01,
+    "Izz": 0.001,
+    "limits": {"lower": 0.1, "upper": 0.8},
+}
 
 
 def dh_data(*links: dict, **top) -> dict:
@@ -41,8 +60,9 @@ def test_fields_read_into_frozen_links():
 def test_planar_stays_the_default():
     arm = arm_from_dict({"links": [{"L": 1.0, "r": 0.5, "m": 1.0, "Izz": 0.1}]})
     assert isinstance(arm, Arm), "no convention: planar"
-    same = arm_from_dict({"convention": "planar",
-                          "links": [{"L": 1.0, "r": 0.5, "m": 1.0, "Izz": 0.1}]})
+    same = arm_from_dict(
+        {"convention": "planar", "links": [{"L": 1.0, "r": 0.5, "m": 1.0, "Izz": 0.1}]}
+    )
     assert same == arm, "convention = planar is the default"
 
 
@@ -71,36 +91,44 @@ def test_file_formats(tmp_path, ext):
     assert arm.convention == "mdh" and arm.gravity == (0.0, -9.81, 0.0), f"{ext}: top fields"
 
 
-@pytest.mark.parametrize(("change", "message"), [
-    ({"Iyy": 0.07}, "triangle inequality"),
-    ({"Ixy": 0.05}, "not positive semidefinite"),
-    ({"Izz": -0.01}, "not positive semidefinite"),
-    ({"m": 0.0}, "field 'm': 0 is not allowed"),
-    ({"joint": "spherical"}, "'spherical' is not a joint type; allowed: revolute, prismatic"),
-    ({"com": [0.0, 1.0]}, "field 'com': [0.0, 1.0] is not 3 numbers"),
-    ({"a": "x"}, "field 'a': 'x' is not a number"),
-    ({"Jm": -1.0}, "field 'Jm': -1 is negative"),
-    ({"alpha": math.inf}, "field 'alpha': inf is not finite"),
-])
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"Iyy": 0.07}, "triangle inequality"),
+        ({"Ixy": 0.05}, "not positive semidefinite"),
+        ({"Izz": -0.01}, "not positive semidefinite"),
+        ({"m": 0.0}, "field 'm': 0 is not allowed"),
+        ({"joint": "spherical"}, "'spherical' is not a joint type; allowed: revolute, prismatic"),
+        ({"com": [0.0, 1.0]}, "field 'com': [0.0, 1.0] is not 3 numbers"),
+        ({"a": "x"}, "field 'a': 'x' is not a number"),
+        ({"Jm": -1.0}, "field 'Jm': -1 is negative"),
+        ({"alpha": math.inf}, "field 'alpha': inf is not finite"),
+    ],
+)
 def test_bad_link_values(change, message):
     with pytest.raises(ParameterError) as err:
         arm_from_dict(dh_data(dict(LINK, **change)), source="arm.toml")
     assert "arm.toml: link 1" in str(err.value) and message in str(err.value), (
-        f"{change}: {err.value}")
+        f"{change}: {err.value}"
+    )
 
 
 def test_prismatic_needs_limits():
     slide = {k: v for k, v in SLIDE.items() if k != "limits"}
-    with pytest.raises(ParameterError, match="field 'limits': missing; a prismatic joint "
-                       "needs limits"):
+    with pytest.raises(
+        ParameterError, match="field 'limits': missing; a prismatic joint needs limits"
+    ):
         arm_from_dict(dh_data(LINK, slide))
 
 
-@pytest.mark.parametrize(("convention", "key", "message"), [
-    ("dh", "L", "field 'L': belongs to the planar convention"),
-    ("mdh", "Izzz", "unknown field 'Izzz' (did you mean 'Izz'?)"),
-    ("planar", "alpha", "field 'alpha': belongs to the DH conventions"),
-])
+@pytest.mark.parametrize(
+    ("convention", "key", "message"),
+    [
+        ("dh", "L", "field 'L': belongs to the planar convention"),
+        ("mdh", "Izzz", "unknown field 'Izzz' (did you mean 'Izz'?)"),
+        ("planar", "alpha", "field 'alpha': belongs to the DH conventions"),
+    ],
+)
 def test_fields_of_the_other_convention(convention, key, message):
     if convention == "planar":
         data = {"links": [{"L": 1.0, "r": 0.5, "m": 1.0, "Izz": 0.1, key: 1.0}]}
@@ -111,8 +139,9 @@ def test_fields_of_the_other_convention(convention, key, message):
 
 
 def test_unknown_convention_and_missing_fields():
-    with pytest.raises(ParameterError, match="'craig' is not a convention; allowed: planar, "
-                       "dh, mdh"):
+    with pytest.raises(
+        ParameterError, match="'craig' is not a convention; allowed: planar, dh, mdh"
+    ):
         arm_from_dict({"convention": "craig", "links": [LINK]})
     with pytest.raises(ParameterError, match="field 'joint': missing"):
         arm_from_dict(dh_data({k: v for k, v in LINK.items() if k != "joint"}))

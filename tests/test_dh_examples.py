@@ -33,8 +33,13 @@ def within_limits(arm, count: int, seed: int = 0) -> np.ndarray:
 
 def relative_errors(a, b) -> dict[str, float]:
     """Return max |a − b| / max |b| of each term (a, b: explicit forms of a batch)."""
-    return {t: float(np.max(np.abs(getattr(a, t) - getattr(b, t)))
-                     / max(float(np.max(np.abs(getattr(b, t)))), 1e-300)) for t in "MBCG"}
+    return {
+        t: float(
+            np.max(np.abs(getattr(a, t) - getattr(b, t)))
+            / max(float(np.max(np.abs(getattr(b, t)))), 1e-300)
+        )
+        for t in "MBCG"
+    }
 
 
 @pytest.mark.parametrize("name", DH_ARMS)
@@ -42,7 +47,8 @@ def test_shipped_urdf_is_what_the_generator_writes_now(name):
     committed = (REPO / "urdf" / f"{name}.urdf").read_text()
     assert committed == urdf_string(read_params(path_of(name))), (
         f"urdf/{name}.urdf is stale: regenerate with "
-        f"armdyn urdf urdf/{name}.toml -o urdf/{name}.urdf")
+        f"armdyn urdf urdf/{name}.toml -o urdf/{name}.urdf"
+    )
 
 
 @pytest.mark.parametrize("name", DH_ARMS)
@@ -84,8 +90,10 @@ def test_puma_standard_and_modified_dh_are_the_same_robot():
 
 
 def test_three_link_dh_is_the_planar_seed_arm():
-    dh, planar = armdyn.load(path_of("three_link_dh")), armdyn.load(REPO / "urdf" /
-                                                                    "three_link.toml")
+    dh, planar = (
+        armdyn.load(path_of("three_link_dh")),
+        armdyn.load(REPO / "urdf" / "three_link.toml"),
+    )
     assert np.array_equal(dh.gravity, planar.gravity), "gravity [0, -9.81, 0]"
     q = np.random.default_rng(3).uniform(-3, 3, (200, 3))
     errors = relative_errors(armdyn.explicit_form(dh, q), armdyn.explicit_form(planar, q))
@@ -102,8 +110,9 @@ def patched(robot, link: int, mass: float | None, moments):
     rot = arm.frame_offset(link - 1)[:3, :3]
     model = robot.model.copy()
     body = model.inertias[link]
-    model.inertias[link] = pin.Inertia(body.mass if mass is None else mass, com,
-                                       rot @ np.diag(moments) @ rot.T)
+    model.inertias[link] = pin.Inertia(
+        body.mass if mass is None else mass, com, rot @ np.diag(moments) @ rot.T
+    )
     return dataclasses.replace(robot, model=model, dh=None, urdf_text="")
 
 
@@ -123,8 +132,9 @@ def test_puma_physical_fixes_move_m_as_the_file_says():
     share = 0.0025 / np.max(np.abs(published.M))
     assert 0.0005 < share < 0.0007, f"link 3: 0.06 % of M's largest entry, got {share:.2%}"
     for term in "BCG":
-        assert np.allclose(getattr(ours, term), getattr(published, term), rtol=0,
-                           atol=1e-13), f"link 3: {term} unchanged"
+        assert np.allclose(getattr(ours, term), getattr(published, term), rtol=0, atol=1e-13), (
+            f"link 3: {term} unchanged"
+        )
 
 
 def test_stanford_physical_fix_moves_m_as_the_file_says():

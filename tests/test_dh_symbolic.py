@@ -21,14 +21,47 @@ from armdyn.symbolic.derivation import derive, numeric
 from armdyn.symbolic.formats import to_solution_syntax
 from armdyn.symbolic.notation import symbol
 
-SPATIAL = DHArm(links=(  # an elbow arm with full inertias: every symbol kind appears
-    DHLink(joint="revolute", d=0.4, alpha=math.pi / 2, m=3.0, com=(0.0, -0.15, 0.02),
-           Ixx=0.05, Iyy=0.04, Izz=0.03, Ixy=0.002, Ixz=-0.001, Iyz=0.003),
-    DHLink(joint="revolute", a=0.5, m=2.0, com=(-0.25, 0.01, 0.0), Ixx=0.01, Iyy=0.05,
-           Izz=0.045, Ixy=0.001),
-    DHLink(joint="revolute", a=0.35, alpha=-math.pi / 2, theta=math.pi / 2, m=1.0,
-           com=(-0.15, 0.0, 0.02), Ixx=0.008, Iyy=0.02, Izz=0.018, Iyz=-0.001),
-), convention="dh", name="elbow")
+SPATIAL = DHArm(
+    links=(  # an elbow arm with full inertias: every symbol kind appears
+        DHLink(
+            joint="revolute",
+            d=0.4,
+            alpha=math.pi / 2,
+            m=3.0,
+            com=(0.0, -0.15, 0.02),
+            Ixx=0.05,
+            Iyy=0.04,
+            Izz=0.03,
+            Ixy=0.002,
+            Ixz=-0.001,
+            Iyz=0.003,
+        ),
+        DHLink(
+            joint="revolute",
+            a=0.5,
+            m=2.0,
+            com=(-0.25, 0.01, 0.0),
+            Ixx=0.01,
+            Iyy=0.05,
+            Izz=0.045,
+            Ixy=0.001,
+        ),
+        DHLink(
+            joint="revolute",
+            a=0.35,
+            alpha=-math.pi / 2,
+            theta=math.pi / 2,
+            m=1.0,
+            com=(-0.15, 0.0, 0.02),
+            Ixx=0.008,
+            Iyy=0.02,
+            Izz=0.018,
+            Iyz=-0.001,
+        ),
+    ),
+    convention="dh",
+    name="elbow",
+)
 RP_STANDARD = REPO / "urdf" / "rp_arm.toml"
 
 
@@ -51,12 +84,24 @@ def lagrangian(arm: DHArm):
         return sp.nsimplify(x / sp.pi.evalf(30), rational=True, tolerance=1e-12) * sp.pi
 
     def rx(a):
-        return sp.Matrix([[1, 0, 0, 0], [0, sp.cos(a), -sp.sin(a), 0],
-                          [0, sp.sin(a), sp.cos(a), 0], [0, 0, 0, 1]])
+        return sp.Matrix(
+            [
+                [1, 0, 0, 0],
+                [0, sp.cos(a), -sp.sin(a), 0],
+                [0, sp.sin(a), sp.cos(a), 0],
+                [0, 0, 0, 1],
+            ]
+        )
 
     def rz(a):
-        return sp.Matrix([[sp.cos(a), -sp.sin(a), 0, 0], [sp.sin(a), sp.cos(a), 0, 0],
-                          [0, 0, 1, 0], [0, 0, 0, 1]])
+        return sp.Matrix(
+            [
+                [sp.cos(a), -sp.sin(a), 0, 0],
+                [sp.sin(a), sp.cos(a), 0, 0],
+                [0, 0, 1, 0],
+                [0, 0, 0, 1],
+            ]
+        )
 
     def tr(x, z):
         return sp.Matrix([[1, 0, 0, x], [0, 1, 0, 0], [0, 0, 1, z], [0, 0, 0, 1]])
@@ -107,16 +152,23 @@ def zero(expr) -> bool:
         return True
     angles = sorted({f.args[0] for f in expr.atoms(sp.sin, sp.cos)}, key=str)
     cs = [(sp.Dummy(), sp.Dummy()) for _ in angles]
-    poly = expr.subs({f(x): v for x, (c, s) in zip(angles, cs)
-                      for f, v in ((sp.cos, c), (sp.sin, s))})
-    relations = [c ** 2 + s ** 2 - 1 for c, s in cs]
+    poly = expr.subs(
+        {f(x): v for x, (c, s) in zip(angles, cs) for f, v in ((sp.cos, c), (sp.sin, s))}
+    )
+    relations = [c**2 + s**2 - 1 for c, s in cs]
     gens = [v for pair in cs for v in pair]
     _, rest = sp.reduced(sp.expand(poly), relations, *gens)
     return sp.expand(rest) == 0
 
 
-@pytest.mark.parametrize("case", ["rp_arm", pytest.param("elbow", marks=pytest.mark.slow),
-                                  pytest.param("elbow_mdh", marks=pytest.mark.slow)])
+@pytest.mark.parametrize(
+    "case",
+    [
+        "rp_arm",
+        pytest.param("elbow", marks=pytest.mark.slow),
+        pytest.param("elbow_mdh", marks=pytest.mark.slow),
+    ],
+)
 def test_derivation_equals_a_lagrangian_derived_from_scratch(case):
     if case == "rp_arm":
         robot = armdyn.load(RP_STANDARD)
@@ -130,7 +182,8 @@ def test_derivation_equals_a_lagrangian_derived_from_scratch(case):
         for idx in np.ndindex(*expected.shape):
             assert zero(got[idx] - expected[idx]), (
                 f"{case}: {name}{[i + 1 for i in idx]} differs symbolically: "
-                f"{sp.expand(sp.expand_trig(got[idx] - expected[idx]))}")
+                f"{sp.expand(sp.expand_trig(got[idx] - expected[idx]))}"
+            )
     # and numerically against armdyn's engine at the arm's values
     values = {s: v for s, v in d.parameters.items()}
     q = np.array([0.3, 0.6, -0.4][: robot.n])
@@ -138,8 +191,9 @@ def test_derivation_equals_a_lagrangian_derived_from_scratch(case):
     at = {**values, **{symbol(f"q{i + 1}"): x for i, x in enumerate(q)}}
     for name, expected in zip("MBCG", ref):
         got = np.array(expected.subs(at).evalf(), dtype=float).reshape(getattr(form, name).shape)
-        assert np.allclose(got, getattr(form, name), rtol=0,
-                           atol=1e-12 * max(np.max(np.abs(got)), 1.0)), f"{case}: {name} value"
+        assert np.allclose(
+            got, getattr(form, name), rtol=0, atol=1e-12 * max(np.max(np.abs(got)), 1.0)
+        ), f"{case}: {name} value"
 
 
 def agree_with_pinocchio(robot, seed: int = 0):
@@ -158,7 +212,8 @@ def agree_with_pinocchio(robot, seed: int = 0):
         scale = max(float(np.max(np.abs(expected))), 1e-300)
         err = float(np.max(np.abs(np.asarray(value) - expected)))
         assert err <= 1e-10 * scale + 1e-14 * float(np.max(np.abs(ref.M))), (
-            f"{robot.name}: symbolic {name} off by {err:.3g} (largest {scale:.3g})")
+            f"{robot.name}: symbolic {name} off by {err:.3g} (largest {scale:.3g})"
+        )
     return d
 
 
@@ -184,8 +239,24 @@ def test_random_derivations_agree_with_pinocchio(convention, n):
 def test_symbols_of_design():
     d = derive(armdyn.load(REPO / "urdf" / "three_link_dh.toml"))
     names = {s.name for s in d.M.free_symbols | d.G.free_symbols}
-    assert names == {"q1", "q2", "q3", "a1", "a2", "a3", "m1", "m2", "m3", "rx1", "rx2", "rx3",
-                     "Izz1", "Izz2", "Izz3", "g"}, f"zeros dropped, only rx: {sorted(names)}"
+    assert names == {
+        "q1",
+        "q2",
+        "q3",
+        "a1",
+        "a2",
+        "a3",
+        "m1",
+        "m2",
+        "m3",
+        "rx1",
+        "rx2",
+        "rx3",
+        "Izz1",
+        "Izz2",
+        "Izz3",
+        "g",
+    }, f"zeros dropped, only rx: {sorted(names)}"
     text = to_solution_syntax(d.M[0, 0], 3)
     assert "c23" in text and "c2" in text and "cos(" not in text, f"seed shorthands: {text}"
     assert not any(isinstance(a, sp.Float) for a in sp.preorder_traversal(d.M)), "exact"
@@ -197,9 +268,18 @@ def test_symbols_of_design():
 
 def test_armature_and_oblique_gravity():
     links = list(SPATIAL.links)
-    links[1] = DHLink(joint="prismatic", a=0.1, m=1.0, com=(0.0, 0.0, -0.1), Ixx=0.01,
-                      Iyy=0.01, Izz=0.002, Jm=1e-4, gear=30.0,
-                      limits=JointLimits(lower=0.1, upper=0.6))
+    links[1] = DHLink(
+        joint="prismatic",
+        a=0.1,
+        m=1.0,
+        com=(0.0, 0.0, -0.1),
+        Ixx=0.01,
+        Iyy=0.01,
+        Izz=0.002,
+        Jm=1e-4,
+        gear=30.0,
+        limits=JointLimits(lower=0.1, upper=0.6),
+    )
     arm = DHArm(links=tuple(links), convention="mdh", gravity=(1.0, -2.0, -9.81))
     d = agree_with_pinocchio(armdyn.load(arm))
     assert symbol("g") not in d.parameters, "oblique gravity: a numeric vector"
@@ -211,7 +291,8 @@ def test_check_solution_reports_a_wrong_dh_entry(tmp_path, capsys):
     assert main(["derive", robot, "--format", "json", "--quiet", "-o", str(path)]) == 0
     capsys.readouterr()
     assert main(["check", robot, "--solution", str(path), "--samples", "10"]) == 0, (
-        "rp_arm: its own derivation passes")
+        "rp_arm: its own derivation passes"
+    )
     data = json.loads(path.read_text())
     data["M"][0][0] = data["M"][0][0].replace("m2*q2**2", "2*m2*q2**2")
     path.write_text(json.dumps(data))

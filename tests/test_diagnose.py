@@ -48,7 +48,8 @@ def test_b_with_b_ijk_is_factor_one_half():
     d = only(check(data), "B halved")
     assert (d.kind, d.term, list(d.entries)) == ("factor", "B", B_NONZERO), f"B halved: {d}"
     assert d.message == "your B is b_ijk; the explicit form's B holds 2 b_ijk", (
-        f"B halved: {d.message}")
+        f"B halved: {d.message}"
+    )
 
 
 def test_other_factor_is_named():
@@ -56,7 +57,8 @@ def test_other_factor_is_named():
     data["M"][2] = [f"3*({t})" for t in data["M"][2]]
     d = only(check(data), "M row 3 tripled")
     assert (d.kind, d.term, list(d.entries)) == ("factor", "M", ["m31", "m32", "m33"]), (
-        f"M row 3 tripled: {d}")
+        f"M row 3 tripled: {d}"
+    )
     assert "is 3 × the expected one" in d.message, f"M row 3 tripled: {d.message}"
 
 
@@ -64,10 +66,10 @@ def test_g_with_plus_gravity_is_sign_not_factor():
     data = seed_data()
     data["G"] = [f"-({t})" for t in data["G"]]
     d = only(check(data), "G negated")
-    assert (d.kind, d.term, list(d.entries)) == ("sign", "G", ["G1", "G2", "G3"]), (
-        f"G negated: {d}")
-    assert d.message == ("your G has the opposite sign: with g = [0 g 0]ᵀ and g = −9.81, "
-                         "G = −Σ m Jᵀ g"), f"G negated: {d.message}"
+    assert (d.kind, d.term, list(d.entries)) == ("sign", "G", ["G1", "G2", "G3"]), f"G negated: {d}"
+    assert d.message == (
+        "your G has the opposite sign: with g = [0 g 0]ᵀ and g = −9.81, G = −Σ m Jᵀ g"
+    ), f"G negated: {d.message}"
 
 
 def test_one_negated_entry_is_sign():
@@ -103,9 +105,11 @@ def test_b_columns_in_another_pair_order():
     d = only(check(data), "B pair order")
     assert (d.kind, d.term) == ("pair-order", "B"), f"B pair order: {d}"
     assert list(d.entries) == ["2b_112", "2b_113", "2b_212", "2b_213", "2b_312", "2b_313"], (
-        f"B pair order: {d.entries}")
-    assert d.message == ("B's columns are in the order (1,3),(1,2),(2,3); the explicit form "
-                         "uses (1,2),(1,3),(2,3)"), f"B pair order: {d.message}"
+        f"B pair order: {d.entries}"
+    )
+    assert d.message == (
+        "B's columns are in the order (1,3),(1,2),(2,3); the explicit form uses (1,2),(1,3),(2,3)"
+    ), f"B pair order: {d.message}"
 
 
 def test_two_entries_swapped():
@@ -114,7 +118,8 @@ def test_two_entries_swapped():
     row[1], row[2] = row[2], row[1]
     d = only(check(data), "m12/m13 swapped")
     assert (d.kind, d.term, list(d.entries)) == ("swapped", "M", ["m12", "m13"]), (
-        f"m12/m13 swapped: {d}")
+        f"m12/m13 swapped: {d}"
+    )
     assert d.message == "m12 and m13 are swapped", f"m12/m13 swapped: {d.message}"
 
 
@@ -124,7 +129,8 @@ def test_missing_term_is_named_in_the_seed_notation():
         data["M"][i][j] = data["M"][i][j].replace("2*L2*r3*c3", "L2*r3*c3")
     d = only(check(data), "m12 missing term")
     assert (d.kind, d.term, list(d.entries)) == ("missing-term", "M", ["m12", "m21"]), (
-        f"m12 missing term: {d}")
+        f"m12 missing term: {d}"
+    )
     assert d.message == "m12 and m21 lack m3*L2*r3*c3", f"m12 missing term: {d.message}"
 
 
@@ -134,9 +140,10 @@ def test_dropped_entry_and_extra_term():
     data["G"][2] = data["G"][2] + " + m3*L1*g"
     result = check(data)
     kinds = {d.term: (d.kind, d.message) for d in result.diagnoses}
-    assert kinds == {"C": ("missing-term", "b_233 lacks -m3*L2*r3*s3"),
-                     "G": ("missing-term", "G3 has the extra term m3*L1*g")}, (
-        f"b_233 dropped, G3 extra: {result.diagnoses}")
+    assert kinds == {
+        "C": ("missing-term", "b_233 lacks -m3*L2*r3*s3"),
+        "G": ("missing-term", "G3 has the extra term m3*L1*g"),
+    }, f"b_233 dropped, G3 extra: {result.diagnoses}"
 
 
 def _flipped_bc_strings(data: dict, n: int) -> tuple[list, list]:
@@ -163,7 +170,8 @@ def test_christoffel_with_flipped_third_term():
         d = by_term[term]
         assert d.kind == "christoffel-sign", f"flipped Christoffel {term}: {d}"
         assert list(d.entries) == [e.entry for e in result.wrong if e.term == term], (
-            f"flipped Christoffel {term}: entries {d.entries}")
+            f"flipped Christoffel {term}: entries {d.entries}"
+        )
         assert "+ ∂m_jk/∂q_i" in d.message, f"flipped Christoffel {term}: {d.message}"
 
 
@@ -179,8 +187,13 @@ def test_unexplained_mistake_has_no_diagnosis():
 def _arm_toml(arm) -> str:
     lines = [f'name = "{arm.name}"']
     for link in arm.links:
-        lines += ["[[links]]", f"L = {link.L!r}", f"r = {link.r!r}", f"m = {link.m!r}",
-                  f"Izz = {link.Izz!r}"]
+        lines += [
+            "[[links]]",
+            f"L = {link.L!r}",
+            f"r = {link.r!r}",
+            f"m = {link.m!r}",
+            f"Izz = {link.Izz!r}",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -195,29 +208,30 @@ def test_derived_solution_of_a_four_link_arm_broken(tmp_path):
     data = json.loads(derived.stdout)
     good = tmp_path / "good.json"
     good.write_text(json.dumps(data))
-    ok = run_armdyn("check", str(arm_file), "--solution", str(good), "--samples", "10",
-                    "--json")
+    ok = run_armdyn("check", str(arm_file), "--solution", str(good), "--samples", "10", "--json")
     assert ok.returncode == 0 and json.loads(ok.stdout)["diagnoses"] == [], (
-        f"4-link derived solution: {ok.stdout[-500:]} {ok.stderr}")
+        f"4-link derived solution: {ok.stdout[-500:]} {ok.stderr}"
+    )
     # the explicit form's order is (1,2),(1,3),(1,4),(2,3),(2,4),(3,4)
     data["B"] = [[row[0], row[1], row[3], row[2], row[4], row[5]] for row in data["B"]]
     data["G"] = [f"-({t})" for t in data["G"]]
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(data))
-    out = run_armdyn("check", str(arm_file), "--solution", str(bad), "--samples", "10",
-                     "--json")
+    out = run_armdyn("check", str(arm_file), "--solution", str(bad), "--samples", "10", "--json")
     assert out.returncode == 1, f"4-link broken: exit {out.returncode}: {out.stderr}"
     found = {d["term"]: d for d in json.loads(out.stdout)["diagnoses"]}
     assert sorted(found) == ["B", "G"], f"4-link broken: {found}"
     assert found["B"]["kind"] == "pair-order" and found["B"]["message"] == (
         "B's columns are in the order (1,2),(1,3),(2,3),(1,4),(2,4),(3,4); the explicit "
-        "form uses (1,2),(1,3),(1,4),(2,3),(2,4),(3,4)"), f"4-link B: {found['B']}"
-    assert found["G"]["kind"] == "sign" and found["G"]["entries"] == ["G1", "G2", "G3",
-                                                                        "G4"], (
-        f"4-link G: {found['G']}")
+        "form uses (1,2),(1,3),(1,4),(2,3),(2,4),(3,4)"
+    ), f"4-link B: {found['B']}"
+    assert found["G"]["kind"] == "sign" and found["G"]["entries"] == ["G1", "G2", "G3", "G4"], (
+        f"4-link G: {found['G']}"
+    )
     text = run_armdyn("check", str(arm_file), "--solution", str(bad), "--samples", "10")
     assert "likely cause" in text.stdout and "B's columns are in the order" in text.stdout, (
-        f"4-link text:\n{text.stdout}")
+        f"4-link text:\n{text.stdout}"
+    )
 
 
 def test_diagnosis_validates_its_fields():
@@ -226,5 +240,8 @@ def test_diagnosis_validates_its_fields():
     with pytest.raises(ValueError, match="allowed: M, B, C, G"):
         Diagnosis("sign", "X", ("m11",), "")
     assert Diagnosis("sign", "G", ("G1",), "G1 has the opposite sign").as_json() == {
-        "kind": "sign", "term": "G", "entries": ["G1"],
-        "message": "G1 has the opposite sign"}, "as_json"
+        "kind": "sign",
+        "term": "G",
+        "entries": ["G1"],
+        "message": "G1 has the opposite sign",
+    }, "as_json"

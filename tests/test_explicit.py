@@ -11,10 +11,13 @@ from armdyn.apps.seed import SeedParameters, seed_explicit
 from armdyn.form import christoffel_matrix, pairs, velocity_torques
 from armdyn.params import random_arm
 
-ARMS = [pytest.param(f"random{n}", random_arm(n, seed=200 + n), id=f"random{n}")
-        for n in range(1, 9)]
-ERD = [pytest.param(name, f"erd:{name}", id=name) for name in
-       ("ur5", "panda", "double_pendulum", "double_pendulum_continuous")]
+ARMS = [
+    pytest.param(f"random{n}", random_arm(n, seed=200 + n), id=f"random{n}") for n in range(1, 9)
+]
+ERD = [
+    pytest.param(name, f"erd:{name}", id=name)
+    for name in ("ur5", "panda", "double_pendulum", "double_pendulum_continuous")
+]
 
 
 def close(got, expected, rtol, case):
@@ -70,7 +73,8 @@ def test_seed_g_is_the_y_component():
     close(flipped, -G, 1e-15, "G is linear in gravity")
     sideways = armdyn.explicit_form(armdyn.load(gravity=(0, 0, -9.81)), np.zeros(3)).G
     assert np.abs(sideways).max() <= 1e-15 * np.abs(G).max(), (
-        "gravity along z does no work on a planar arm")
+        "gravity along z does no work on a planar arm"
+    )
 
 
 @pytest.mark.parametrize(("case", "source"), ARMS + ERD)
@@ -90,18 +94,31 @@ def test_identities(case, source):
         assert np.linalg.eigvalsh(M).min() > 0, f"{tag}: M positive definite"
         qd, qdd = rng.normal(size=n), rng.normal(size=n)
         vel = velocity_torques(B, C, qd)
-        close(vel + G, pin.rnea(model, data, q, qd, np.zeros(n)), 1e-10,
-              f"{tag}: B[q̇q̇] + C[q̇²] + G = rnea(q, q̇, 0)")
-        close(M @ qdd + vel + G, pin.rnea(model, data, q, qd, qdd), 1e-10,
-              f"{tag}: M q̈ + B[q̇q̇] + C[q̇²] + G = rnea(q, q̇, q̈)")
-        close(G, pin.rnea(model, data, q, np.zeros(n), np.zeros(n)), 1e-10,
-              f"{tag}: G = rnea(q, 0, 0)")
+        close(
+            vel + G,
+            pin.rnea(model, data, q, qd, np.zeros(n)),
+            1e-10,
+            f"{tag}: B[q̇q̇] + C[q̇²] + G = rnea(q, q̇, 0)",
+        )
+        close(
+            M @ qdd + vel + G,
+            pin.rnea(model, data, q, qd, qdd),
+            1e-10,
+            f"{tag}: M q̈ + B[q̇q̇] + C[q̇²] + G = rnea(q, q̇, q̈)",
+        )
+        close(
+            G,
+            pin.rnea(model, data, q, np.zeros(n), np.zeros(n)),
+            1e-10,
+            f"{tag}: G = rnea(q, 0, 0)",
+        )
         revolute = [j.shortname().startswith("JointModelR") for j in model.joints[1:]]
         scale = max(np.abs(C).max(), 1e-300)
         for i in range(n):
             if revolute[i]:
                 assert abs(C[i, i]) <= 1e-12 * scale + 1e-15, (
-                    f"{tag}: b_{i + 1}{i + 1}{i + 1} = 0 for a revolute joint")
+                    f"{tag}: b_{i + 1}{i + 1}{i + 1} = 0 for a revolute joint"
+                )
         Cq = christoffel_matrix(B, C, qd)
         Mdot = (pin.crba(model, data, q + h * qd) - pin.crba(model, data, q - h * qd)) / (2 * h)
         Mdot = np.triu(Mdot) + np.triu(Mdot, 1).T
@@ -109,9 +126,14 @@ def test_identities(case, source):
         skew = np.abs(S + S.T).max()
         fd_scale = max(np.abs(Mdot).max(), np.abs(M).max() * np.abs(qd).max())
         assert skew <= 1e-6 * fd_scale, (
-            f"{tag}: Ṁ − 2C(q, q̇) skew-symmetric (|S + Sᵀ| = {skew:.2e})")
-        close(Cq, pin.computeCoriolisMatrix(model, data, q, qd), 1e-10,
-              f"{tag}: C(q, q̇) rebuilt from B and C equals Pinocchio's")
+            f"{tag}: Ṁ − 2C(q, q̇) skew-symmetric (|S + Sᵀ| = {skew:.2e})"
+        )
+        close(
+            Cq,
+            pin.computeCoriolisMatrix(model, data, q, qd),
+            1e-10,
+            f"{tag}: C(q, q̇) rebuilt from B and C equals Pinocchio's",
+        )
 
 
 @pytest.mark.parametrize(("case", "source"), [ARMS[2], ARMS[5], ERD[0], ERD[1]])
@@ -135,16 +157,19 @@ def test_explicit_form_accepts_robot_arguments():
     assert a.pairs == pairs(3) and np.array_equal(a.gravity, [0, -9.81, 0]), "metadata"
 
 
-@pytest.mark.parametrize(("q", "needle"), [
-    ([0.1, 0.2], "q has shape (2,); three_link has 3 joints"),
-    ([[0.1, 0.2, 0.3, 0.4]], "q has shape (1, 4)"),
-    (np.zeros((2, 2, 3)), "q has shape (2, 2, 3)"),
-    (["a", "b", "c"], "is not numeric"),
-    ([0.0, np.nan, 0.0], "NaN or infinite"),
-    ([True, 0.5, 0.0], "holds True/False"),
-    (np.array([[True, False, True]]), "holds True/False"),
-    ([(0.1, 0.2, False)], "holds True/False"),
-])
+@pytest.mark.parametrize(
+    ("q", "needle"),
+    [
+        ([0.1, 0.2], "q has shape (2,); three_link has 3 joints"),
+        ([[0.1, 0.2, 0.3, 0.4]], "q has shape (1, 4)"),
+        (np.zeros((2, 2, 3)), "q has shape (2, 2, 3)"),
+        (["a", "b", "c"], "is not numeric"),
+        ([0.0, np.nan, 0.0], "NaN or infinite"),
+        ([True, 0.5, 0.0], "holds True/False"),
+        (np.array([[True, False, True]]), "holds True/False"),
+        ([(0.1, 0.2, False)], "holds True/False"),
+    ],
+)
 def test_bad_configurations(q, needle):
     with pytest.raises(armdyn.ArmdynError) as info:
         armdyn.explicit_form(armdyn.load(), q)

@@ -25,8 +25,9 @@ def data_of(html: str) -> dict:
 def assert_refused(result, case: str, *words: str) -> None:
     assert result.returncode == 2, f"{case}: exit {result.returncode}, stderr {result.stderr!r}"
     lines = result.stderr.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("armdyn: error: "), \
+    assert len(lines) == 1 and lines[0].startswith("armdyn: error: "), (
         f"{case}: one line 'armdyn: error: …', got {result.stderr!r}"
+    )
     for word in words:
         assert word in lines[0], f"{case}: {word!r} not in {lines[0]!r}"
 
@@ -44,8 +45,12 @@ def test_script_json_refuses_non_finite_numbers():
 
 
 def test_hostile_urdf_names_reach_the_page_only_as_json_data(tmp_path):
-    urdf = yourdfpy.URDF.load(str(REPO / "urdf" / "three_link.urdf"), build_scene_graph=False,
-                              load_meshes=False, build_collision_scene_graph=False)
+    urdf = yourdfpy.URDF.load(
+        str(REPO / "urdf" / "three_link.urdf"),
+        build_scene_graph=False,
+        load_meshes=False,
+        build_collision_scene_graph=False,
+    )
     urdf.robot.name = HOSTILE
     urdf.robot.joints[0].name = "<b>" + HOSTILE
     path = tmp_path / "hostile.urdf"
@@ -66,11 +71,13 @@ def test_slider_ranges_are_the_limits_or_pi():
     assert data["upper"] == list(ur5.model.upperPositionLimit), "erd:ur5 upper limits"
     pendulum = armdyn.load("erd:double_pendulum")  # its URDF limits are empty
     data = data_of(Explorer(pendulum).html())
-    assert data["lower"] == [-math.pi] * 2 and data["upper"] == [math.pi] * 2, \
+    assert data["lower"] == [-math.pi] * 2 and data["upper"] == [math.pi] * 2, (
         f"erd:double_pendulum: ranges {data['lower']} … {data['upper']}"
+    )
     for case in data["selfTest"]:
-        assert np.all((np.array(case["q"]) >= -math.pi) & (np.array(case["q"]) <= math.pi)), \
+        assert np.all((np.array(case["q"]) >= -math.pi) & (np.array(case["q"]) <= math.pi)), (
             f"erd:double_pendulum: self-test q {case['q']} outside the ranges"
+        )
 
 
 def test_page_states_the_gravity_and_embeds_the_scene():
@@ -98,18 +105,24 @@ def test_cli_refuses_a_folder_that_does_not_exist(tmp_path):
 
 def test_cli_needs_html_or_serve():
     assert_refused(run_armdyn("explore"), "no output", "--html", "--serve")
-    assert_refused(run_armdyn("explore", "--html", "a.html", "--serve"), "both outputs",
-                   "not allowed with")
+    assert_refused(
+        run_armdyn("explore", "--html", "a.html", "--serve"), "both outputs", "not allowed with"
+    )
 
 
 def test_cli_refuses_a_bad_port():
-    assert_refused(run_armdyn("explore", "--serve", "--port", "70000"), "port 70000",
-                   "--port 70000", "1…65535")
+    assert_refused(
+        run_armdyn("explore", "--serve", "--port", "70000"), "port 70000", "--port 70000", "1…65535"
+    )
 
 
 def test_cli_refuses_a_robot_it_cannot_derive(tmp_path):
-    urdf = yourdfpy.URDF.load(str(REPO / "urdf" / "three_link.urdf"), build_scene_graph=False,
-                              load_meshes=False, build_collision_scene_graph=False)
+    urdf = yourdfpy.URDF.load(
+        str(REPO / "urdf" / "three_link.urdf"),
+        build_scene_graph=False,
+        load_meshes=False,
+        build_collision_scene_graph=False,
+    )
     urdf.robot.joints[1].type = "planar"
     path = tmp_path / "planar.urdf"
     path.write_bytes(urdf.write_xml_string())

@@ -12,7 +12,14 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import EXPLORE_PANDA, EXPLORE_ROBOTS, ExplorerPage, entries_by_name, explicit_json
+from conftest import (
+    EXPLORE_PANDA,
+    EXPLORE_ROBOTS,
+    PANDA_GROUP,
+    ExplorerPage,
+    entries_by_name,
+    explicit_json,
+)
 
 import armdyn
 from armdyn.apps.simulate import joint_ranges
@@ -34,11 +41,14 @@ def test_cells_and_torques_equal_explicit_json(browser, explore_pages, name):
     page = ExplorerPage(browser, explore_pages(name).as_uri())
     status = page.page.evaluate("() => document.getElementById('selftest').dataset.status")
     assert status == "pass", f"{case}: the page's self-test says {status}"
-    ranges = page.page.evaluate("() => [...document.querySelectorAll('input[type=range]"
-                                "[data-joint]')].map(s => [+s.min, +s.max, s.step])")
+    ranges = page.page.evaluate(
+        "() => [...document.querySelectorAll('input[type=range]"
+        "[data-joint]')].map(s => [+s.min, +s.max, s.step])"
+    )
     lo, hi = joint_ranges(robot)
-    assert ranges == [[a, b, "any"] for a, b in zip(lo.tolist(), hi.tolist())], \
+    assert ranges == [[a, b, "any"] for a, b in zip(lo.tolist(), hi.tolist())], (
         f"{case}: joint sliders {ranges}"
+    )
     for seed in (1, 2):
         q = configuration(robot, seed)
         page.set("data-joint", q)
@@ -51,13 +61,15 @@ def test_cells_and_torques_equal_explicit_json(browser, explore_pages, name):
         assert set(cells) == set(want), f"{case}: cells {sorted(set(cells) ^ set(want))[:6]}"
         for entry, (text, value) in cells.items():
             term, expected, scale = want[entry]
-            assert abs(float(value) - expected) <= REL * scale, \
+            assert abs(float(value) - expected) <= REL * scale, (
                 f"{case} seed {seed}: {entry} = {value}, explicit --json {expected}"
+            )
             assert re.fullmatch(r"-?\d+\.\d+", text), f"{case}: {entry} text {text!r}"
             digits = len(text.lstrip("-").replace(".", "").lstrip("0"))
             assert digits >= 6 or float(text) == 0.0, f"{case}: {entry} text {text!r}"
-            assert abs(float(text) - float(value)) <= 1e-5 * abs(float(value)) + 1e-300, \
+            assert abs(float(text) - float(value)) <= 1e-5 * abs(float(value)) + 1e-300, (
                 f"{case}: {entry} text {text!r} is not data-value {value}"
+            )
         qd, qdd = np.linspace(-1.0, 0.8, robot.n), np.linspace(2.0, -3.3, robot.n)
         page.set("data-rate", qd)
         page.set("data-accel", qdd)
@@ -65,15 +77,20 @@ def test_cells_and_torques_equal_explicit_json(browser, explore_pages, name):
         assert np.all(qd != 0) and np.all(qdd != 0), f"{case}: q̇ {qd}, q̈ {qdd}"
         M, B, C = (np.array(ref[t], dtype=float).reshape(robot.n, -1) for t in "MBC")
         prods = np.array([qd[j] * qd[k] for j, k in pairs(robot.n)])
-        parts = {"M": M @ qdd, "B": B @ prods if len(prods) else np.zeros(robot.n),
-                 "C": C @ qd ** 2, "G": np.array(ref["G"], dtype=float)}
+        parts = {
+            "M": M @ qdd,
+            "B": B @ prods if len(prods) else np.zeros(robot.n),
+            "C": C @ qd**2,
+            "G": np.array(ref["G"], dtype=float),
+        }
         scale = max(np.max(np.abs(v)) for v in parts.values())
         for part, values in parts.items():
             bars = page.read(f'[data-part="{part}"]', "data-torque")
             for k in range(robot.n):
                 got = float(bars[str(k + 1)][1])
-                assert abs(got - values[k]) <= REL * scale, \
+                assert abs(got - values[k]) <= REL * scale, (
                     f"{case} seed {seed}: torque {part} of joint {k + 1} {got} != {values[k]}"
+                )
         page.set("data-rate", np.zeros(robot.n))
         page.set("data-accel", np.zeros(robot.n))
     page.close(case)
@@ -110,20 +127,25 @@ def test_canvas_changes_when_a_slider_moves(browser, explore_pages):
 
 
 @pytest.mark.slow
+@PANDA_GROUP
 def test_update_after_a_slider_event_fits_one_frame_for_the_panda(browser, explore_pages):
     page = ExplorerPage(browser, explore_pages(EXPLORE_PANDA).as_uri())
     robot = armdyn.load(EXPLORE_PANDA)
     for seed in range(40):
         q = configuration(robot, 100 + seed)
         k = seed % robot.n
-        page.page.evaluate("([k, v]) => { const s = document.querySelector("
-                           "`input[data-joint=\"${k + 1}\"]`); s.value = String(v); "
-                           "s.dispatchEvent(new Event('input')); }", [k, float(q[k])])
+        page.page.evaluate(
+            "([k, v]) => { const s = document.querySelector("
+            '`input[data-joint="${k + 1}"]`); s.value = String(v); '
+            "s.dispatchEvent(new Event('input')); }",
+            [k, float(q[k])],
+        )
     times = np.array(page.page.evaluate("() => armdyn.timings"))[10:]  # after warm-up
     median, worst = float(np.median(times)), float(np.max(times))
-    print(f"\nexplore erd:panda (n = {robot.n}): update after a slider event: median "
-          f"{median:.2f} ms, max {worst:.2f} ms over {len(times)} events", file=sys.__stdout__)
+    print(
+        f"\nexplore erd:panda (n = {robot.n}): update after a slider event: median "
+        f"{median:.2f} ms, max {worst:.2f} ms over {len(times)} events",
+        file=sys.__stdout__,
+    )
     assert median < FRAME_BUDGET, f"panda: median update {median:.2f} ms"
     page.close("panda")
-
-

@@ -28,11 +28,13 @@ def run_js(code: JsCode, qs: np.ndarray) -> np.ndarray:
         if os.environ.get("ARMDYN_CI") == "1":
             pytest.fail("jscode tests need Node under ARMDYN_CI=1")
         pytest.skip("node is not installed")
-    script = (f"const f = ({code.source});\n"
-              f"const w = new Float64Array({code.rows}), out = new Float64Array({code.size});\n"
-              f"const qs = {json.dumps(qs.tolist())};\n"
-              "console.log(JSON.stringify(qs.map(q => { out.fill(0); f(q, w, out); "
-              "return Array.from(out); })));\n")
+    script = (
+        f"const f = ({code.source});\n"
+        f"const w = new Float64Array({code.rows}), out = new Float64Array({code.size});\n"
+        f"const qs = {json.dumps(qs.tolist())};\n"
+        "console.log(JSON.stringify(qs.map(q => { out.fill(0); f(q, w, out); "
+        "return Array.from(out); })));\n"
+    )
     res = subprocess.run([NODE, "-e", script], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, f"node: {res.stderr[:2000]}"
     return np.array(json.loads(res.stdout))
@@ -93,15 +95,24 @@ def test_floats_keep_all_digits_and_powers_become_products():
     q1, q2 = q_symbols(2)
     x = sp.Symbol("x0")
     value = 0.1234567890123456789
-    defs = [(x, sp.Float(value) * sp.cos(q1) ** 3 + sp.sqrt(q2 ** 2 + 1) + q2 ** sp.Rational(3, 2)
-             + 1 / q2)]
+    defs = [
+        (
+            x,
+            sp.Float(value) * sp.cos(q1) ** 3
+            + sp.sqrt(q2**2 + 1)
+            + q2 ** sp.Rational(3, 2)
+            + 1 / q2,
+        )
+    ]
     code = function_source((q1, q2), defs, [("G[:, 1]", x), ("M[:, 0, 1]", -q1 / 3)])
     assert repr(value) in code.source, f"float printed as {code.source}"
-    assert "w[2]*w[2]*w[2]" in code.source.replace("Math.cos(w[0])", "w[2]") or \
-        "Math.cos(w[0])*Math.cos(w[0])*Math.cos(w[0])" in code.source, code.source
+    assert (
+        "w[2]*w[2]*w[2]" in code.source.replace("Math.cos(w[0])", "w[2]")
+        or "Math.cos(w[0])*Math.cos(w[0])*Math.cos(w[0])" in code.source
+    ), code.source
     q = np.array([[0.3, 1.7]])
     got = run_js(code, q)[0]
-    want = value * np.cos(0.3) ** 3 + np.sqrt(1.7 ** 2 + 1) + 1.7 ** 1.5 + 1 / 1.7
+    want = value * np.cos(0.3) ** 3 + np.sqrt(1.7**2 + 1) + 1.7**1.5 + 1 / 1.7
     assert got[output_index("G[:, 1]", 2)] == pytest.approx(want, rel=1e-15), "G2"
     assert got[1] == pytest.approx(-0.1, rel=1e-15), "m12 = -q1/3"
     assert np.count_nonzero(got) == 2, f"entries not written must stay 0: {got}"
@@ -119,7 +130,7 @@ def test_output_index_matches_the_layout_of_single():
 
 
 def test_undefined_symbols_functions_and_non_finite_numbers_are_refused():
-    q1, = q_symbols(1)
+    (q1,) = q_symbols(1)
     with pytest.raises(ValueError, match="'secret' is used before it is defined"):
         function_source((q1,), [], [("G[:, 0]", sp.Symbol("secret") * q1)])
     with pytest.raises(ValueError, match="function exp is not one of"):

@@ -15,6 +15,7 @@ import pytest
 from conftest import (
     EXPLORE_PANDA,
     EXPLORE_ROBOTS,
+    PANDA_GROUP,
     ExplorerPage,
     entries_by_name,
     explicit_json,
@@ -28,7 +29,13 @@ REL = 1e-9
 DATA = re.compile(r'<script id="armdyn-data" type="application/json">(.*?)</script>', re.S)
 
 
-@pytest.mark.parametrize("name", EXPLORE_ROBOTS)
+@pytest.mark.parametrize(
+    "name",
+    [
+        *EXPLORE_ROBOTS,
+        pytest.param(EXPLORE_PANDA, id="panda", marks=[pytest.mark.slow, PANDA_GROUP]),
+    ],
+)
 def test_page_holds_no_external_url_and_fits_its_size(explore_pages, name):
     path = explore_pages(name)
     text = path.read_text(encoding="utf-8")
@@ -47,8 +54,10 @@ def test_self_test_shows_a_red_banner_when_values_disagree(browser, explore_page
     for change, fails in ((1 + 1e-12, False), (1 + 1e-7, True)):
         data["selfTest"][1]["values"][0] *= change
         tampered = tmp_path / f"tampered{fails}.html"
-        tampered.write_text(DATA.sub(lambda m: m.group(0).replace(m.group(1), script_json(data)),
-                                     text), encoding="utf-8")
+        tampered.write_text(
+            DATA.sub(lambda m: m.group(0).replace(m.group(1), script_json(data)), text),
+            encoding="utf-8",
+        )
         page = ExplorerPage(browser, tampered.as_uri())
         status = page.page.evaluate("() => document.getElementById('selftest').dataset.status")
         assert status == ("fail" if fails else "pass"), f"m11 × {change}: status {status}"
@@ -68,8 +77,9 @@ def test_symbolic_entries_evaluate_to_the_cells(browser, explore_pages):
     page.set("data-joint", q)
     page.page.click("#show-symbolic")
     page.page.wait_for_function("() => document.body.dataset.symbolicLoaded === '1'")
-    visible = page.page.evaluate("() => getComputedStyle(document.querySelector("
-                                 "'[data-symbolic]')).display")
+    visible = page.page.evaluate(
+        "() => getComputedStyle(document.querySelector('[data-symbolic]')).display"
+    )
     assert visible != "none", "default: the symbolic entries stay hidden when toggled on"
     texts = page.read("[data-symbolic]", "data-symbolic")
     cells = page.read("[data-entry]", "data-entry")
@@ -78,8 +88,9 @@ def test_symbolic_entries_evaluate_to_the_cells(browser, explore_pages):
     for entry, (text, _) in texts.items():
         expr = parse_expression(text, robot.n, where=entry)
         got = float(expr.subs({s: subs[s.name] for s in expr.free_symbols}))
-        assert got == pytest.approx(float(cells[entry][1]), rel=1e-12, abs=1e-12), \
+        assert got == pytest.approx(float(cells[entry][1]), rel=1e-12, abs=1e-12), (
             f"default: {entry} = {text} gives {got}, the cell {cells[entry][1]}"
+        )
     assert "c23" in texts["m11"][0], f"default: m11 is {texts['m11'][0]}, no shorthand c23"
     assert "c123" in texts["G1"][0], f"default: G1 is {texts['G1'][0]}, no shorthand c123"
     page.close("default symbolic")
@@ -107,27 +118,35 @@ def test_serve_binds_localhost_shows_the_page_and_stops_on_sigterm(browser):
     busy.bind(("127.0.0.1", 0))
     busy.listen()
     port = busy.getsockname()[1]
-    proc = subprocess.Popen([sys.executable, "-m", "armdyn", "explore", "--serve", "--port",
-                             str(port)], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                            text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "armdyn", "explore", "--serve", "--port", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+        start_new_session=True,
+    )
     try:
         line = proc.stdout.readline()
         match = re.search(r"http://127\.0\.0\.1:(\d+)/explore", line)
         assert match, f"explore --serve printed {line!r}"
         assert int(match.group(1)) != port, f"explore --serve: busy port {port} not skipped"
         listening = listening_addresses(proc.pid)
-        assert listening and all(a.ip == "127.0.0.1" for a in listening), \
+        assert listening and all(a.ip == "127.0.0.1" for a in listening), (
             f"explore --serve listens on {listening}"
+        )
         page = ExplorerPage(browser, match.group(0))
-        page.page.wait_for_function("() => { let n = 0; viewer.scene.traverse(o => "
-                                    "{ if (o.isMesh) n++; }); return n >= 4; }",
-                                    timeout=30_000)
+        page.page.wait_for_function(
+            "() => { let n = 0; viewer.scene.traverse(o => "
+            "{ if (o.isMesh) n++; }); return n >= 4; }",
+            timeout=30_000,
+        )
         page.set("data-joint", [0.3, 0.2, -0.4])
         cells = page.read("[data-entry]", "data-entry")
         want = entries_by_name(armdyn.load(None), explicit_json(None, [0.3, 0.2, -0.4]))
         for entry, (_, value) in cells.items():
-            assert abs(float(value) - want[entry][1]) <= REL * want[entry][2], \
+            assert abs(float(value) - want[entry][1]) <= REL * want[entry][2], (
                 f"--serve: {entry} = {value}, explicit --json {want[entry][1]}"
+            )
         page.close("explore --serve")
         stop_server(proc, "explore --serve")
     finally:
@@ -149,6 +168,7 @@ def test_screenshot_for_the_readme(browser, explore_pages, tmp_path):
     target = Path(os.environ.get("ARMDYN_DOCS_SCREENSHOT", tmp_path / "explore.png"))
     page.page.screenshot(path=str(target))
     assert target.stat().st_size > 10_000, f"screenshot {target}: {target.stat().st_size} B"
-    assert np.mean(before.max(axis=2) - before.min(axis=2) > 0.35) > 0.001, \
+    assert np.mean(before.max(axis=2) - before.min(axis=2) > 0.35) > 0.001, (
         "screenshot: no coloured link in the view"
+    )
     page.close("default screenshot")

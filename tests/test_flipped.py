@@ -23,7 +23,8 @@ def test_mass_derivatives_give_pinocchios_christoffel_symbols(robot):
     form = armdyn.explicit_form(robot, q)
     b = 0.5 * (dM + dM.transpose(0, 1, 3, 2) - dM.transpose(0, 3, 1, 2))
     assert np.allclose(b, christoffel_from_bc(form.B, form.C), rtol=0, atol=1e-12), (
-        f"{robot.name}: Christoffel symbols from mass_derivatives")
+        f"{robot.name}: Christoffel symbols from mass_derivatives"
+    )
     h, data = 1e-6, robot.model.createData()
     for s, qs in enumerate(q):
         for k in range(robot.n):
@@ -32,8 +33,10 @@ def test_mass_derivatives_give_pinocchios_christoffel_symbols(robot):
             minus = pin.crba(robot.model, data, qs - e).copy()
             fd = np.triu(plus - minus) / (2 * h)
             assert np.allclose(np.triu(dM[s, :, :, k]), fd, rtol=0, atol=1e-7), (
-                f"{robot.name}: ∂M/∂q{k + 1} at sample {s}")
+                f"{robot.name}: ∂M/∂q{k + 1} at sample {s}"
+            )
     B, C = flipped_christoffel(dM)
     dmjk_dqi = dM.transpose(0, 3, 1, 2)
     assert np.allclose(christoffel_from_bc(B, C), b + dmjk_dqi, rtol=0, atol=1e-12), (
-        f"{robot.name}: flipped symbols = b + ∂m_jk/∂q_i")
+        f"{robot.name}: flipped symbols = b + ∂m_jk/∂q_i"
+    )

@@ -35,9 +35,11 @@ def parse_back(text, n):
         value = known_symbol(name, n)
         assert value is not None, f"'{name}' is not a solution-file name ({allowed_names(n)})"
         local[name] = value
-    return parse_expr(text, local_dict=local, global_dict={"Integer": sp.Integer,
-                                                           "Float": sp.Float,
-                                                           "Rational": sp.Rational})
+    return parse_expr(
+        text,
+        local_dict=local,
+        global_dict={"Integer": sp.Integer, "Float": sp.Float, "Rational": sp.Rational},
+    )
 
 
 @pytest.fixture(scope="module")
@@ -70,16 +72,21 @@ def test_solution_syntax_round_trip_numbers(ur5):
             assert abs(a - b) <= 1e-12 * max(1.0, abs(b)), f"ur5 {name}: {a} != {b}"
 
 
-@pytest.mark.parametrize("expr,text", [
-    (sp.cos(symbol("q1") + symbol("q2")), "c12"),
-    (sp.sin(symbol("q2") + symbol("q3") + symbol("q1")), "s123"),
-    (sp.cos(2 * symbol("q1")), "cos(2*q1)"),
-    (symbol("L1") ** sp.Rational(1, 2), "L1**(1/2)"),
-    (sp.Float(0.1) * symbol("q2"), "0.1*q2"),
-    (symbol("r3") * symbol("L2") * symbol("m3") * sp.sin(symbol("q3")), "m3*L2*r3*s3"),
-    (-symbol("g") * symbol("r3") * symbol("m3") * sp.cos(symbol("q1") + symbol("q2")),
-     "-m3*r3*c12*g"),
-])
+@pytest.mark.parametrize(
+    "expr,text",
+    [
+        (sp.cos(symbol("q1") + symbol("q2")), "c12"),
+        (sp.sin(symbol("q2") + symbol("q3") + symbol("q1")), "s123"),
+        (sp.cos(2 * symbol("q1")), "cos(2*q1)"),
+        (symbol("L1") ** sp.Rational(1, 2), "L1**(1/2)"),
+        (sp.Float(0.1) * symbol("q2"), "0.1*q2"),
+        (symbol("r3") * symbol("L2") * symbol("m3") * sp.sin(symbol("q3")), "m3*L2*r3*s3"),
+        (
+            -symbol("g") * symbol("r3") * symbol("m3") * sp.cos(symbol("q1") + symbol("q2")),
+            "-m3*r3*c12*g",
+        ),
+    ],
+)
 def test_solution_syntax_shorthands(expr, text):
     assert formats.to_solution_syntax(expr, 3) == text, f"{expr}: printed wrongly"
 
@@ -87,14 +94,17 @@ def test_solution_syntax_shorthands(expr, text):
 L1, L2, m1, r3, g = (symbol(x) for x in ("L1", "L2", "m1", "r3", "g"))
 
 
-@pytest.mark.parametrize("expr", [
-    L2 * m1 / (2 * r3),
-    -sp.Rational(3, 4) * L1 * sp.cos(symbol("q2")),
-    g / (m1 * L1**2),
-    sp.Float(-2.5) * L1 * (L2 + r3) ** 3 / (L1 + m1),
-    -(L1 + L2) * (r3 - m1) ** -2 * sp.sin(symbol("q1") + symbol("q3")),
-    sp.Rational(1, 3) * m1,
-])
+@pytest.mark.parametrize(
+    "expr",
+    [
+        L2 * m1 / (2 * r3),
+        -sp.Rational(3, 4) * L1 * sp.cos(symbol("q2")),
+        g / (m1 * L1**2),
+        sp.Float(-2.5) * L1 * (L2 + r3) ** 3 / (L1 + m1),
+        -(L1 + L2) * (r3 - m1) ** -2 * sp.sin(symbol("q1") + symbol("q3")),
+        sp.Rational(1, 3) * m1,
+    ],
+)
 def test_products_print_in_the_seed_order_and_read_back(expr):
     text = formats.to_solution_syntax(expr, 3)
     back = parse_back(text, 3)
@@ -105,8 +115,17 @@ def test_markdown_reads_like_the_seed(three_link):
     text = formats.to_markdown(three_link)
     for part in ("(c) Kinetic", "(d) Coriolis", "(e) Centrifugal", "(f) Gravity"):
         assert part in text, f"markdown: part {part!r} missing"
-    for piece in ("m21 = m12", "2b_112 = ", "b_122 = ", "G1 = ", "c23", "s23", "c123",
-                  "gravity: (0, -9.81, 0) m/s²", "three_link"):
+    for piece in (
+        "m21 = m12",
+        "2b_112 = ",
+        "b_122 = ",
+        "G1 = ",
+        "c23",
+        "s23",
+        "c123",
+        "gravity: (0, -9.81, 0) m/s²",
+        "three_link",
+    ):
         assert piece in text, f"markdown: {piece!r} missing"
     body = text.split("## (c)", 1)[1]
     assert "cos(" not in body and "sin(" not in body, "markdown: shorthands expected"
@@ -124,10 +143,16 @@ def test_latex_fragments_balanced_and_compile(three_link, tmp_path):
     tex = shutil.which("pdflatex") or shutil.which("latex")
     if tex:
         doc = tmp_path / "d.tex"
-        doc.write_text("\\documentclass{article}\\usepackage{amsmath}\\usepackage[utf8]{inputenc}"
-                       "\\begin{document}\n" + text + "\\end{document}\n")
-        run = subprocess.run([tex, "-interaction=nonstopmode", doc.name], cwd=tmp_path,
-                             capture_output=True, timeout=120)
+        doc.write_text(
+            "\\documentclass{article}\\usepackage{amsmath}\\usepackage[utf8]{inputenc}"
+            "\\begin{document}\n" + text + "\\end{document}\n"
+        )
+        run = subprocess.run(
+            [tex, "-interaction=nonstopmode", doc.name],
+            cwd=tmp_path,
+            capture_output=True,
+            timeout=120,
+        )
         assert run.returncode == 0, f"latex did not compile: {run.stdout[-500:]}"
 
 
@@ -160,9 +185,15 @@ def test_python_module_overrides(tmp_path):
     arm = random_arm(3, seed=8)
     mod = _import_module(formats.to_python(derive(arm)), tmp_path / "arm3.py")
     assert set(mod.PARAMETERS) >= {"L1", "r2", "m3", "Izz1", "g"}, "PARAMETERS names"
-    heavier = armdyn.params.Arm(links=(arm.links[0].__class__(
-        L=arm.links[0].L, r=arm.links[0].r, m=2 * arm.links[0].m, Izz=arm.links[0].Izz),
-        *arm.links[1:]), gravity=arm.gravity)
+    heavier = armdyn.params.Arm(
+        links=(
+            arm.links[0].__class__(
+                L=arm.links[0].L, r=arm.links[0].r, m=2 * arm.links[0].m, Izz=arm.links[0].Izz
+            ),
+            *arm.links[1:],
+        ),
+        gravity=arm.gravity,
+    )
     q = np.random.default_rng(0).uniform(-1, 1, (5, 3))
     M = mod.explicit_form(q, m1=2 * arm.links[0].m)[0]
     ref = armdyn.explicit_form(heavier, q).M

@@ -45,8 +45,9 @@ def _points(robot, qs) -> np.ndarray:
     return np.array(out)
 
 
-@pytest.mark.parametrize("robot, motion", [("erd:ur5", None), ("erd:panda", "sweep"),
-                                           (None, "free-fall")])
+@pytest.mark.parametrize(
+    "robot, motion", [("erd:ur5", None), ("erd:panda", "sweep"), (None, "free-fall")]
+)
 def test_camera_sees_everything_the_robot_reaches(robot, motion):
     robot = armdyn.load(robot)
     traj = simulate(robot, motion, duration=2.0) if motion else None
@@ -57,7 +58,8 @@ def test_camera_sees_everything_the_robot_reaches(robot, motion):
     lo, hi = bounds(robot.model, scene.gmodel, qs)
     pts = _points(robot, qs)
     assert np.all(pts >= lo - 1e-9) and np.all(pts <= hi + 1e-9), (
-        f"{robot.name}: frame origins outside the box")
+        f"{robot.name}: frame origins outside the box"
+    )
     root = _transform(scene, "/meshcat/armdyn")
     up = up_rotation(robot.gravity)
     assert np.allclose(root[:3, :3], up[:3, :3]), f"{robot.name}: gravity points down"
@@ -75,7 +77,8 @@ def test_camera_sees_everything_the_robot_reaches(robot, motion):
     v = np.abs(rel @ upv) / depth
     u = np.abs(rel @ right) / depth
     assert np.all(v <= half / MARGIN + 1e-9) and np.all(u <= half / MARGIN + 1e-9), (
-        f"{robot.name}: a point outside the view")
+        f"{robot.name}: a point outside the view"
+    )
     assert max(v.max(), u.max()) >= 0.5 * half, f"{robot.name}: the camera is too far"
 
 

@@ -22,8 +22,10 @@ from armdyn.limits import (
 )
 
 
-@pytest.mark.parametrize("value", ["x" * 10**6, list(range(10**6)), {"k" * 10**5: 1},
-                                   b"\x00" * 10**6, (("a",) * 1000,) * 1000])
+@pytest.mark.parametrize(
+    "value",
+    ["x" * 10**6, list(range(10**6)), {"k" * 10**5: 1}, b"\x00" * 10**6, (("a",) * 1000,) * 1000],
+)
 def test_shown_is_short_for_any_value(value):
     text = shown(value)
     assert len(text) <= MAX_SHOWN_CHARS, f"{type(value).__name__}: {len(text)} characters"

@@ -42,9 +42,12 @@ def test_locked_robot_is_the_full_one_with_those_joints_still(robot, lock):
     pair_index = {p: c for c, p in enumerate(b.pairs)}
     free_pairs = [pair_index[(free[j], free[k])] for j, k in a.pairs]
     tol = 1e-12
-    for term, mine, theirs in (("M", a.M, b.M[:, free][:, :, free]), ("G", a.G, b.G[:, free]),
-                               ("C", a.C, b.C[:, free][:, :, free]),
-                               ("B", a.B, b.B[:, free][:, :, free_pairs])):
+    for term, mine, theirs in (
+        ("M", a.M, b.M[:, free][:, :, free]),
+        ("G", a.G, b.G[:, free]),
+        ("C", a.C, b.C[:, free][:, :, free]),
+        ("B", a.B, b.B[:, free][:, :, free_pairs]),
+    ):
         scale = max(1.0, float(np.abs(theirs).max()))
         err = float(np.abs(mine - theirs).max())
         assert err <= tol * scale, f"{full.name} locked {lock}: {term} error {err:.2e}"
@@ -59,25 +62,37 @@ def test_lock_errors_name_the_joint_and_the_allowed_ones():
     ur5 = armdyn.load("erd:ur5")
     with pytest.raises(ModelError) as info:
         lock_joints(ur5, {"shoulder_pan": 0.0})
-    assert ("--lock shoulder_pan: no such joint (did you mean 'shoulder_pan_joint'?); "
-            "joints: shoulder_pan_joint," in str(info.value)), f"unknown joint: {info.value}"
+    assert (
+        "--lock shoulder_pan: no such joint (did you mean 'shoulder_pan_joint'?); "
+        "joints: shoulder_pan_joint," in str(info.value)
+    ), f"unknown joint: {info.value}"
     arm = armdyn.load(random_arm(2, 1))
     with pytest.raises(ModelError, match="at least one must stay free"):
         lock_joints(arm, {"joint1": 0.0, "joint2": 0.0})
 
 
 def test_lock_on_the_command_line():
-    out = run_armdyn("explicit", "erd:panda", "--q", "0,0,0,-1,0,1,0", "--lock",
-                     "panda_finger_joint1", "--lock", "panda_finger_joint2=0.02", "--json")
+    out = run_armdyn(
+        "explicit",
+        "erd:panda",
+        "--q",
+        "0,0,0,-1,0,1,0",
+        "--lock",
+        "panda_finger_joint1",
+        "--lock",
+        "panda_finger_joint2=0.02",
+        "--json",
+    )
     assert out.returncode == 0, f"panda locked: {out.stderr}"
     data = json.loads(out.stdout)
     assert data["joints"] == [f"panda_joint{i}" for i in range(1, 8)], "panda: joints"
     assert len(data["M"]) == 7 and len(data["B"][0]) == 21, "panda locked: 7 joints"
     for args, message in (
-            (["--lock", "=1"], "--lock '=1': no joint name; NAME or NAME=VALUE is allowed"),
-            (["--lock", "joint1=x"], "--lock joint1= 'x': 'x' is not a number"),
-            (["--lock", "joint1", "--lock", "joint1"], "--lock joint1: given twice"),
-            (["--lock", "joint9"], "--lock joint9: no such joint")):
+        (["--lock", "=1"], "--lock '=1': no joint name; NAME or NAME=VALUE is allowed"),
+        (["--lock", "joint1=x"], "--lock joint1= 'x': 'x' is not a number"),
+        (["--lock", "joint1", "--lock", "joint1"], "--lock joint1: given twice"),
+        (["--lock", "joint9"], "--lock joint9: no such joint"),
+    ):
         bad = run_armdyn("explicit", "--q", "0,0", *args)
         assert bad.returncode == 2 and message in bad.stderr, f"{args}: {bad.stderr}"
         assert "Traceback" not in bad.stderr, f"{args}: traceback"

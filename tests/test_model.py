@@ -38,8 +38,13 @@ def test_every_form_gives_the_same_model(tmp_path, form):
     if form == "toml":
         lines = []
         for link in arm.links:
-            lines += ["[[links]]", f"L = {link.L!r}", f"r = {link.r!r}", f"m = {link.m!r}",
-                      f"Izz = {link.Izz!r}"]
+            lines += [
+                "[[links]]",
+                f"L = {link.L!r}",
+                f"r = {link.r!r}",
+                f"m = {link.m!r}",
+                f"Izz = {link.Izz!r}",
+            ]
         robot = load(write(tmp_path, "a.toml", "\n".join(lines)))
     elif form == "urdf":
         robot = load(write(tmp_path, "a.urdf", urdf_string(arm)), gravity=arm.gravity)
@@ -69,8 +74,10 @@ def test_gravity_override(robot):
     assert np.array_equal(r2.gravity, [0.0, 0.0, 0.0]), f"{robot}: override of a Robot"
 
 
-@pytest.mark.parametrize(("name", "n"), [("ur5", 6), ("panda", 9), ("double_pendulum", 2),
-                                         ("double_pendulum_continuous", 2)])
+@pytest.mark.parametrize(
+    ("name", "n"),
+    [("ur5", 6), ("panda", 9), ("double_pendulum", 2), ("double_pendulum_continuous", 2)],
+)
 def test_erd_robots(name, n):
     robot = load(f"erd:{name}")
     assert robot.n == n and robot.model.nq == n, f"erd:{name}: nq == nv == {n}"
@@ -83,7 +90,8 @@ def test_continuous_joints_take_the_angle():
     """double_pendulum_continuous is double_pendulum with continuous joints: same dynamics."""
     cont, rev = load("erd:double_pendulum_continuous"), load("erd:double_pendulum")
     assert all(j.shortname() == "JointModelRX" for j in cont.model.joints[1:]), (
-        "continuous joints become revolute (nq == 1 each)")
+        "continuous joints become revolute (nq == 1 each)"
+    )
     rng = np.random.default_rng(0)
     for s in range(10):
         q, v, a = rng.uniform(-3, 3, (3, 2))
@@ -93,16 +101,18 @@ def test_continuous_joints_take_the_angle():
         q_raw = np.concatenate([[np.cos(x), np.sin(x)] for x in q])
         t_raw = pin.rnea(raw, raw.createData(), q_raw, v, a)
         assert np.allclose(t_cont, t_raw, rtol=1e-12, atol=1e-12), f"sample {s}: angle q"
-        assert np.allclose(pin.crba(cont.model, cont.data, q), pin.crba(rev.model, rev.data, q),
-                           rtol=1e-12), f"sample {s}: same M as double_pendulum"
+        assert np.allclose(
+            pin.crba(cont.model, cont.data, q), pin.crba(rev.model, rev.data, q), rtol=1e-12
+        ), f"sample {s}: same M as double_pendulum"
 
 
 def test_unknown_erd_robot_lists_known():
     with pytest.raises(RobotNotFoundError) as info:
         load("erd:ur55")
     message = str(info.value)
-    assert message.startswith("erd:ur55: no such example-robot-data robot (did you mean "
-                              "'ur5'?); arms: "), message
+    assert message.startswith(
+        "erd:ur55: no such example-robot-data robot (did you mean 'ur5'?); arms: "
+    ), message
     assert "'armdyn robots' lists all" in message, message
     for name in ("ur5", "panda"):
         assert name in message and name in info.value.allowed, name
@@ -118,33 +128,72 @@ def test_erd_floating_base_refused():
 @pytest.mark.parametrize(
     ("name", "text", "needle"),
     [
-        ("floating", BASE.replace('type="revolute"', 'type="floating"', 1),
-         "joint 'joint1' (JointModelFreeFlyer) has 7 position and 6 velocity coordinates"),
-        ("planar", BASE.replace('type="revolute"', 'type="planar"', 1),
-         "joint 'joint1' (JointModelPlanar) has 4 position and 3 velocity coordinates"),
+        (
+            "floating",
+            BASE.replace('type="revolute"', 'type="floating"', 1),
+            "joint 'joint1' (JointModelFreeFlyer) has 7 position and 6 velocity coordinates",
+        ),
+        (
+            "planar",
+            BASE.replace('type="revolute"', 'type="planar"', 1),
+            "joint 'joint1' (JointModelPlanar) has 4 position and 3 velocity coordinates",
+        ),
         ("truncated", BASE[:300], "malformed URDF"),
-        ("badparent", BASE.replace('parent link="link1"', 'parent link="nolink"'),
-         "joint 'joint2': parent link 'nolink' is not defined"),
+        (
+            "badparent",
+            BASE.replace('parent link="link1"', 'parent link="nolink"'),
+            "joint 'joint2': parent link 'nolink' is not defined",
+        ),
         ("notrobot", "<foo/>", "root element is <foo>, <robot> is required"),
         ("nojoint", '<robot name="a"><link name="a"/></robot>', "the URDF has no movable joint"),
-        ("entity", '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY x "y">]>'
-         '<robot name="&x;"><link name="a"/></robot>', "declares a DOCTYPE or XML entities"),
-        ("xxe", '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY x SYSTEM "file:///etc/passwd">]>'
-         '<robot name="&x;"><link name="a"/></robot>', "entities are never expanded"),
-        ("laughs", '<!DOCTYPE l [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;">]>'
-         '<robot name="&b;"/>', "declares a DOCTYPE"),
-        ("text mass", BASE.replace('<mass value="3.0"/>', '<mass value="abc"/>'),
-         "link 'link1': <mass value=\"abc\">: 1 finite number required"),
-        ("nan mass", BASE.replace('<mass value="3.0"/>', '<mass value="nan"/>'),
-         "link 'link1': <mass value=\"nan\">: 1 finite number required"),
-        ("negative mass", BASE.replace('<mass value="3.0"/>', '<mass value="-1"/>'),
-         "link 'link1': mass -1 is negative"),
-        ("inf inertia", BASE.replace('izz="0.25"', 'izz="inf"'),
-         "link 'link1': <inertia izz=\"inf\">: 1 finite number required"),
-        ("short origin", BASE.replace('<origin xyz="1.0 0.0 0.0"', '<origin xyz="1.0 0.0"'),
-         "joint 'joint2': <origin xyz=\"1.0 0.0\">: 3 finite numbers required"),
-        ("massless", re.sub(r"<inertial>.*?</inertial>", "", BASE, flags=re.S),
-         "joint 'joint1' moves no mass or inertia"),
+        (
+            "entity",
+            '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY x "y">]>'
+            '<robot name="&x;"><link name="a"/></robot>',
+            "declares a DOCTYPE or XML entities",
+        ),
+        (
+            "xxe",
+            '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY x SYSTEM "file:///etc/passwd">]>'
+            '<robot name="&x;"><link name="a"/></robot>',
+            "entities are never expanded",
+        ),
+        (
+            "laughs",
+            '<!DOCTYPE l [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;">]>'
+            '<robot name="&b;"/>',
+            "declares a DOCTYPE",
+        ),
+        (
+            "text mass",
+            BASE.replace('<mass value="3.0"/>', '<mass value="abc"/>'),
+            "link 'link1': <mass value=\"abc\">: 1 finite number required",
+        ),
+        (
+            "nan mass",
+            BASE.replace('<mass value="3.0"/>', '<mass value="nan"/>'),
+            "link 'link1': <mass value=\"nan\">: 1 finite number required",
+        ),
+        (
+            "negative mass",
+            BASE.replace('<mass value="3.0"/>', '<mass value="-1"/>'),
+            "link 'link1': mass -1 is negative",
+        ),
+        (
+            "inf inertia",
+            BASE.replace('izz="0.25"', 'izz="inf"'),
+            "link 'link1': <inertia izz=\"inf\">: 1 finite number required",
+        ),
+        (
+            "short origin",
+            BASE.replace('<origin xyz="1.0 0.0 0.0"', '<origin xyz="1.0 0.0"'),
+            "joint 'joint2': <origin xyz=\"1.0 0.0\">: 3 finite numbers required",
+        ),
+        (
+            "massless",
+            re.sub(r"<inertial>.*?</inertial>", "", BASE, flags=re.S),
+            "joint 'joint1' moves no mass or inertia",
+        ),
     ],
 )
 def test_bad_urdf(tmp_path, capfd, name, text, needle):
@@ -158,12 +207,18 @@ def test_bad_urdf(tmp_path, capfd, name, text, needle):
     assert (out, err) == ("", ""), f"{name}: urdfdom's parser noise must not reach the terminal"
 
 
-@pytest.mark.parametrize(("robot", "needle"), [
-    ("absent.urdf", "absent.urdf: no such file"),
-    ("absent.toml", "absent.toml: no such file"),
-    ("arm.xml", "unknown kind of robot '.xml'; allowed: a parameters file (.toml, .yaml, "
-                ".yml, .json), a .urdf file or erd:NAME"),
-])
+@pytest.mark.parametrize(
+    ("robot", "needle"),
+    [
+        ("absent.urdf", "absent.urdf: no such file"),
+        ("absent.toml", "absent.toml: no such file"),
+        (
+            "arm.xml",
+            "unknown kind of robot '.xml'; allowed: a parameters file (.toml, .yaml, "
+            ".yml, .json), a .urdf file or erd:NAME",
+        ),
+    ],
+)
 def test_bad_robot_argument(tmp_path, robot, needle):
     with pytest.raises(InputFileError) as info:
         load(tmp_path / robot)
@@ -185,12 +240,14 @@ def test_direct_model_is_the_urdf_model(n):
     assert list(direct.names) == list(parsed.names), f"{case}: joint names"
     assert [j.shortname() for j in direct.joints] == [j.shortname() for j in parsed.joints], case
     assert [(f.name, f.type, f.parentJoint, f.parentFrame) for f in direct.frames] == [
-        (f.name, f.type, f.parentJoint, f.parentFrame) for f in parsed.frames], f"{case}: frames"
+        (f.name, f.type, f.parentJoint, f.parentFrame) for f in parsed.frames
+    ], f"{case}: frames"
     for a, b in zip(direct.frames, parsed.frames):
         assert a.placement.isApprox(b.placement, 1e-15), f"{case}: frame {a.name} placement"
     for i in range(n + 1):
         assert direct.jointPlacements[i].isApprox(parsed.jointPlacements[i], 1e-15), (
-            f"{case}: joint {i} placement")
+            f"{case}: joint {i} placement"
+        )
         assert direct.inertias[i].isApprox(parsed.inertias[i], 1e-15), f"{case}: inertia {i}"
     for attr in ("lowerPositionLimit", "upperPositionLimit", "effortLimit", "velocityLimit"):
         assert np.array_equal(getattr(direct, attr), getattr(parsed, attr)), f"{case}: {attr}"

@@ -22,8 +22,13 @@ from jupyter_client.manager import KernelManager
 from nbclient import NotebookClient
 
 NOTEBOOKS = REPO / "notebooks"
-NAMES = ("01_seed_three_link.ipynb", "02_check_your_solution.ipynb",
-         "03_your_own_arm.ipynb", "04_real_robots.ipynb", "05_dh_arms.ipynb")
+NAMES = (
+    "01_seed_three_link.ipynb",
+    "02_check_your_solution.ipynb",
+    "03_your_own_arm.ipynb",
+    "04_real_robots.ipynb",
+    "05_dh_arms.ipynb",
+)
 MAX_BYTES = 1_000_000  # a stored notebook is text and code only
 CELL_TIMEOUT = 600  # [s] per cell; the whole notebook takes well under a minute
 
@@ -48,8 +53,9 @@ def test_notebook_is_stored_without_outputs(name: str) -> None:
     for i, cell in enumerate(code):
         assert cell.outputs == [], f"{name}: code cell {i} is stored with outputs"
         assert cell.execution_count is None, f"{name}: code cell {i} has an execution count"
-    assert nb.metadata.get("kernelspec", {}).get("name") == "python3", \
+    assert nb.metadata.get("kernelspec", {}).get("name") == "python3", (
         f"{name}: kernelspec is {nb.metadata.get('kernelspec')}, python3 is required"
+    )
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -71,8 +77,11 @@ class _ThisPythonKernel(KernelManager):
 
 
 def _files(folder: Path) -> set[str]:
-    return {str(p.relative_to(folder)) for p in folder.rglob("*")
-            if ".ipynb_checkpoints" not in p.parts and "__pycache__" not in p.parts}
+    return {
+        str(p.relative_to(folder))
+        for p in folder.rglob("*")
+        if ".ipynb_checkpoints" not in p.parts and "__pycache__" not in p.parts
+    }
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -84,15 +93,19 @@ def test_notebook_executes(name: str) -> None:
     assert spec.argv[1:3] == ["-m", "ipykernel_launcher"], f"python3 kernel is {spec.argv}"
     km = _ThisPythonKernel(kernel_name="python3")
     before = {d: _files(d) for d in (NOTEBOOKS, REPO / "urdf", REPO / "solutions")}
-    client = NotebookClient(nb, km=km, timeout=CELL_TIMEOUT, kernel_name="python3",
-                            resources={"metadata": {"path": str(NOTEBOOKS)}})
+    client = NotebookClient(
+        nb,
+        km=km,
+        timeout=CELL_TIMEOUT,
+        kernel_name="python3",
+        resources={"metadata": {"path": str(NOTEBOOKS)}},
+    )
     start = time.perf_counter()
     client.execute(env=env)
     print(f"{name}: executed in {time.perf_counter() - start:.1f} s")
     code = [c for c in nb.cells if c.cell_type == "code"]
     assert all(c.execution_count for c in code), f"{name}: not every code cell ran"
-    errors = [f"{o.ename}: {o.evalue}" for c in code for o in c.outputs
-              if o.output_type == "error"]
+    errors = [f"{o.ename}: {o.evalue}" for c in code for o in c.outputs if o.output_type == "error"]
     assert not errors, f"{name}: {errors}"
     for folder, files in before.items():
         new = _files(folder) - files

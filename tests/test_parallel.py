@@ -13,8 +13,9 @@ from armdyn.errors import ArmdynError
 from armdyn.params import random_arm
 
 
-@pytest.mark.parametrize("count,chunk,workers", [(0, 4, 2), (1, 4, 2), (10, 3, 2), (17, 4, 3),
-                                                 (16, 4, 4), (5, 10, 2)])
+@pytest.mark.parametrize(
+    "count,chunk,workers", [(0, 4, 2), (1, 4, 2), (10, 3, 2), (17, 4, 3), (16, 4, 4), (5, 10, 2)]
+)
 def test_every_row_once_and_no_workspace_shared(count: int, chunk: int, workers: int) -> None:
     seen = np.zeros(count, dtype=int)
     busy: dict[int, bool] = {}
@@ -69,7 +70,8 @@ def test_parallel_batch_is_bit_for_bit_serial(n: int) -> None:
         other = armdyn.explicit_form(robot, Q, engine="closed-form", workers=workers)
         for term in "MBCG":
             assert np.array_equal(getattr(one, term), getattr(other, term)), (
-                f"n={n}, workers={workers}: {term} equals workers=1 bit for bit")
+                f"n={n}, workers={workers}: {term} equals workers=1 bit for bit"
+            )
 
 
 def test_explicit_form_refuses_bad_workers() -> None:

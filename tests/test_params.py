@@ -77,25 +77,31 @@ def test_bad_link_values(link, needle):
     assert message.startswith("arm.toml: link 1: field"), f"{link}: names file and link"
 
 
-@pytest.mark.parametrize(("value", "needle"), [
-    (1e13, "field 'L': 1e+13 is too large; |value| <= 1e+12 is allowed"),
-    (10**400, "field 'L': inf is not finite"),
-    (1e-300, "field 'L': 1e-300 is not allowed; it must be >= 1e-12 m"),
-])
+@pytest.mark.parametrize(
+    ("value", "needle"),
+    [
+        (1e13, "field 'L': 1e+13 is too large; |value| <= 1e+12 is allowed"),
+        (10**400, "field 'L': inf is not finite"),
+        (1e-300, "field 'L': 1e-300 is not allowed; it must be >= 1e-12 m"),
+    ],
+)
 def test_magnitudes_that_would_overflow_or_underflow(value, needle):
     with pytest.raises(ParameterError) as info:
         arm_from_dict({"links": [dict(LINKS[0], L=value)]})
     assert needle in str(info.value), f"L = {value:g}: {info.value}"
 
 
-@pytest.mark.parametrize(("names", "needle"), [
-    (["a", "a"], "link 2: field 'name': 'a' is taken"),
-    (["base_link", None], "link 1: field 'name': 'base_link' is taken"),
-    (["link2", None], "link 2: field 'name': 'link2' is taken"),
-    (["joint1", None], "'joint1' is taken"),
-    (["a\u0001b", None], "is not allowed; a name of letters, digits"),
-    (["has space", None], "is not allowed"),
-])
+@pytest.mark.parametrize(
+    ("names", "needle"),
+    [
+        (["a", "a"], "link 2: field 'name': 'a' is taken"),
+        (["base_link", None], "link 1: field 'name': 'base_link' is taken"),
+        (["link2", None], "link 2: field 'name': 'link2' is taken"),
+        (["joint1", None], "'joint1' is taken"),
+        (["a\u0001b", None], "is not allowed; a name of letters, digits"),
+        (["has space", None], "is not allowed"),
+    ],
+)
 def test_link_names_must_be_unique_and_safe(names, needle):
     links = [dict(LINKS[i], **({"name": n} if n else {})) for i, n in enumerate(names)]
     with pytest.raises(ParameterError) as info:
@@ -116,8 +122,11 @@ def test_bad_link_names_the_link_number():
 
 
 def test_missing_field():
-    with pytest.raises(ParameterError, match=r"link 1: field 'Izz': missing; every link "
-                       r"needs L, r, m and Izz"):
+    with pytest.raises(
+        ParameterError,
+        match=r"link 1: field 'Izz': missing; every link "
+        r"needs L, r, m and Izz",
+    ):
         arm_from_dict({"links": [{"L": 1.0, "r": 0.5, "m": 1.0}]})
 
 

@@ -21,10 +21,12 @@ NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
 def test_readme_opens_with_the_two_commands():
     first, second = BLOCKS[0], BLOCKS[1]
     assert first[0] == "sh" and first[1].strip().endswith("&& armdyn"), (
-        "first command sets up and runs the main job")
+        "first command sets up and runs the main job"
+    )
     steps = [step.strip() for step in first[1].strip().split("&&")]
     assert steps.index(". .venv/bin/activate") < steps.index("pip install -e ."), (
-        "the first command activates the venv, so the examples' bare `armdyn` works")
+        "the first command activates the venv, so the examples' bare `armdyn` works"
+    )
     assert second[0] == "sh" and "pytest" in second[1], "second command runs the test suite"
     assert README.index(first[1]) < README.index("## "), "both come before any section"
 
@@ -61,11 +63,17 @@ def test_console_examples_print_what_the_readme_says(body, tmp_path):
     command, expected = lines[0], "\n".join(lines[1:])
     assert command.startswith("$ armdyn"), f"{command}: console blocks start with $ armdyn"
     args = shlex.split(command[2:])[1:]
-    result = subprocess.run([sys.executable, "-m", "armdyn", *args], capture_output=True,
-                            text=True, cwd=REPO, timeout=600)
+    result = subprocess.run(
+        [sys.executable, "-m", "armdyn", *args],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=600,
+    )
     assert result.returncode == 0, f"{command}: exit {result.returncode}: {result.stderr}"
     assert same_output(result.stdout, expected), (
-        f"{command}: README shows\n{expected}\nbut it prints\n{result.stdout}")
+        f"{command}: README shows\n{expected}\nbut it prints\n{result.stdout}"
+    )
 
 
 PYCON = [body for lang, body in BLOCKS if lang == "pycon"]
@@ -109,19 +117,42 @@ def test_examples_write_into_a_scratch_folder():
 def test_file_writing_examples_run(tmp_path):
     """The sh examples that write files run as written, with armdyn-out/ a fresh folder."""
     sh = "\n".join(body for lang, body in BLOCKS[2:] if lang == "sh")
-    wanted = [line.split("#")[0].strip() for line in sh.splitlines()
-              if line.startswith("armdyn ") and ("--format toml" in line or "arm.html" in line)]
+    wanted = [
+        line.split("#")[0].strip()
+        for line in sh.splitlines()
+        if line.startswith("armdyn ") and ("--format toml" in line or "arm.html" in line)
+    ]
     assert len(wanted) == 2, f"the derive -o and view --html examples: {wanted}"
     for command in wanted:
         args = [a.replace("armdyn-out/", f"{tmp_path}/") for a in shlex.split(command)[1:]]
-        result = subprocess.run([sys.executable, "-m", "armdyn", *args], capture_output=True,
-                                text=True, cwd=REPO, timeout=600)
+        result = subprocess.run(
+            [sys.executable, "-m", "armdyn", *args],
+            capture_output=True,
+            text=True,
+            cwd=REPO,
+            timeout=600,
+        )
         assert result.returncode == 0, f"{command}: {result.stderr}"
-    check = subprocess.run([sys.executable, "-m", "armdyn", "check", "urdf/three_link.toml",
-                            "--solution", str(tmp_path / "mine.toml"), "--samples", "5"],
-                           capture_output=True, text=True, cwd=REPO, timeout=600)
+    check = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "armdyn",
+            "check",
+            "urdf/three_link.toml",
+            "--solution",
+            str(tmp_path / "mine.toml"),
+            "--samples",
+            "5",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=600,
+    )
     assert check.returncode == 0 and "verdict: ok" in check.stdout, (
-        f"the derived solution file passes: {check.stdout}{check.stderr}")
+        f"the derived solution file passes: {check.stdout}{check.stderr}"
+    )
     assert (tmp_path / "arm.html").stat().st_size > 10_000, "arm.html written"
 
 
@@ -181,7 +212,8 @@ def test_notebooks_need_only_the_documented_extra():
     for module in third_party:
         dists = {d.lower().replace("_", "-") for d in owners.get(module, [])}
         if not dists:  # cmeel wheels (pin) install their modules under a prefix
-            dists = {d for d in provided if any(module in Path(str(f)).parts
-                                                for f in _files(d))}
-        assert dists & provided, f"notebooks import {module} ({dists}), not installed by " \
-                                 "README's set-up and the notebooks extra"
+            dists = {d for d in provided if any(module in Path(str(f)).parts for f in _files(d))}
+        assert dists & provided, (
+            f"notebooks import {module} ({dists}), not installed by "
+            "README's set-up and the notebooks extra"
+        )

@@ -15,8 +15,15 @@ from armdyn.apps.solutionfile import solution_from_dict
 from armdyn.form import ExplicitForm, entry_name
 from armdyn.params import planar_arm, random_arm
 
-ROBOTS = ["erd:panda", "erd:ur5", "erd:double_pendulum", random_arm(1, 2), random_arm(3, 4),
-          random_arm(6, 5), planar_arm(12)]
+ROBOTS = [
+    "erd:panda",
+    "erd:ur5",
+    "erd:double_pendulum",
+    random_arm(1, 2),
+    random_arm(3, 4),
+    random_arm(6, 5),
+    planar_arm(12),
+]
 CELL = re.compile(r"(\S+) = +(-?[0-9.e+-]+|0)(?=\s|$)")
 
 
@@ -24,8 +31,11 @@ def _text(robot):
     robot = armdyn.load(robot)
     q = np.random.default_rng(7).uniform(-1, 1, robot.n)
     form = armdyn.explicit_form(robot, q)
-    return robot, form, explicit_text(form, robot=robot.name, source=robot.source,
-                                      joints=robot.joint_names)
+    return (
+        robot,
+        form,
+        explicit_text(form, robot=robot.name, source=robot.source, joints=robot.joint_names),
+    )
 
 
 @pytest.mark.parametrize("robot", ROBOTS, ids=lambda r: getattr(r, "name", str(r)))
@@ -45,9 +55,11 @@ def test_explicit_text_fits_and_keeps_every_entry(robot):
                 name = entry_name(term, i, c, n)
                 assert name in cells, f"{robot.name}: {name} missing from the text"
                 assert abs(cells[name] - mat[i, c]) <= 1e-9 * max(scale, 1e-300), (
-                    f"{robot.name}: {name} printed {cells[name]} for {mat[i, c]}")
+                    f"{robot.name}: {name} printed {cells[name]} for {mat[i, c]}"
+                )
     assert ", ".join(robot.joint_names)[:40] in text.replace("\n  ", " "), (
-        f"{robot.name}: joints named in q's order")
+        f"{robot.name}: joints named in q's order"
+    )
 
 
 def test_round_off_prints_as_zero_in_text_and_stays_in_json():
@@ -60,9 +72,11 @@ def test_round_off_prints_as_zero_in_text_and_stays_in_json():
     assert re.search(r"2b_212 = +0(\s|$)", text), f"round-off shown as data:\n{text}"
     above = B.copy()
     above[1, 0] = 1e-12 * np.abs(B).max()
-    text = explicit_text(ExplicitForm(form.q, form.M, above, form.C, form.G, form.gravity,
-                                      form.engine),
-                         robot="three_link", source="x")
+    text = explicit_text(
+        ExplicitForm(form.q, form.M, above, form.C, form.G, form.gravity, form.engine),
+        robot="three_link",
+        source="x",
+    )
     assert f"2b_212 = {above[1, 0]: .10g}" in text, "an entry above round-off is printed"
     assert explicit_json(tiny, robot="three_link")["B"][1][0] == B[1, 0], "JSON keeps it"
 

@@ -14,13 +14,18 @@ def test_robots_command_lists_names_and_joint_counts():
     assert out.returncode == 0, out.stderr
     rows = {line.split()[0]: line for line in out.stdout.splitlines()[1:-1]}
     assert rows["erd:ur5"].split()[1] == "6" and rows["erd:panda"].split()[1] == "9", (
-        f"joint counts:\n{out.stdout}")
+        f"joint counts:\n{out.stdout}"
+    )
     assert "not supported: floating base" in rows["erd:talos"], rows["erd:talos"]
     assert all(len(line) <= 100 for line in out.stdout.splitlines()), "≤ 100 columns"
     data = json.loads(run_armdyn("robots", "--json").stdout)
     by_name = {r["name"]: r for r in data}
-    assert by_name["double_pendulum"] == {"name": "double_pendulum", "joints": 2,
-                                          "supported": True, "note": ""}, "json row"
+    assert by_name["double_pendulum"] == {
+        "name": "double_pendulum",
+        "joints": 2,
+        "supported": True,
+        "note": "",
+    }, "json row"
     assert len(data) == len(rows), "text and JSON list the same robots"
 
 

@@ -68,14 +68,17 @@ def test_solution_file_symlink_to_dev_zero_is_refused(tmp_path):
 def test_solution_fifo_is_refused_without_blocking(tmp_path):
     target = tmp_path / "solution.json"
     os.mkfifo(target)
-    assert_refused(_attack("check", "--solution", str(target), budget=20), "a FIFO",
-                   case="solution FIFO")
+    assert_refused(
+        _attack("check", "--solution", str(target), budget=20), "a FIFO", case="solution FIFO"
+    )
 
 
 def test_yaml_alias_bomb_is_refused_fast_and_small(tmp_path):
     rows = ['a: &a ["x","x","x","x","x","x","x","x","x"]']
-    rows += [f"{chr(98 + i)}: &{chr(98 + i)} [" + ",".join([f"*{chr(97 + i)}"] * 9) + "]"
-             for i in range(8)]
+    rows += [
+        f"{chr(98 + i)}: &{chr(98 + i)} [" + ",".join([f"*{chr(97 + i)}"] * 9) + "]"
+        for i in range(8)
+    ]
     bomb = "\n".join(rows) + "\n"
     assert len(bomb) < 600, "case alias bomb: it is meant to be a few hundred bytes"
     target = tmp_path / "bomb.yaml"
@@ -88,35 +91,42 @@ def test_yaml_alias_bomb_is_refused_fast_and_small(tmp_path):
 def test_yaml_single_anchor_is_refused(tmp_path):
     target = tmp_path / "anchor.yaml"
     target.write_text("links:\n  - &one {L: 1.0, r: 0.5, m: 1.0, Izz: 0.1}\n  - *one\n")
-    assert_refused(_attack("explicit", str(target), "--q", "0,0"), "line 2", "aliases",
-                   case="anchor")
+    assert_refused(
+        _attack("explicit", str(target), "--q", "0,0"), "line 2", "aliases", case="anchor"
+    )
 
 
-@pytest.mark.parametrize("ext, text, key", [
-    (".yaml", "links:\n  - {L: 1.0, r: 0.5, m: 1.0, m: 9.0, Izz: 0.1}\n", "'m'"),
-    (".yaml", "name: a\nname: b\nlinks:\n  - {L: 1.0, r: 0.5, m: 1.0, Izz: 0.1}\n",
-     "'name'"),
-    (".json", '{"links": [{"L": 1, "r": 0.5, "m": 1, "m": 9, "Izz": 0.1}]}', "'m'"),
-    (".json", '{"links": [], "links": [{"L": 1, "r": 0.5, "m": 1, "Izz": 0.1}]}', "'links'"),
-])
+@pytest.mark.parametrize(
+    "ext, text, key",
+    [
+        (".yaml", "links:\n  - {L: 1.0, r: 0.5, m: 1.0, m: 9.0, Izz: 0.1}\n", "'m'"),
+        (".yaml", "name: a\nname: b\nlinks:\n  - {L: 1.0, r: 0.5, m: 1.0, Izz: 0.1}\n", "'name'"),
+        (".json", '{"links": [{"L": 1, "r": 0.5, "m": 1, "m": 9, "Izz": 0.1}]}', "'m'"),
+        (".json", '{"links": [], "links": [{"L": 1, "r": 0.5, "m": 1, "Izz": 0.1}]}', "'links'"),
+    ],
+)
 def test_duplicate_keys_are_refused_in_yaml_and_json(tmp_path, ext, text, key):
     target = tmp_path / f"dup{ext}"
     target.write_text(text)
-    assert_refused(_attack("explicit", str(target), "--q", "0"), "duplicate key", key,
-                   case=f"{ext} {key}")
+    assert_refused(
+        _attack("explicit", str(target), "--q", "0"), "duplicate key", key, case=f"{ext} {key}"
+    )
 
 
 def test_duplicate_keys_are_refused_in_a_json_solution(tmp_path):
     target = tmp_path / "dup.json"
     target.write_text('{"M": [], "M": [], "B": [], "C": [], "G": []}')
-    assert_refused(_attack("check", "--solution", str(target)), "duplicate key", "'M'",
-                   case="solution JSON")
+    assert_refused(
+        _attack("check", "--solution", str(target)), "duplicate key", "'M'", case="solution JSON"
+    )
 
 
 def test_yaml_that_is_well_formed_still_loads(tmp_path):
     target = tmp_path / "two.yaml"
-    target.write_text("name: two\nlinks:\n  - {L: 1.0, r: 0.5, m: 1.0, Izz: 1e-1}\n"
-                      "  - {L: 1.0, r: 0.5, m: 1.0, Izz: 0.1}\n")
+    target.write_text(
+        "name: two\nlinks:\n  - {L: 1.0, r: 0.5, m: 1.0, Izz: 1e-1}\n"
+        "  - {L: 1.0, r: 0.5, m: 1.0, Izz: 0.1}\n"
+    )
     result = _attack("explicit", str(target), "--q", "0,0")
     assert result.returncode == 0, f"plain YAML: {result.stderr}"
 
@@ -129,7 +139,8 @@ def test_error_lines_quote_at_most_a_short_prefix_of_a_value(tmp_path, field):
     result = _attack("explicit", str(target), "--q", "0")
     assert_refused(result, case=f"long {field}")
     assert len(result.stderr) < 200 + 2 * MAX_SHOWN_CHARS + len(str(target)), (
-        f"long {field}: error line of {len(result.stderr)} characters")
+        f"long {field}: error line of {len(result.stderr)} characters"
+    )
 
 
 def test_error_lines_quote_a_long_solution_key_briefly(tmp_path):
@@ -144,8 +155,11 @@ def test_error_lines_quote_a_long_solution_key_briefly(tmp_path):
 def test_a_valid_parameters_file_reads_as_before(tmp_path):
     arm = planar_arm(2)
     target = tmp_path / "ok.toml"
-    target.write_text("".join(f"[[links]]\nL = {lk.L}\nr = {lk.r}\nm = {lk.m}\nIzz = {lk.Izz}\n"
-                              for lk in arm.links))
+    target.write_text(
+        "".join(
+            f"[[links]]\nL = {lk.L}\nr = {lk.r}\nm = {lk.m}\nIzz = {lk.Izz}\n" for lk in arm.links
+        )
+    )
     result = _attack("explicit", str(target), "--q", "0.1,0.2", "--json")
     assert result.returncode == 0 and '"M"' in result.stdout, f"valid TOML: {result.stderr}"
 
@@ -156,12 +170,12 @@ def test_a_parameters_file_above_the_link_cap_is_refused_fast(tmp_path):
     target = tmp_path / "long.toml"
     target.write_text(LINK * (MAX_LINKS + 1))
     result = _attack("explicit", str(target), "--q", "0", budget=15)
-    assert_refused(result, f"{MAX_LINKS + 1} links given", f"1 to {MAX_LINKS} links",
-                   case="65 links")
+    assert_refused(
+        result, f"{MAX_LINKS + 1} links given", f"1 to {MAX_LINKS} links", case="65 links"
+    )
 
 
 def test_a_thousand_link_parameters_file_is_refused_fast(tmp_path):
     target = tmp_path / "huge.yaml"
     target.write_text("links:\n" + "  - {L: 1.0, r: 0.5, m: 1.0, Izz: 0.1}\n" * 1000)
-    assert_refused(_attack("check", str(target), budget=15), "1000 links given",
-                   case="1000 links")
+    assert_refused(_attack("check", str(target), budget=15), "1000 links given", case="1000 links")

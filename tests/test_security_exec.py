@@ -25,7 +25,8 @@ def _params_text(name: str) -> str:
     arm = planar_arm(2)
     quoted = name.replace("\\", "\\\\").replace('"', '\\"')
     return f'name = "{quoted}"\n' + "".join(
-        f"[[links]]\nL = {lk.L}\nr = {lk.r}\nm = {lk.m}\nIzz = {lk.Izz}\n" for lk in arm.links)
+        f"[[links]]\nL = {lk.L}\nr = {lk.r}\nm = {lk.m}\nIzz = {lk.Izz}\n" for lk in arm.links
+    )
 
 
 def _robot(tmp_path, carrier: str) -> str:
@@ -33,8 +34,10 @@ def _robot(tmp_path, carrier: str) -> str:
         path = tmp_path / "arm.toml"
         path.write_text(_params_text(PAYLOAD))
     elif carrier == "urdf name":
-        encoded = ("x&#10;&quot;&quot;&quot;&#10;__import__(&quot;os&quot;).system("
-                   "&quot;touch PWNED&quot;)&#10;&quot;&quot;&quot;#")
+        encoded = (
+            "x&#10;&quot;&quot;&quot;&#10;__import__(&quot;os&quot;).system("
+            "&quot;touch PWNED&quot;)&#10;&quot;&quot;&quot;#"
+        )
         text = urdf_string(planar_arm(2)).replace('name="planar_2"', f'name="{encoded}"', 1)
         path = tmp_path / "arm.urdf"
         path.write_text(text)
@@ -45,10 +48,11 @@ def _robot(tmp_path, carrier: str) -> str:
 
 
 def _commands(robot: str, tmp_path) -> list[list[str]]:
-    return [["check", robot, "--samples", "2"],
-            ["view", robot, "--animate", "free-fall", "--html",
-             str(tmp_path / "out.html")],
-            ["derive", robot, "--quiet", "--format", "python", "-o", str(tmp_path / "mod.py")]]
+    return [
+        ["check", robot, "--samples", "2"],
+        ["view", robot, "--animate", "free-fall", "--html", str(tmp_path / "out.html")],
+        ["derive", robot, "--quiet", "--format", "python", "-o", str(tmp_path / "mod.py")],
+    ]
 
 
 @pytest.mark.parametrize("carrier", ["toml name", "urdf name", "file name"])
@@ -59,6 +63,10 @@ def test_a_payload_in_the_robot_is_never_executed(tmp_path, carrier, command):
     result = run_bounded(*args, cwd=tmp_path, timeout=120)
     assert "Traceback" not in result.stderr, f"{carrier}/{command}: {result.stderr[-800:]}"
     if command == "derive" and result.returncode == 0:
-        subprocess.run([sys.executable, "-c", "import runpy; runpy.run_path('mod.py')"],
-                       cwd=tmp_path, capture_output=True, timeout=120)
+        subprocess.run(
+            [sys.executable, "-c", "import runpy; runpy.run_path('mod.py')"],
+            cwd=tmp_path,
+            capture_output=True,
+            timeout=120,
+        )
     assert not (tmp_path / "PWNED").exists(), f"{carrier}/{command}: the payload ran"

@@ -42,26 +42,36 @@ def _package(tmp_path, image: str, *, image_link: str | None = None) -> Path:
     (outer / "secret").write_bytes(SECRET)
     source = _hatch()
     shutil.copy(source.with_name("hatch.jpg"), pkg / "meshes" / "hatch.jpg")
-    text = source.read_text().replace("<init_from>hatch.jpg</init_from>",
-                                      f"<init_from>{image}</init_from>")
+    text = source.read_text().replace(
+        "<init_from>hatch.jpg</init_from>", f"<init_from>{image}</init_from>"
+    )
     (pkg / "meshes" / "hatch.dae").write_text(text)
     if image_link is not None:
         os.symlink(image_link, pkg / "meshes" / image)
     robot = arm_to_robot(planar_arm(1))
     links = list(robot.links)
     visual = links[1].visuals[0]
-    links[1] = dataclasses.replace(links[1], visuals=[dataclasses.replace(
-        visual, geometry=yourdfpy.Geometry(mesh=yourdfpy.Mesh(filename="meshes/hatch.dae")))])
-    urdf = yourdfpy.URDF(robot=dataclasses.replace(robot, links=links),
-                         build_scene_graph=False, load_meshes=False)
+    links[1] = dataclasses.replace(
+        links[1],
+        visuals=[
+            dataclasses.replace(
+                visual, geometry=yourdfpy.Geometry(mesh=yourdfpy.Mesh(filename="meshes/hatch.dae"))
+            )
+        ],
+    )
+    urdf = yourdfpy.URDF(
+        robot=dataclasses.replace(robot, links=links), build_scene_graph=False, load_meshes=False
+    )
     (pkg / "robot.urdf").write_text(etree.tostring(urdf.write_xml(), encoding="unicode"))
     return pkg
 
 
 def _embedded(html: str) -> bytes:
     """Return the decoded payloads of meshcat's static HTML (base64 msgpack commands)."""
-    return b"".join(base64.b64decode(m) for m in re.findall(
-        r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html))
+    return b"".join(
+        base64.b64decode(m)
+        for m in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
+    )
 
 
 def _view(pkg: Path, tmp_path):
@@ -69,12 +79,15 @@ def _view(pkg: Path, tmp_path):
     return run_bounded("view", str(pkg / "robot.urdf"), "--html", str(out), timeout=90), out
 
 
-@pytest.mark.parametrize("image, link", [
-    ("/etc/passwd", None),
-    ("../../secret", None),
-    ("innocent.jpg", "../../secret"),
-    ("zero.jpg", "/dev/zero"),
-])
+@pytest.mark.parametrize(
+    "image, link",
+    [
+        ("/etc/passwd", None),
+        ("../../secret", None),
+        ("innocent.jpg", "../../secret"),
+        ("zero.jpg", "/dev/zero"),
+    ],
+)
 def test_a_collada_image_outside_the_package_is_never_embedded(tmp_path, image, link):
     pkg = _package(tmp_path, image, image_link=link)
     result, out = _view(pkg, tmp_path)

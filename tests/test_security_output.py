@@ -37,19 +37,22 @@ def _target(tmp_path, kind: str):
 
 
 @pytest.mark.parametrize("command", sorted(COMMANDS))
-@pytest.mark.parametrize("kind, word", [("fifo", "a FIFO"), ("device", "a character device"),
-                                        ("folder", "a folder")])
+@pytest.mark.parametrize(
+    "kind, word", [("fifo", "a FIFO"), ("device", "a character device"), ("folder", "a folder")]
+)
 def test_an_output_that_is_not_a_regular_file_is_refused(tmp_path, command, kind, word):
     target = _target(tmp_path, kind)
     before = os.lstat(target)
     result = run_bounded(*COMMANDS[command], str(target), timeout=60)
     assert_refused(result, word, "only a regular file", case=f"{command} onto {kind}")
     after = os.lstat(target)
-    assert (stat.S_IFMT(after.st_mode), after.st_ino) == (stat.S_IFMT(before.st_mode),
-                                                          before.st_ino), (
-        f"{command} onto {kind}: the target was replaced")
+    assert (stat.S_IFMT(after.st_mode), after.st_ino) == (
+        stat.S_IFMT(before.st_mode),
+        before.st_ino,
+    ), f"{command} onto {kind}: the target was replaced"
     assert sorted(p.name for p in tmp_path.iterdir()) == [target.name], (
-        f"{command} onto {kind}: files left: {list(tmp_path.iterdir())}")
+        f"{command} onto {kind}: files left: {list(tmp_path.iterdir())}"
+    )
 
 
 @pytest.mark.parametrize("command", sorted(COMMANDS))
@@ -76,9 +79,23 @@ def test_a_signal_during_a_long_view_html_leaves_no_temp_file(tmp_path, sig, cod
     target = tmp_path / "ur5.html"
     caught = 0
     for _ in range(4):
-        proc = subprocess.Popen([sys.executable, "-m", "armdyn", "view", "erd:ur5", "--html",
-                                 str(target), "--animate", "sweep"], cwd=REPO,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "armdyn",
+                "view",
+                "erd:ur5",
+                "--html",
+                str(target),
+                "--animate",
+                "sweep",
+            ],
+            cwd=REPO,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         deadline = time.monotonic() + 90
         while proc.poll() is None and time.monotonic() < deadline:
             if _temps(tmp_path):

@@ -47,9 +47,14 @@ def _stop_what_was_started():
 
 
 def _spawn(arm: str, port: int):
-    proc = subprocess.Popen([sys.executable, "-m", "armdyn", "view", arm, "--serve", "--port",
-                             str(port)], cwd=REPO, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, preexec_fn=_limit)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "armdyn", "view", arm, "--serve", "--port", str(port)],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_limit,
+    )
     _SPAWNED.append(proc)
     return proc
 
@@ -86,9 +91,13 @@ def _listening(port: int) -> bool:
 def _handshake(port: int, origin: str) -> tuple[socket.socket, str]:
     key = base64.b64encode(os.urandom(16)).decode()
     s = socket.create_connection(("127.0.0.1", port), timeout=5)
-    s.sendall((f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
-               f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
-               f"Sec-WebSocket-Version: 13\r\nOrigin: {origin}\r\n\r\n").encode())
+    s.sendall(
+        (
+            f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+            f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+            f"Sec-WebSocket-Version: 13\r\nOrigin: {origin}\r\n\r\n"
+        ).encode()
+    )
     head = b""
     while b"\r\n\r\n" not in head:
         chunk = s.recv(4096)
@@ -128,9 +137,14 @@ def test_the_last_port_busy_is_refused_not_65536(arm):
         pytest.skip("port 65535 is taken on this machine")
     busy.listen()
     try:
-        result = subprocess.run([sys.executable, "-m", "armdyn", "view", arm, "--serve",
-                                 "--port", "65535"], cwd=REPO, capture_output=True,
-                                text=True, timeout=60, preexec_fn=_limit)
+        result = subprocess.run(
+            [sys.executable, "-m", "armdyn", "view", arm, "--serve", "--port", "65535"],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            timeout=60,
+            preexec_fn=_limit,
+        )
     finally:
         busy.close()
     assert "65536" not in result.stderr + result.stdout, f"65536 printed: {result.stderr}"

@@ -31,14 +31,25 @@ def _chain(n: int) -> yourdfpy.Robot:
     base, first, _, tip = robot.links
     joint, _, tip_joint = robot.joints
     links = [base] + [dataclasses.replace(first, name=f"l{i}") for i in range(1, n + 1)]
-    joints = [dataclasses.replace(joint, name=f"j{i}", parent=links[i - 1].name,
-                                  child=links[i].name) for i in range(1, n + 1)]
-    return yourdfpy.Robot(name="chain", links=[*links, tip], joints=[
-        *joints, dataclasses.replace(tip_joint, parent=links[-1].name)])
+    joints = [
+        dataclasses.replace(joint, name=f"j{i}", parent=links[i - 1].name, child=links[i].name)
+        for i in range(1, n + 1)
+    ]
+    return yourdfpy.Robot(
+        name="chain",
+        links=[*links, tip],
+        joints=[*joints, dataclasses.replace(tip_joint, parent=links[-1].name)],
+    )
 
 
-def _attack(tmp_path, text: str | bytes, *args: str, name: str = "robot.urdf",
-            budget: float = 20.0, n: int = 1):
+def _attack(
+    tmp_path,
+    text: str | bytes,
+    *args: str,
+    name: str = "robot.urdf",
+    budget: float = 20.0,
+    n: int = 1,
+):
     target = tmp_path / name
     if isinstance(text, str):
         target.write_text(text)
@@ -72,8 +83,7 @@ def _broken(kind: str) -> yourdfpy.Robot:
     joints = list(robot.joints)
     links = list(robot.links)
     if kind == "loop":  # base → link1 → link2 → link3, then link3 → link1 again
-        joints.append(dataclasses.replace(joints[1], name="back", parent="link3",
-                                          child="link1"))
+        joints.append(dataclasses.replace(joints[1], name="back", parent="link3", child="link1"))
     elif kind == "cycle":  # link1 → link2 → link1, not reached from the root
         joints[0] = dataclasses.replace(joints[0], parent="link2")
     elif kind == "missing parent":
@@ -85,13 +95,16 @@ def _broken(kind: str) -> yourdfpy.Robot:
     return yourdfpy.Robot(name=kind.replace(" ", "_"), links=links, joints=joints)
 
 
-@pytest.mark.parametrize("kind, needle", [
-    ("loop", "at most one parent joint"),
-    ("cycle", "not reached from the root link"),
-    ("missing parent", "'nowhere' is not defined"),
-    ("two roots", "2 root links"),
-    ("duplicate link", "defined twice"),
-])
+@pytest.mark.parametrize(
+    "kind, needle",
+    [
+        ("loop", "at most one parent joint"),
+        ("cycle", "not reached from the root link"),
+        ("missing parent", "'nowhere' is not defined"),
+        ("two roots", "2 root links"),
+        ("duplicate link", "defined twice"),
+    ],
+)
 def test_a_broken_kinematic_tree_is_refused_before_pinocchio(tmp_path, kind, needle):
     result = _attack(tmp_path, _xml(_broken(kind)))
     assert_refused(result, needle, case=kind)
@@ -103,18 +116,21 @@ def _with_inertia(moments: tuple[float, float, float], offdiag: float = 0.0) -> 
     inertia = np.diag(moments).astype(float)
     inertia[0, 1] = inertia[1, 0] = offdiag
     links = list(robot.links)
-    links[1] = dataclasses.replace(link, inertial=dataclasses.replace(link.inertial,
-                                                                     inertia=inertia))
+    links[1] = dataclasses.replace(
+        link, inertial=dataclasses.replace(link.inertial, inertia=inertia)
+    )
     return _xml(dataclasses.replace(robot, links=links))
 
 
-@pytest.mark.parametrize("moments, offdiag, needle", [
-    ((0.1, 0.1, 0.5), 0.0, "triangle inequality"),
-    ((0.1, 0.1, 0.1), 0.5, "not positive semidefinite"),
-])
+@pytest.mark.parametrize(
+    "moments, offdiag, needle",
+    [
+        ((0.1, 0.1, 0.5), 0.0, "triangle inequality"),
+        ((0.1, 0.1, 0.1), 0.5, "not positive semidefinite"),
+    ],
+)
 def test_unphysical_inertias_are_refused(tmp_path, moments, offdiag, needle):
-    assert_refused(_attack(tmp_path, _with_inertia(moments, offdiag)), needle, "link1",
-                   case=needle)
+    assert_refused(_attack(tmp_path, _with_inertia(moments, offdiag)), needle, "link1", case=needle)
 
 
 def test_a_flat_plate_on_the_triangle_equality_is_accepted(tmp_path):
@@ -125,16 +141,24 @@ def test_a_flat_plate_on_the_triangle_equality_is_accepted(tmp_path):
 def test_limits_lower_above_upper_are_refused(tmp_path):
     robot = arm_to_robot(planar_arm(2))
     joints = list(robot.joints)
-    joints[0] = dataclasses.replace(joints[0], limit=dataclasses.replace(
-        joints[0].limit, lower=1.0, upper=-1.0))
+    joints[0] = dataclasses.replace(
+        joints[0], limit=dataclasses.replace(joints[0].limit, lower=1.0, upper=-1.0)
+    )
     result = _attack(tmp_path, _xml(dataclasses.replace(robot, joints=joints)))
     assert_refused(result, "joint 'joint1'", "lower 1 > upper -1", case="limits")
 
 
-@pytest.mark.parametrize("n, count, cap", [
-    (300, "300 movable joints", f"at most MAX_JOINTS = {MAX_JOINTS}"),
-    (1000, "2003 <link> and <joint> elements", f"at most MAX_URDF_ELEMENTS = {MAX_URDF_ELEMENTS}"),
-])
+@pytest.mark.parametrize(
+    "n, count, cap",
+    [
+        (300, "300 movable joints", f"at most MAX_JOINTS = {MAX_JOINTS}"),
+        (
+            1000,
+            "2003 <link> and <joint> elements",
+            f"at most MAX_URDF_ELEMENTS = {MAX_URDF_ELEMENTS}",
+        ),
+    ],
+)
 def test_long_urdf_chains_are_refused_fast(tmp_path, n, count, cap):
     result = _attack(tmp_path, _xml(_chain(n)), budget=10)
     assert_refused(result, count, cap, case=f"{n}-joint chain")
@@ -146,6 +170,7 @@ def test_a_chain_at_the_joint_cap_loads(tmp_path):
 
 
 def test_the_largest_example_robot_data_robot_still_loads():
-    result = run_bounded("explicit", "erd:tiago_dual", "--q", ",".join(["0"] * 101),
-                         "--json", timeout=60)
+    result = run_bounded(
+        "explicit", "erd:tiago_dual", "--q", ",".join(["0"] * 101), "--json", timeout=60
+    )
     assert result.returncode == 0, f"erd:tiago_dual: {result.stderr}"

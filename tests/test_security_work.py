@@ -18,9 +18,13 @@ from armdyn.params import random_arm
 def _params(tmp_path, n: int, seed: int = 1):
     arm = random_arm(n, seed)
     target = tmp_path / f"arm{n}.toml"
-    target.write_text(f'name = "arm{n}"\n' + "".join(
-        f"[[links]]\nL = {lk.L!r}\nr = {lk.r!r}\nm = {lk.m!r}\nIzz = {lk.Izz!r}\n"
-        for lk in arm.links))
+    target.write_text(
+        f'name = "arm{n}"\n'
+        + "".join(
+            f"[[links]]\nL = {lk.L!r}\nr = {lk.r!r}\nm = {lk.m!r}\nIzz = {lk.Izz!r}\n"
+            for lk in arm.links
+        )
+    )
     return target
 
 
@@ -39,8 +43,7 @@ def test_check_of_64_links_with_1000_samples_is_refused_up_front(tmp_path):
 
 def test_a_million_samples_are_refused_up_front():
     result = _timed("check", "--samples", "1000000", budget=15)
-    assert_refused(result, "--samples 1000000", f"MAX_SAMPLES = {MAX_SAMPLES}",
-                   case="1e6 samples")
+    assert_refused(result, "--samples 1000000", f"MAX_SAMPLES = {MAX_SAMPLES}", case="1e6 samples")
 
 
 def test_the_refusal_names_the_largest_samples_that_fit():
@@ -62,8 +65,16 @@ def _solution(tmp_path, entry: str, n: int = 3, name: str = "sol.toml"):
     from armdyn.form import pairs
 
     target = tmp_path / name
-    target.write_text(toml_text({"M": [[entry] * n] * n, "B": [[entry] * len(pairs(n))] * n,
-                                 "C": [[entry] * n] * n, "G": [entry] * n}))
+    target.write_text(
+        toml_text(
+            {
+                "M": [[entry] * n] * n,
+                "B": [[entry] * len(pairs(n))] * n,
+                "C": [[entry] * n] * n,
+                "G": [entry] * n,
+            }
+        )
+    )
     return target
 
 
@@ -98,8 +109,13 @@ def test_an_entry_infinite_everywhere_is_one_error_line(tmp_path):
 def test_derive_above_its_supported_size_says_so_before_starting(tmp_path):
     n = DERIVE_MAX_DOF + 2
     result = _timed("derive", str(_params(tmp_path, n)), budget=15)
-    assert_refused(result, f"derive of {n} joints would take about", "--force",
-                   f"DERIVE_MAX_DOF = {DERIVE_MAX_DOF}", case=f"derive {n}")
+    assert_refused(
+        result,
+        f"derive of {n} joints would take about",
+        "--force",
+        f"DERIVE_MAX_DOF = {DERIVE_MAX_DOF}",
+        case=f"derive {n}",
+    )
 
 
 def test_derive_of_twelve_links_is_refused_as_well(tmp_path):

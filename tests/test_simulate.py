@@ -23,7 +23,8 @@ from armdyn.errors import ConfigurationError
 from armdyn.params import random_arm
 
 ROBOTS = [None, "erd:ur5", "erd:panda", "erd:double_pendulum"] + [
-    f"random:{n}" for n in range(1, 7)]
+    f"random:{n}" for n in range(1, 7)
+]
 ENERGY_DT = 1.0 / 480.0  # [s]
 ENERGY_TOL = 1e-3  # |ΔE| / max kinetic energy over 5 s of free fall at ENERGY_DT
 
@@ -46,8 +47,10 @@ def independent_energy(robot, q, qd):
         M = np.triu(M) + np.triu(M, 1).T
         T[s] = 0.5 * b @ M @ b
         pin.forwardKinematics(model, data, a)
-        V[s] = -sum(model.inertias[j].mass * g @ data.oMi[j].act(model.inertias[j].lever)
-                    for j in range(1, model.njoints))
+        V[s] = -sum(
+            model.inertias[j].mass * g @ data.oMi[j].act(model.inertias[j].lever)
+            for j in range(1, model.njoints)
+        )
     return T, V
 
 
@@ -64,8 +67,9 @@ def test_free_fall_conserves_energy(case):
     assert drift < ENERGY_TOL, f"{case}: energy drift {drift:.2e} of max T over 5 s"
     kin, pot = energy(robot, traj.q, traj.qd)
     assert np.allclose(kin, T, rtol=1e-10, atol=1e-10 * scale), f"{case}: energy() T"
-    assert np.allclose(pot - pot[0], V - V[0], rtol=1e-10, atol=1e-10 * scale), \
+    assert np.allclose(pot - pot[0], V - V[0], rtol=1e-10, atol=1e-10 * scale), (
         f"{case}: energy() V"
+    )
 
 
 @pytest.mark.parametrize("case", ROBOTS)
@@ -82,8 +86,9 @@ def test_explicit_simulation_agrees_with_aba(case):
         tau = rng.normal(size=robot.n)
         x = explicit_acceleration(robot, a.q[s], a.qd[s], tau)
         y = aba_acceleration(robot, a.q[s], a.qd[s], tau)
-        assert np.allclose(x, y, rtol=1e-9, atol=1e-9 * np.abs(y).max()), \
+        assert np.allclose(x, y, rtol=1e-9, atol=1e-9 * np.abs(y).max()), (
             f"{case}: q̈ at t={a.t[s]:.3f}"
+        )
 
 
 def test_default_arm_agrees_with_aba_over_five_seconds():
@@ -102,8 +107,9 @@ def test_hold_stays_put(case, method):
     q0 = lo + (hi - lo) * np.random.default_rng(3).uniform(0.3, 0.7, robot.n)
     traj = simulate(robot, "hold", q0, method=method)
     assert np.abs(traj.q - q0).max() < 1e-9, f"{case} {method}: hold moved the arm"
-    assert np.allclose(traj.tau[0], pin.rnea(robot.model, robot.data, q0, 0 * q0, 0 * q0),
-                       rtol=1e-10, atol=1e-10), f"{case}: hold torque is G(q0)"
+    assert np.allclose(
+        traj.tau[0], pin.rnea(robot.model, robot.data, q0, 0 * q0, 0 * q0), rtol=1e-10, atol=1e-10
+    ), f"{case}: hold torque is G(q0)"
 
 
 @pytest.mark.parametrize("case", ["erd:ur5", "erd:panda", "random:4"])
@@ -113,32 +119,38 @@ def test_sweep_moves_each_joint_through_its_range(case):
     q0 = 0.5 * (lo + hi)
     traj = simulate(robot, "sweep", q0, duration=4.0, dt=1 / 480)
     assert traj.method == "kinematic", f"{case}: sweep is kinematic"
-    assert np.allclose(traj.q[0], q0) and np.allclose(traj.q[-1], q0, atol=1e-9), \
+    assert np.allclose(traj.q[0], q0) and np.allclose(traj.q[-1], q0, atol=1e-9), (
         f"{case}: starts and ends at q0"
+    )
     for i in range(robot.n):
         moving = np.abs(traj.q[:, i] - q0[i]) > 1e-9
         span = traj.t[moving]
         assert span.min() >= i * 4.0 / robot.n - 1e-9, f"{case}: joint {i + 1} moves early"
         assert span.max() <= (i + 1) * 4.0 / robot.n + 1e-9, f"{case}: joint {i + 1} late"
         width = hi[i] - lo[i]
-        assert traj.q[:, i].max() == pytest.approx(hi[i], abs=1e-3 * width), \
+        assert traj.q[:, i].max() == pytest.approx(hi[i], abs=1e-3 * width), (
             f"{case}: joint {i + 1} reaches its upper limit"
-        assert traj.q[:, i].min() == pytest.approx(lo[i], abs=1e-3 * width), \
+        )
+        assert traj.q[:, i].min() == pytest.approx(lo[i], abs=1e-3 * width), (
             f"{case}: joint {i + 1} reaches its lower limit"
+        )
     dt = traj.t[1] - traj.t[0]
     qd_fd = (traj.q[2:] - traj.q[:-2]) / (2 * dt)
-    assert np.allclose(qd_fd, traj.qd[1:-1], atol=1e-3 * np.abs(traj.qd).max()), \
+    assert np.allclose(qd_fd, traj.qd[1:-1], atol=1e-3 * np.abs(traj.qd).max()), (
         f"{case}: q̇ is the derivative of q"
+    )
     qdd_fd = (traj.qd[2:] - traj.qd[:-2]) / (2 * dt)
     seg = 4.0 / robot.n  # [s]; the jerk jumps where one joint hands over to the next
-    inner = (np.floor((traj.t[1:-1] - 1.5 * dt) / seg)
-             == np.floor((traj.t[1:-1] + 1.5 * dt) / seg))
+    inner = np.floor((traj.t[1:-1] - 1.5 * dt) / seg) == np.floor((traj.t[1:-1] + 1.5 * dt) / seg)
     form = explicit_form(robot, traj.q[1:-1][inner])
-    tau = (np.einsum("sij,sj->si", form.M, qdd_fd[inner])
-           + form.velocity_torques(traj.qd[1:-1][inner]) + form.G)
-    assert np.allclose(tau, traj.tau[1:-1][inner], rtol=1e-3,
-                       atol=1e-3 * np.abs(traj.tau).max()), \
+    tau = (
+        np.einsum("sij,sj->si", form.M, qdd_fd[inner])
+        + form.velocity_torques(traj.qd[1:-1][inner])
+        + form.G
+    )
+    assert np.allclose(tau, traj.tau[1:-1][inner], rtol=1e-3, atol=1e-3 * np.abs(traj.tau).max()), (
         f"{case}: sweep torques equal the explicit form's M q̈ + B[q̇q̇] + C[q̇²] + G"
+    )
 
 
 def test_trajectory_is_frozen_and_subsamples():
@@ -152,14 +164,20 @@ def test_trajectory_is_frozen_and_subsamples():
     assert MOTIONS == ("free-fall", "sweep", "hold"), "motions"
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({"motion": "fre-fall"}, "motion 'fre-fall' is unknown (did you mean 'free-fall'?); "
-                             "allowed: free-fall, sweep, hold"),
-    ({"dt": 0.0}, "--dt 0: a positive step no longer than the duration (5 s) is allowed"),
-    ({"duration": -1.0}, "--duration -1: a positive number of seconds is allowed"),
-    ({"q0": [0.0, 0.0]}, "q has shape (2,); three_link has 3 joints"),
-    ({"method": "euler"}, "method 'euler' is unknown; allowed: explicit, aba"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (
+            {"motion": "fre-fall"},
+            "motion 'fre-fall' is unknown (did you mean 'free-fall'?); "
+            "allowed: free-fall, sweep, hold",
+        ),
+        ({"dt": 0.0}, "--dt 0: a positive step no longer than the duration (5 s) is allowed"),
+        ({"duration": -1.0}, "--duration -1: a positive number of seconds is allowed"),
+        ({"q0": [0.0, 0.0]}, "q has shape (2,); three_link has 3 joints"),
+        ({"method": "euler"}, "method 'euler' is unknown; allowed: explicit, aba"),
+    ],
+)
 def test_bad_input_is_refused(kwargs, message):
     with pytest.raises(ConfigurationError) as err:
         simulate(None, **kwargs)

@@ -38,15 +38,19 @@ def _set(data, term, pos, text):
 
 
 MUTATIONS = {
-    "lost factor 2 in m11": ([("M", (1, 1), lambda t: t.replace("2*(L1*L2", "(L1*L2"))],
-                             ["m11"]),
-    "missing term in m12": ([("M", (1, 2), lambda t: t.replace(" + 2*L2*r3*c3", "")),
-                             ("M", (2, 1), lambda t: t.replace(" + 2*L2*r3*c3", ""))],
-                            ["m12", "m21"]),
+    "lost factor 2 in m11": ([("M", (1, 1), lambda t: t.replace("2*(L1*L2", "(L1*L2"))], ["m11"]),
+    "missing term in m12": (
+        [
+            ("M", (1, 2), lambda t: t.replace(" + 2*L2*r3*c3", "")),
+            ("M", (2, 1), lambda t: t.replace(" + 2*L2*r3*c3", "")),
+        ],
+        ["m12", "m21"],
+    ),
     "flipped sign in G3": ([("G", (3,), lambda t: t.lstrip("-"))], ["G3"]),
-    "B entry in the wrong column": ([("B", (3, 1), lambda t: "0"),
-                                     ("B", (3, 2), lambda t: "2*m3*L2*r3*s3")],
-                                    ["2b_312", "2b_313"]),
+    "B entry in the wrong column": (
+        [("B", (3, 1), lambda t: "0"), ("B", (3, 2), lambda t: "2*m3*L2*r3*s3")],
+        ["2b_312", "2b_313"],
+    ),
     "missing C entry": ([("C", (2, 3), lambda t: "0")], ["b_233"]),
 }
 
@@ -66,33 +70,49 @@ def test_solution_mistakes_are_named(case):
     assert [e.entry for e in result.wrong] == wrong, f"{case}: wrong entries"
     assert len(result.entries) - len(result.wrong) == 30 - len(wrong), f"{case}: right ones"
     for e in result.wrong:
-        mine, theirs = (parse_expression(t, 3) for t in reversed(original[(e.term,
-                                                                             e.position)]))
+        mine, theirs = (parse_expression(t, 3) for t in reversed(original[(e.term, e.position)]))
         assert e.difference is not None, f"{case}: {e.entry} has no symbolic difference"
         diff = parse_expression(e.difference, 3)
         assert sp.simplify(diff - (mine - theirs)) == 0, (
-            f"{case}: {e.entry}: difference {e.difference} is not yours − seed")
+            f"{case}: {e.entry}: difference {e.difference} is not yours − seed"
+        )
         assert abs(e.yours - e.expected) > 1e-6, f"{case}: {e.entry}: values at worst q"
 
 
 def test_parameter_symbol_on_urdf_robot_refused():
-    sol = solution_from_dict({"M": [["L1", "0"], ["0", "1"]], "B": [["0"], ["0"]],
-                              "C": [["0", "0"], ["0", "0"]], "G": ["0", "0"]}, 2,
-                             source="u.toml")
+    sol = solution_from_dict(
+        {
+            "M": [["L1", "0"], ["0", "1"]],
+            "B": [["0"], ["0"]],
+            "C": [["0", "0"], ["0", "0"]],
+            "G": ["0", "0"],
+        },
+        2,
+        source="u.toml",
+    )
     pendulum = armdyn.load("erd:double_pendulum")
     with pytest.raises(SolutionError) as info:
         check_solution(pendulum, sol, samples=2)
     assert "u.toml: M[1][1] (m11): symbol 'L1' has no value" in str(info.value), (
-        f"URDF robot with L1: {info.value}")
-    sol = solution_from_dict({"M": [["1", "0"], ["0", "1"]], "B": [["0"], ["0"]],
-                              "C": [["0", "0"], ["0", "0"]], "G": ["0", "0"]}, 2)
+        f"URDF robot with L1: {info.value}"
+    )
+    sol = solution_from_dict(
+        {
+            "M": [["1", "0"], ["0", "1"]],
+            "B": [["0"], ["0"]],
+            "C": [["0", "0"], ["0", "0"]],
+            "G": ["0", "0"],
+        },
+        2,
+    )
     result = check_solution(pendulum, sol, samples=2)
     assert not result.ok and all(e.difference is None for e in result.wrong), "URDF: wrong"
     assert "only for arms from parameters" in result.notes[0], f"URDF: notes {result.notes}"
 
 
-@pytest.mark.parametrize("robot", [random_arm(1, 5), random_arm(2, 6), random_arm(4, 7),
-                                   "erd:double_pendulum"])
+@pytest.mark.parametrize(
+    "robot", [random_arm(1, 5), random_arm(2, 6), random_arm(4, 7), "erd:double_pendulum"]
+)
 def test_derivation_round_trip_passes(robot):
     """The symbolic derivation written in solution syntax passes the check."""
     from armdyn.symbolic.derivation import derive
@@ -101,15 +121,23 @@ def test_derivation_round_trip_passes(robot):
     robot = armdyn.load(robot)
     d = derive(robot)
     n = robot.n
-    data = {t: [[to_solution_syntax(x, n) for x in getattr(d, t).row(i)] for i in range(n)]
-            for t in "MBC"}
+    data = {
+        t: [[to_solution_syntax(x, n) for x in getattr(d, t).row(i)] for i in range(n)]
+        for t in "MBC"
+    }
     data["G"] = [to_solution_syntax(x, n) for x in d.G]
     result = check_solution(robot, solution_from_dict(data, n), samples=10)
     assert result.ok, f"{robot.name}: derivation round trip wrong {result.wrong}"
 
 
-@pytest.mark.parametrize("text", ["(q1 + q2 + L1)**3 * (c1 + s1)", "m1*(r1 + L2)**2 + 3",
-                                  "(q1 + 1)**4 - sin(q1 + q2) * (L1 - L2)"])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "(q1 + q2 + L1)**3 * (c1 + s1)",
+        "m1*(r1 + L2)**2 + 3",
+        "(q1 + 1)**4 - sin(q1 + q2) * (L1 - L2)",
+    ],
+)
 def test_expanded_size_bounds_expand(text):
     expr = parse_expression(text, 3)
     actual = len(sp.Add.make_args(sp.expand(expr)))

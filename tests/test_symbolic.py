@@ -40,8 +40,9 @@ def assert_matches_pinocchio(robot, d, case, q=None):
 def test_random_arm_matches_pinocchio(n):
     robot = armdyn.load(random_arm(n, seed=100 + n))
     d = derive(robot)
-    assert d.symbolic and d.n == n and d.q == tuple(symbol(f"q{i}") for i in range(1, n + 1)), \
+    assert d.symbolic and d.n == n and d.q == tuple(symbol(f"q{i}") for i in range(1, n + 1)), (
         f"random arm n={n}: symbolic derivation expected"
+    )
     assert d.B.shape == (n, n * (n - 1) // 2), f"random arm n={n}: B shape {d.B.shape}"
     assert d.parameters[symbol("g")] == robot.gravity[1], f"random arm n={n}: g value"
     free = set().union(*[e.free_symbols for e in d.M]) - set(d.q)
@@ -74,7 +75,7 @@ def test_erd_robot_matches_pinocchio(name, request):
     free = set().union(*[e.free_symbols for e in list(d.M) + list(d.G)])
     assert free <= set(d.q), f"{name}: only joint symbols expected, got {free}"
     q = _configurations(robot.n)
-    q[:, robot.n - 2:] *= 0.01 if name == "erd:panda" else 1.0  # finger joints [m]
+    q[:, robot.n - 2 :] *= 0.01 if name == "erd:panda" else 1.0  # finger joints [m]
     assert_matches_pinocchio(robot, d, name, q)
 
 

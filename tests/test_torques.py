@@ -51,8 +51,11 @@ def test_tau_is_rnea_and_the_split_its_identities(spec) -> None:
     g = _rnea(robot, q, zero, zero)
     _close(result.gravity_torque, g, f"{case}: G = rnea(q, 0, 0)")
     _close(result.inertial, _rnea(robot, q, zero, qdd) - g, f"{case}: M q̈")
-    _close(result.coriolis + result.centrifugal, _rnea(robot, q, qd, zero) - g,
-           f"{case}: B[q̇q̇] + C[q̇²]")
+    _close(
+        result.coriolis + result.centrifugal,
+        _rnea(robot, q, qd, zero) - g,
+        f"{case}: B[q̇q̇] + C[q̇²]",
+    )
     one_axis = np.zeros_like(qd)
     one_axis[:, 0] = qd[:, 0]  # one joint moving: [q̇q̇] = 0, only C[q̇²] remains
     only_c = armdyn.torques(robot, q, one_axis, zero)
@@ -69,11 +72,14 @@ def test_one_sample_keeps_its_shape() -> None:
     _close(result.tau[None], _rnea(robot, [q], [qd], [qdd]), "one sample")
 
 
-@pytest.mark.parametrize("q,qd,message", [
-    (np.zeros((4, 3)), np.zeros((4, 2)), r"qd has shape \(4, 2\); \(3,\) or \(N, 3\)"),
-    (np.zeros((4, 3)), np.zeros((5, 3)), "the same shape is required"),
-    (np.full((2, 3), np.nan), np.zeros((2, 3)), "q holds a value that is not finite"),
-])
+@pytest.mark.parametrize(
+    "q,qd,message",
+    [
+        (np.zeros((4, 3)), np.zeros((4, 2)), r"qd has shape \(4, 2\); \(3,\) or \(N, 3\)"),
+        (np.zeros((4, 3)), np.zeros((5, 3)), "the same shape is required"),
+        (np.full((2, 3), np.nan), np.zeros((2, 3)), "q holds a value that is not finite"),
+    ],
+)
 def test_bad_arrays_are_refused(q, qd, message) -> None:
     robot = armdyn.load(random_arm(3, seed=1))
     with pytest.raises(ConfigurationError, match=message):
@@ -81,8 +87,11 @@ def test_bad_arrays_are_refused(q, qd, message) -> None:
 
 
 def _header(n: int) -> list[str]:
-    return ([f"q{i}" for i in range(1, n + 1)] + [f"qd{i}" for i in range(1, n + 1)]
-            + [f"qdd{i}" for i in range(1, n + 1)])
+    return (
+        [f"q{i}" for i in range(1, n + 1)]
+        + [f"qd{i}" for i in range(1, n + 1)]
+        + [f"qdd{i}" for i in range(1, n + 1)]
+    )
 
 
 def _write_csv(path, names, table) -> None:
@@ -102,10 +111,13 @@ def test_cli_writes_csv_from_a_shuffled_header(tmp_path) -> None:
     proc = run_armdyn("torques", "erd:ur5", str(tmp_path / "traj.csv"), "-o", str(out))
     assert proc.returncode == 0, f"ur5 csv: {proc.stderr}"
     assert "gravity [0.0, 0.0, -9.81]" in proc.stdout, "ur5 csv: the gravity used is stated"
-    engines = ("engine: closed form",  # when another test has cached it
-               "engine: Pinocchio (its closed form is used from 100,000 samples)")
+    engines = (
+        "engine: closed form",  # when another test has cached it
+        "engine: Pinocchio (its closed form is used from 100,000 samples)",
+    )
     assert any(e in proc.stdout for e in engines), (
-        f"ur5 csv: the engine, and why it is not the closed form: {proc.stdout}")
+        f"ur5 csv: the engine, and why it is not the closed form: {proc.stdout}"
+    )
     header = out.read_text().splitlines()[0].split(",")
     assert header[:2] == ["tau1", "tau2"] and header[-1] == "G6", f"ur5 csv: header {header}"
     written = np.loadtxt(out, delimiter=",", skiprows=1)
@@ -119,8 +131,17 @@ def test_cli_npy_and_plot(tmp_path) -> None:
     robot = armdyn.load(arm)
     q, qd, qdd = _motion(3, 12, 6)
     np.save(tmp_path / "traj.npy", np.hstack([q, qd, qdd]))
-    code = main(["torques", str(arm), str(tmp_path / "traj.npy"), "-o",
-                 str(tmp_path / "tau.npy"), "--plot", str(tmp_path / "tau.png")])
+    code = main(
+        [
+            "torques",
+            str(arm),
+            str(tmp_path / "traj.npy"),
+            "-o",
+            str(tmp_path / "tau.npy"),
+            "--plot",
+            str(tmp_path / "tau.png"),
+        ]
+    )
     assert code == 0, "npy: exit 0"
     _close(np.load(tmp_path / "tau.npy")[:, :3], _rnea(robot, q, qd, qdd), "npy: τ columns")
     assert (tmp_path / "tau.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", "plot: a PNG"
@@ -143,10 +164,16 @@ def test_t_and_q_are_differentiated_to_second_order(tmp_path) -> None:
 BAD = [
     ("cols.csv", "q1,q2\n0,1\n", "2 columns; 9 (q, qd, qdd) or 4 (t, q) are allowed"),
     ("nan.csv", "t,q1,q2,q3\n0,0,0,0\n1,nan,0,0\n2,0,0,0\n", "sample 2, column 2 is nan"),
-    ("typo.csv", "t,q1,q2,qq3\n0,0,0,0\n1,0,0,0\n2,0,0,0\n",
-     "column 'qq3' is not allowed (did you mean 'q3'?)"),
-    ("time.csv", "t,q1,q2,q3\n0,0,0,0\n1,0,0,0\n1,0,0,0\n", "t is not strictly increasing at "
-     "sample 3"),
+    (
+        "typo.csv",
+        "t,q1,q2,qq3\n0,0,0,0\n1,0,0,0\n2,0,0,0\n",
+        "column 'qq3' is not allowed (did you mean 'q3'?)",
+    ),
+    (
+        "time.csv",
+        "t,q1,q2,q3\n0,0,0,0\n1,0,0,0\n1,0,0,0\n",
+        "t is not strictly increasing at sample 3",
+    ),
     ("ragged.csv", "0,0,0,0\n1,0,0\n", "line 2 has 3 columns, the first row 4"),
     ("word.csv", "0,0,0,0\n1,x,0,0\n", "line 2: 'x' is not a number"),
     ("two.csv", "t,q1,q2,q3\n0,0,0,0\n1,0,0,0\n", "2 samples of t and q; at least 3"),
@@ -155,8 +182,7 @@ BAD = [
 
 
 @pytest.mark.parametrize("name,text,message", BAD, ids=[b[0] for b in BAD])
-def test_bad_trajectory_files_are_one_line_exit_2(tmp_path, capsys, name, text,
-                                                  message) -> None:
+def test_bad_trajectory_files_are_one_line_exit_2(tmp_path, capsys, name, text, message) -> None:
     (tmp_path / name).write_text(text)
     out = tmp_path / "out.csv"
     code = main(["torques", THREE_LINK, str(tmp_path / name), "-o", str(out)])
@@ -182,9 +208,11 @@ def test_files_over_the_cap_are_refused(tmp_path, monkeypatch) -> None:
 
 def test_bad_output_suffix_and_workers(tmp_path, capsys) -> None:
     _write_csv(tmp_path / "ok.csv", None, np.zeros((3, 9)))
-    for extra, message in ((["-o", str(tmp_path / "tau.json")], "'.json' is not allowed"),
-                           (["--plot", str(tmp_path / "p.jpg")], "'.jpg' is not allowed"),
-                           (["--workers", "0"], "workers=0 is not allowed")):
+    for extra, message in (
+        (["-o", str(tmp_path / "tau.json")], "'.json' is not allowed"),
+        (["--plot", str(tmp_path / "p.jpg")], "'.jpg' is not allowed"),
+        (["--workers", "0"], "workers=0 is not allowed"),
+    ):
         code = main(["torques", THREE_LINK, str(tmp_path / "ok.csv"), *extra])
         err = capsys.readouterr().err
         assert code == 2 and message in err, f"{extra}: {err}"

@@ -35,9 +35,10 @@ def _evaluate(definitions: list, outputs: list, q: tuple, values: np.ndarray) ->
 
 def test_polynomial_reads_cos_sin_and_prismatic_powers() -> None:
     q1, q2 = sp.symbols("q1 q2")
-    terms = treecode.polynomial(2.5 * sp.cos(q1) ** 2 * sp.sin(q2) - q2 ** 3 + 4, (q1, q2))
-    assert terms == {(2, 0, 0, 0, 1, 0): 2.5, (0, 0, 0, 0, 0, 3): -1.0,
-                     (0, 0, 0, 0, 0, 0): 4.0}, "exponents (c, s, q) per joint"
+    terms = treecode.polynomial(2.5 * sp.cos(q1) ** 2 * sp.sin(q2) - q2**3 + 4, (q1, q2))
+    assert terms == {(2, 0, 0, 0, 1, 0): 2.5, (0, 0, 0, 0, 0, 3): -1.0, (0, 0, 0, 0, 0, 0): 4.0}, (
+        "exponents (c, s, q) per joint"
+    )
 
 
 def test_polynomial_refuses_angle_sums() -> None:
@@ -97,14 +98,27 @@ def _tilted_prismatic_urdf() -> str:
     for k, (kind, axis) in enumerate(zip(kinds, axes)):
         a = rng.uniform(0.5, 1.5, 3)
         inertia = np.diag(a) * 0.1 + 0.01 * np.ones((3, 3))
-        links.append(yourdfpy.Link(name=f"l{k + 1}", inertial=yourdfpy.Inertial(
-            origin=origin(rng.uniform(-0.2, 0.2, 3)), mass=float(rng.uniform(1, 3)),
-            inertia=inertia)))
-        joints.append(yourdfpy.Joint(
-            name=f"j{k + 1}", type=kind, parent="base_link" if k == 0 else f"l{k}",
-            child=f"l{k + 1}", origin=origin(rng.uniform(-0.3, 0.3, 3), rng.uniform(-1, 1, 3)),
-            axis=np.array(axis, dtype=float) / np.linalg.norm(axis),
-            limit=yourdfpy.Limit(effort=10.0, velocity=1.0, lower=-1.0, upper=1.0)))
+        links.append(
+            yourdfpy.Link(
+                name=f"l{k + 1}",
+                inertial=yourdfpy.Inertial(
+                    origin=origin(rng.uniform(-0.2, 0.2, 3)),
+                    mass=float(rng.uniform(1, 3)),
+                    inertia=inertia,
+                ),
+            )
+        )
+        joints.append(
+            yourdfpy.Joint(
+                name=f"j{k + 1}",
+                type=kind,
+                parent="base_link" if k == 0 else f"l{k}",
+                child=f"l{k + 1}",
+                origin=origin(rng.uniform(-0.3, 0.3, 3), rng.uniform(-1, 1, 3)),
+                axis=np.array(axis, dtype=float) / np.linalg.norm(axis),
+                limit=yourdfpy.Limit(effort=10.0, velocity=1.0, lower=-1.0, upper=1.0),
+            )
+        )
     robot = yourdfpy.Robot(name="tilted", links=links, joints=joints)
     xml = yourdfpy.URDF(robot=robot, build_scene_graph=False, load_meshes=False).write_xml()
     return etree.tostring(xml, encoding="unicode")
@@ -164,7 +178,8 @@ def test_single_configurations_stay_on_pinocchio() -> None:
     assert one.engine == "pinocchio", "ur5: one configuration under auto is Pinocchio's"
     other = closed.single(q)
     assert math.isclose(np.abs(other.M - one.M).max() + 1.0, 1.0, abs_tol=1e-12), (
-        "ur5: the closed form's single agrees with Pinocchio")
+        "ur5: the closed form's single agrees with Pinocchio"
+    )
 
 
 def test_batch_memory_is_its_result_plus_bounded_workspaces() -> None:
@@ -182,4 +197,5 @@ def test_batch_memory_is_its_result_plus_bounded_workspaces() -> None:
     result = sum(getattr(form, t).nbytes for t in "qMBCG")
     assert peak - result <= 16 * 2**20, (
         f"ur5, N = 60,000: {(peak - result) / 2**20:.1f} MiB beyond the result (workspaces of "
-        "a few chunks, whatever N)")
+        "a few chunks, whatever N)"
+    )

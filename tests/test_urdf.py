@@ -21,21 +21,23 @@ ARMS = [pytest.param(random_arm(n, seed=100 + n), id=f"random{n}") for n in rang
 
 
 def parse(text: str) -> yourdfpy.URDF:
-    return yourdfpy.URDF.load(io.BytesIO(text.encode()), build_scene_graph=True,
-                              load_meshes=False)
+    return yourdfpy.URDF.load(io.BytesIO(text.encode()), build_scene_graph=True, load_meshes=False)
 
 
 def test_committed_urdf_is_what_the_generator_writes_now():
     committed = (REPO / "urdf" / "three_link.urdf").read_text()
     arm = read_params(REPO / "urdf" / "three_link.toml")
-    assert committed == urdf_string(arm), ("urdf/three_link.urdf is stale: regenerate with "
-                                           "armdyn urdf urdf/three_link.toml -o "
-                                           "urdf/three_link.urdf")
+    assert committed == urdf_string(arm), (
+        "urdf/three_link.urdf is stale: regenerate with "
+        "armdyn urdf urdf/three_link.toml -o "
+        "urdf/three_link.urdf"
+    )
 
 
 def test_shipped_parameters_match_the_package_copy():
     assert (REPO / "urdf" / "three_link.toml").read_text() == DEFAULT_PARAMS.read_text(), (
-        "urdf/three_link.toml and src/armdyn/data/three_link.toml must be identical")
+        "urdf/three_link.toml and src/armdyn/data/three_link.toml must be identical"
+    )
 
 
 @pytest.mark.parametrize("arm", ARMS)
@@ -48,7 +50,8 @@ def test_structure_in_yourdfpy(arm):
         assert np.array_equal(joint.axis, [0, 0, 1]), f"{case}: joint {i + 1} about z"
         offset = 0.0 if i == 0 else arm.links[i - 1].L
         assert np.allclose(joint.origin[:3, 3], [offset, 0, 0], atol=0, rtol=0), (
-            f"{case}: joint {i + 1} at (L_{i}, 0, 0) of the previous link")
+            f"{case}: joint {i + 1} at (L_{i}, 0, 0) of the previous link"
+        )
         assert joint.limit.lower == link.limits.lower, f"{case}: joint {i + 1} lower limit"
         body = urdf.link_map[f"link{i + 1}"]
         assert body.inertial.mass == link.m, f"{case}: link {i + 1} mass"
@@ -90,8 +93,7 @@ def independent_dynamics(urdf: yourdfpy.URDF, q: np.ndarray, gravity: np.ndarray
     return M, G
 
 
-@pytest.mark.parametrize("arm", [pytest.param(read_params(DEFAULT_PARAMS), id="default"),
-                                 *ARMS])
+@pytest.mark.parametrize("arm", [pytest.param(read_params(DEFAULT_PARAMS), id="default"), *ARMS])
 def test_second_parser_gives_the_same_dynamics(arm):
     """yourdfpy's reading of the URDF, with no Pinocchio, gives Pinocchio's M, G, B, C."""
     urdf = parse(urdf_string(arm))
@@ -105,11 +107,20 @@ def test_second_parser_gives_the_same_dynamics(arm):
         case = f"{arm.name} sample {s}"
         assert np.allclose(form.M, M, rtol=1e-12, atol=1e-12 * np.abs(M).max()), f"{case}: M"
         assert np.allclose(form.G, G, rtol=1e-12, atol=1e-12 * np.abs(G).max() + 1e-12), (
-            f"{case}: G")
+            f"{case}: G"
+        )
         # Christoffel symbols from central differences of the independent M.
-        dM = np.stack([(independent_dynamics(urdf, q + h * e, robot.gravity)[0]
-                        - independent_dynamics(urdf, q - h * e, robot.gravity)[0]) / (2 * h)
-                       for e in np.eye(arm.n)], axis=-1)  # dM[i, j, k] = ∂m_ij/∂q_k
+        dM = np.stack(
+            [
+                (
+                    independent_dynamics(urdf, q + h * e, robot.gravity)[0]
+                    - independent_dynamics(urdf, q - h * e, robot.gravity)[0]
+                )
+                / (2 * h)
+                for e in np.eye(arm.n)
+            ],
+            axis=-1,
+        )  # dM[i, j, k] = ∂m_ij/∂q_k
         b = 0.5 * (dM + np.einsum("ikj->ijk", dM) - np.einsum("jki->ijk", dM))
         scale = max(np.abs(M).max(), 1.0)
         assert np.allclose(form.christoffel(), b, atol=1e-7 * scale), f"{case}: b_ijk"
@@ -126,7 +137,8 @@ def test_parses_in_pinocchio_from_file(tmp_path):
     pin.framesForwardKinematics(model, data, np.zeros(4))
     tip = data.oMf[model.getFrameId("tip")].translation
     assert np.allclose(tip, [sum(link.L for link in arm.links), 0, 0], rtol=1e-14), (
-        "tip at the sum of the lengths at q = 0")
+        "tip at the sum of the lengths at q = 0"
+    )
 
 
 def test_write_is_atomic_and_exact(tmp_path):

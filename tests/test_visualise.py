@@ -55,19 +55,28 @@ def test_static_html_holds_each_link_in_its_colour_and_the_coms(n):
     assert urls <= {"http://www.w3.org/1999/xhtml"}, f"n={n}: external URLs {urls}"
     assert not re.search(r"(src|href)\s*=\s*[\"']?//", html), f"n={n}: protocol-relative link"
     cmds = commands(html)
-    colours = {c["object"]["materials"][0]["color"] for c in cmds
-               if c["type"] == "set_object" and "/visuals/" in c["path"]}
+    colours = {
+        c["object"]["materials"][0]["color"]
+        for c in cmds
+        if c["type"] == "set_object" and "/visuals/" in c["path"]
+    }
     for i in range(n):
         assert hex_of(link_color(i)) in colours, f"n={n}: link {i + 1} colour missing"
     rot = up_rotation(robot.gravity)
-    spheres = {c["path"]: np.array(c["matrix"]).reshape(4, 4).T for c in cmds
-               if c["type"] == "set_transform" and "/com/" in c["path"]}
+    spheres = {
+        c["path"]: np.array(c["matrix"]).reshape(4, 4).T
+        for c in cmds
+        if c["type"] == "set_transform" and "/com/" in c["path"]
+    }
     assert len(spheres) == n, f"n={n}: one COM marker per link, got {len(spheres)}"
     for i, (x, y) in enumerate(planar_com(arm, q)):
         T = spheres[f"/meshcat/armdyn/com/{i + 1}"]
         assert np.allclose(T[:3, 3], [x, y, 0.0], atol=1e-12), f"n={n}: COM of link {i + 1}"
-    root = [np.array(c["matrix"]).reshape(4, 4).T for c in cmds
-            if c["type"] == "set_transform" and c["path"] == "/meshcat/armdyn"]
+    root = [
+        np.array(c["matrix"]).reshape(4, 4).T
+        for c in cmds
+        if c["type"] == "set_transform" and c["path"] == "/meshcat/armdyn"
+    ]
     assert np.allclose(root[-1][:3, :3], rot[:3, :3]), f"n={n}: turned gravity-down"
     tip = root[-1] @ np.append(*[np.array([*planar_com(arm, q)[-1], 0.0]), 1.0])
     assert abs(tip[1]) < 1e-12, f"n={n}: the arm's plane stays the camera's x-z plane"
@@ -77,7 +86,8 @@ def test_static_html_holds_each_link_in_its_colour_and_the_coms(n):
 def test_up_rotation_turns_gravity_down(g):
     R = up_rotation(np.array(g, float))
     assert np.allclose(R[:3, :3] @ R[:3, :3].T, np.eye(3)) and np.isclose(
-        np.linalg.det(R[:3, :3]), 1.0), f"g={g}: a rotation"
+        np.linalg.det(R[:3, :3]), 1.0
+    ), f"g={g}: a rotation"
     down = R[:3, :3] @ np.array(g, float) / np.linalg.norm(g)
     assert np.allclose(down, [0, 0, -1], atol=1e-12), f"g={g}: gravity points to -z"
 
@@ -98,8 +108,9 @@ def test_animation_has_one_key_per_frame_and_the_motion():
     phi = sub.q[-1].sum()
     end = np.array([x - L3.r * math.cos(phi), y - L3.r * math.sin(phi), 0.0])
     box = np.array(keys[-1]["value"]) - end  # box centre = joint 3 + L3/2 along the link
-    assert np.allclose(box, [L3.L / 2 * math.cos(phi), L3.L / 2 * math.sin(phi), 0],
-                       atol=1e-6), "free-fall: last frame places link 3 where q says"
+    assert np.allclose(box, [L3.L / 2 * math.cos(phi), L3.L / 2 * math.sin(phi), 0], atol=1e-6), (
+        "free-fall: last frame places link 3 where q says"
+    )
 
 
 def write_mesh_robot(folder: Path, filename: str) -> Path:
@@ -128,9 +139,15 @@ endsolid t
 """
 
 
-@pytest.mark.parametrize("where, inside", [
-    ("meshes/part.stl", True), ("package://pkg/meshes/part.stl", True),
-    ("../outside.stl", False), ("ABSOLUTE", False)])
+@pytest.mark.parametrize(
+    "where, inside",
+    [
+        ("meshes/part.stl", True),
+        ("package://pkg/meshes/part.stl", True),
+        ("../outside.stl", False),
+        ("ABSOLUTE", False),
+    ],
+)
 def test_meshes_load_only_inside_the_package_folder(tmp_path, where, inside):
     pkg = tmp_path / "pkg"
     (pkg / "meshes").mkdir(parents=True)
@@ -158,8 +175,9 @@ def test_erd_meshes_resolve_inside_their_package(name):
     assert scene.gmodel.ngeoms > 0, f"{name}: visuals"
     for obj in scene.gmodel.geometryObjects:
         if obj.meshPath:
-            assert Path(obj.meshPath).is_relative_to(robot.package_dir.resolve()), \
+            assert Path(obj.meshPath).is_relative_to(robot.package_dir.resolve()), (
                 f"{name}: {obj.meshPath} outside {robot.package_dir}"
+            )
     placed = scene.placements(np.zeros(robot.n))
     assert sum("/frames/" in p for p in placed) == robot.n, f"{name}: one frame per joint"
 
@@ -183,14 +201,20 @@ def test_notebook_view_is_an_iframe_with_the_scene():
 
 
 def armdyn_cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "armdyn", *args], capture_output=True,
-                          text=True, cwd=cwd, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "armdyn", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=120,
+    )
 
 
 def test_view_writes_the_html(tmp_path):
     out = tmp_path / "fall.html"
-    res = armdyn_cli("view", "--html", str(out), "--animate", "free-fall", "--duration", "1",
-                     "--com", "--frames")
+    res = armdyn_cli(
+        "view", "--html", str(out), "--animate", "free-fall", "--duration", "1", "--com", "--frames"
+    )
     assert res.returncode == 0, f"view --html: {res.stderr}"
     assert res.stdout.startswith(f"visualisation: wrote {out}"), res.stdout
     assert "gravity (0, -9.81, 0) m/s²" in res.stdout, "view states the gravity"
@@ -199,17 +223,25 @@ def test_view_writes_the_html(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fall.html"], "no temporary left"
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--animate", "fre-fall"], "--animate 'fre-fall' is unknown (did you mean 'free-fall'?); "
-                                "allowed: free-fall, sweep, hold"),
-    (["--q", "0.1,0.2"], "--q '0.1,0.2' has 2 values; 3 are required"),
-    (["--q", "0,0,x"], "'x' is not a number"),
-    (["--animate", "sweep", "--dt", "-1"], "--dt -1: a positive step"),
-    (["--html", "/nonexistent/dir/x.html"], "/nonexistent/dir/x.html: folder "
-                                            "'/nonexistent/dir' does not exist"),
-    (["--serve", "--port", "70000"], "--port 70000: 1…65535 is allowed"),
-    (["erd:nonexistent_robot"], "erd:nonexistent_robot: no such example-robot-data robot"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (
+            ["--animate", "fre-fall"],
+            "--animate 'fre-fall' is unknown (did you mean 'free-fall'?); "
+            "allowed: free-fall, sweep, hold",
+        ),
+        (["--q", "0.1,0.2"], "--q '0.1,0.2' has 2 values; 3 are required"),
+        (["--q", "0,0,x"], "'x' is not a number"),
+        (["--animate", "sweep", "--dt", "-1"], "--dt -1: a positive step"),
+        (
+            ["--html", "/nonexistent/dir/x.html"],
+            "/nonexistent/dir/x.html: folder '/nonexistent/dir' does not exist",
+        ),
+        (["--serve", "--port", "70000"], "--port 70000: 1…65535 is allowed"),
+        (["erd:nonexistent_robot"], "erd:nonexistent_robot: no such example-robot-data robot"),
+    ],
+)
 def test_bad_input_exits_2_with_one_line(tmp_path, args, message):
     if "--html" not in args and "--serve" not in args:
         args = [*args, "--html", str(tmp_path / "x.html")]

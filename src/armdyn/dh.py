@@ -85,25 +85,42 @@ class DHLink:
         """Validate every field: numbers, joint type, limits and a physical inertia."""
         kw = {"source": self.source, "link": self.index}
         if self.joint not in JOINT_TYPES:
-            raise ParameterError(f"{self.joint!r} is not a joint type; allowed: "
-                                 + ", ".join(JOINT_TYPES), field="joint", value=self.joint,
-                                 allowed=list(JOINT_TYPES), **kw)
+            raise ParameterError(
+                f"{self.joint!r} is not a joint type; allowed: " + ", ".join(JOINT_TYPES),
+                field="joint",
+                value=self.joint,
+                allowed=list(JOINT_TYPES),
+                **kw,
+            )
         for name in ("a", "alpha", "d", "theta", *INERTIA_FIELDS, "Jm", "gear"):
             object.__setattr__(self, name, finite_number(getattr(self, name), name=name, **kw))
         object.__setattr__(self, "m", positive_number(self.m, name="m", unit="kg", **kw))
         com = self.com
         if isinstance(com, (str, bytes)) or not isinstance(com, (list, tuple)) or len(com) != 3:
-            raise ParameterError(f"{com!r} is not 3 numbers; [x, y, z] in m is allowed",
-                                 field="com", value=com, allowed="[x, y, z]", **kw)
+            raise ParameterError(
+                f"{com!r} is not 3 numbers; [x, y, z] in m is allowed",
+                field="com",
+                value=com,
+                allowed="[x, y, z]",
+                **kw,
+            )
         object.__setattr__(self, "com", tuple(finite_number(c, name="com", **kw) for c in com))
         if self.Jm < 0.0:
-            raise ParameterError(f"{self.Jm:g} is negative; a motor inertia >= 0 kg·m² is "
-                                 "allowed", field="Jm", value=self.Jm, allowed=">= 0", **kw)
+            raise ParameterError(
+                f"{self.Jm:g} is negative; a motor inertia >= 0 kg·m² is allowed",
+                field="Jm",
+                value=self.Jm,
+                allowed=">= 0",
+                **kw,
+            )
         self._check_inertia(kw)
         if self.limits is None and self.joint == "prismatic":
-            raise ParameterError("missing; a prismatic joint needs limits = {lower, upper} "
-                                 "in m (its travel)", field="limits",
-                                 allowed="limits = {lower, upper, effort, velocity}", **kw)
+            raise ParameterError(
+                "missing; a prismatic joint needs limits = {lower, upper} in m (its travel)",
+                field="limits",
+                allowed="limits = {lower, upper, effort, velocity}",
+                **kw,
+            )
         if self.limits is None:
             object.__setattr__(self, "limits", JointLimits(source=self.source, link=self.index))
         validate_looks(self, kw)
@@ -118,7 +135,11 @@ class DHLink:
             raise ParameterError(
                 f"the inertia ({text}) is not positive semidefinite (principal moment "
                 f"{principal[0]:g}); a physical inertia about the centre of mass is required",
-                field="Ixx", value=tuple(principal), allowed="principal moments >= 0", **kw)
+                field="Ixx",
+                value=tuple(principal),
+                allowed="principal moments >= 0",
+                **kw,
+            )
         for k in range(3):
             others = float(sum(principal)) - principal[k]
             if principal[k] > others + PHYSICAL_TOL * scale:
@@ -126,13 +147,22 @@ class DHLink:
                     f"the inertia ({text}) breaks the triangle inequality: principal moment "
                     f"{principal[k]:g} exceeds the sum of the other two ({others:g}); each "
                     "moment <= the sum of the other two is required",
-                    field="Ixx", value=tuple(principal), allowed=f"<= {others:g}", **kw)
+                    field="Ixx",
+                    value=tuple(principal),
+                    allowed=f"<= {others:g}",
+                    **kw,
+                )
 
     @property
     def inertia(self) -> np.ndarray:
         """The 3 × 3 inertia about the centre of mass in frame i [kg·m²]."""
-        return np.array([[self.Ixx, self.Ixy, self.Ixz], [self.Ixy, self.Iyy, self.Iyz],
-                         [self.Ixz, self.Iyz, self.Izz]])
+        return np.array(
+            [
+                [self.Ixx, self.Ixy, self.Ixz],
+                [self.Ixy, self.Iyy, self.Iyz],
+                [self.Ixz, self.Iyz, self.Izz],
+            ]
+        )
 
     @property
     def armature(self) -> float:
@@ -158,10 +188,13 @@ class DHArm:
     def __post_init__(self) -> None:
         """Validate the convention, the links, their names, the name and the gravity."""
         if self.convention not in CONVENTIONS:
-            raise ParameterError(f"{self.convention!r} is not a DH convention; allowed: "
-                                 + ", ".join(CONVENTIONS), source=self.source,
-                                 field="convention", value=self.convention,
-                                 allowed=list(CONVENTIONS))
+            raise ParameterError(
+                f"{self.convention!r} is not a DH convention; allowed: " + ", ".join(CONVENTIONS),
+                source=self.source,
+                field="convention",
+                value=self.convention,
+                allowed=list(CONVENTIONS),
+            )
         validate_chain(self, DHLink)
 
     @property
@@ -237,16 +270,24 @@ def random_dh_arm(n: int, seed: int, convention: str = "dh") -> DHArm:
         moments = spread.sum() - spread  # principal moments: the triangle rule holds
         rot, _ = np.linalg.qr(rng.normal(size=(3, 3)))
         inertia = rot @ np.diag(moments) @ rot.T
-        links.append(DHLink(
-            joint="prismatic" if prismatic else "revolute",
-            a=float(rng.uniform(0.0, 0.6)) * bool(rng.random() < 0.8),
-            alpha=alpha, d=float(rng.uniform(-0.3, 0.5)) * bool(rng.random() < 0.7),
-            theta=theta, m=float(rng.uniform(0.5, 5.0)),
-            com=tuple(float(x) for x in rng.uniform(-0.2, 0.2, 3)),
-            Ixx=float(inertia[0, 0]), Iyy=float(inertia[1, 1]), Izz=float(inertia[2, 2]),
-            Ixy=float(inertia[0, 1]), Ixz=float(inertia[0, 2]), Iyz=float(inertia[1, 2]),
-            limits=JointLimits(lower=-0.5, upper=0.5) if prismatic else None,
-            Jm=float(rng.uniform(0.0, 1e-3)) * bool(rng.random() < 0.3),
-            gear=float(rng.uniform(1.0, 50.0)),
-        ))
+        links.append(
+            DHLink(
+                joint="prismatic" if prismatic else "revolute",
+                a=float(rng.uniform(0.0, 0.6)) * bool(rng.random() < 0.8),
+                alpha=alpha,
+                d=float(rng.uniform(-0.3, 0.5)) * bool(rng.random() < 0.7),
+                theta=theta,
+                m=float(rng.uniform(0.5, 5.0)),
+                com=tuple(float(x) for x in rng.uniform(-0.2, 0.2, 3)),
+                Ixx=float(inertia[0, 0]),
+                Iyy=float(inertia[1, 1]),
+                Izz=float(inertia[2, 2]),
+                Ixy=float(inertia[0, 1]),
+                Ixz=float(inertia[0, 2]),
+                Iyz=float(inertia[1, 2]),
+                limits=JointLimits(lower=-0.5, upper=0.5) if prismatic else None,
+                Jm=float(rng.uniform(0.0, 1e-3)) * bool(rng.random() < 0.3),
+                gear=float(rng.uniform(1.0, 50.0)),
+            )
+        )
     return DHArm(links=tuple(links), convention=convention, name=f"random_{convention}_{n}_{seed}")

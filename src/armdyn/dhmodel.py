@@ -29,9 +29,16 @@ def model_from_dh(arm: DHArm) -> pin.Model:
     for i, (link, name) in enumerate(zip(arm.links, arm.link_names())):
         lim = link.limits
         kind = pin.JointModelPZ() if link.prismatic else pin.JointModelRZ()
-        joint = model.addJoint(parent, kind, _se3(arm.joint_origin(i)), f"joint{i + 1}",
-                               np.array([lim.effort]), np.array([lim.velocity]),
-                               np.array([lim.lower]), np.array([lim.upper]))
+        joint = model.addJoint(
+            parent,
+            kind,
+            _se3(arm.joint_origin(i)),
+            f"joint{i + 1}",
+            np.array([lim.effort]),
+            np.array([lim.velocity]),
+            np.array([lim.lower]),
+            np.array([lim.upper]),
+        )
         joint_frame = model.addJointFrame(joint, len(model.frames) - 1)
         com, inertia = arm.body_inertia(i)
         model.appendBodyToJoint(joint, pin.Inertia(link.m, com, inertia), identity)
@@ -39,8 +46,9 @@ def model_from_dh(arm: DHArm) -> pin.Model:
         armature.append(link.armature)
         parent = joint
     tip = _se3(arm.frame_offset(arm.n - 1))
-    frame = model.addFrame(pin.Frame("tip_joint", parent, len(model.frames) - 1, tip,
-                                     pin.FrameType.FIXED_JOINT))
+    frame = model.addFrame(
+        pin.Frame("tip_joint", parent, len(model.frames) - 1, tip, pin.FrameType.FIXED_JOINT)
+    )
     model.addFrame(pin.Frame(TIP_LINK, parent, frame, tip, pin.FrameType.BODY))
     model.armature = np.array(armature)
     return model

@@ -60,50 +60,93 @@ def offset_path(arm: DHArm, i: int) -> list[np.ndarray]:
 
 def _visuals(arm: DHArm, i: int, name: str, width: float) -> list[yourdfpy.Visual]:
     link = arm.links[i]
-    material = yourdfpy.Material(name=f"{name}_color", color=yourdfpy.Color(
-        rgba=np.array(link.color or link_color(i))))
-    visuals = [yourdfpy.Visual(
-        name=f"{name}_axis", origin=np.eye(4), material=material,
-        geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=0.8 * width,
-                                                              length=2.5 * width)))]
+    material = yourdfpy.Material(
+        name=f"{name}_color", color=yourdfpy.Color(rgba=np.array(link.color or link_color(i)))
+    )
+    visuals = [
+        yourdfpy.Visual(
+            name=f"{name}_axis",
+            origin=np.eye(4),
+            material=material,
+            geometry=yourdfpy.Geometry(
+                cylinder=yourdfpy.Cylinder(radius=0.8 * width, length=2.5 * width)
+            ),
+        )
+    ]
     path = offset_path(arm, i)
     for k, (p0, p1) in enumerate(zip(path, path[1:])):
         length = float(np.linalg.norm(p1 - p0))
         if length < SEGMENT_MIN:
             continue
-        visuals.append(yourdfpy.Visual(
-            name=f"{name}_offset{k + 1}", origin=_along(p0, p1), material=material,
-            geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=0.4 * width,
-                                                                  length=length))))
+        visuals.append(
+            yourdfpy.Visual(
+                name=f"{name}_offset{k + 1}",
+                origin=_along(p0, p1),
+                material=material,
+                geometry=yourdfpy.Geometry(
+                    cylinder=yourdfpy.Cylinder(radius=0.4 * width, length=length)
+                ),
+            )
+        )
     return visuals
 
 
 def dh_to_robot(arm: DHArm) -> yourdfpy.Robot:
     """Return the yourdfpy :class:`~yourdfpy.Robot` description of a DH arm."""
     default_width = 0.03 * _size(arm)
-    base = yourdfpy.Link(name=BASE_LINK, visuals=[yourdfpy.Visual(
-        name="base_marker", origin=np.eye(4),
-        geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=1.5 * default_width,
-                                                              length=0.5 * default_width)),
-        material=yourdfpy.Material(name="base", color=yourdfpy.Color(rgba=np.array(BASE_COLOR))),
-    )])
+    base = yourdfpy.Link(
+        name=BASE_LINK,
+        visuals=[
+            yourdfpy.Visual(
+                name="base_marker",
+                origin=np.eye(4),
+                geometry=yourdfpy.Geometry(
+                    cylinder=yourdfpy.Cylinder(
+                        radius=1.5 * default_width, length=0.5 * default_width
+                    )
+                ),
+                material=yourdfpy.Material(
+                    name="base", color=yourdfpy.Color(rgba=np.array(BASE_COLOR))
+                ),
+            )
+        ],
+    )
     links, joints = [base], []
     parent = BASE_LINK
     for i, (link, name) in enumerate(zip(arm.links, arm.link_names())):
         com, inertia = arm.body_inertia(i)
         origin = np.eye(4)
         origin[:3, 3] = com
-        links.append(yourdfpy.Link(
-            name=name, inertial=yourdfpy.Inertial(origin=origin, mass=link.m, inertia=inertia),
-            visuals=_visuals(arm, i, name, link.width or default_width)))
+        links.append(
+            yourdfpy.Link(
+                name=name,
+                inertial=yourdfpy.Inertial(origin=origin, mass=link.m, inertia=inertia),
+                visuals=_visuals(arm, i, name, link.width or default_width),
+            )
+        )
         lim = link.limits
-        joints.append(yourdfpy.Joint(
-            name=f"joint{i + 1}", type=link.joint, parent=parent, child=name,
-            origin=arm.joint_origin(i), axis=np.array([0.0, 0.0, 1.0]),
-            limit=yourdfpy.Limit(effort=lim.effort, velocity=lim.velocity, lower=lim.lower,
-                                 upper=lim.upper)))
+        joints.append(
+            yourdfpy.Joint(
+                name=f"joint{i + 1}",
+                type=link.joint,
+                parent=parent,
+                child=name,
+                origin=arm.joint_origin(i),
+                axis=np.array([0.0, 0.0, 1.0]),
+                limit=yourdfpy.Limit(
+                    effort=lim.effort, velocity=lim.velocity, lower=lim.lower, upper=lim.upper
+                ),
+            )
+        )
         parent = name
     links.append(yourdfpy.Link(name=TIP_LINK))
-    joints.append(yourdfpy.Joint(name="tip_joint", type="fixed", parent=parent, child=TIP_LINK,
-                                 origin=arm.frame_offset(arm.n - 1)))
+    joints.append(
+        yourdfpy.Joint(
+            name="tip_joint",
+            type="fixed",
+            parent=parent,
+            child=TIP_LINK,
+            origin=arm.frame_offset(arm.n - 1),
+        )
+    )
     return yourdfpy.Robot(name=arm.name, links=links, joints=joints)

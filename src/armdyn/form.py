@@ -28,8 +28,7 @@ def pairs(n: int) -> tuple[tuple[int, int], ...]:
 @lru_cache(maxsize=None)
 def _pair_index(n: int) -> tuple[np.ndarray, np.ndarray]:
     p = pairs(n)
-    return (np.array([j for j, _ in p], dtype=np.intp), np.array([k for _, k in p],
-                                                                   dtype=np.intp))
+    return (np.array([j for j, _ in p], dtype=np.intp), np.array([k for _, k in p], dtype=np.intp))
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,22 +113,33 @@ def christoffel_matrix(B: np.ndarray, C: np.ndarray, qd: np.ndarray) -> np.ndarr
 def as_configuration(robot: Robot, q: object) -> np.ndarray:
     """Return ``q`` as a float array of shape (n,) or (N, n), or raise ConfigurationError."""
     if _has_bool(q):
-        raise ConfigurationError(f"q {shown(q)} holds True/False; joint angles [rad] or "
-                                 f"positions [m] are allowed, {robot.n} numbers",
-                                 value=q, allowed=f"{robot.n} numbers")
+        raise ConfigurationError(
+            f"q {shown(q)} holds True/False; joint angles [rad] or "
+            f"positions [m] are allowed, {robot.n} numbers",
+            value=q,
+            allowed=f"{robot.n} numbers",
+        )
     try:
         arr = np.asarray(q, dtype=float)
     except (TypeError, ValueError):
-        raise ConfigurationError(f"q {shown(q)} is not numeric; {robot.n} numbers are allowed",
-                                 value=q, allowed=f"{robot.n} numbers") from None
+        raise ConfigurationError(
+            f"q {shown(q)} is not numeric; {robot.n} numbers are allowed",
+            value=q,
+            allowed=f"{robot.n} numbers",
+        ) from None
     if arr.ndim not in (1, 2) or arr.shape[-1] != robot.n:
         raise ConfigurationError(
             f"q has shape {arr.shape}; {robot.name} has {plural(robot.n, 'joint')}, so (n,) = "
-            f"({robot.n},) or (N, {robot.n}) is allowed", value=arr.shape,
-            allowed=f"({robot.n},) or (N, {robot.n})")
+            f"({robot.n},) or (N, {robot.n}) is allowed",
+            value=arr.shape,
+            allowed=f"({robot.n},) or (N, {robot.n})",
+        )
     if not np.all(np.isfinite(arr)):
-        raise ConfigurationError("q has a NaN or infinite entry; finite numbers are allowed",
-                                 value=q, allowed="finite numbers")
+        raise ConfigurationError(
+            "q has a NaN or infinite entry; finite numbers are allowed",
+            value=q,
+            allowed="finite numbers",
+        )
     return arr
 
 
@@ -156,4 +166,3 @@ def entry_name(term: str, i: int, col: int, n: int) -> str:
     if term == "C":
         return f"b_{i + 1}{col + 1}{col + 1}" if n < 10 else f"b_{i + 1},{col + 1},{col + 1}"
     return f"G{i + 1}"
-

@@ -59,9 +59,12 @@ def check_joint_count(n: int, source: str) -> None:
         ModelError: ``n`` is above the cap.
     """
     if n > MAX_JOINTS:
-        raise ModelError(f"{source}: {n} movable joints; at most MAX_JOINTS = {MAX_JOINTS} "
-                         "joints are supported (larger robots would exhaust memory)",
-                         value=n, allowed=f"<= {MAX_JOINTS} joints")
+        raise ModelError(
+            f"{source}: {n} movable joints; at most MAX_JOINTS = {MAX_JOINTS} "
+            "joints are supported (larger robots would exhaust memory)",
+            value=n,
+            allowed=f"<= {MAX_JOINTS} joints",
+        )
 
 
 def check_urdf_size(elements: int, source: str) -> None:
@@ -71,10 +74,13 @@ def check_urdf_size(elements: int, source: str) -> None:
         ModelError: ``elements`` is above the cap.
     """
     if elements > MAX_URDF_ELEMENTS:
-        raise ModelError(f"{source}: {elements} <link> and <joint> elements; at most "
-                         f"MAX_URDF_ELEMENTS = {MAX_URDF_ELEMENTS} are supported (and at most "
-                         f"{MAX_JOINTS} movable joints)", value=elements,
-                         allowed=f"<= {MAX_URDF_ELEMENTS} elements")
+        raise ModelError(
+            f"{source}: {elements} <link> and <joint> elements; at most "
+            f"MAX_URDF_ELEMENTS = {MAX_URDF_ELEMENTS} are supported (and at most "
+            f"{MAX_JOINTS} movable joints)",
+            value=elements,
+            allowed=f"<= {MAX_URDF_ELEMENTS} elements",
+        )
 
 
 def check_samples(samples: int) -> None:
@@ -84,9 +90,12 @@ def check_samples(samples: int) -> None:
         ConfigurationError: ``samples`` is negative or above the cap.
     """
     if not 0 <= samples <= MAX_SAMPLES:
-        raise ConfigurationError(f"--samples {samples}: 0 to MAX_SAMPLES = {MAX_SAMPLES} is "
-                                 "allowed (more would take minutes)",
-                                 value=samples, allowed=f"0..{MAX_SAMPLES}")
+        raise ConfigurationError(
+            f"--samples {samples}: 0 to MAX_SAMPLES = {MAX_SAMPLES} is "
+            "allowed (more would take minutes)",
+            value=samples,
+            allowed=f"0..{MAX_SAMPLES}",
+        )
 
 
 def special_configurations(n: int) -> int:
@@ -118,13 +127,18 @@ def check_work(n: int, samples: int) -> None:
     if work <= MAX_CHECK_WORK:
         return
     room = MAX_CHECK_WORK // check_cost(n) - special_configurations(n)
-    hint = (f"--samples {room} or fewer fits" if room >= 0 else
-            f"a robot of {n} joints does not fit even without random samples")
+    hint = (
+        f"--samples {room} or fewer fits"
+        if room >= 0
+        else f"a robot of {n} joints does not fit even without random samples"
+    )
     raise ConfigurationError(
         f"check of {n} joints at {configurations} configurations is {work:,} units of work "
         f"({check_cost(n):,} per configuration); the limit is MAX_CHECK_WORK = "
-        f"{MAX_CHECK_WORK:,} (about 16 s and 0.5 GB); {hint}", value=samples,
-        allowed=f"configurations × {check_cost(n)} <= {MAX_CHECK_WORK}")
+        f"{MAX_CHECK_WORK:,} (about 16 s and 0.5 GB); {hint}",
+        value=samples,
+        allowed=f"configurations × {check_cost(n)} <= {MAX_CHECK_WORK}",
+    )
 
 
 def derive_estimate(n: int) -> str:
@@ -145,7 +159,10 @@ def check_derive_size(n: int, force: bool) -> None:
         ArmdynError: ``n`` is above DERIVE_MAX_DOF and ``force`` is false.
     """
     if n > DERIVE_MAX_DOF and not force:
-        raise ArmdynError(f"derive of {n} joints would take {derive_estimate(n)} (measured "
-                          f"on symbolic arms); at most DERIVE_MAX_DOF = {DERIVE_MAX_DOF} "
-                          "joints are derived without --force (pass --force to go ahead)",
-                          value=n, allowed=f"<= {DERIVE_MAX_DOF} joints, or --force")
+        raise ArmdynError(
+            f"derive of {n} joints would take {derive_estimate(n)} (measured "
+            f"on symbolic arms); at most DERIVE_MAX_DOF = {DERIVE_MAX_DOF} "
+            "joints are derived without --force (pass --force to go ahead)",
+            value=n,
+            allowed=f"<= {DERIVE_MAX_DOF} joints, or --force",
+        )

@@ -41,14 +41,16 @@ def fix_joints(urdf: str, values: Mapping[str, float], where: str) -> str:
     for name, value in values.items():
         joint = joints.get(name)
         if joint is None or joint.get("type") not in _MOVING:
-            raise ModelError(f"{where}: joint '{name}' is not a moving joint of the URDF",
-                             value=name, allowed=sorted(joints))
+            raise ModelError(
+                f"{where}: joint '{name}' is not a moving joint of the URDF",
+                value=name,
+                allowed=sorted(joints),
+            )
         origin = joint.find("origin")
         axis_el = joint.find("axis")
         axis = _numbers(axis_el, "xyz") if axis_el is not None else np.array([1.0, 0, 0])
         axis = axis / np.linalg.norm(axis)
-        placement = pin.SE3(pin.rpy.rpyToMatrix(_numbers(origin, "rpy")),
-                            _numbers(origin, "xyz"))
+        placement = pin.SE3(pin.rpy.rpyToMatrix(_numbers(origin, "rpy")), _numbers(origin, "xyz"))
         if joint.get("type") == "prismatic":
             motion = pin.SE3(np.eye(3), axis * value)
         else:
@@ -57,11 +59,9 @@ def fix_joints(urdf: str, values: Mapping[str, float], where: str) -> str:
         if origin is None:
             origin = etree.SubElement(joint, "origin")
         origin.set("xyz", " ".join(repr(float(x)) for x in placement.translation))
-        origin.set("rpy", " ".join(repr(float(x)) for x in
-                                   pin.rpy.matrixToRpy(placement.rotation)))
+        origin.set("rpy", " ".join(repr(float(x)) for x in pin.rpy.matrixToRpy(placement.rotation)))
         joint.set("type", "fixed")
-        for child in ("axis", "limit", "dynamics", "mimic", "safety_controller",
-                      "calibration"):
+        for child in ("axis", "limit", "dynamics", "mimic", "safety_controller", "calibration"):
             for element in joint.findall(child):
                 joint.remove(element)
     return etree.tostring(tree, encoding="unicode")
@@ -89,19 +89,32 @@ def lock_joints(robot: Any, lock: Mapping[str, float | None]) -> Any:
     values: dict[str, float] = {}
     for name, value in lock.items():
         if name not in names:
-            raise ModelError(f"{robot.source}: --lock {name}: no such joint"
-                             f"{near_names(name, names)}; joints: {', '.join(names)}",
-                             value=name, allowed=names)
+            raise ModelError(
+                f"{robot.source}: --lock {name}: no such joint"
+                f"{near_names(name, names)}; joints: {', '.join(names)}",
+                value=name,
+                allowed=names,
+            )
         idx = model.joints[model.getJointId(name)].idx_q
         if value is None:
             value = min(max(0.0, model.lowerPositionLimit[idx]), model.upperPositionLimit[idx])
         q_ref[idx] = values[name] = float(value)
     if len(values) == len(names):
-        raise ModelError(f"{robot.source}: --lock fixes every joint ({', '.join(names)}); "
-                         "at least one must stay free", value=list(values), allowed=names)
+        raise ModelError(
+            f"{robot.source}: --lock fixes every joint ({', '.join(names)}); "
+            "at least one must stay free",
+            value=list(values),
+            allowed=names,
+        )
     reduced = pin.buildReducedModel(model, [model.getJointId(j) for j in values], q_ref)
     reduced.gravity = model.gravity
     fixed = ", ".join(f"{name} = {value:g}" for name, value in values.items())
-    return dataclasses.replace(robot, model=reduced, source=f"{robot.source}; locked {fixed}",
-                               urdf_text=fix_joints(robot.urdf, values, robot.source),
-                               arm=None, dh=None, joint_names=tuple(reduced.names[1:]))
+    return dataclasses.replace(
+        robot,
+        model=reduced,
+        source=f"{robot.source}; locked {fixed}",
+        urdf_text=fix_joints(robot.urdf, values, robot.source),
+        arm=None,
+        dh=None,
+        joint_names=tuple(reduced.names[1:]),
+    )

@@ -92,9 +92,15 @@ class Robot:
         return "(" + ", ".join(f"{g:g}" for g in self.gravity) + ") m/s²"
 
 
-def robot_from_urdf(text: str | bytes, *, source: str, gravity: Any = None,
-                    arm: Arm | None = None, package_dir: Path | None = None,
-                    physical_inertias: bool = True) -> Robot:
+def robot_from_urdf(
+    text: str | bytes,
+    *,
+    source: str,
+    gravity: Any = None,
+    arm: Arm | None = None,
+    package_dir: Path | None = None,
+    physical_inertias: bool = True,
+) -> Robot:
     """Build a :class:`Robot` from URDF text.
 
     ``physical_inertias=False`` skips the PSD and triangle-inequality test of inertias
@@ -125,15 +131,24 @@ def robot_from_urdf(text: str | bytes, *, source: str, gravity: Any = None,
                 f"{source}: joint '{jname}' ({joint.shortname()}) has {joint.nq} position "
                 f"and {joint.nv} velocity coordinates; only joints with nq == nv (revolute, "
                 "continuous, prismatic, fixed) are supported, not floating or planar bases",
-                value=jname, allowed="revolute, continuous, prismatic, fixed")
+                value=jname,
+                allowed="revolute, continuous, prismatic, fixed",
+            )
     if model.nv == 0:
         raise ModelError(f"{source}: the URDF has no movable joint", value=source)
     check_inertia(model, source)
     g = parse_gravity(URDF_GRAVITY if gravity is None else gravity, source=source)
     model.gravity.linear = np.array(g, dtype=float)
     name = tree.getroot().get("name") or Path(source).stem
-    return Robot(name=name, model=model, source=source, urdf_text=xml, arm=arm,
-                 package_dir=package_dir, joint_names=tuple(model.names[1:]))
+    return Robot(
+        name=name,
+        model=model,
+        source=source,
+        urdf_text=xml,
+        arm=arm,
+        package_dir=package_dir,
+        joint_names=tuple(model.names[1:]),
+    )
 
 
 def model_from_arm(arm: Arm) -> pin.Model:
@@ -151,24 +166,32 @@ def model_from_arm(arm: Arm) -> pin.Model:
     for i, (link, name) in enumerate(zip(arm.links, arm.link_names()), start=1):
         placement = pin.SE3(np.eye(3), np.array([offset, 0.0, 0.0]))
         lim = link.limits
-        joint = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{i}",
-                               np.array([lim.effort]), np.array([lim.velocity]),
-                               np.array([lim.lower]), np.array([lim.upper]))
+        joint = model.addJoint(
+            parent,
+            pin.JointModelRZ(),
+            placement,
+            f"joint{i}",
+            np.array([lim.effort]),
+            np.array([lim.velocity]),
+            np.array([lim.lower]),
+            np.array([lim.upper]),
+        )
         joint_frame = model.addJointFrame(joint, len(model.frames) - 1)
-        inertia = pin.Inertia(link.m, np.array([link.r, 0.0, 0.0]),
-                              np.diag([link.Ixx, link.Iyy, link.Izz]))
+        inertia = pin.Inertia(
+            link.m, np.array([link.r, 0.0, 0.0]), np.diag([link.Ixx, link.Iyy, link.Izz])
+        )
         model.appendBodyToJoint(joint, inertia, identity)
         model.addBodyFrame(name, joint, identity, joint_frame)
         parent, offset = joint, link.L
     tip = pin.SE3(np.eye(3), np.array([offset, 0.0, 0.0]))
-    frame = model.addFrame(pin.Frame("tip_joint", parent, len(model.frames) - 1, tip,
-                                     pin.FrameType.FIXED_JOINT))
+    frame = model.addFrame(
+        pin.Frame("tip_joint", parent, len(model.frames) - 1, tip, pin.FrameType.FIXED_JOINT)
+    )
     model.addFrame(pin.Frame(TIP_LINK, parent, frame, tip, pin.FrameType.BODY))
     return model
 
 
-def robot_from_arm(arm: Arm | DHArm, *, gravity: Any = None,
-                   source: str | None = None) -> Robot:
+def robot_from_arm(arm: Arm | DHArm, *, gravity: Any = None, source: str | None = None) -> Robot:
     """Build a :class:`Robot` from planar or DH parameters (gravity: the arm's unless given)."""
     if isinstance(arm, DHArm):
         from armdyn.dhmodel import model_from_dh
@@ -178,16 +201,21 @@ def robot_from_arm(arm: Arm | DHArm, *, gravity: Any = None,
         model, params = model_from_arm(arm), {"arm": arm}
     g = parse_gravity(arm.gravity if gravity is None else gravity, source=source or arm.source)
     model.gravity.linear = np.array(g, dtype=float)
-    return Robot(name=arm.name, model=model, source=source or arm.source, urdf_text=None,
-                 joint_names=tuple(model.names[1:]), **params)
+    return Robot(
+        name=arm.name,
+        model=model,
+        source=source or arm.source,
+        urdf_text=None,
+        joint_names=tuple(model.names[1:]),
+        **params,
+    )
 
 
 def erd_names() -> list[str]:
     """Return the names of example-robot-data's robots with a fixed base."""
     from example_robot_data.robots_loader import ROBOTS
 
-    return sorted(name for name, cls in ROBOTS.items()
-                  if not cls.free_flyer and cls.urdf_filename)
+    return sorted(name for name, cls in ROBOTS.items() if not cls.free_flyer and cls.urdf_filename)
 
 
 ARM_JOINTS = (3, 9)  # an "arm" in the erd: error message has this many joints
@@ -200,8 +228,10 @@ def _erd_hint(name: str) -> str:
     robots = erd_robots()
     hint = near_names(name, [r.name for r in robots])
     arms = [r.name for r in robots if r.supported and ARM_JOINTS[0] <= r.joints <= ARM_JOINTS[1]]
-    return (f"{hint}; arms: {', '.join(arms)}; 'armdyn robots' lists all "
-            f"{len(robots)} with their joint counts")
+    return (
+        f"{hint}; arms: {', '.join(arms)}; 'armdyn robots' lists all "
+        f"{len(robots)} with their joint counts"
+    )
 
 
 def erd_urdf_path(name: str) -> tuple[Path, Path]:
@@ -214,22 +244,32 @@ def erd_urdf_path(name: str) -> tuple[Path, Path]:
 
     cls = ROBOTS.get(name)
     if cls is None:
-        raise RobotNotFoundError(f"erd:{name}: no such example-robot-data robot"
-                                 + _erd_hint(name), value=name, allowed=erd_names())
+        raise RobotNotFoundError(
+            f"erd:{name}: no such example-robot-data robot" + _erd_hint(name),
+            value=name,
+            allowed=erd_names(),
+        )
     if cls.free_flyer:
-        raise ModelError(f"erd:{name}: has a floating base (free-flyer root joint); only "
-                         "fixed-base robots are supported" + _erd_hint(name),
-                         value=name, allowed=erd_names())
+        raise ModelError(
+            f"erd:{name}: has a floating base (free-flyer root joint); only "
+            "fixed-base robots are supported" + _erd_hint(name),
+            value=name,
+            allowed=erd_names(),
+        )
     if not cls.urdf_filename:
-        raise ModelError(f"erd:{name}: is described in SDF, not URDF" + _erd_hint(name),
-                         value=name, allowed=erd_names())
+        raise ModelError(
+            f"erd:{name}: is described in SDF, not URDF" + _erd_hint(name),
+            value=name,
+            allowed=erd_names(),
+        )
     sub = os.path.join(cls.path, cls.urdf_subpath, cls.urdf_filename)
     root = Path(getModelPath(sub))
     return root / sub, root
 
 
-def load(robot: Any = None, gravity: Any = None,
-         lock: Mapping[str, float | None] | None = None) -> Robot:
+def load(
+    robot: Any = None, gravity: Any = None, lock: Mapping[str, float | None] | None = None
+) -> Robot:
     """Load a robot from any ROBOT form of DESIGN.md.
 
     Args:
@@ -260,24 +300,35 @@ def _load(robot: Any, gravity: Any) -> Robot:
     if isinstance(robot, (Arm, DHArm)):
         return robot_from_arm(robot, gravity=gravity)
     if robot is None:
-        return robot_from_arm(read_params(DEFAULT_PARAMS), gravity=gravity,
-                              source=DEFAULT_SOURCE)
+        return robot_from_arm(read_params(DEFAULT_PARAMS), gravity=gravity, source=DEFAULT_SOURCE)
     if not isinstance(robot, (str, os.PathLike)):
-        raise ArmdynError(f"{shown(robot)} is not a robot; a parameters file, a .urdf file, "
-                          "erd:NAME, an Arm or a DHArm is allowed", value=robot)
+        raise ArmdynError(
+            f"{shown(robot)} is not a robot; a parameters file, a .urdf file, "
+            "erd:NAME, an Arm or a DHArm is allowed",
+            value=robot,
+        )
     text = os.fspath(robot)
     if text.startswith("erd:"):
         path, root = erd_urdf_path(text[4:])
-        return robot_from_urdf(read_user_bytes(path), source=text, gravity=gravity,
-                               package_dir=root, physical_inertias=False)
+        return robot_from_urdf(
+            read_user_bytes(path),
+            source=text,
+            gravity=gravity,
+            package_dir=root,
+            physical_inertias=False,
+        )
     path = Path(text)
     ext = path.suffix.lower()
     if ext in EXTENSIONS:
         return robot_from_arm(read_params(path), gravity=gravity, source=text)
     if ext == ".urdf":
-        return robot_from_urdf(read_user_bytes(path), source=text, gravity=gravity,
-                               package_dir=path.resolve().parent)
-    raise InputFileError(f"{text}: unknown kind of robot '{path.suffix or text}'; allowed: a "
-                         "parameters file (" + ", ".join(EXTENSIONS) + "), a .urdf file "
-                         "or erd:NAME", value=text, allowed=[*EXTENSIONS, ".urdf", "erd:NAME"])
-
+        return robot_from_urdf(
+            read_user_bytes(path), source=text, gravity=gravity, package_dir=path.resolve().parent
+        )
+    raise InputFileError(
+        f"{text}: unknown kind of robot '{path.suffix or text}'; allowed: a "
+        "parameters file (" + ", ".join(EXTENSIONS) + "), a .urdf file "
+        "or erd:NAME",
+        value=text,
+        allowed=[*EXTENSIONS, ".urdf", "erd:NAME"],
+    )

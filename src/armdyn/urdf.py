@@ -32,14 +32,18 @@ def arm_to_robot(arm: Arm) -> yourdfpy.Robot:
     names = arm.link_names()
     base = yourdfpy.Link(
         name=BASE_LINK,
-        visuals=[yourdfpy.Visual(
-            name="base_marker",
-            origin=_origin(),
-            geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=1.5 * width,
-                                                                  length=0.5 * width)),
-            material=yourdfpy.Material(name="base", color=yourdfpy.Color(
-                rgba=np.array(BASE_COLOR))),
-        )],
+        visuals=[
+            yourdfpy.Visual(
+                name="base_marker",
+                origin=_origin(),
+                geometry=yourdfpy.Geometry(
+                    cylinder=yourdfpy.Cylinder(radius=1.5 * width, length=0.5 * width)
+                ),
+                material=yourdfpy.Material(
+                    name="base", color=yourdfpy.Color(rgba=np.array(BASE_COLOR))
+                ),
+            )
+        ],
     )
     links = [base]
     joints = []
@@ -48,28 +52,44 @@ def arm_to_robot(arm: Arm) -> yourdfpy.Robot:
     for i, (link, name) in enumerate(zip(arm.links, names)):
         w = link.width or width
         inertia = np.diag([link.Ixx, link.Iyy, link.Izz])
-        links.append(yourdfpy.Link(
-            name=name,
-            inertial=yourdfpy.Inertial(origin=_origin(link.r), mass=link.m, inertia=inertia),
-            visuals=[yourdfpy.Visual(
-                name=f"{name}_body",
-                origin=_origin(link.L / 2),
-                geometry=yourdfpy.Geometry(box=yourdfpy.Box(size=np.array([link.L, w, w]))),
-                material=yourdfpy.Material(name=f"{name}_color", color=yourdfpy.Color(
-                    rgba=np.array(link.color or link_color(i)))),
-            )],
-        ))
+        links.append(
+            yourdfpy.Link(
+                name=name,
+                inertial=yourdfpy.Inertial(origin=_origin(link.r), mass=link.m, inertia=inertia),
+                visuals=[
+                    yourdfpy.Visual(
+                        name=f"{name}_body",
+                        origin=_origin(link.L / 2),
+                        geometry=yourdfpy.Geometry(box=yourdfpy.Box(size=np.array([link.L, w, w]))),
+                        material=yourdfpy.Material(
+                            name=f"{name}_color",
+                            color=yourdfpy.Color(rgba=np.array(link.color or link_color(i))),
+                        ),
+                    )
+                ],
+            )
+        )
         lim = link.limits
-        joints.append(yourdfpy.Joint(
-            name=f"joint{i + 1}", type="revolute", parent=parent, child=name,
-            origin=_origin(offset), axis=np.array([0.0, 0.0, 1.0]),
-            limit=yourdfpy.Limit(effort=lim.effort, velocity=lim.velocity, lower=lim.lower,
-                                 upper=lim.upper),
-        ))
+        joints.append(
+            yourdfpy.Joint(
+                name=f"joint{i + 1}",
+                type="revolute",
+                parent=parent,
+                child=name,
+                origin=_origin(offset),
+                axis=np.array([0.0, 0.0, 1.0]),
+                limit=yourdfpy.Limit(
+                    effort=lim.effort, velocity=lim.velocity, lower=lim.lower, upper=lim.upper
+                ),
+            )
+        )
         parent, offset = name, link.L
     links.append(yourdfpy.Link(name=TIP_LINK))
-    joints.append(yourdfpy.Joint(name="tip_joint", type="fixed", parent=parent,
-                                 child=TIP_LINK, origin=_origin(offset)))
+    joints.append(
+        yourdfpy.Joint(
+            name="tip_joint", type="fixed", parent=parent, child=TIP_LINK, origin=_origin(offset)
+        )
+    )
     return yourdfpy.Robot(name=arm.name, links=links, joints=joints)
 
 
@@ -85,8 +105,9 @@ def urdf_string(arm: Arm | DHArm) -> str:
         robot = arm_to_robot(arm)
     urdf = yourdfpy.URDF(robot=robot, build_scene_graph=False, load_meshes=False)
     element = urdf.write_xml()
-    return etree.tostring(element, pretty_print=True, xml_declaration=True,
-                          encoding="utf-8").decode("utf-8")
+    return etree.tostring(
+        element, pretty_print=True, xml_declaration=True, encoding="utf-8"
+    ).decode("utf-8")
 
 
 def write_urdf(arm: Arm | DHArm, path: str | os.PathLike[str]) -> Path:

@@ -34,25 +34,38 @@ _NUMBERS = {  # element: (attribute, count) that must hold finite numbers
 
 def parse_urdf(text: str | bytes, where: str) -> etree._ElementTree:
     """Parse URDF XML without expanding entities, DTDs or network access."""
-    parser = etree.XMLParser(resolve_entities=False, load_dtd=False, no_network=True,
-                             dtd_validation=False, huge_tree=False)
+    parser = etree.XMLParser(
+        resolve_entities=False,
+        load_dtd=False,
+        no_network=True,
+        dtd_validation=False,
+        huge_tree=False,
+    )
     data = text.encode("utf-8") if isinstance(text, str) else text
-    refusal = ModelError(f"{where}: URDF declares a DOCTYPE or XML entities; entities are "
-                         "never expanded, remove the declaration", value=where)
+    refusal = ModelError(
+        f"{where}: URDF declares a DOCTYPE or XML entities; entities are "
+        "never expanded, remove the declaration",
+        value=where,
+    )
     if re.search(rb"<!\s*(DOCTYPE|ENTITY)", data):
         raise refusal
     try:
         tree = etree.ElementTree(etree.fromstring(data, parser))
     except etree.XMLSyntaxError as exc:
-        raise ModelError(f"{where}: malformed URDF: {clip(str(exc))}",
-                         value=where) from None
+        raise ModelError(f"{where}: malformed URDF: {clip(str(exc))}", value=where) from None
     info = tree.docinfo
-    if info.doctype or info.internalDTD is not None or info.externalDTD is not None or any(
-            isinstance(node, etree._Entity) for node in tree.iter()):
+    if (
+        info.doctype
+        or info.internalDTD is not None
+        or info.externalDTD is not None
+        or any(isinstance(node, etree._Entity) for node in tree.iter())
+    ):
         raise refusal
     if tree.getroot().tag != "robot":
-        raise ModelError(f"{where}: malformed URDF: root element is <{tree.getroot().tag}>, "
-                         "<robot> is required", value=where)
+        raise ModelError(
+            f"{where}: malformed URDF: root element is <{tree.getroot().tag}>, <robot> is required",
+            value=where,
+        )
     return tree
 
 
@@ -93,13 +106,20 @@ def check_numbers(tree: etree._ElementTree, where: str) -> None:
                 except ValueError:
                     values = []
                 if len(values) != count or not all(math.isfinite(v) for v in values):
-                    raise ModelError(f"{where}: {_owner(element)}: <{tag} "
-                                     f"{name}=\"{clip(text)}\">: {count} finite "
-                                     f"number{'s' * (count > 1)} required",
-                                     value=text, allowed=f"{count} finite numbers")
+                    raise ModelError(
+                        f"{where}: {_owner(element)}: <{tag} "
+                        f'{name}="{clip(text)}">: {count} finite '
+                        f"number{'s' * (count > 1)} required",
+                        value=text,
+                        allowed=f"{count} finite numbers",
+                    )
                 if tag == "mass" and values[0] < 0:
-                    raise ModelError(f"{where}: {_owner(element)}: mass {clip(text)} is negative; "
-                                     "a mass >= 0 is required", value=text, allowed=">= 0")
+                    raise ModelError(
+                        f"{where}: {_owner(element)}: mass {clip(text)} is negative; "
+                        "a mass >= 0 is required",
+                        value=text,
+                        allowed=">= 0",
+                    )
 
 
 def check_inertia(model: pin.Model, where: str) -> None:
@@ -113,9 +133,13 @@ def check_inertia(model: pin.Model, where: str) -> None:
     for joint, jmodel in zip(model.names[1:], model.joints[1:]):
         value = diag[jmodel.idx_v]
         if not value > 1e-12 * scale or not math.isfinite(value):
-            raise ModelError(f"{where}: joint '{joint}' moves no mass or inertia (links "
-                             "without <inertial>?), so M(q) is singular; every joint must "
-                             "carry a body with mass", value=joint, allowed="mass > 0")
+            raise ModelError(
+                f"{where}: joint '{joint}' moves no mass or inertia (links "
+                "without <inertial>?), so M(q) is singular; every joint must "
+                "carry a body with mass",
+                value=joint,
+                allowed="mass > 0",
+            )
 
 
 def _named(root: etree._Element, tag: str, where: str) -> dict[str, etree._Element]:
@@ -124,11 +148,13 @@ def _named(root: etree._Element, tag: str, where: str) -> dict[str, etree._Eleme
     for element in root.iterfind(tag):
         name = element.get("name")
         if not name:
-            raise ModelError(f"{where}: a <{tag}> has no name; every {tag} needs a unique "
-                             "name", value=tag)
+            raise ModelError(
+                f"{where}: a <{tag}> has no name; every {tag} needs a unique name", value=tag
+            )
         if name in out:
-            raise ModelError(f"{where}: {tag} {shown(name)} is defined twice; names must be "
-                             "unique", value=name)
+            raise ModelError(
+                f"{where}: {tag} {shown(name)} is defined twice; names must be unique", value=name
+            )
         out[name] = element
     return out
 
@@ -158,23 +184,35 @@ def check_tree(tree: etree._ElementTree, where: str) -> None:
             element = joint.find(end)
             link = None if element is None else element.get("link")
             if link not in links:
-                raise ModelError(f"{where}: joint {shown(name)}: {end} link {shown(link)} is "
-                                 "not defined; every joint joins two <link>s of the robot",
-                                 value=link, allowed=sorted(links)[:10])
+                raise ModelError(
+                    f"{where}: joint {shown(name)}: {end} link {shown(link)} is "
+                    "not defined; every joint joins two <link>s of the robot",
+                    value=link,
+                    allowed=sorted(links)[:10],
+                )
             ends.append(link)
         parent, child = ends
         if child in parent_of:
-            raise ModelError(f"{where}: link {shown(child)} is the child of joints "
-                             f"{shown(parent_of[child])} and {shown(name)}; a link has at most "
-                             "one parent joint (closed loops are not supported)", value=child)
+            raise ModelError(
+                f"{where}: link {shown(child)} is the child of joints "
+                f"{shown(parent_of[child])} and {shown(name)}; a link has at most "
+                "one parent joint (closed loops are not supported)",
+                value=child,
+            )
         parent_of[child] = name
         children[parent].append(child)
     roots = [name for name in links if name not in parent_of]
     if len(roots) != 1:
-        what = "no root link (the joints form a loop)" if not roots else (
-            f"{len(roots)} root links ({', '.join(shown(r) for r in roots[:4])})")
-        raise ModelError(f"{where}: the URDF has {what}; one tree with one root link is "
-                         "required", value=len(roots), allowed="one root link")
+        what = (
+            "no root link (the joints form a loop)"
+            if not roots
+            else (f"{len(roots)} root links ({', '.join(shown(r) for r in roots[:4])})")
+        )
+        raise ModelError(
+            f"{where}: the URDF has {what}; one tree with one root link is required",
+            value=len(roots),
+            allowed="one root link",
+        )
     seen, stack = set(), [roots[0]]
     while stack:
         link = stack.pop()
@@ -182,9 +220,13 @@ def check_tree(tree: etree._ElementTree, where: str) -> None:
         stack += children[link]
     if len(seen) != len(links):
         loop = sorted(set(links) - seen)
-        raise ModelError(f"{where}: links {', '.join(shown(x) for x in loop[:4])} are not "
-                         f"reached from the root link {shown(roots[0])} (a kinematic loop); "
-                         "one tree is required", value=loop[0], allowed="one tree")
+        raise ModelError(
+            f"{where}: links {', '.join(shown(x) for x in loop[:4])} are not "
+            f"reached from the root link {shown(roots[0])} (a kinematic loop); "
+            "one tree is required",
+            value=loop[0],
+            allowed="one tree",
+        )
 
 
 def check_physics(tree: etree._ElementTree, where: str, *, inertias: bool = True) -> None:
@@ -201,25 +243,37 @@ def check_physics(tree: etree._ElementTree, where: str, *, inertias: bool = True
         element = link.find("inertial/inertia")
         if element is None:
             continue
-        get = {k: float(element.get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz",
-                                                       "izz")}
-        inertia = np.array([[get["ixx"], get["ixy"], get["ixz"]],
-                            [get["ixy"], get["iyy"], get["iyz"]],
-                            [get["ixz"], get["iyz"], get["izz"]]])
+        get = {k: float(element.get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+        inertia = np.array(
+            [
+                [get["ixx"], get["ixy"], get["ixz"]],
+                [get["ixy"], get["iyy"], get["iyz"]],
+                [get["ixz"], get["iyz"], get["izz"]],
+            ]
+        )
         moments = np.linalg.eigvalsh(inertia)
         tol = INERTIA_TOL * max(float(np.max(np.abs(moments))), 1e-300)
         if moments[0] < -tol or moments[0] + moments[1] < moments[2] - tol:
-            problem = ("is not positive semidefinite" if moments[0] < -tol else
-                       "breaks the triangle inequality (I1 + I2 >= I3)")
-            raise ModelError(f"{where}: {_owner(element)}: inertia with principal moments "
-                             f"{', '.join(f'{m:.6g}' for m in moments)} kg·m² {problem}; a "
-                             "physical inertia is required", value=moments.tolist(),
-                             allowed="PSD with I1 + I2 >= I3")
+            problem = (
+                "is not positive semidefinite"
+                if moments[0] < -tol
+                else "breaks the triangle inequality (I1 + I2 >= I3)"
+            )
+            raise ModelError(
+                f"{where}: {_owner(element)}: inertia with principal moments "
+                f"{', '.join(f'{m:.6g}' for m in moments)} kg·m² {problem}; a "
+                "physical inertia is required",
+                value=moments.tolist(),
+                allowed="PSD with I1 + I2 >= I3",
+            )
     for joint in tree.getroot().iterfind("joint"):
         limit = joint.find("limit")
         if joint.get("type") in ("revolute", "prismatic") and limit is not None:
             lower, upper = float(limit.get("lower", "0")), float(limit.get("upper", "0"))
             if lower > upper:
-                raise ModelError(f"{where}: {_owner(limit)}: limit lower {lower:g} > upper "
-                                 f"{upper:g}; lower <= upper is required",
-                                 value=(lower, upper), allowed="lower <= upper")
+                raise ModelError(
+                    f"{where}: {_owner(limit)}: limit lower {lower:g} > upper "
+                    f"{upper:g}; lower <= upper is required",
+                    value=(lower, upper),
+                    allowed="lower <= upper",
+                )

@@ -31,16 +31,21 @@ _CHUNK = 1 << 20  # [bytes]
 
 def _kind(mode: int) -> str:
     """Return what a non-regular file is, in words."""
-    for test, word in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"),
-                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
-                       (stat.S_ISSOCK, "a socket")):
+    for test, word in (
+        (stat.S_ISDIR, "a folder"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
         if test(mode):
             return word
     return "not a regular file"
 
 
-def read_user_bytes(path: str | os.PathLike[str], *, max_bytes: int = MAX_ROBOT_FILE_BYTES
-                    ) -> bytes:
+def read_user_bytes(
+    path: str | os.PathLike[str], *, max_bytes: int = MAX_ROBOT_FILE_BYTES
+) -> bytes:
     """Read a user's file: a regular file after resolving symlinks, at most ``max_bytes``.
 
     The cap is enforced while reading (``st_size`` is not trusted), and a FIFO is opened
@@ -61,8 +66,11 @@ def read_user_bytes(path: str | os.PathLike[str], *, max_bytes: int = MAX_ROBOT_
     mode = os.fstat(fd).st_mode
     if not stat.S_ISREG(mode):
         os.close(fd)
-        raise InputFileError(f"{path}: is {_kind(mode)}; only a regular file is read",
-                             value=str(path), allowed="a regular file")
+        raise InputFileError(
+            f"{path}: is {_kind(mode)}; only a regular file is read",
+            value=str(path),
+            allowed="a regular file",
+        )
     with os.fdopen(fd, "rb") as handle:
         chunks, size = [], 0
         try:
@@ -70,16 +78,19 @@ def read_user_bytes(path: str | os.PathLike[str], *, max_bytes: int = MAX_ROBOT_
                 chunks.append(chunk)
                 size += len(chunk)
         except OSError as exc:
-            raise InputFileError(f"{path}: cannot be read ({exc.strerror})",
-                                 value=str(path)) from None
+            raise InputFileError(
+                f"{path}: cannot be read ({exc.strerror})", value=str(path)
+            ) from None
     if size > max_bytes:
-        raise InputFileError(f"{path}: larger than {max_bytes:,} bytes; a smaller file is "
-                             "required", value=str(path), allowed=f"<= {max_bytes} bytes")
+        raise InputFileError(
+            f"{path}: larger than {max_bytes:,} bytes; a smaller file is required",
+            value=str(path),
+            allowed=f"<= {max_bytes} bytes",
+        )
     return b"".join(chunks)
 
 
-def read_user_text(path: str | os.PathLike[str], *, max_bytes: int = MAX_ROBOT_FILE_BYTES
-                   ) -> str:
+def read_user_text(path: str | os.PathLike[str], *, max_bytes: int = MAX_ROBOT_FILE_BYTES) -> str:
     """Read a user's UTF-8 text file through :func:`read_user_bytes`, decoding strictly.
 
     Raises:
@@ -89,8 +100,11 @@ def read_user_text(path: str | os.PathLike[str], *, max_bytes: int = MAX_ROBOT_F
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise InputFileError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason})",
-                             value=str(path), allowed="UTF-8 text") from None
+        raise InputFileError(
+            f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason})",
+            value=str(path),
+            allowed="UTF-8 text",
+        ) from None
 
 
 def check_target(path: str | os.PathLike[str]) -> Path:
@@ -100,15 +114,19 @@ def check_target(path: str | os.PathLike[str]) -> Path:
     symlink to one, which is replaced). Never a folder, FIFO, device or socket.
     """
     if not os.fspath(path).strip():
-        raise InputFileError("empty output path; a file path is required", value=str(path),
-                             allowed="a file path")
+        raise InputFileError(
+            "empty output path; a file path is required", value=str(path), allowed="a file path"
+        )
     path = Path(path)
     folder = path.parent
     with contextlib.suppress(OSError):
         mode = os.stat(path).st_mode
         if not stat.S_ISREG(mode):
-            raise InputFileError(f"{path}: is {_kind(mode)}; only a regular file (or a new "
-                                 "file) is written", value=str(path), allowed="a regular file")
+            raise InputFileError(
+                f"{path}: is {_kind(mode)}; only a regular file (or a new file) is written",
+                value=str(path),
+                allowed="a regular file",
+            )
     if not folder.is_dir():
         raise InputFileError(f"{path}: folder '{folder}' does not exist", value=str(path))
     if not os.access(folder, os.W_OK):
@@ -164,8 +182,9 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     try:
         with _sigterm_unwinds():
             try:
-                fd, tmp = tempfile.mkstemp(prefix=f".{path.name}{TEMP_MARK}",
-                                           suffix=TEMP_SUFFIX, dir=folder)
+                fd, tmp = tempfile.mkstemp(
+                    prefix=f".{path.name}{TEMP_MARK}", suffix=TEMP_SUFFIX, dir=folder
+                )
                 with os.fdopen(fd, "wb") as handle:
                     handle.write(data)
                 os.chmod(tmp, 0o644)
@@ -201,8 +220,7 @@ def clean_stale_temps(folder: str | os.PathLike[str], max_age: float = STALE_SEC
                 continue
             with contextlib.suppress(OSError):
                 st = os.stat(name, dir_fd=dir_fd, follow_symlinks=False)
-                if (stat.S_ISREG(st.st_mode) and st.st_uid == uid
-                        and now - st.st_mtime > max_age):
+                if stat.S_ISREG(st.st_mode) and st.st_uid == uid and now - st.st_mtime > max_age:
                     os.unlink(name, dir_fd=dir_fd)
                     removed += 1
     finally:

@@ -40,9 +40,13 @@ class Result:
         return asdict(self)
 
 
-def _median_us(fn: Callable[[], object], count: int, reps: int,
-               other: Callable[[], object] | None = None, other_count: int = 1,
-               ) -> tuple[float, float]:
+def _median_us(
+    fn: Callable[[], object],
+    count: int,
+    reps: int,
+    other: Callable[[], object] | None = None,
+    other_count: int = 1,
+) -> tuple[float, float]:
     """Time fn (and other, alternately) reps times; return the medians per call [µs].
 
     Both are first run for about 50 ms (at least once each), so that caches, the
@@ -87,20 +91,23 @@ def direct_calls(robot, unit_velocities: bool) -> Callable[[np.ndarray], None]:
     return calls
 
 
-def _single(case: str, robot, unit_velocities: bool, count: int, reps: int,
-            engine: str = "pinocchio") -> Result:
+def _single(
+    case: str, robot, unit_velocities: bool, count: int, reps: int, engine: str = "pinocchio"
+) -> Result:
     from armdyn.apps.engines import explicit_form
 
     q = np.random.default_rng(1).uniform(-np.pi, np.pi, robot.n)
     base = direct_calls(robot, unit_velocities)
-    us, base_us = _median_us(lambda: explicit_form(robot, q, engine), count, reps,
-                             lambda: base(q), count)
+    us, base_us = _median_us(
+        lambda: explicit_form(robot, q, engine), count, reps, lambda: base(q), count
+    )
     name = "crba + coriolis×" + ("n" if unit_velocities else "1") + " + gravity (direct)"
     return _result(case, robot.n, us, name, base_us)
 
 
-def _batch(case: str, robot, unit_velocities: bool, N: int, reps: int,
-           engine: str = "pinocchio") -> list[Result]:
+def _batch(
+    case: str, robot, unit_velocities: bool, N: int, reps: int, engine: str = "pinocchio"
+) -> list[Result]:
     from armdyn.apps.engines import explicit_form
 
     Q = np.random.default_rng(2).uniform(-np.pi, np.pi, (N, robot.n))
@@ -119,10 +126,12 @@ def _batch(case: str, robot, unit_velocities: bool, N: int, reps: int,
         from armdyn.apps.seed import SeedParameters, seed_explicit
 
         p = SeedParameters.from_arm(robot.arm, robot.gravity)
-        us, seed_us = _median_us(lambda: explicit_form(robot, Q, engine), 1, reps,
-                                 lambda: seed_explicit(p, Q), 1)
-        results.append(_result(case, robot.n, us / N, "seed closed form, numpy (by hand)",
-                               seed_us / N))
+        us, seed_us = _median_us(
+            lambda: explicit_form(robot, Q, engine), 1, reps, lambda: seed_explicit(p, Q), 1
+        )
+        results.append(
+            _result(case, robot.n, us / N, "seed closed form, numpy (by hand)", seed_us / N)
+        )
     return results
 
 
@@ -157,8 +166,7 @@ def _derive(case: str, n: int, reps: int) -> Result:
             t = time.perf_counter()
             derive(robot)
             warm.append((time.perf_counter() - t) * 1e6)
-    return _result(case, n, statistics.median(cold), "derive, warm cache",
-                   statistics.median(warm))
+    return _result(case, n, statistics.median(cold), "derive, warm cache", statistics.median(warm))
 
 
 def _wall_us(argv: list[str], reps: int) -> float:
@@ -186,8 +194,10 @@ def _rtb(robot, count: int, reps: int) -> Result | None:
     from armdyn.apps.engines import explicit_form
 
     g = robot.gravity
-    links = [rtb.RevoluteDH(a=lk.L, m=lk.m, r=[lk.r - lk.L, 0, 0],
-                            I=[lk.Ixx, lk.Iyy, lk.Izz, 0, 0, 0]) for lk in robot.arm.links]
+    links = [
+        rtb.RevoluteDH(a=lk.L, m=lk.m, r=[lk.r - lk.L, 0, 0], I=[lk.Ixx, lk.Iyy, lk.Izz, 0, 0, 0])
+        for lk in robot.arm.links
+    ]
     arm = rtb.DHRobot(links, gravity=[float(x) for x in g])
     q = np.random.default_rng(3).uniform(-np.pi, np.pi, robot.n)
     qd = np.zeros(robot.n)
@@ -197,10 +207,12 @@ def _rtb(robot, count: int, reps: int) -> Result | None:
         arm.coriolis(q, qd)
         arm.gravload(q)
 
-    us, base_us = _median_us(lambda: explicit_form(robot, q), count, reps, baseline,
-                             max(1, count // 20))
-    return _result("rtb-3link", robot.n, us, "roboticstoolbox inertia + coriolis + gravload",
-                   base_us)
+    us, base_us = _median_us(
+        lambda: explicit_form(robot, q), count, reps, baseline, max(1, count // 20)
+    )
+    return _result(
+        "rtb-3link", robot.n, us, "roboticstoolbox inertia + coriolis + gravload", base_us
+    )
 
 
 def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) -> list[Result]:
@@ -224,8 +236,9 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     results += _batch("batch-3link", three, False, big_n, breps, "closed-form")
     for n in (6, 12, 24):
         say(f"planar-{n}")
-        results.append(_single(f"planar-{n}", load(planar_arm(n)), False,
-                               max(20, count // n), reps))
+        results.append(
+            _single(f"planar-{n}", load(planar_arm(n)), False, max(20, count // n), reps)
+        )
     for name in ("ur5", "panda"):
         robot = load(f"erd:{name}")
         say(f"{name}-single")
@@ -248,19 +261,26 @@ def table(results: list[Result]) -> str:
     head = f"{'case':<16} {'n':>3} {'armdyn µs':>12} {'baseline µs':>12} {'ratio':>7}  baseline"
     rows = [head, "-" * len(head)]
     for r in results:
-        rows.append(f"{r.case:<16} {r.n:>3} {r.armdyn_us:>12.3f} {r.baseline_us:>12.3f} "
-                    f"{r.ratio:>7.3f}  {r.baseline}")
+        rows.append(
+            f"{r.case:<16} {r.n:>3} {r.armdyn_us:>12.3f} {r.baseline_us:>12.3f} "
+            f"{r.ratio:>7.3f}  {r.baseline}"
+        )
     return "\n".join(rows)
 
 
 def markdown(results: list[Result]) -> str:
     """Return the results as a Markdown table (for README.md), with the machine line."""
-    rows = [f"Measured with `armdyn bench` on {machine()}.", "",
-            "| case | n | armdyn µs | baseline | baseline µs | ratio |",
-            "| --- | ---: | ---: | --- | ---: | ---: |"]
+    rows = [
+        f"Measured with `armdyn bench` on {machine()}.",
+        "",
+        "| case | n | armdyn µs | baseline | baseline µs | ratio |",
+        "| --- | ---: | ---: | --- | ---: | ---: |",
+    ]
     for r in results:
-        rows.append(f"| {r.case} | {r.n} | {r.armdyn_us:.3g} | {r.baseline} | "
-                    f"{r.baseline_us:.3g} | {r.ratio:.3g} |")
+        rows.append(
+            f"| {r.case} | {r.n} | {r.armdyn_us:.3g} | {r.baseline} | "
+            f"{r.baseline_us:.3g} | {r.ratio:.3g} |"
+        )
     return "\n".join(rows)
 
 
@@ -275,5 +295,7 @@ def machine() -> str:
                     break
     except OSError:
         pass
-    return (f"{os.cpu_count()} cores (nproc), {cpu}; Python {sys.version.split()[0]}, "
-            f"pin {pin.__version__}, numpy {np.__version__}")
+    return (
+        f"{os.cpu_count()} cores (nproc), {cpu}; Python {sys.version.split()[0]}, "
+        f"pin {pin.__version__}, numpy {np.__version__}"
+    )

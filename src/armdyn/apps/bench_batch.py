@@ -80,14 +80,23 @@ def robot_cases(name: str, N: int, reps: int) -> list[Result]:
 
     lam = _lambdified(robot)
     us, loop_us = _median_us(batch, 1, reps, loop, 1)
-    results = [_result(f"{tag}-closed", n, us / N,
-                       "crba + coriolis×n + gravity, Python loop", loop_us / len(rows))]
+    results = [
+        _result(
+            f"{tag}-closed",
+            n,
+            us / N,
+            "crba + coriolis×n + gravity, Python loop",
+            loop_us / len(rows),
+        )
+    ]
     us, lam_us = _median_us(batch, 1, reps, lambda: lam(Q), 1)
-    results.append(_result(f"{tag}-lambdify", n, us / N, "sympy.lambdify of the derivation",
-                           lam_us / N))
+    results.append(
+        _result(f"{tag}-lambdify", n, us / N, "sympy.lambdify of the derivation", lam_us / N)
+    )
     us, write_us = _median_us(batch, 1, reps, _write_bound(N, n), 1)
-    results.append(_result(f"{tag}-write", n, us / N, "np.empty + fill of M, B, C, G",
-                           write_us / N))
+    results.append(
+        _result(f"{tag}-write", n, us / N, "np.empty + fill of M, B, C, G", write_us / N)
+    )
     return results
 
 
@@ -98,10 +107,12 @@ def workers_case(name: str, robot, N: int, reps: int) -> Result:
     engine = _closed(robot)
     Q = np.random.default_rng(5).uniform(-np.pi, np.pi, (N, robot.n))
     cores = available_workers()
-    us, one_us = _median_us(lambda: engine.batch(Q, workers=cores), 1, reps,
-                            lambda: engine.batch(Q, workers=1), 1)
-    return _result(f"{name}-workers", robot.n, us / N, f"workers=1 (armdyn on {cores} cores)",
-                   one_us / N)
+    us, one_us = _median_us(
+        lambda: engine.batch(Q, workers=cores), 1, reps, lambda: engine.batch(Q, workers=1), 1
+    )
+    return _result(
+        f"{name}-workers", robot.n, us / N, f"workers=1 (armdyn on {cores} cores)", one_us / N
+    )
 
 
 def build_case(name: str, reps: int) -> Result:
@@ -119,8 +130,13 @@ def build_case(name: str, reps: int) -> Result:
             compile_closed_form(load(name))  # a new robot: the derivation from the cache
             warm.append((time.perf_counter() - t) * 1e6)
     robot = load(name)
-    return _result(f"build-{short(name)}", robot.n, statistics.median(cold),
-                   "closed form from a cached derivation (warm)", statistics.median(warm))
+    return _result(
+        f"build-{short(name)}",
+        robot.n,
+        statistics.median(cold),
+        "closed form from a cached derivation (warm)",
+        statistics.median(warm),
+    )
 
 
 def run(quick: bool = False, progress: Callable[[str], None] | None = None) -> list[Result]:

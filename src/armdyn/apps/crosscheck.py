@@ -117,14 +117,16 @@ def sample_configurations(robot: Robot, count: int = DEFAULT_SAMPLES, seed: int 
     return Samples(q=q, qd=qd, qdd=qdd, special=len(special), random=count, seed=seed)
 
 
-def _row(solver: str, term: str, got: np.ndarray, ref: np.ndarray, tol: float,
-         note: str = "") -> CheckRow:
+def _row(
+    solver: str, term: str, got: np.ndarray, ref: np.ndarray, tol: float, note: str = ""
+) -> CheckRow:
     got, ref = np.asarray(got, float), np.asarray(ref, float)
     if ref.size == 0:
         return CheckRow(solver, term, 0.0, 0.0, tol, got.shape == ref.shape, note or "empty")
     if got.shape != ref.shape:
-        return CheckRow(solver, term, math.inf, math.inf, tol, False,
-                        f"shape {got.shape}, expected {ref.shape}")
+        return CheckRow(
+            solver, term, math.inf, math.inf, tol, False, f"shape {got.shape}, expected {ref.shape}"
+        )
     err = np.abs(got - ref)
     max_abs = float(np.max(err)) if np.all(np.isfinite(err)) else math.inf
     scale = float(np.max(np.abs(ref)))
@@ -161,8 +163,7 @@ def _fd_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         for k in range(n):
             step = np.zeros(n)
             step[k] = FD_STEP
-            dM[s, :, :, k] = (_crba(robot, q[s] + step) - _crba(robot, q[s] - step)) / (
-                2 * FD_STEP)
+            dM[s, :, :, k] = (_crba(robot, q[s] + step) - _crba(robot, q[s] - step)) / (2 * FD_STEP)
     b = 0.5 * (dM + dM.transpose(0, 1, 3, 2) - dM.transpose(0, 3, 1, 2))
     j, k = _pair_index(n)
     d = np.arange(n)
@@ -175,39 +176,61 @@ def _identity_rows(robot: Robot, smp: Samples, ref) -> list[CheckRow]:
     N, n = q.shape
     zero, eye = np.zeros(n), np.eye(n)
     M_rnea = np.empty((N, n, n))
-    G_rnea, rnea_v, rnea_va, Mdot = (np.empty((N, n)), np.empty((N, n)), np.empty((N, n)),
-                                     np.empty((N, n, n)))
+    G_rnea, rnea_v, rnea_va, Mdot = (
+        np.empty((N, n)),
+        np.empty((N, n)),
+        np.empty((N, n)),
+        np.empty((N, n, n)),
+    )
     for s in range(N):
         G_rnea[s] = pin.rnea(model, data, q[s], zero, zero)
         for k in range(n):
             M_rnea[s, :, k] = pin.rnea(model, data, q[s], zero, eye[k]) - G_rnea[s]
         rnea_v[s] = pin.rnea(model, data, q[s], qd[s], zero)
         rnea_va[s] = pin.rnea(model, data, q[s], qd[s], qdd[s])
-        Mdot[s] = (_crba(robot, q[s] + FD_STEP * qd[s])
-                   - _crba(robot, q[s] - FD_STEP * qd[s])) / (2 * FD_STEP)
+        Mdot[s] = (_crba(robot, q[s] + FD_STEP * qd[s]) - _crba(robot, q[s] - FD_STEP * qd[s])) / (
+            2 * FD_STEP
+        )
     vel = velocity_torques(ref.B, ref.C, qd)
     skew = Mdot - 2.0 * christoffel_matrix(ref.B, ref.C, qd)
     eig_min = float(np.min(np.linalg.eigvalsh(ref.M)))
     scale = float(np.max(np.abs(ref.M)))
-    pd = CheckRow("identities", "M positive definite", max(0.0, -eig_min),
-                  max(0.0, -eig_min) / scale, 0.0, eig_min > 0.0,
-                  f"smallest eigenvalue {eig_min:.3g}")
+    pd = CheckRow(
+        "identities",
+        "M positive definite",
+        max(0.0, -eig_min),
+        max(0.0, -eig_min) / scale,
+        0.0,
+        eig_min > 0.0,
+        f"smallest eigenvalue {eig_min:.3g}",
+    )
     return [
         _row("identities", "M = rnea(q,0,e_k) - G", M_rnea, ref.M, EXACT_TOL),
         _row("identities", "M symmetric", M_rnea, M_rnea.transpose(0, 2, 1), EXACT_TOL),
         pd,
         _row("identities", "G = rnea(q,0,0)", G_rnea, ref.G, EXACT_TOL),
-        _row("identities", "Mdot - 2C skew", skew, -skew.transpose(0, 2, 1), FD_TOL,
-             "Mdot by central differences"),
-        _row("identities", "B[qdqd]+C[qd^2]+G = rnea(q,qd,0)", vel + ref.G, rnea_v,
-             EXACT_TOL),
-        _row("identities", "M qdd+B[qdqd]+C[qd^2]+G = rnea", (
-            np.einsum("sij,sj->si", ref.M, qdd) + vel + ref.G), rnea_va, EXACT_TOL),
+        _row(
+            "identities",
+            "Mdot - 2C skew",
+            skew,
+            -skew.transpose(0, 2, 1),
+            FD_TOL,
+            "Mdot by central differences",
+        ),
+        _row("identities", "B[qdqd]+C[qd^2]+G = rnea(q,qd,0)", vel + ref.G, rnea_v, EXACT_TOL),
+        _row(
+            "identities",
+            "M qdd+B[qdqd]+C[qd^2]+G = rnea",
+            (np.einsum("sij,sj->si", ref.M, qdd) + vel + ref.G),
+            rnea_va,
+            EXACT_TOL,
+        ),
     ]
 
 
-def cross_check(robot: Robot, *, samples: int = DEFAULT_SAMPLES, seed: int = 0,
-                symbolic: bool | None = None) -> CrossCheck:
+def cross_check(
+    robot: Robot, *, samples: int = DEFAULT_SAMPLES, seed: int = 0, symbolic: bool | None = None
+) -> CrossCheck:
     """Compare Pinocchio's explicit form with every independent solver that applies.
 
     Args:
@@ -224,25 +247,36 @@ def cross_check(robot: Robot, *, samples: int = DEFAULT_SAMPLES, seed: int = 0,
     refs = (ref.M, ref.B, ref.C, ref.G)
     seed_terms = _seed_terms(robot, smp.q)
     if seed_terms is None:
-        notes.append("seed: not applicable (only for a 3-link planar arm from parameters "
-                     "with gravity in the y direction)")
+        notes.append(
+            "seed: not applicable (only for a 3-link planar arm from parameters "
+            "with gravity in the y direction)"
+        )
     else:
-        rows += [_row("seed", t, got, r, EXACT_TOL) for t, got, r in
-                 zip(names, seed_terms, refs)]
+        rows += [_row("seed", t, got, r, EXACT_TOL) for t, got, r in zip(names, seed_terms, refs)]
     if symbolic is None:
         symbolic = robot.n <= SYMBOLIC_MAX_DOF
         if not symbolic:
-            notes.append(f"symbolic: skipped, {robot.n} joints is more than "
-                         f"{SYMBOLIC_MAX_DOF} (the derivation would be slow)")
+            notes.append(
+                f"symbolic: skipped, {robot.n} joints is more than "
+                f"{SYMBOLIC_MAX_DOF} (the derivation would be slow)"
+            )
     if symbolic:
         sym_terms = _symbolic_terms(robot, smp.q)
-        rows += [_row("symbolic", t, got, r, EXACT_TOL) for t, got, r in
-                 zip(names, sym_terms, refs)]
+        rows += [
+            _row("symbolic", t, got, r, EXACT_TOL) for t, got, r in zip(names, sym_terms, refs)
+        ]
     B_fd, C_fd = _fd_terms(robot, smp.q)
-    rows += [_row("finite-diff", "B", B_fd, ref.B, FD_TOL, "Christoffel symbols of dM/dq"),
-             _row("finite-diff", "C", C_fd, ref.C, FD_TOL, "Christoffel symbols of dM/dq")]
+    rows += [
+        _row("finite-diff", "B", B_fd, ref.B, FD_TOL, "Christoffel symbols of dM/dq"),
+        _row("finite-diff", "C", C_fd, ref.C, FD_TOL, "Christoffel symbols of dM/dq"),
+    ]
     rows += _identity_rows(robot, smp, ref)
-    return CrossCheck(robot=robot.name, source=str(robot.source), n=robot.n,
-                      gravity=tuple(float(g) for g in robot.gravity), samples=smp,
-                      rows=tuple(rows), notes=tuple(notes))
-
+    return CrossCheck(
+        robot=robot.name,
+        source=str(robot.source),
+        n=robot.n,
+        gravity=tuple(float(g) for g in robot.gravity),
+        samples=smp,
+        rows=tuple(rows),
+        notes=tuple(notes),
+    )

@@ -23,8 +23,15 @@ from armdyn.apps.solution import Solution
 from armdyn.form import ExplicitForm, entry_name, pairs
 from armdyn.model import Robot
 
-KINDS = ("factor", "sign", "transposed", "pair-order", "swapped", "missing-term",
-         "christoffel-sign")
+KINDS = (
+    "factor",
+    "sign",
+    "transposed",
+    "pair-order",
+    "swapped",
+    "missing-term",
+    "christoffel-sign",
+)
 TERMS = ("M", "B", "C", "G")
 _RATIONAL_DENOMINATOR = 12  # a factor is named as p/q with q up to this when it is one
 _RATIONAL_TOL = 1e-9  # relative: how close a factor must be to p/q to be named so
@@ -57,8 +64,12 @@ class Diagnosis:
 
     def as_json(self) -> dict[str, object]:
         """Return the DESIGN.md object ``{"kind", "term", "entries", "message"}``."""
-        return {"kind": self.kind, "term": self.term, "entries": list(self.entries),
-                "message": self.message}
+        return {
+            "kind": self.kind,
+            "term": self.term,
+            "entries": list(self.entries),
+            "message": self.message,
+        }
 
 
 @dataclass(frozen=True)
@@ -72,8 +83,15 @@ class Difference:
 class _Term:
     """Yours and expected of one term at the samples, and what is wrong in it."""
 
-    def __init__(self, term: str, yours: np.ndarray, expected: np.ndarray, tol: float,
-                 wrong: list[tuple[int, int]], n: int) -> None:
+    def __init__(
+        self,
+        term: str,
+        yours: np.ndarray,
+        expected: np.ndarray,
+        tol: float,
+        wrong: list[tuple[int, int]],
+        n: int,
+    ) -> None:
         self.term, self.yours, self.expected, self.tol = term, yours, expected, tol
         self.wrong, self.n = wrong, n
 
@@ -117,12 +135,12 @@ def _sign(t: _Term, robot: Robot) -> tuple[str, str] | None:
     if t.term == "G":
         nonzero = {(i, 0) for i in range(t.n) if np.any(np.abs(t.expected[:, i, 0]) > t.tol)}
         if nonzero <= set(t.wrong):
-            return "sign", (f"your G has the opposite sign: {_g_text(robot)}, "
-                            "G = −Σ m Jᵀ g")
+            return "sign", (f"your G has the opposite sign: {_g_text(robot)}, G = −Σ m Jᵀ g")
     if len(t.wrong) == 1:
         return "sign", f"{t.names[0]} has the opposite sign"
-    return "sign", (f"your {t.term} has the opposite sign: {', '.join(t.names)} are −1 × "
-                    "the expected entries")
+    return "sign", (
+        f"your {t.term} has the opposite sign: {', '.join(t.names)} are −1 × the expected entries"
+    )
 
 
 def _factor(t: _Term) -> tuple[str, str] | None:
@@ -139,8 +157,9 @@ def _factor(t: _Term) -> tuple[str, str] | None:
         return "factor", "your B is b_ijk; the explicit form's B holds 2 b_ijk"
     if t.term == "C" and name == "2":
         return "factor", "your C holds 2 b_ijj; the explicit form's C is b_ijj"
-    return "factor", (f"every wrong entry of your {t.term} is {name} × the expected one "
-                      f"({', '.join(t.names)})")
+    return "factor", (
+        f"every wrong entry of your {t.term} is {name} × the expected one ({', '.join(t.names)})"
+    )
 
 
 _TRANSPOSED = {"M": "m_ij", "B": "2 b_ijk", "C": "b_ijj"}
@@ -154,8 +173,10 @@ def _transposed(t: _Term) -> tuple[str, str] | None:
     also = ""
     if t.wrong_close(-t.expected):
         also = f" (for this robot {t.term}ᵀ = −{t.term}, so it is also {t.term} negated)"
-    return "transposed", (f"your {t.term} is transposed: row τi must hold "
-                          f"{_TRANSPOSED[t.term]}, yours holds column i there{also}")
+    return "transposed", (
+        f"your {t.term} is transposed: row τi must hold "
+        f"{_TRANSPOSED[t.term]}, yours holds column i there{also}"
+    )
 
 
 def _pair_order(t: _Term) -> tuple[str, str] | None:
@@ -186,17 +207,21 @@ def _pair_order(t: _Term) -> tuple[str, str] | None:
     def text(idx: Sequence[int]) -> str:
         return ",".join(f"({p[i][0] + 1},{p[i][1] + 1})" for i in idx)
 
-    return "pair-order", (f"B's columns are in the order {text([order[c] for c in range(cols)])}"
-                          f"; the explicit form uses {text(range(cols))}")
+    return "pair-order", (
+        f"B's columns are in the order {text([order[c] for c in range(cols)])}"
+        f"; the explicit form uses {text(range(cols))}"
+    )
 
 
 def _christoffel(t: _Term, flipped: np.ndarray) -> tuple[str, str] | None:
     if not t.close(t.yours, flipped):
         return None
     what = "2 b_ijk" if t.term == "B" else "b_ijj"
-    return "christoffel-sign", (f"your {t.term} holds {what} with b_ijk = ½ (∂m_ij/∂q_k + "
-                                "∂m_ik/∂q_j + ∂m_jk/∂q_i); the Christoffel symbols have "
-                                "− ∂m_jk/∂q_i")
+    return "christoffel-sign", (
+        f"your {t.term} holds {what} with b_ijk = ½ (∂m_ij/∂q_k + "
+        "∂m_ik/∂q_j + ∂m_jk/∂q_i); the Christoffel symbols have "
+        "− ∂m_jk/∂q_i"
+    )
 
 
 def _swapped(t: _Term) -> tuple[str, str] | None:
@@ -205,8 +230,9 @@ def _swapped(t: _Term) -> tuple[str, str] | None:
     while left:
         a = left.pop(0)
         for b in left:
-            if (t.close(t.yours[:, a[0], a[1]], t.expected[:, b[0], b[1]])
-                    and t.close(t.yours[:, b[0], b[1]], t.expected[:, a[0], a[1]])):
+            if t.close(t.yours[:, a[0], a[1]], t.expected[:, b[0], b[1]]) and t.close(
+                t.yours[:, b[0], b[1]], t.expected[:, a[0], a[1]]
+            ):
                 left.remove(b)
                 found.append(f"{t.name(a)} and {t.name(b)} are swapped")
                 break
@@ -215,8 +241,9 @@ def _swapped(t: _Term) -> tuple[str, str] | None:
     return "swapped", "; ".join(found)
 
 
-def _missing(t: _Term, differences: Mapping[str, Difference | None], n: int) -> \
-        tuple[str, str] | None:
+def _missing(
+    t: _Term, differences: Mapping[str, Difference | None], n: int
+) -> tuple[str, str] | None:
     from armdyn.symbolic.formats import to_solution_syntax
 
     said: dict[str, list[str]] = {}
@@ -224,15 +251,20 @@ def _missing(t: _Term, differences: Mapping[str, Difference | None], n: int) -> 
         d = differences.get(name)
         if d is None or d.difference == 0 or d.difference.is_Add:
             return None
-        parts = [sp.Mul.make_args(x.as_coeff_Mul()[1]) for x in
-                 sp.Add.make_args(sp.expand(d.expected))]
+        parts = [
+            sp.Mul.make_args(x.as_coeff_Mul()[1]) for x in sp.Add.make_args(sp.expand(d.expected))
+        ]
         missing = -d.difference
         if sp.Mul.make_args(missing.as_coeff_Mul()[1]) in parts:
-            said.setdefault(f"lack{'' if len(t.names) > 1 else 's'} "
-                            f"{to_solution_syntax(missing, n)}", []).append(name)
+            said.setdefault(
+                f"lack{'' if len(t.names) > 1 else 's'} {to_solution_syntax(missing, n)}", []
+            ).append(name)
         else:
-            said.setdefault(f"ha{'ve' if len(t.names) > 1 else 's'} the extra term "
-                            f"{to_solution_syntax(d.difference, n)}", []).append(name)
+            said.setdefault(
+                f"ha{'ve' if len(t.names) > 1 else 's'} the extra term "
+                f"{to_solution_syntax(d.difference, n)}",
+                [],
+            ).append(name)
     lines = []
     for what, names in said.items():
         if len(names) == 1:
@@ -241,10 +273,17 @@ def _missing(t: _Term, differences: Mapping[str, Difference | None], n: int) -> 
     return "missing-term", "; ".join(lines)
 
 
-def diagnose(robot: Robot, solution: Solution, q: np.ndarray, yours: np.ndarray,
-             expected: ExplicitForm, ok: Sequence[bool], *, rel_tol: float,
-             differences: Mapping[str, Difference | None] | None = None) -> \
-        tuple[Diagnosis, ...]:
+def diagnose(
+    robot: Robot,
+    solution: Solution,
+    q: np.ndarray,
+    yours: np.ndarray,
+    expected: ExplicitForm,
+    ok: Sequence[bool],
+    *,
+    rel_tol: float,
+    differences: Mapping[str, Difference | None] | None = None,
+) -> tuple[Diagnosis, ...]:
     """Explain the wrong entries of a checked solution, at most one diagnosis per term.
 
     Args:
@@ -266,10 +305,12 @@ def diagnose(robot: Robot, solution: Solution, q: np.ndarray, yours: np.ndarray,
     flipped: tuple[np.ndarray, np.ndarray] | None = None
     out = []
     for term in TERMS:
-        entries = [(e, good) for e, good in zip(range(len(ok)), ok)
-                   if solution.entries[e].term == term]
-        wrong = [(solution.entries[e].row, solution.entries[e].col) for e, good in entries
-                 if not good]
+        entries = [
+            (e, good) for e, good in zip(range(len(ok)), ok) if solution.entries[e].term == term
+        ]
+        wrong = [
+            (solution.entries[e].row, solution.entries[e].col) for e, good in entries if not good
+        ]
         if not wrong:
             continue
         ref = refs[term]
@@ -286,8 +327,7 @@ def diagnose(robot: Robot, solution: Solution, q: np.ndarray, yours: np.ndarray,
                 if flipped is None:
                     flipped = flipped_christoffel(mass_derivatives(robot, q))
                 found = _christoffel(t, flipped[0] if term == "B" else flipped[1])
-            found = (found or _sign(t, robot) or _factor(t) or _pair_order(t)
-                     or _swapped(t))
+            found = found or _sign(t, robot) or _factor(t) or _pair_order(t) or _swapped(t)
         if found is None and differences is not None:
             found = _missing(t, differences, n)
         if found is not None:

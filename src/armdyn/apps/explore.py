@@ -53,10 +53,16 @@ def joint_motions(robot: Robot) -> list[dict]:
 
     model = robot.model
     revolute, axes = joint_axes(robot)
-    return [{"parent": int(model.parents[j]), "kind": "R" if revolute[j - 1] else "P",
-             "axis": [float(x) for x in axes[j - 1]], "index": int(model.joints[j].idx_q),
-             "placement": _column_major(model.jointPlacements[j].homogeneous)}
-            for j in range(1, model.njoints)]
+    return [
+        {
+            "parent": int(model.parents[j]),
+            "kind": "R" if revolute[j - 1] else "P",
+            "axis": [float(x) for x in axes[j - 1]],
+            "index": int(model.joints[j].idx_q),
+            "placement": _column_major(model.jointPlacements[j].homogeneous),
+        }
+        for j in range(1, model.njoints)
+    ]
 
 
 def geometry_nodes(scene: object) -> list[dict]:
@@ -67,15 +73,24 @@ def geometry_nodes(scene: object) -> list[dict]:
     for obj in scene.gmodel.geometryObjects:
         name = scene.pv.getViewerNodeName(obj, pin.GeometryType.VISUAL)
         local = applyScalingOnHomegeneousTransform(obj.placement.homogeneous, obj.meshScale)
-        out.append({"path": ["meshcat", *name.split("/")], "joint": int(obj.parentJoint),
-                    "local": _column_major(local)})
+        out.append(
+            {
+                "path": ["meshcat", *name.split("/")],
+                "joint": int(obj.parentJoint),
+                "local": _column_major(local),
+            }
+        )
     return out
 
 
 def flat_form(form: object) -> list[float]:
     """Return M (row-major), B, C, G of one explicit form as one list (jscode's ``out``)."""
-    return [float(x) for x in np.concatenate([np.ravel(form.M), np.ravel(form.B),
-                                              np.ravel(form.C), np.ravel(form.G)])]
+    return [
+        float(x)
+        for x in np.concatenate(
+            [np.ravel(form.M), np.ravel(form.B), np.ravel(form.C), np.ravel(form.G)]
+        )
+    ]
 
 
 def self_test_cases(robot: Robot) -> list[dict]:
@@ -96,10 +111,12 @@ def self_test_cases(robot: Robot) -> list[dict]:
 def entry_names(n: int) -> dict[str, list]:
     """Return the seed's names of M, B, C (rows of names) and G (a list)."""
     p = len(pairs(n))
-    return {"M": [[entry_name("M", i, j, n) for j in range(n)] for i in range(n)],
-            "B": [[entry_name("B", i, c, n) for c in range(p)] for i in range(n)],
-            "C": [[entry_name("C", i, j, n) for j in range(n)] for i in range(n)],
-            "G": [entry_name("G", i, 0, n) for i in range(n)]}
+    return {
+        "M": [[entry_name("M", i, j, n) for j in range(n)] for i in range(n)],
+        "B": [[entry_name("B", i, c, n) for c in range(p)] for i in range(n)],
+        "C": [[entry_name("C", i, j, n) for j in range(n)] for i in range(n)],
+        "G": [entry_name("G", i, 0, n) for i in range(n)],
+    }
 
 
 def symbolic_entries(derivation: object) -> list[str]:
@@ -129,14 +146,20 @@ def scene_commands(scene: object) -> list[str]:
 def script_json(data: object) -> str:
     """Return JSON safe inside a ``<script>`` element."""
     text = json.dumps(data, separators=(",", ":"), allow_nan=False)
-    for char, code in (("<", "\\u003c"), (">", "\\u003e"), ("&", "\\u0026"),
-                       ("\u2028", "\\u2028"), ("\u2029", "\\u2029")):
+    for char, code in (
+        ("<", "\\u003c"),
+        (">", "\\u003e"),
+        ("&", "\\u0026"),
+        ("\u2028", "\\u2028"),
+        ("\u2029", "\\u2029"),
+    ):
         text = text.replace(char, code)
     return text
 
 
-def page_data(robot: Robot, scene: object, derivation: object, code: object,
-              live: bool = False) -> dict:
+def page_data(
+    robot: Robot, scene: object, derivation: object, code: object, live: bool = False
+) -> dict:
     """Return everything the page needs, as JSON-able data."""
     from armdyn.apps.simulate import default_pose, joint_ranges
 
@@ -145,19 +168,30 @@ def page_data(robot: Robot, scene: object, derivation: object, code: object,
     vmax = np.array(model.velocityLimit, dtype=float)
     vmax = np.where(np.isfinite(vmax) & (vmax > 0) & (vmax < 1e6), vmax, np.pi)
     motions = joint_motions(robot)
-    return {"robot": robot.name, "source": robot.source, "n": robot.n,
-            "gravity": [float(x) for x in robot.gravity],
-            "joints": [model.names[j] for j in range(1, model.njoints)],
-            "kinds": [m["kind"] for m in motions],
-            "lower": [float(x) for x in lo], "upper": [float(x) for x in hi],
-            "q0": [float(x) for x in default_pose(robot)],
-            "rate": [float(x) for x in vmax], "accel": ACCEL,
-            "rows": code.rows, "size": code.size, "names": entry_names(robot.n),
-            "motions": motions, "nodes": geometry_nodes(scene),
-            "tolerance": TOLERANCE, "selfTest": self_test_cases(robot),
-            "symbolic": pack("\n".join(symbolic_entries(derivation)).encode("utf-8")),
-            "zoomOut": ZOOM_OUT, "live": live,
-            "commands": [] if live else scene_commands(scene)}
+    return {
+        "robot": robot.name,
+        "source": robot.source,
+        "n": robot.n,
+        "gravity": [float(x) for x in robot.gravity],
+        "joints": [model.names[j] for j in range(1, model.njoints)],
+        "kinds": [m["kind"] for m in motions],
+        "lower": [float(x) for x in lo],
+        "upper": [float(x) for x in hi],
+        "q0": [float(x) for x in default_pose(robot)],
+        "rate": [float(x) for x in vmax],
+        "accel": ACCEL,
+        "rows": code.rows,
+        "size": code.size,
+        "names": entry_names(robot.n),
+        "motions": motions,
+        "nodes": geometry_nodes(scene),
+        "tolerance": TOLERANCE,
+        "selfTest": self_test_cases(robot),
+        "symbolic": pack("\n".join(symbolic_entries(derivation)).encode("utf-8")),
+        "zoomOut": ZOOM_OUT,
+        "live": live,
+        "commands": [] if live else scene_commands(scene),
+    }
 
 
 def meshcat_js() -> str:
@@ -178,8 +212,13 @@ class Explorer:
         code: The closed form as JavaScript.
     """
 
-    def __init__(self, robot: object, *, allow_outside_meshes: bool = False,
-                 progress: Callable[[str], None] | None = None) -> None:
+    def __init__(
+        self,
+        robot: object,
+        *,
+        allow_outside_meshes: bool = False,
+        progress: Callable[[str], None] | None = None,
+    ) -> None:
         """Derive the closed form and build the scene; refuse robots explore cannot show.
 
         ``progress`` is called with a message at each step of a long derivation.
@@ -196,19 +235,23 @@ class Explorer:
         self.derivation = derive(self.robot, progress=progress)
         if progress is not None:
             progress("printing the closed form as JavaScript")
-        self.code = closed_form_js(self.derivation,
-                                   derive_cache.key(self.robot, self.derivation.symbolic))
-        self.scene = make_scene(self.robot, default_pose(self.robot),
-                                allow_outside_meshes=allow_outside_meshes)
+        self.code = closed_form_js(
+            self.derivation, derive_cache.key(self.robot, self.derivation.symbolic)
+        )
+        self.scene = make_scene(
+            self.robot, default_pose(self.robot), allow_outside_meshes=allow_outside_meshes
+        )
 
     def html(self, live: bool = False) -> str:
         """Return the page (``live``: its scene from the meshcat server it is served by)."""
         data = page_data(self.robot, self.scene, self.derivation, self.code, live)
-        parts = {"DATA": script_json(data), "MESHCAT": meshcat_js(),
-                 "CLOSED_FORM": self.code.source}
+        parts = {
+            "DATA": script_json(data),
+            "MESHCAT": meshcat_js(),
+            "CLOSED_FORM": self.code.source,
+        }
         template = resources.files("armdyn").joinpath("data/explore.html")
-        return _PLACEHOLDER.sub(lambda m: parts[m.group(1)],
-                                template.read_text(encoding="utf-8"))
+        return _PLACEHOLDER.sub(lambda m: parts[m.group(1)], template.read_text(encoding="utf-8"))
 
     def write(self, path: str | os.PathLike[str]) -> Path:
         """Write the self-contained page to ``path`` atomically; return the path."""
@@ -246,6 +289,8 @@ def notebook_explore(robot: object, height: int = 600):
     from IPython.display import HTML
 
     page = escape(Explorer(robot).html(), quote=True)
-    return HTML(f'<div style="height: {int(height)}px; width: 100%">'
-                f'<iframe srcdoc="{page}" style="width: 100%; height: 100%; border: none">'
-                "</iframe></div>")
+    return HTML(
+        f'<div style="height: {int(height)}px; width: 100%">'
+        f'<iframe srcdoc="{page}" style="width: 100%; height: 100%; border: none">'
+        "</iframe></div>"
+    )

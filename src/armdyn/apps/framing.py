@@ -40,8 +40,9 @@ def up_rotation(gravity: np.ndarray) -> np.ndarray:
     return T
 
 
-def bounds(model: pin.Model, gmodel: pin.GeometryModel,
-           configurations: object) -> tuple[np.ndarray, np.ndarray]:
+def bounds(
+    model: pin.Model, gmodel: pin.GeometryModel, configurations: object
+) -> tuple[np.ndarray, np.ndarray]:
     """Return the box (lower, upper corner) [m], base frame, the visuals fill over q's.
 
     Each visual's own bounding box (meshes included), placed at every configuration,
@@ -68,8 +69,9 @@ def bounds(model: pin.Model, gmodel: pin.GeometryModel,
     return points.min(axis=0), points.max(axis=0)
 
 
-def frame(viewer: Any, root_node: str, robot: Robot, gmodel: pin.GeometryModel,
-          configurations: object) -> None:
+def frame(
+    viewer: Any, root_node: str, robot: Robot, gmodel: pin.GeometryModel, configurations: object
+) -> None:
     """Fit the camera and the grid to ``robot`` over ``configurations`` (rows of q).
 
     The robot's node ``root_node`` is turned so that gravity points down and moved so
@@ -99,7 +101,8 @@ def frame(viewer: Any, root_node: str, robot: Robot, gmodel: pin.GeometryModel,
     distance = max(float(np.max(p @ view + k * lateral)), radius)
     eye = view * distance  # z up; the camera's node is y up: (x, z, −y) there
     viewer["/Cameras/default/rotated/<object>"].set_property(
-        "position", [float(eye[0]), float(eye[2]), float(-eye[1])])
+        "position", [float(eye[0]), float(eye[2]), float(-eye[1])]
+    )
     if robot.arm is not None or not np.any(robot.gravity):
         viewer["/Grid"].set_property("visible", False)
         return

@@ -23,9 +23,13 @@ _OUTSIDE = "--allow-outside-meshes"
 
 def _inside(path: Path, base: Path | None, allow_outside: bool, what: str) -> None:
     if not allow_outside and (base is None or not path.is_relative_to(base)):
-        raise ModelError(f"{what} resolves to {clip(str(path))}, outside the robot's package "
-                         f"folder {base}; only files inside it are loaded (pass {_OUTSIDE} "
-                         "to allow it)", value=str(path), allowed=str(base))
+        raise ModelError(
+            f"{what} resolves to {clip(str(path))}, outside the robot's package "
+            f"folder {base}; only files inside it are loaded (pass {_OUTSIDE} "
+            "to allow it)",
+            value=str(path),
+            allowed=str(base),
+        )
 
 
 def mesh_file(name: str, package_dir: Path | None, allow_outside: bool = False) -> Path:
@@ -37,13 +41,14 @@ def mesh_file(name: str, package_dir: Path | None, allow_outside: bool = False) 
     """
     base = package_dir.resolve() if package_dir is not None else None
     if name.startswith("package://"):
-        pkg, _, rest = name[len("package://"):].partition("/")
+        pkg, _, rest = name[len("package://") :].partition("/")
         roots = [] if base is None else [base, *base.parents]
-        found = [r if r.name == pkg else r / pkg for r in roots
-                 if r.name == pkg or (r / pkg).is_dir()]
+        found = [
+            r if r.name == pkg else r / pkg for r in roots if r.name == pkg or (r / pkg).is_dir()
+        ]
         path = (found[0] / rest) if found else Path(name)
     else:
-        path = Path(name[len("file://"):] if name.startswith("file://") else name)
+        path = Path(name[len("file://") :] if name.startswith("file://") else name)
         if not path.is_absolute() and base is not None:
             path = base / path
     path = path.resolve()
@@ -74,16 +79,20 @@ def collada_images(data: bytes, what: str) -> list[str]:
     These are the files meshcat's loader reads and embeds. Raises ModelError for a
     DOCTYPE, malformed XML or an empty ``<init_from>``.
     """
-    parser = etree.XMLParser(resolve_entities=False, load_dtd=False, no_network=True,
-                             huge_tree=False)
+    parser = etree.XMLParser(
+        resolve_entities=False, load_dtd=False, no_network=True, huge_tree=False
+    )
     try:
         root = etree.fromstring(data, parser)
     except etree.XMLSyntaxError as exc:
         raise ModelError(f"{what}: malformed COLLADA: {clip(str(exc))}", value=what) from None
     info = root.getroottree().docinfo
     if info.doctype or info.internalDTD is not None:
-        raise ModelError(f"{what}: COLLADA declares a DOCTYPE; entities are never expanded, "
-                         "remove the declaration", value=what)
+        raise ModelError(
+            f"{what}: COLLADA declares a DOCTYPE; entities are never expanded, "
+            "remove the declaration",
+            value=what,
+        )
     images = []
     for library in root.iter("{*}library_images"):
         for element in library.iter("{*}init_from"):

@@ -40,15 +40,22 @@ class SeedParameters:
             raise ValueError(f"the seed's closed form is for 3 links, not {arm.n}")
         grav = arm.gravity if gravity is None else tuple(gravity)
         a, b, c = arm.links
-        return cls(a.L, b.L, c.L, a.r, b.r, c.r, a.m, b.m, c.m, a.Izz, b.Izz, c.Izz,
-                   float(grav[1]))
+        return cls(a.L, b.L, c.L, a.r, b.r, c.r, a.m, b.m, c.m, a.Izz, b.Izz, c.Izz, float(grav[1]))
 
 
 def _trig(q: np.ndarray) -> dict[str, np.ndarray]:
     q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2]
-    return {"c1": np.cos(q1), "c12": np.cos(q1 + q2), "c123": np.cos(q1 + q2 + q3),
-            "c2": np.cos(q2), "c3": np.cos(q3), "c23": np.cos(q2 + q3),
-            "s2": np.sin(q2), "s3": np.sin(q3), "s23": np.sin(q2 + q3)}
+    return {
+        "c1": np.cos(q1),
+        "c12": np.cos(q1 + q2),
+        "c123": np.cos(q1 + q2 + q3),
+        "c2": np.cos(q2),
+        "c3": np.cos(q3),
+        "c23": np.cos(q2 + q3),
+        "s2": np.sin(q2),
+        "s3": np.sin(q3),
+        "s23": np.sin(q2 + q3),
+    }
 
 
 def mass_matrix(p: SeedParameters, q: np.ndarray) -> np.ndarray:
@@ -57,17 +64,32 @@ def mass_matrix(p: SeedParameters, q: np.ndarray) -> np.ndarray:
     t = _trig(q)
     c2, c3, c23 = t["c2"], t["c3"], t["c23"]
     L1, L2, r1, r2, r3 = p.L1, p.L2, p.r1, p.r2, p.r3
-    m11 = (p.m1 * r1**2 + p.I1 + p.m2 * (r2**2 + L1**2 + 2 * L1 * r2 * c2) + p.I2
-           + p.m3 * (r3**2 + L1**2 + L2**2 + 2 * (L1 * L2 * c2 + L1 * r3 * c23 + L2 * r3 * c3))
-           + p.I3)
-    m12 = (p.m2 * (r2**2 + L1 * r2 * c2) + p.I2
-           + p.m3 * (r3**2 + L2**2 + L1 * L2 * c2 + L1 * r3 * c23 + 2 * L2 * r3 * c3) + p.I3)
+    m11 = (
+        p.m1 * r1**2
+        + p.I1
+        + p.m2 * (r2**2 + L1**2 + 2 * L1 * r2 * c2)
+        + p.I2
+        + p.m3 * (r3**2 + L1**2 + L2**2 + 2 * (L1 * L2 * c2 + L1 * r3 * c23 + L2 * r3 * c3))
+        + p.I3
+    )
+    m12 = (
+        p.m2 * (r2**2 + L1 * r2 * c2)
+        + p.I2
+        + p.m3 * (r3**2 + L2**2 + L1 * L2 * c2 + L1 * r3 * c23 + 2 * L2 * r3 * c3)
+        + p.I3
+    )
     m13 = p.m3 * (r3**2 + L1 * r3 * c23 + L2 * r3 * c3) + p.I3
     m22 = p.m2 * r2**2 + p.I2 + p.m3 * (r3**2 + L2**2 + 2 * L2 * r3 * c3) + p.I3
     m23 = p.m3 * (r3**2 + L2 * r3 * c3) + p.I3
     m33 = p.m3 * r3**2 + p.I3 + 0 * c2
-    return np.stack([np.stack([m11, m12, m13], -1), np.stack([m12, m22, m23], -1),
-                     np.stack([m13, m23, m33], -1)], -2)
+    return np.stack(
+        [
+            np.stack([m11, m12, m13], -1),
+            np.stack([m12, m22, m23], -1),
+            np.stack([m13, m23, m33], -1),
+        ],
+        -2,
+    )
 
 
 def coriolis_matrix(p: SeedParameters, q: np.ndarray) -> np.ndarray:
@@ -79,8 +101,14 @@ def coriolis_matrix(p: SeedParameters, q: np.ndarray) -> np.ndarray:
     b11 = -2 * (p.m2 * L1 * r2 * s2 + p.m3 * L1 * (L2 * s2 + r3 * s23))
     b12 = -2 * p.m3 * (L1 * r3 * s23 + L2 * r3 * s3)
     b22 = -2 * p.m3 * L2 * r3 * s3
-    return np.stack([np.stack([b11, b12, b12], -1), np.stack([zero, b22, b22], -1),
-                     np.stack([-b22, zero, zero], -1)], -2)
+    return np.stack(
+        [
+            np.stack([b11, b12, b12], -1),
+            np.stack([zero, b22, b22], -1),
+            np.stack([-b22, zero, zero], -1),
+        ],
+        -2,
+    )
 
 
 def centrifugal_matrix(p: SeedParameters, q: np.ndarray) -> np.ndarray:
@@ -92,8 +120,14 @@ def centrifugal_matrix(p: SeedParameters, q: np.ndarray) -> np.ndarray:
     c12 = -p.m2 * L1 * r2 * s2 - p.m3 * L1 * (L2 * s2 + r3 * s23)
     c13 = -p.m3 * (L1 * r3 * s23 + L2 * r3 * s3)
     c23 = -p.m3 * L2 * r3 * s3
-    return np.stack([np.stack([zero, c12, c13], -1), np.stack([-c12, zero, c23], -1),
-                     np.stack([-c13, -c23, zero], -1)], -2)
+    return np.stack(
+        [
+            np.stack([zero, c12, c13], -1),
+            np.stack([-c12, zero, c23], -1),
+            np.stack([-c13, -c23, zero], -1),
+        ],
+        -2,
+    )
 
 
 def gravity_vector(p: SeedParameters, q: np.ndarray) -> np.ndarray:
@@ -101,8 +135,10 @@ def gravity_vector(p: SeedParameters, q: np.ndarray) -> np.ndarray:
     t = _trig(np.asarray(q, dtype=float))
     c1, c12, c123 = t["c1"], t["c12"], t["c123"]
     L1, L2, r1, r2, r3 = p.L1, p.L2, p.r1, p.r2, p.r3
-    g1 = -(p.m1 * r1 * c1 + p.m2 * (L1 * c1 + r2 * c12)
-           + p.m3 * (L1 * c1 + L2 * c12 + r3 * c123)) * p.g
+    g1 = (
+        -(p.m1 * r1 * c1 + p.m2 * (L1 * c1 + r2 * c12) + p.m3 * (L1 * c1 + L2 * c12 + r3 * c123))
+        * p.g
+    )
     g2 = -(p.m2 * r2 * c12 + p.m3 * (L2 * c12 + r3 * c123)) * p.g
     g3 = -p.m3 * r3 * c123 * p.g
     return np.stack([g1, g2, g3], -1)
@@ -110,5 +146,9 @@ def gravity_vector(p: SeedParameters, q: np.ndarray) -> np.ndarray:
 
 def seed_explicit(p: SeedParameters, q: np.ndarray) -> tuple[np.ndarray, ...]:
     """Return (M, B, C, G) of the seed at ``q``."""
-    return (mass_matrix(p, q), coriolis_matrix(p, q), centrifugal_matrix(p, q),
-            gravity_vector(p, q))
+    return (
+        mass_matrix(p, q),
+        coriolis_matrix(p, q),
+        centrifugal_matrix(p, q),
+        gravity_vector(p, q),
+    )

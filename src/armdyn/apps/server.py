@@ -79,14 +79,23 @@ def _application(bridge: Any):
             try:
                 self.bridge.send_image(json.loads(message)["data"])
             except Exception as exc:  # noqa: BLE001 - a client's message is hostile
-                print(f"meshcat: ignored a bad WebSocket message ({type(exc).__name__})",
-                      file=sys.stderr, flush=True)
+                print(
+                    f"meshcat: ignored a bad WebSocket message ({type(exc).__name__})",
+                    file=sys.stderr,
+                    flush=True,
+                )
 
     return tornado.web.Application(
-        [(r"/static/(.*)", StaticFileHandlerNoCache,
-          {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML}),
-         (r"/", Handler, {"bridge": bridge})],
-        websocket_max_message_size=MAX_MESSAGE_BYTES)
+        [
+            (
+                r"/static/(.*)",
+                StaticFileHandlerNoCache,
+                {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML},
+            ),
+            (r"/", Handler, {"bridge": bridge}),
+        ],
+        websocket_max_message_size=MAX_MESSAGE_BYTES,
+    )
 
 
 def check_port(port: int) -> None:
@@ -96,12 +105,17 @@ def check_port(port: int) -> None:
         ConfigurationError: ``port`` is out of range.
     """
     if not 1 <= port <= MAX_PORT:
-        raise ConfigurationError(f"--port {port}: 1…{MAX_PORT} is allowed", value=port,
-                                 allowed=f"1..{MAX_PORT}")
+        raise ConfigurationError(
+            f"--port {port}: 1…{MAX_PORT} is allowed", value=port, allowed=f"1..{MAX_PORT}"
+        )
 
 
-def serve(scene: Any, port: int = DEFAULT_PORT, ready: Callable[[str], None] = print,
-          stop: StopRequest | None = None) -> None:
+def serve(
+    scene: Any,
+    port: int = DEFAULT_PORT,
+    ready: Callable[[str], None] = print,
+    stop: StopRequest | None = None,
+) -> None:
     """Serve ``scene`` on 127.0.0.1 until SIGINT or SIGTERM.
 
     A busy port is skipped (the next ones up to 65535 are tried); ``ready`` gets the URL
@@ -119,8 +133,7 @@ def serve(scene: Any, port: int = DEFAULT_PORT, ready: Callable[[str], None] = p
         asyncio.run(_serve(scene, port, ready, stop))
 
 
-async def _serve(scene: Any, port: int, ready: Callable[[str], None],
-                 stop: StopRequest) -> None:
+async def _serve(scene: Any, port: int, ready: Callable[[str], None], stop: StopRequest) -> None:
     bridge = scene.viewer.window.bridge
     loop = asyncio.get_running_loop()
     stopped = asyncio.Event()
@@ -135,11 +148,16 @@ async def _serve(scene: Any, port: int, ready: Callable[[str], None],
                 server = app.listen(p, address=HOST)
                 break
             except OSError:
-                print(f"meshcat: port {p} busy" + (f", trying {p + 1}" if p + 1 < last else ""),
-                      file=sys.stderr)
+                print(
+                    f"meshcat: port {p} busy" + (f", trying {p + 1}" if p + 1 < last else ""),
+                    file=sys.stderr,
+                )
         else:
-            raise ModelError(f"no free port in {port}…{last - 1} on {HOST}; choose another "
-                             "--port", value=port, allowed=f"1..{MAX_PORT}")
+            raise ModelError(
+                f"no free port in {port}…{last - 1} on {HOST}; choose another --port",
+                value=port,
+                allowed=f"1..{MAX_PORT}",
+            )
         used = next(iter(server._sockets.values())).getsockname()[1]
         bridge.web_url = f"http://{HOST}:{used}/static/"
         try:

@@ -66,42 +66,58 @@ class Trajectory:
         frames = max(int(round(self.duration * fps)), 1) + 1
         idx = np.unique(np.searchsorted(self.t, np.linspace(self.t[0], self.t[-1], frames)))
         idx = np.minimum(idx, len(self.t) - 1)
-        return Trajectory(self.t[idx], self.q[idx], self.qd[idx], self.tau[idx],
-                          self.motion, self.method)
+        return Trajectory(
+            self.t[idx], self.q[idx], self.qd[idx], self.tau[idx], self.motion, self.method
+        )
 
 
-def explicit_acceleration(robot: Robot, q: np.ndarray, qd: np.ndarray,
-                          tau: np.ndarray) -> np.ndarray:
+def explicit_acceleration(
+    robot: Robot, q: np.ndarray, qd: np.ndarray, tau: np.ndarray
+) -> np.ndarray:
     """Return q̈ = M⁻¹(τ − B[q̇q̇] − C[q̇²] − G) from the explicit form [rad/s²]."""
     form = explicit_form(robot, q)
     return np.linalg.solve(form.M, tau - form.velocity_torques(qd) - form.G)
 
 
-def aba_acceleration(robot: Robot, q: np.ndarray, qd: np.ndarray,
-                     tau: np.ndarray) -> np.ndarray:
+def aba_acceleration(robot: Robot, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
     """Return q̈ of Pinocchio's articulated-body algorithm [rad/s²]."""
     return pin.aba(robot.model, robot.data, q, qd, tau).copy()
 
 
 def _check_steps(duration: float, dt: float) -> int:
     if not (math.isfinite(duration) and duration > 0):
-        raise ConfigurationError(f"--duration {duration:g}: a positive number of seconds is "
-                                 "allowed", value=duration, allowed="> 0")
+        raise ConfigurationError(
+            f"--duration {duration:g}: a positive number of seconds is allowed",
+            value=duration,
+            allowed="> 0",
+        )
     if not (math.isfinite(dt) and 0 < dt <= duration):
-        raise ConfigurationError(f"--dt {dt:g}: a positive step no longer than the duration "
-                                 f"({duration:g} s) is allowed", value=dt,
-                                 allowed=f"0 < dt <= {duration:g}")
+        raise ConfigurationError(
+            f"--dt {dt:g}: a positive step no longer than the duration ({duration:g} s) is allowed",
+            value=dt,
+            allowed=f"0 < dt <= {duration:g}",
+        )
     steps = int(math.ceil(duration / dt - 1e-9))
     if steps > MAX_STEPS:
-        raise ConfigurationError(f"--duration/--dt gives {steps} steps; at most {MAX_STEPS} "
-                                 "are allowed", value=steps, allowed=MAX_STEPS)
+        raise ConfigurationError(
+            f"--duration/--dt gives {steps} steps; at most {MAX_STEPS} are allowed",
+            value=steps,
+            allowed=MAX_STEPS,
+        )
     return steps
 
 
-def integrate(robot: Robot, q0: object, qd0: object | None = None, *,
-              torque: Torque | None = None, duration: float = DEFAULT_DURATION,
-              dt: float = DEFAULT_DT, method: str = "explicit",
-              motion: str = "custom") -> Trajectory:
+def integrate(
+    robot: Robot,
+    q0: object,
+    qd0: object | None = None,
+    *,
+    torque: Torque | None = None,
+    duration: float = DEFAULT_DURATION,
+    dt: float = DEFAULT_DT,
+    method: str = "explicit",
+    motion: str = "custom",
+) -> Trajectory:
     """Integrate the forward dynamics with fixed-step classical RK4.
 
     Args:
@@ -115,8 +131,11 @@ def integrate(robot: Robot, q0: object, qd0: object | None = None, *,
         motion: Name stored in the result.
     """
     if method not in METHODS:
-        raise ConfigurationError(f"method '{method}' is unknown; allowed: "
-                                 + ", ".join(METHODS), value=method, allowed=METHODS)
+        raise ConfigurationError(
+            f"method '{method}' is unknown; allowed: " + ", ".join(METHODS),
+            value=method,
+            allowed=METHODS,
+        )
     accel = explicit_acceleration if method == "explicit" else aba_acceleration
     steps = _check_steps(duration, dt)
     q = as_configuration(robot, q0).reshape(robot.n).copy()
@@ -166,8 +185,9 @@ def default_pose(robot: Robot) -> np.ndarray:
     return q
 
 
-def sweep(robot: Robot, q0: object, *, duration: float = DEFAULT_DURATION,
-          dt: float = DEFAULT_DT) -> Trajectory:
+def sweep(
+    robot: Robot, q0: object, *, duration: float = DEFAULT_DURATION, dt: float = DEFAULT_DT
+) -> Trajectory:
     """Move each joint in turn from q0 to its upper limit, its lower limit and back.
 
     Joint i moves during the i-th n-th of ``duration`` along c + h sin(2π σ(u) + φ) (c, h:
@@ -191,30 +211,40 @@ def sweep(robot: Robot, q0: object, *, duration: float = DEFAULT_DURATION,
         x = 2 * math.pi * sig + phase[i]
         Q[active == i, i] = c[i] + h[i] * np.sin(x)
         QD[active == i, i] = h[i] * np.cos(x) * 2 * math.pi * dsig
-        QDD[active == i, i] = h[i] * (np.cos(x) * 2 * math.pi * ddsig
-                                      - np.sin(x) * (2 * math.pi * dsig) ** 2)
-    tau = np.array([pin.rnea(robot.model, robot.data, Q[s], QD[s], QDD[s])
-                    for s in range(len(t))])
+        QDD[active == i, i] = h[i] * (
+            np.cos(x) * 2 * math.pi * ddsig - np.sin(x) * (2 * math.pi * dsig) ** 2
+        )
+    tau = np.array([pin.rnea(robot.model, robot.data, Q[s], QD[s], QDD[s]) for s in range(len(t))])
     return Trajectory(t, Q, QD, tau, "sweep", "kinematic")
 
 
-def simulate(robot: object, motion: str = "free-fall", q0: object | None = None, *,
-             duration: float = DEFAULT_DURATION, dt: float = DEFAULT_DT,
-             method: str = "explicit") -> Trajectory:
+def simulate(
+    robot: object,
+    motion: str = "free-fall",
+    q0: object | None = None,
+    *,
+    duration: float = DEFAULT_DURATION,
+    dt: float = DEFAULT_DT,
+    method: str = "explicit",
+) -> Trajectory:
     """Return the trajectory of one of MOTIONS starting at ``q0`` (default_pose if None)."""
     robot = robot if isinstance(robot, Robot) else load(robot)
     if motion not in MOTIONS:
-        raise ConfigurationError(f"motion '{motion}' is unknown{near_names(motion, MOTIONS)}; "
-                                 "allowed: " + ", ".join(MOTIONS), value=motion,
-                                 allowed=MOTIONS)
+        raise ConfigurationError(
+            f"motion '{motion}' is unknown{near_names(motion, MOTIONS)}; "
+            "allowed: " + ", ".join(MOTIONS),
+            value=motion,
+            allowed=MOTIONS,
+        )
     q0 = default_pose(robot) if q0 is None else as_configuration(robot, q0).reshape(robot.n)
     if motion == "sweep":
         return sweep(robot, q0, duration=duration, dt=dt)
     torque = None
     if motion == "hold":  # gravity compensation τ = G(q): q0 is then an equilibrium
         torque = lambda t, q, qd: explicit_form(robot, q).G  # noqa: E731
-    return integrate(robot, q0, torque=torque, duration=duration, dt=dt, method=method,
-                     motion=motion)
+    return integrate(
+        robot, q0, torque=torque, duration=duration, dt=dt, method=method, motion=motion
+    )
 
 
 def energy(robot: Robot, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

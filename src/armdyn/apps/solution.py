@@ -73,8 +73,9 @@ class _Builder:
     def fail(self, problem: str, allowed: str | None = None) -> SolutionError:
         shown = self.text if len(self.text) <= 120 else self.text[:117] + "..."
         extra = f"; allowed: {allowed}" if allowed else ""
-        return SolutionError(f"{self.where}: {problem} in '{shown}'{extra}", value=self.text,
-                             allowed=allowed)
+        return SolutionError(
+            f"{self.where}: {problem} in '{shown}'{extra}", value=self.text, allowed=allowed
+        )
 
     def build(self, node: ast.AST, depth: int = 0) -> sp.Expr:
         if depth > MAX_DEPTH:
@@ -92,8 +93,9 @@ class _Builder:
             return self._name(node.id)
         if isinstance(node, ast.Call):
             return self._call(node, depth)
-        raise self.fail(f"{_describe(node)} is not allowed",
-                        "numbers, names, + - * / ** ^, sin(...), cos(...)")
+        raise self.fail(
+            f"{_describe(node)} is not allowed", "numbers, names, + - * / ** ^, sin(...), cos(...)"
+        )
 
     def _binop(self, node: ast.BinOp, depth: int) -> sp.Expr:
         if isinstance(node.op, ast.Pow):
@@ -118,19 +120,25 @@ class _Builder:
 
     def _power(self, base: sp.Expr, exponent: sp.Expr) -> sp.Expr:
         if not exponent.is_number or not exponent.is_real:
-            raise self.fail(f"exponent '{exponent}' is not a number",
-                            f"numeric exponents up to {MAX_EXPONENT} in size")
+            raise self.fail(
+                f"exponent '{exponent}' is not a number",
+                f"numeric exponents up to {MAX_EXPONENT} in size",
+            )
         if abs(float(exponent)) > MAX_EXPONENT:
-            raise self.fail(f"exponent {exponent} is larger than {MAX_EXPONENT}",
-                            f"numeric exponents up to {MAX_EXPONENT} in size")
+            raise self.fail(
+                f"exponent {exponent} is larger than {MAX_EXPONENT}",
+                f"numeric exponents up to {MAX_EXPONENT} in size",
+            )
         if isinstance(base, sp.Rational) and isinstance(exponent, sp.Integer):
             bits = max(abs(base.p).bit_length(), base.q.bit_length()) * abs(int(exponent))
             if bits > MAX_INTEGER_BITS:
                 raise self.fail(f"the power is a number of more than {MAX_INTEGER_BITS} bits")
         power = base**exponent
         if power.is_Pow and power.exp.is_number and abs(float(power.exp)) > MAX_EXPONENT:
-            raise self.fail(f"the power {power} has an exponent larger than {MAX_EXPONENT}",
-                            f"numeric exponents up to {MAX_EXPONENT} in size")
+            raise self.fail(
+                f"the power {power} has an exponent larger than {MAX_EXPONENT}",
+                f"numeric exponents up to {MAX_EXPONENT} in size",
+            )
         return power
 
     def _number(self, value: Any) -> sp.Expr:
@@ -147,9 +155,11 @@ class _Builder:
     def _name(self, name: str) -> sp.Expr:
         expr = known_symbol(name, self.n)
         if expr is None:
-            hint = near_names(name, ["g", "pi", "sin", "cos"]
-                              + [f"{k}{i}" for k in ("q", "L", "r", "m", "Izz")
-                                 for i in range(1, self.n + 1)])
+            hint = near_names(
+                name,
+                ["g", "pi", "sin", "cos"]
+                + [f"{k}{i}" for k in ("q", "L", "r", "m", "Izz") for i in range(1, self.n + 1)],
+            )
             raise self.fail(f"unknown symbol '{name}'{hint}", allowed_names(self.n))
         return expr
 
@@ -188,8 +198,10 @@ def parse_expression(text: Any, n: int, *, where: str = "expression") -> sp.Expr
     if isinstance(text, (int, float)) and not isinstance(text, bool):
         return builder._number(text)
     if not isinstance(text, str):
-        raise builder.fail(f"{type(text).__name__} value is not an expression",
-                           "a string such as \"m1*r1**2 + Izz1\" or a number")
+        raise builder.fail(
+            f"{type(text).__name__} value is not an expression",
+            'a string such as "m1*r1**2 + Izz1" or a number',
+        )
     if len(text) > MAX_ENTRY_CHARS:
         raise builder.fail(f"entry of {len(text)} characters is longer than {MAX_ENTRY_CHARS}")
     if not text.strip():

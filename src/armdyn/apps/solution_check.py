@@ -110,13 +110,16 @@ def _solution_values(robot: Robot, solution: Solution, q: np.ndarray) -> np.ndar
                 f"{solution.source}: {e.label} ({e.name}): symbol '{extra[0]}' has no value "
                 f"for {robot.name} (a URDF robot has no L, r, m, Izz or g parameters) in "
                 f"'{e.text}'; allowed: q1…q{robot.n}, pi, c/s shorthands, numbers",
-                value=extra[0], allowed=f"q1…q{robot.n}")
+                value=extra[0],
+                allowed=f"q1…q{robot.n}",
+            )
     params = list(values)
     f = sp.lambdify([*qs, *params], [e.expr for e in solution.entries], modules="numpy")
     with np.errstate(all="ignore"):
         out = f(*q.T, *[values[p] for p in params])
-        return np.array([np.broadcast_to(_real(v), (q.shape[0],))
-                         for v in out]).reshape(len(solution.entries), q.shape[0])
+        return np.array([np.broadcast_to(_real(v), (q.shape[0],)) for v in out]).reshape(
+            len(solution.entries), q.shape[0]
+        )
 
 
 def _real(value: Any) -> np.ndarray:
@@ -127,8 +130,9 @@ def _real(value: Any) -> np.ndarray:
     return arr.astype(float)
 
 
-def _difference(robot: Robot, entry: SolutionEntry, derivation: Any,
-                budget: list[int]) -> Difference | None:
+def _difference(
+    robot: Robot, entry: SolutionEntry, derivation: Any, budget: list[int]
+) -> Difference | None:
     """Return yours − expected from the symbolic derivation, or None when too large.
 
     ``budget`` holds the expansion terms left for the whole check (MAX_DIFFERENCES_TOTAL);
@@ -146,8 +150,14 @@ def _difference(robot: Robot, entry: SolutionEntry, derivation: Any,
     return Difference(sp.expand(diff), expected)
 
 
-def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_SAMPLES,
-                   seed: int = 0, differences: bool | None = None) -> SolutionCheck:
+def check_solution(
+    robot: Robot,
+    solution: Solution,
+    *,
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = 0,
+    differences: bool | None = None,
+) -> SolutionCheck:
     """Compare every entry of a parsed solution with Pinocchio's explicit form.
 
     Args:
@@ -169,7 +179,8 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
     notes: list[str] = []
     if differences is None:
         differences = (robot.arm is not None or robot.dh is not None) and (
-            robot.n <= SYMBOLIC_MAX_DOF)
+            robot.n <= SYMBOLIC_MAX_DOF
+        )
     derivation = None
     budget = [MAX_DIFFERENCES_TOTAL]
     results = []
@@ -190,23 +201,50 @@ def check_solution(robot: Robot, solution: Solution, *, samples: int = DEFAULT_S
 
             symbolic[e.name] = _difference(robot, e, derivation, budget)
             if symbolic[e.name] is not None:
-                diff = to_solution_syntax(sp.factor_terms(symbolic[e.name].difference),
-                                          robot.n)
-        results.append(EntryCheck(e.name, e.position, e.term, ok, float(got[worst]),
-                                  float(expected[worst]), tuple(float(x) for x in
-                                                                smp.q[worst]), diff))
+                diff = to_solution_syntax(sp.factor_terms(symbolic[e.name].difference), robot.n)
+        results.append(
+            EntryCheck(
+                e.name,
+                e.position,
+                e.term,
+                ok,
+                float(got[worst]),
+                float(expected[worst]),
+                tuple(float(x) for x in smp.q[worst]),
+                diff,
+            )
+        )
     if any(not r.ok for r in results) and not differences:
-        notes.append("yours − expected is given symbolically only for arms from parameters "
-                     f"of up to {SYMBOLIC_MAX_DOF} joints")
+        notes.append(
+            "yours − expected is given symbolically only for arms from parameters "
+            f"of up to {SYMBOLIC_MAX_DOF} joints"
+        )
     elif any(not r.ok and r.difference is None for r in results):
-        notes.append("yours − expected: difference too large to print where it is not given "
-                     f"(more than {MAX_DIFFERENCE_TERMS} terms, or {MAX_DIFFERENCES_TOTAL} in all)")
-    found = diagnose(robot, solution, smp.q, yours, ref, [r.ok for r in results],
-                     rel_tol=SOLUTION_TOL, differences=symbolic if differences else None)
-    return SolutionCheck(robot=robot.name, source=str(robot.source), solution=solution.source,
-                         n=robot.n, gravity=tuple(float(g) for g in robot.gravity),
-                         samples=smp, entries=tuple(results), notes=tuple(notes),
-                         diagnoses=found)
+        notes.append(
+            "yours − expected: difference too large to print where it is not given "
+            f"(more than {MAX_DIFFERENCE_TERMS} terms, or {MAX_DIFFERENCES_TOTAL} in all)"
+        )
+    found = diagnose(
+        robot,
+        solution,
+        smp.q,
+        yours,
+        ref,
+        [r.ok for r in results],
+        rel_tol=SOLUTION_TOL,
+        differences=symbolic if differences else None,
+    )
+    return SolutionCheck(
+        robot=robot.name,
+        source=str(robot.source),
+        solution=solution.source,
+        n=robot.n,
+        gravity=tuple(float(g) for g in robot.gravity),
+        samples=smp,
+        entries=tuple(results),
+        notes=tuple(notes),
+        diagnoses=found,
+    )
 
 
 def expanded_size(expr: sp.Expr) -> int:

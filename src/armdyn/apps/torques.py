@@ -59,8 +59,7 @@ class Torques:
 
     def __post_init__(self) -> None:
         """Check that every array has the shape of q."""
-        for name in ("qd", "qdd", "inertial", "coriolis", "centrifugal", "gravity_torque",
-                     "tau"):
+        for name in ("qd", "qdd", "inertial", "coriolis", "centrifugal", "gravity_torque", "tau"):
             if getattr(self, name).shape != self.q.shape:
                 raise ValueError(f"{name} has shape {getattr(self, name).shape}, q {self.q.shape}")
 
@@ -74,16 +73,21 @@ def _samples(name: str, value: object, n: int) -> np.ndarray:
     """Return ``value`` as a finite float array (N, n) or (n,), or raise ConfigurationError."""
     a = np.asarray(value, dtype=float)
     if a.ndim not in (1, 2) or a.shape[-1] != n:
-        raise ConfigurationError(f"{name} has shape {a.shape}; ({n},) or (N, {n}) is allowed",
-                                 value=a.shape, allowed=f"({n},) or (N, {n})")
+        raise ConfigurationError(
+            f"{name} has shape {a.shape}; ({n},) or (N, {n}) is allowed",
+            value=a.shape,
+            allowed=f"({n},) or (N, {n})",
+        )
     if not np.all(np.isfinite(a)):
-        raise ConfigurationError(f"{name} holds a value that is not finite; finite numbers "
-                                 "are allowed", value=name)
+        raise ConfigurationError(
+            f"{name} holds a value that is not finite; finite numbers are allowed", value=name
+        )
     return a
 
 
-def torques(robot: object, q: object, qd: object, qdd: object, *,
-            workers: int | None = None) -> Torques:
+def torques(
+    robot: object, q: object, qd: object, qdd: object, *, workers: int | None = None
+) -> Torques:
     """Return τ and its split at every sample of (q, q̇, q̈).
 
     Args:
@@ -104,9 +108,11 @@ def torques(robot: object, q: object, qd: object, qdd: object, *,
     n = robot.n
     q, qd, qdd = (_samples(k, v, n) for k, v in (("q", q), ("qd", qd), ("qdd", qdd)))
     if not q.shape == qd.shape == qdd.shape:
-        raise ConfigurationError(f"q, qd and qdd have shapes {q.shape}, {qd.shape}, "
-                                 f"{qdd.shape}; the same shape is required",
-                                 value=(q.shape, qd.shape, qdd.shape))
+        raise ConfigurationError(
+            f"q, qd and qdd have shapes {q.shape}, {qd.shape}, "
+            f"{qdd.shape}; the same shape is required",
+            value=(q.shape, qd.shape, qdd.shape),
+        )
     Q, QD, QDD = (np.atleast_2d(a) for a in (q, qd, qdd))
     form = explicit_form(robot, Q, workers=workers)
     jk = np.array(pairs(n), dtype=np.intp).reshape(-1, 2)
@@ -118,8 +124,9 @@ def torques(robot: object, q: object, qd: object, qdd: object, *,
     tau = inertial + coriolis + centrifugal + G
     one = q.ndim == 1
     arrays = [a[0] if one else a for a in (inertial, coriolis, centrifugal, G, tau)]
-    return Torques(q, qd, qdd, *arrays, gravity=tuple(float(x) for x in robot.gravity),
-                   engine=form.engine)
+    return Torques(
+        q, qd, qdd, *arrays, gravity=tuple(float(x) for x in robot.gravity), engine=form.engine
+    )
 
 
 def _header_columns(names: list[str], n: int, source: str) -> tuple[list[str], list[str]]:
@@ -134,20 +141,25 @@ def _header_columns(names: list[str], n: int, source: str) -> tuple[list[str], l
     for name in names:
         if name not in allowed:
             hint = near_names(name, sorted(allowed))
-            raise InputFileError(f"{source}: column '{name[:40]}' is not allowed{hint}; "
-                                 f"{', '.join(full)} or t, {', '.join(qs)} are",
-                                 value=name[:40], allowed=full + timed)
-    raise InputFileError(f"{source}: columns {', '.join(names)[:120]} are not a full set; "
-                         f"{', '.join(full)} or t, {', '.join(qs)} are required",
-                         value=names, allowed=[full, timed])
+            raise InputFileError(
+                f"{source}: column '{name[:40]}' is not allowed{hint}; "
+                f"{', '.join(full)} or t, {', '.join(qs)} are",
+                value=name[:40],
+                allowed=full + timed,
+            )
+    raise InputFileError(
+        f"{source}: columns {', '.join(names)[:120]} are not a full set; "
+        f"{', '.join(full)} or t, {', '.join(qs)} are required",
+        value=names,
+        allowed=[full, timed],
+    )
 
 
 def _parse_csv(text: str, n: int, source: str) -> tuple[np.ndarray, list[str] | None]:
     """Return (table, header or None) of a CSV text."""
     lines = [line for line in text.splitlines() if line.strip()]
     if not lines:
-        raise InputFileError(f"{source}: no samples; one row per sample is required",
-                             value=source)
+        raise InputFileError(f"{source}: no samples; one row per sample is required", value=source)
     header = None
     first = [c.strip() for c in lines[0].split(",")]
     try:
@@ -161,13 +173,18 @@ def _parse_csv(text: str, n: int, source: str) -> tuple[np.ndarray, list[str] | 
             rows.append([float(c) for c in cells])
         except ValueError:
             bad = next(c for c in cells if not _is_float(c))
-            raise InputFileError(f"{source}: line {number}: '{bad.strip()[:40]}' is not a "
-                                 "number; comma-separated numbers are allowed",
-                                 value=bad.strip()[:40]) from None
+            raise InputFileError(
+                f"{source}: line {number}: '{bad.strip()[:40]}' is not a "
+                "number; comma-separated numbers are allowed",
+                value=bad.strip()[:40],
+            ) from None
         if len(rows[-1]) != len(rows[0]):
-            raise InputFileError(f"{source}: line {number} has {len(rows[-1])} columns, the "
-                                 f"first row {len(rows[0])}; every row the same is required",
-                                 value=len(rows[-1]), allowed=len(rows[0]))
+            raise InputFileError(
+                f"{source}: line {number} has {len(rows[-1])} columns, the "
+                f"first row {len(rows[0])}; every row the same is required",
+                value=len(rows[-1]),
+                allowed=len(rows[0]),
+            )
     return np.array(rows, dtype=float).reshape(len(rows), -1), header
 
 
@@ -195,50 +212,72 @@ def read_trajectory(path: str | Path, n: int) -> tuple[np.ndarray, np.ndarray, n
         table, header = _parse_csv(read_user_text(path, max_bytes=MAX_BYTES), n, source)
     elif suffix == ".npy":
         try:
-            table = np.load(io.BytesIO(read_user_bytes(path, max_bytes=MAX_BYTES)),
-                            allow_pickle=False)
+            table = np.load(
+                io.BytesIO(read_user_bytes(path, max_bytes=MAX_BYTES)), allow_pickle=False
+            )
         except ValueError as exc:
-            raise InputFileError(f"{source}: not a numpy array file ({exc}); a 2-D float "
-                                 ".npy is allowed", value=source) from None
+            raise InputFileError(
+                f"{source}: not a numpy array file ({exc}); a 2-D float .npy is allowed",
+                value=source,
+            ) from None
         if table.ndim != 2 or table.dtype.kind not in "fiu":
-            raise InputFileError(f"{source}: holds a {table.ndim}-D {table.dtype} array; a "
-                                 "2-D float array is allowed", value=str(table.dtype))
+            raise InputFileError(
+                f"{source}: holds a {table.ndim}-D {table.dtype} array; a "
+                "2-D float array is allowed",
+                value=str(table.dtype),
+            )
         table = table.astype(float)
     else:
-        raise InputFileError(f"{source}: '{suffix or path.name}' files are not read; .csv "
-                             "or .npy is allowed", value=suffix, allowed=[".csv", ".npy"])
+        raise InputFileError(
+            f"{source}: '{suffix or path.name}' files are not read; .csv or .npy is allowed",
+            value=suffix,
+            allowed=[".csv", ".npy"],
+        )
     if header is not None and len(header) != table.shape[1] and len(table):
-        raise InputFileError(f"{source}: the header has {len(header)} names, the rows "
-                             f"{table.shape[1]} columns; as many names as columns are required",
-                             value=len(header), allowed=table.shape[1])
+        raise InputFileError(
+            f"{source}: the header has {len(header)} names, the rows "
+            f"{table.shape[1]} columns; as many names as columns are required",
+            value=len(header),
+            allowed=table.shape[1],
+        )
     width = len(header) if header is not None else table.shape[1]
     if width not in (3 * n, n + 1):
-        raise InputFileError(f"{source}: {width} columns; {3 * n} (q, qd, qdd) or {n + 1} "
-                             f"(t, q) are allowed for this {n}-joint robot", value=width,
-                             allowed=[3 * n, n + 1])
+        raise InputFileError(
+            f"{source}: {width} columns; {3 * n} (q, qd, qdd) or {n + 1} "
+            f"(t, q) are allowed for this {n}-joint robot",
+            value=width,
+            allowed=[3 * n, n + 1],
+        )
     if header is not None:
         names, layout = _header_columns(header, n, source)
         table = table[:, [names.index(c) for c in layout]]
     if len(table) == 0:
-        raise InputFileError(f"{source}: no samples; one row per sample is required",
-                             value=source)
+        raise InputFileError(f"{source}: no samples; one row per sample is required", value=source)
     bad = np.argwhere(~np.isfinite(table))
     if len(bad):
         row, col = bad[0]
-        raise InputFileError(f"{source}: sample {row + 1}, column {col + 1} is "
-                             f"{table[row, col]}; finite numbers are allowed",
-                             value=float(table[row, col]))
+        raise InputFileError(
+            f"{source}: sample {row + 1}, column {col + 1} is "
+            f"{table[row, col]}; finite numbers are allowed",
+            value=float(table[row, col]),
+        )
     if width == 3 * n:
-        return table[:, :n], table[:, n:2 * n], table[:, 2 * n:]
+        return table[:, :n], table[:, n : 2 * n], table[:, 2 * n :]
     t, q = table[:, 0], table[:, 1:]
     if len(t) < 3:
-        raise InputFileError(f"{source}: {len(t)} samples of t and q; at least 3 are required "
-                             "to differentiate", value=len(t), allowed=">= 3")
+        raise InputFileError(
+            f"{source}: {len(t)} samples of t and q; at least 3 are required to differentiate",
+            value=len(t),
+            allowed=">= 3",
+        )
     steps = np.diff(t)
     if np.any(steps <= 0):
         k = int(np.argmax(steps <= 0))
-        raise InputFileError(f"{source}: t is not strictly increasing at sample {k + 2} "
-                             f"({t[k + 1]!r} after {t[k]!r}); strictly increasing times are "
-                             "required", value=float(t[k + 1]))
+        raise InputFileError(
+            f"{source}: t is not strictly increasing at sample {k + 2} "
+            f"({t[k + 1]!r} after {t[k]!r}); strictly increasing times are "
+            "required",
+            value=float(t[k + 1]),
+        )
     qd = np.gradient(q, t, axis=0, edge_order=2)
     return q, qd, np.gradient(qd, t, axis=0, edge_order=2)

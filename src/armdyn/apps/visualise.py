@@ -32,18 +32,23 @@ BACKGROUND = ([0.93, 0.93, 0.93], [0.70, 0.70, 0.72])  # top, bottom (neutral gr
 
 def visual_model(robot: Robot, *, allow_outside_meshes: bool = False) -> pin.GeometryModel:
     """Return the visual GeometryModel of ``robot``, mesh paths checked and made absolute."""
-    root = etree.fromstring(robot.urdf.encode("utf-8"),
-                            etree.XMLParser(resolve_entities=False, no_network=True))
+    root = etree.fromstring(
+        robot.urdf.encode("utf-8"), etree.XMLParser(resolve_entities=False, no_network=True)
+    )
     for mesh in root.iterfind("link/visual/geometry/mesh"):
-        mesh.set("filename", str(mesh_file(mesh.get("filename", ""), robot.package_dir,
-                                           allow_outside_meshes)))
+        mesh.set(
+            "filename",
+            str(mesh_file(mesh.get("filename", ""), robot.package_dir, allow_outside_meshes)),
+        )
     xml = etree.tostring(root, encoding="unicode")
     try:
-        return pin.buildGeomFromUrdfString(robot.model, xml, pin.GeometryType.VISUAL,
-                                           package_dirs=[])
+        return pin.buildGeomFromUrdfString(
+            robot.model, xml, pin.GeometryType.VISUAL, package_dirs=[]
+        )
     except (ValueError, RuntimeError) as exc:
-        raise ModelError(f"{robot.source}: visual model: {' '.join(str(exc).split())}",
-                         value=robot.source) from None
+        raise ModelError(
+            f"{robot.source}: visual model: {' '.join(str(exc).split())}", value=robot.source
+        ) from None
 
 
 def _meshcat():
@@ -102,8 +107,15 @@ class Scene:
         viewer: The meshcat Visualizer holding the scene.
     """
 
-    def __init__(self, robot: Robot, *, frames: bool = False, com: bool = False,
-                 arm: bool = True, allow_outside_meshes: bool = False) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        frames: bool = False,
+        com: bool = False,
+        arm: bool = True,
+        allow_outside_meshes: bool = False,
+    ) -> None:
         """Build the scene (``arm=False``: the same scene without the robot, a control)."""
         meshcat = _meshcat()
         import meshcat.geometry as mg
@@ -132,7 +144,8 @@ class Scene:
         size = 0.04 * self.reach  # [m]
         for j in self.bodies if com else ():
             self.viewer[f"{ROOT}/com/{j}"].set_object(
-                mg.Sphere(size), mg.MeshPhongMaterial(color=COM_COLOR))
+                mg.Sphere(size), mg.MeshPhongMaterial(color=COM_COLOR)
+            )
         for j in self.joints if frames else ():
             self.viewer[f"{ROOT}/frames/{j}"].set_object(mg.triad(3 * size))
 
@@ -152,8 +165,8 @@ class Scene:
         out = {}
         for i, obj in enumerate(self.gmodel.geometryObjects):
             out[self.pv.getViewerNodeName(obj, pin.GeometryType.VISUAL)] = (
-                applyScalingOnHomegeneousTransform(self.gdata.oMg[i].homogeneous,
-                                                   obj.meshScale))
+                applyScalingOnHomegeneousTransform(self.gdata.oMg[i].homogeneous, obj.meshScale)
+            )
         for j in self.bodies if self.com else ():
             T = np.eye(4)
             T[:3, 3] = data.oMi[j].act(model.inertias[j].lever)
@@ -185,8 +198,9 @@ class Scene:
         return self.viewer.static_html()
 
 
-def make_scene(robot: Robot, q: object | None = None, trajectory: Trajectory | None = None,
-               **options) -> Scene:
+def make_scene(
+    robot: Robot, q: object | None = None, trajectory: Trajectory | None = None, **options
+) -> Scene:
     """Return a :class:`Scene` of ``robot`` at ``q`` or animated along ``trajectory``."""
     from armdyn.apps.simulate import default_pose
 
@@ -214,8 +228,9 @@ def write_free_fall(robot: Robot, folder: str | os.PathLike[str]) -> Path:
     return write_html(Path(folder) / f"{robot.name}_free_fall.html", scene)
 
 
-def notebook_view(robot: object, q: object | None = None, motion: str | None = None,
-                  height: int = 400, **options):
+def notebook_view(
+    robot: object, q: object | None = None, motion: str | None = None, height: int = 400, **options
+):
     """Return an IPython-displayable iframe (srcdoc: the static HTML) of ``robot``."""
     from armdyn.apps.simulate import simulate
     from armdyn.model import load

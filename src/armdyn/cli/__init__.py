@@ -17,11 +17,18 @@ from typing import Any
 
 from armdyn.errors import ArmdynError, near_names
 
-COMMANDS = ("urdf", "explicit", "derive", "check", "view", "explore", "torques", "bench",
-            "robots")
-_MODULES = {"urdf": "urdf_cmd", "explicit": "explicit_cmd", "derive": "derive_cmd",
-            "check": "check_cmd", "view": "view_cmd", "explore": "explore_cmd",
-            "torques": "torques_cmd", "bench": "bench_cmd", "robots": "robots_cmd"}
+COMMANDS = ("urdf", "explicit", "derive", "check", "view", "explore", "torques", "bench", "robots")
+_MODULES = {
+    "urdf": "urdf_cmd",
+    "explicit": "explicit_cmd",
+    "derive": "derive_cmd",
+    "check": "check_cmd",
+    "view": "view_cmd",
+    "explore": "explore_cmd",
+    "torques": "torques_cmd",
+    "bench": "bench_cmd",
+    "robots": "robots_cmd",
+}
 EPILOG = """\
 ROBOT is a parameters file (.toml/.yaml/.yml/.json), a .urdf file or erd:NAME
 (example-robot-data, e.g. erd:ur5, erd:panda, erd:double_pendulum); omitted, the
@@ -86,17 +93,24 @@ def available_commands() -> list[str]:
     """Return the subcommands whose modules are installed (all of COMMANDS when complete)."""
     import importlib.util
 
-    return [name for name in COMMANDS
-            if importlib.util.find_spec(f"armdyn.cli.{_MODULES[name]}") is not None]
+    return [
+        name
+        for name in COMMANDS
+        if importlib.util.find_spec(f"armdyn.cli.{_MODULES[name]}") is not None
+    ]
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the parser of ``armdyn`` and all its subcommands."""
     from armdyn import __version__
 
-    parser = _Parser(prog="armdyn", description="Robot-arm dynamics in Khatib's explicit "
-                     "form: M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ, on Pinocchio.",
-                     epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = _Parser(
+        prog="armdyn",
+        description="Robot-arm dynamics in Khatib's explicit "
+        "form: M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ, on Pinocchio.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--version", action="version", version=f"armdyn {__version__}")
     from armdyn.cli import main_job
 
@@ -104,9 +118,13 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in available_commands():
         mod = _module(name)
-        p = sub.add_parser(name, help=mod.HELP, description=mod.HELP,
-                           epilog=getattr(mod, "EXAMPLES", None),
-                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        p = sub.add_parser(
+            name,
+            help=mod.HELP,
+            description=mod.HELP,
+            epilog=getattr(mod, "EXAMPLES", None),
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
         mod.add_arguments(p)
         p.set_defaults(_run=mod.run)
     return parser
@@ -139,6 +157,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc(file=sys.stderr)
         detail = " ".join(str(exc).split())[:300]
         hint = "" if debug else "; set ARMDYN_DEBUG=1 for the traceback"
-        print(f"armdyn: error: cannot compute this input ({type(exc).__name__}: {detail})"
-              + hint, file=sys.stderr)
+        print(
+            f"armdyn: error: cannot compute this input ({type(exc).__name__}: {detail})" + hint,
+            file=sys.stderr,
+        )
         return 2

@@ -16,13 +16,19 @@ examples:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add --json and --quick."""
-    parser.add_argument("--json", action="store_true",
-                        help="print one JSON list of {case, n, armdyn_us, baseline, "
-                        "baseline_us, ratio}")
-    parser.add_argument("--markdown", action="store_true",
-                        help="print a Markdown table with the machine line (for README.md)")
-    parser.add_argument("--quick", action="store_true",
-                        help="smaller batches and fewer repetitions (for tests)")
+    parser.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON list of {case, n, armdyn_us, baseline, baseline_us, ratio}",
+    )
+    parser.add_argument(
+        "--markdown",
+        action="store_true",
+        help="print a Markdown table with the machine line (for README.md)",
+    )
+    parser.add_argument(
+        "--quick", action="store_true", help="smaller batches and fewer repetitions (for tests)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -35,14 +35,29 @@ exit status: 0 all agree, 1 a mismatch, 2 bad input.
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ROBOT, --gravity, --solution, --samples, --seed and --json."""
     add_robot(parser)
-    parser.add_argument("--solution", nargs="?", const=str(SEED_SOLUTION), metavar="FILE",
-                        help="check this solution file (TOML); without FILE, the shipped "
-                        "seed solution of the 3-link arm")
-    parser.add_argument("--samples", type=_count, default=None, metavar="N",
-                        help=f"random configurations (default {DEFAULT_SAMPLES}; zero and "
-                        "±π/2 per joint are always added)")
-    parser.add_argument("--seed", type=_count, default=0, metavar="S",
-                        help="seed of the random configurations (default 0)")
+    parser.add_argument(
+        "--solution",
+        nargs="?",
+        const=str(SEED_SOLUTION),
+        metavar="FILE",
+        help="check this solution file (TOML); without FILE, the shipped "
+        "seed solution of the 3-link arm",
+    )
+    parser.add_argument(
+        "--samples",
+        type=_count,
+        default=None,
+        metavar="N",
+        help=f"random configurations (default {DEFAULT_SAMPLES}; zero and "
+        "±π/2 per joint are always added)",
+    )
+    parser.add_argument(
+        "--seed",
+        type=_count,
+        default=0,
+        metavar="S",
+        help="seed of the random configurations (default 0)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -50,8 +65,9 @@ def _count(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not an integer; 0 or more is "
-                                         "allowed") from None
+        raise argparse.ArgumentTypeError(
+            f"'{text}' is not an integer; 0 or more is allowed"
+        ) from None
     if not 0 <= value <= 1_000_000:
         raise argparse.ArgumentTypeError(f"{value} is out of range; 0 to 1000000 is allowed")
     return value
@@ -71,11 +87,17 @@ def run(args: argparse.Namespace) -> int:
 
         solution = read_solution(args.solution, robot.n)
         result = check_solution(robot, solution, samples=samples, seed=args.seed)
-        text = (report.solution_text(result) if not args.json
-                else json.dumps(report.solution_json(result)))
+        text = (
+            report.solution_text(result)
+            if not args.json
+            else json.dumps(report.solution_json(result))
+        )
     else:
         result = crosscheck.cross_check(robot, samples=samples, seed=args.seed)
-        text = (report.crosscheck_text(result) if not args.json
-                else json.dumps(report.crosscheck_json(result)))
+        text = (
+            report.crosscheck_text(result)
+            if not args.json
+            else json.dumps(report.crosscheck_json(result))
+        )
     print(text)
     return 0 if result.ok else 1

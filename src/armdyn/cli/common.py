@@ -14,21 +14,34 @@ _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|nan)$"
 
 def add_robot(parser: argparse.ArgumentParser, *, lock: bool = True) -> None:
     """Add the optional positional ROBOT, ``--gravity`` and (unless not) ``--lock``."""
-    parser.add_argument("robot", nargs="?", default=None, metavar="ROBOT",
-                        help="parameters file, .urdf file or erd:NAME (default: the 3-link "
-                        "arm)")
+    parser.add_argument(
+        "robot",
+        nargs="?",
+        default=None,
+        metavar="ROBOT",
+        help="parameters file, .urdf file or erd:NAME (default: the 3-link arm)",
+    )
     add_gravity(parser)
     if lock:
-        parser.add_argument("--lock", action="append", default=None, metavar="NAME[=VALUE]",
-                            help="fix joint NAME at VALUE [rad or m] (default 0, moved inside "
-                            "its limits), e.g. --lock panda_finger_joint1; repeatable")
+        parser.add_argument(
+            "--lock",
+            action="append",
+            default=None,
+            metavar="NAME[=VALUE]",
+            help="fix joint NAME at VALUE [rad or m] (default 0, moved inside "
+            "its limits), e.g. --lock panda_finger_joint1; repeatable",
+        )
 
 
 def add_gravity(parser: argparse.ArgumentParser) -> None:
     """Add ``--gravity GX,GY,GZ``."""
-    parser.add_argument("--gravity", metavar="GX,GY,GZ", default=None,
-                        help="gravity in the base frame [m/s²] (default (0,-9.81,0) for "
-                        "parameter files, (0,0,-9.81) for URDF and erd:)")
+    parser.add_argument(
+        "--gravity",
+        metavar="GX,GY,GZ",
+        default=None,
+        help="gravity in the base frame [m/s²] (default (0,-9.81,0) for "
+        "parameter files, (0,0,-9.81) for URDF and erd:)",
+    )
 
 
 def parse_numbers(text: str, *, what: str, count: int | None = None) -> list[float]:
@@ -41,17 +54,22 @@ def parse_numbers(text: str, *, what: str, count: int | None = None) -> list[flo
                 raise ValueError(part)
             value = float(part)
         except ValueError:
-            raise ConfigurationError(f"{what} '{text}': '{part}' is not a number; "
-                                     "comma-separated numbers are allowed",
-                                     value=part) from None
+            raise ConfigurationError(
+                f"{what} '{text}': '{part}' is not a number; comma-separated numbers are allowed",
+                value=part,
+            ) from None
         if not math.isfinite(value):
-            raise ConfigurationError(f"{what} '{text}': '{part}' is not finite; finite "
-                                     "numbers are allowed", value=part)
+            raise ConfigurationError(
+                f"{what} '{text}': '{part}' is not finite; finite numbers are allowed", value=part
+            )
         values.append(value)
     if count is not None and len(values) != count:
-        raise ConfigurationError(f"{what} '{text}' has {plural(len(values), 'value')}; "
-                                 f"{count} {'is' if count == 1 else 'are'} required",
-                                 value=text, allowed=count)
+        raise ConfigurationError(
+            f"{what} '{text}' has {plural(len(values), 'value')}; "
+            f"{count} {'is' if count == 1 else 'are'} required",
+            value=text,
+            allowed=count,
+        )
     return values
 
 
@@ -69,11 +87,13 @@ def lock_of(args: argparse.Namespace) -> dict[str, float | None]:
         name, sep, value = item.partition("=")
         name = name.strip()
         if not name:
-            raise ConfigurationError(f"--lock '{item}': no joint name; NAME or NAME=VALUE "
-                                     "is allowed", value=item, allowed="NAME[=VALUE]")
+            raise ConfigurationError(
+                f"--lock '{item}': no joint name; NAME or NAME=VALUE is allowed",
+                value=item,
+                allowed="NAME[=VALUE]",
+            )
         if name in out:
-            raise ConfigurationError(f"--lock {name}: given twice; each joint once",
-                                     value=name)
+            raise ConfigurationError(f"--lock {name}: given twice; each joint once", value=name)
         out[name] = parse_numbers(value, what=f"--lock {name}=", count=1)[0] if sep else None
     return out
 
@@ -87,5 +107,4 @@ def load_robot(args: argparse.Namespace):
 
 def q_of(args: argparse.Namespace, n: int, *, option: str = "--q") -> list[float]:
     """Return ``--q`` as n floats."""
-    return parse_numbers(getattr(args, option.lstrip("-").replace("-", "_")), what=option,
-                         count=n)
+    return parse_numbers(getattr(args, option.lstrip("-").replace("-", "_")), what=option, count=n)

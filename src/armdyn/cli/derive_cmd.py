@@ -28,15 +28,24 @@ examples:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ROBOT, --gravity, --format, -o, --quiet and --force."""
     add_robot(parser)
-    parser.add_argument("--format", choices=FORMATS, default="markdown",
-                        help="output format (default: markdown)")
-    parser.add_argument("-o", "--output", metavar="FILE", default=None,
-                        help="write to FILE (atomically) instead of standard output")
-    parser.add_argument("--quiet", action="store_true",
-                        help="no progress messages on standard error")
-    parser.add_argument("--force", action="store_true",
-                        help=f"derive even above {DERIVE_MAX_DOF} joints (slow: minutes to "
-                        "hours)")
+    parser.add_argument(
+        "--format", choices=FORMATS, default="markdown", help="output format (default: markdown)"
+    )
+    parser.add_argument(
+        "-o",
+        "--output",
+        metavar="FILE",
+        default=None,
+        help="write to FILE (atomically) instead of standard output",
+    )
+    parser.add_argument(
+        "--quiet", action="store_true", help="no progress messages on standard error"
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help=f"derive even above {DERIVE_MAX_DOF} joints (slow: minutes to hours)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -57,8 +66,12 @@ def run(args: argparse.Namespace) -> int:
     if args.format == "json":
         text = json.dumps(formats.to_json(d), indent=1) + "\n"
     else:
-        render = {"markdown": formats.to_markdown, "latex": formats.to_latex,
-                  "python": formats.to_python, "toml": formats.to_toml}[args.format]
+        render = {
+            "markdown": formats.to_markdown,
+            "latex": formats.to_latex,
+            "python": formats.to_python,
+            "toml": formats.to_toml,
+        }[args.format]
         text = render(d)
         text = text if text.endswith("\n") else text + "\n"
     if args.output is not None:

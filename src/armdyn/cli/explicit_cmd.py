@@ -21,11 +21,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from armdyn.apps.engines import ENGINES
 
     add_robot(parser)
-    parser.add_argument("--q", required=True, metavar="Q1,Q2,…",
-                        help="joint configuration, one number per joint [rad or m]")
-    parser.add_argument("--engine", choices=ENGINES, default="auto",
-                        help="engine: auto (Pinocchio for one configuration), pinocchio, "
-                        "closed-form (generated from the derivation; arms from parameters)")
+    parser.add_argument(
+        "--q",
+        required=True,
+        metavar="Q1,Q2,…",
+        help="joint configuration, one number per joint [rad or m]",
+    )
+    parser.add_argument(
+        "--engine",
+        choices=ENGINES,
+        default="auto",
+        help="engine: auto (Pinocchio for one configuration), pinocchio, "
+        "closed-form (generated from the derivation; arms from parameters)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -39,6 +47,5 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(explicit_json(form, robot=robot.name, joints=robot.joint_names)))
     else:
-        print(explicit_text(form, robot=robot.name, source=robot.source,
-                            joints=robot.joint_names))
+        print(explicit_text(form, robot=robot.name, source=robot.source, joints=robot.joint_names))
     return 0

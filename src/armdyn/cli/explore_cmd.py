@@ -8,8 +8,10 @@ import sys
 from armdyn.cli.common import add_robot, load_robot
 from armdyn.errors import ConfigurationError
 
-HELP = ("a page with the arm, one slider per joint and live M, B, C, G and torques: "
-        "a self-contained HTML file or a local server")
+HELP = (
+    "a page with the arm, one slider per joint and live M, B, C, G and torques: "
+    "a self-contained HTML file or a local server"
+)
 EXAMPLES = """\
 examples:
   armdyn explore --html explore.html                 the default arm
@@ -26,14 +28,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_robot(parser)
     out = parser.add_mutually_exclusive_group(required=True)
     out.add_argument("--html", metavar="FILE", help="write one self-contained HTML file")
-    out.add_argument("--serve", action="store_true",
-                     help="serve the page with meshcat's live server on 127.0.0.1 until "
-                     "Ctrl-C")
-    parser.add_argument("--port", type=int, default=7000,
-                        help="first port to try with --serve (default 7000; busy ports "
-                        "are skipped)")
-    parser.add_argument("--allow-outside-meshes", action="store_true",
-                        help="also load URDF meshes outside the robot's package folder")
+    out.add_argument(
+        "--serve",
+        action="store_true",
+        help="serve the page with meshcat's live server on 127.0.0.1 until Ctrl-C",
+    )
+    parser.add_argument(
+        "--port",
+        type=int,
+        default=7000,
+        help="first port to try with --serve (default 7000; busy ports are skipped)",
+    )
+    parser.add_argument(
+        "--allow-outside-meshes",
+        action="store_true",
+        help="also load URDF meshes outside the robot's package folder",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -47,9 +57,11 @@ def run(args: argparse.Namespace) -> int:
         from armdyn.util import check_target
 
         check_target(args.html)  # before the derivation, not after
-    explorer = Explorer(robot, allow_outside_meshes=args.allow_outside_meshes,
-                        progress=lambda message: print(f"explorer: {message}", file=sys.stderr,
-                                                       flush=True))
+    explorer = Explorer(
+        robot,
+        allow_outside_meshes=args.allow_outside_meshes,
+        progress=lambda message: print(f"explorer: {message}", file=sys.stderr, flush=True),
+    )
     what = f"{robot.name}, n = {robot.n}, gravity {robot.gravity_text()}"
     if args.html:
         path = explorer.write(args.html)

@@ -15,8 +15,12 @@ DEFAULT_OUT = "armdyn-out"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the main job's options to the top-level parser."""
-    parser.add_argument("--out-dir", default=DEFAULT_OUT, metavar="DIR",
-                        help=f"where the main job writes its files (default: {DEFAULT_OUT})")
+    parser.add_argument(
+        "--out-dir",
+        default=DEFAULT_OUT,
+        metavar="DIR",
+        help=f"where the main job writes its files (default: {DEFAULT_OUT})",
+    )
 
 
 def sample_configuration(n: int) -> list[float]:
@@ -36,15 +40,15 @@ def run(args: argparse.Namespace) -> int:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise InputFileError(f"--out-dir {out}: cannot create ({exc.strerror})",
-                             value=str(out)) from None
+        raise InputFileError(
+            f"--out-dir {out}: cannot create ({exc.strerror})", value=str(out)
+        ) from None
     robot = load(None)
     urdf_path = write_urdf(robot.arm, out / f"{robot.name}.urdf")
     print(f"URDF: wrote {urdf_path}")
     print()
     form = explicit_form(robot, sample_configuration(robot.n))
-    print(explicit_text(form, robot=robot.name, source=robot.source,
-                        joints=robot.joint_names))
+    print(explicit_text(form, robot=robot.name, source=robot.source, joints=robot.joint_names))
     from armdyn.apps.crosscheck import cross_check
 
     check = cross_check(robot, samples=50)  # every independent solver vs Pinocchio
@@ -53,6 +57,8 @@ def run(args: argparse.Namespace) -> int:
     print(crosscheck_text(check))
     from armdyn.apps.visualise import write_free_fall
 
-    print(f"visualisation: wrote {write_free_fall(robot, out)} (free fall from rest, 5 s; "
-          "open it in a browser, no server needed)")
+    print(
+        f"visualisation: wrote {write_free_fall(robot, out)} (free fall from rest, 5 s; "
+        "open it in a browser, no server needed)"
+    )
     return 0 if check.ok else 1

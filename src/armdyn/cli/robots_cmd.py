@@ -25,8 +25,14 @@ def run(args: argparse.Namespace) -> int:
 
     robots = erd_robots()
     if args.json:
-        print(json.dumps([{"name": r.name, "joints": r.joints, "supported": r.supported,
-                           "note": r.note} for r in robots]))
+        print(
+            json.dumps(
+                [
+                    {"name": r.name, "joints": r.joints, "supported": r.supported, "note": r.note}
+                    for r in robots
+                ]
+            )
+        )
         return 0
     width = max(len(r.name) for r in robots) + 4
     print(f"{'ROBOT':<{width}}joints  note")

@@ -33,20 +33,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ROBOT, TRAJ, -o, --plot, --workers and --gravity."""
     parser.add_argument("robot", metavar="ROBOT", help="parameters file, .urdf file or erd:NAME")
     parser.add_argument("trajectory", metavar="TRAJ", help="the trajectory (.csv or .npy)")
-    parser.add_argument("-o", "--output", metavar="FILE", default=None,
-                        help="write τ and its split per sample (.csv or .npy)")
-    parser.add_argument("--plot", metavar="FILE.png", default=None,
-                        help="plot τ and its split per joint (PNG, matplotlib)")
-    parser.add_argument("--workers", type=int, default=None, metavar="N",
-                        help="threads of the batch (default: all available cores)")
+    parser.add_argument(
+        "-o",
+        "--output",
+        metavar="FILE",
+        default=None,
+        help="write τ and its split per sample (.csv or .npy)",
+    )
+    parser.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        default=None,
+        help="plot τ and its split per joint (PNG, matplotlib)",
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="threads of the batch (default: all available cores)",
+    )
     add_gravity(parser)
 
 
 def _suffix(path: str, allowed: tuple[str, ...], option: str) -> Path:
     out = Path(path)
     if out.suffix.lower() not in allowed:
-        raise ArmdynError(f"{option} {path}: '{out.suffix or out.name}' is not allowed; "
-                          f"{' or '.join(allowed)} is", value=path, allowed=list(allowed))
+        raise ArmdynError(
+            f"{option} {path}: '{out.suffix or out.name}' is not allowed; "
+            f"{' or '.join(allowed)} is",
+            value=path,
+            allowed=list(allowed),
+        )
     return out
 
 
@@ -83,9 +101,13 @@ def _plot(result, path: Path, robot_name: str) -> None:
 
     n = result.q.shape[-1]
     fig, axes = plt.subplots(n, 1, sharex=True, figsize=(8, 1.8 * n + 1), squeeze=False)
-    parts = ((result.tau, "τ", "k"), (result.inertial, "M q̈", "C0"),
-             (result.coriolis, "B[q̇q̇]", "C1"), (result.centrifugal, "C[q̇²]", "C2"),
-             (result.gravity_torque, "G", "C3"))
+    parts = (
+        (result.tau, "τ", "k"),
+        (result.inertial, "M q̈", "C0"),
+        (result.coriolis, "B[q̇q̇]", "C1"),
+        (result.centrifugal, "C[q̇²]", "C2"),
+        (result.gravity_torque, "G", "C3"),
+    )
     for i, ax in enumerate(axes[:, 0]):
         for values, label, color in parts:
             ax.plot(values[:, i], label=label, color=color, lw=1.5 if label == "τ" else 1.0)
@@ -107,8 +129,10 @@ def _engine(robot, engine: str) -> str:
 
     if engine == "closed-form":
         return "engine: closed form"
-    reason = (eligibility.why_not(robot)
-              or f"its closed form is used from {auto_batch_n(robot):,} samples")
+    reason = (
+        eligibility.why_not(robot)
+        or f"its closed form is used from {auto_batch_n(robot):,} samples"
+    )
     return f"engine: Pinocchio ({reason})"
 
 
@@ -127,8 +151,10 @@ def run(args: argparse.Namespace) -> int:
     gravity = f"gravity {list(result.gravity)} m/s²; {_engine(robot, result.engine)}"
     if output is not None:
         _write(result, output)
-        print(f"wrote {output}: {len(q)} samples × {5 * robot.n} columns (τ, M q̈, B[q̇q̇], "
-              f"C[q̇²], G) of {robot.name}; {gravity}")
+        print(
+            f"wrote {output}: {len(q)} samples × {5 * robot.n} columns (τ, M q̈, B[q̇q̇], "
+            f"C[q̇²], G) of {robot.name}; {gravity}"
+        )
     if plot is not None:
         _plot(result, plot, robot.name)
         print(f"wrote {plot}")
@@ -136,9 +162,11 @@ def run(args: argparse.Namespace) -> int:
         peak = np.abs(result.tau).max(axis=0)
         print(f"{robot.name}: {len(q)} samples; {gravity}")
         for i in range(robot.n):
-            print(f"  joint {i + 1}: max |τ| = {peak[i]:.6g}  (max |M q̈| "
-                  f"{np.abs(result.inertial[:, i]).max():.6g}, |B[q̇q̇]| "
-                  f"{np.abs(result.coriolis[:, i]).max():.6g}, |C[q̇²]| "
-                  f"{np.abs(result.centrifugal[:, i]).max():.6g}, |G| "
-                  f"{np.abs(result.gravity_torque[:, i]).max():.6g})")
+            print(
+                f"  joint {i + 1}: max |τ| = {peak[i]:.6g}  (max |M q̈| "
+                f"{np.abs(result.inertial[:, i]).max():.6g}, |B[q̇q̇]| "
+                f"{np.abs(result.coriolis[:, i]).max():.6g}, |C[q̇²]| "
+                f"{np.abs(result.centrifugal[:, i]).max():.6g}, |G| "
+                f"{np.abs(result.gravity_torque[:, i]).max():.6g})"
+            )
     return 0

@@ -17,8 +17,13 @@ examples:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ROBOT and -o."""
     add_robot(parser, lock=False)
-    parser.add_argument("-o", "--output", required=True, metavar="FILE",
-                        help="where to write the URDF ('-' for standard output)")
+    parser.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        metavar="FILE",
+        help="where to write the URDF ('-' for standard output)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -32,8 +37,11 @@ def run(args: argparse.Namespace) -> int:
 
     source = args.robot or str(DEFAULT_PARAMS)
     if not source.lower().endswith(EXTENSIONS):
-        raise InputFileError(f"{source}: 'armdyn urdf' takes a parameters file ("
-                             + ", ".join(EXTENSIONS) + ")", value=source, allowed=EXTENSIONS)
+        raise InputFileError(
+            f"{source}: 'armdyn urdf' takes a parameters file (" + ", ".join(EXTENSIONS) + ")",
+            value=source,
+            allowed=EXTENSIONS,
+        )
     arm = read_params(source)
     if args.gravity is not None:
         from armdyn.cli.common import gravity_of

@@ -31,26 +31,47 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_robot(parser)
     out = parser.add_mutually_exclusive_group(required=True)
     out.add_argument("--html", metavar="FILE", help="write one self-contained HTML file")
-    out.add_argument("--serve", action="store_true",
-                     help="serve the scene live on 127.0.0.1 until Ctrl-C")
-    parser.add_argument("--port", type=int, default=DEFAULT_PORT,
-                        help=f"first port to try with --serve (default {DEFAULT_PORT}; busy "
-                        "ports are skipped)")
-    parser.add_argument("--animate", metavar="MOTION", default=None,
-                        help="animate a motion: " + ", ".join(MOTIONS))
-    parser.add_argument("--q", metavar="Q1,Q2,…", default=None,
-                        help="pose, or start of the motion [rad or m] (default: zero, "
-                        "inside the joint limits)")
-    parser.add_argument("--duration", type=float, default=DEFAULT_DURATION,
-                        help=f"motion length [s] (default {DEFAULT_DURATION:g})")
-    parser.add_argument("--dt", type=float, default=DEFAULT_DT, help="integration step [s] "
-                        f"(default 1/{1 / DEFAULT_DT:g}; frames are subsampled to 30 per "
-                        "second)")
+    out.add_argument(
+        "--serve", action="store_true", help="serve the scene live on 127.0.0.1 until Ctrl-C"
+    )
+    parser.add_argument(
+        "--port",
+        type=int,
+        default=DEFAULT_PORT,
+        help=f"first port to try with --serve (default {DEFAULT_PORT}; busy ports are skipped)",
+    )
+    parser.add_argument(
+        "--animate", metavar="MOTION", default=None, help="animate a motion: " + ", ".join(MOTIONS)
+    )
+    parser.add_argument(
+        "--q",
+        metavar="Q1,Q2,…",
+        default=None,
+        help="pose, or start of the motion [rad or m] (default: zero, inside the joint limits)",
+    )
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=DEFAULT_DURATION,
+        help=f"motion length [s] (default {DEFAULT_DURATION:g})",
+    )
+    parser.add_argument(
+        "--dt",
+        type=float,
+        default=DEFAULT_DT,
+        help="integration step [s] "
+        f"(default 1/{1 / DEFAULT_DT:g}; frames are subsampled to 30 per "
+        "second)",
+    )
     parser.add_argument("--frames", action="store_true", help="draw the joint frames")
-    parser.add_argument("--com", action="store_true",
-                        help="mark each body's centre of mass with a sphere")
-    parser.add_argument("--allow-outside-meshes", action="store_true",
-                        help="also load URDF meshes outside the robot's package folder")
+    parser.add_argument(
+        "--com", action="store_true", help="mark each body's centre of mass with a sphere"
+    )
+    parser.add_argument(
+        "--allow-outside-meshes",
+        action="store_true",
+        help="also load URDF meshes outside the robot's package folder",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -75,9 +96,12 @@ def _run(args: argparse.Namespace, stop) -> int:
     if args.animate is not None and args.animate not in MOTIONS:
         from armdyn.errors import near_names
 
-        raise ConfigurationError(f"--animate '{args.animate}' is unknown"
-                                 f"{near_names(args.animate, MOTIONS)}; allowed: "
-                                 + ", ".join(MOTIONS), value=args.animate, allowed=MOTIONS)
+        raise ConfigurationError(
+            f"--animate '{args.animate}' is unknown"
+            f"{near_names(args.animate, MOTIONS)}; allowed: " + ", ".join(MOTIONS),
+            value=args.animate,
+            allowed=MOTIONS,
+        )
     robot = load_robot(args)
     q = None if args.q is None else q_of(args, robot.n)
     if args.html is not None:
@@ -87,10 +111,19 @@ def _run(args: argparse.Namespace, stop) -> int:
     trajectory = None
     if args.animate:
         trajectory = simulate(robot, args.animate, q, duration=args.duration, dt=args.dt)
-    scene = make_scene(robot, q, trajectory, frames=args.frames, com=args.com,
-                       allow_outside_meshes=args.allow_outside_meshes)
-    what = f"{robot.name}, " + (f"{args.animate} {args.duration:g} s" if args.animate
-                                else "at rest") + f", gravity {robot.gravity_text()}"
+    scene = make_scene(
+        robot,
+        q,
+        trajectory,
+        frames=args.frames,
+        com=args.com,
+        allow_outside_meshes=args.allow_outside_meshes,
+    )
+    what = (
+        f"{robot.name}, "
+        + (f"{args.animate} {args.duration:g} s" if args.animate else "at rest")
+        + f", gravity {robot.gravity_text()}"
+    )
     if args.html is not None:
         path = write_html(args.html, scene)
         print(f"visualisation: wrote {path} ({what})")

@@ -128,8 +128,14 @@ class ClosedFormEngine(Engine):
         run = self.module.batch
 
         def fill(part: slice, worker: int) -> None:
-            run(Q[part], M[part], B[part], C[part], G[part],
-                spaces[worker][:, : part.stop - part.start])
+            run(
+                Q[part],
+                M[part],
+                B[part],
+                C[part],
+                G[part],
+                spaces[worker][:, : part.stop - part.start],
+            )
 
         run_chunks(N, chunk, fill, threads)
         B[:, self.zero_b] = 0.0

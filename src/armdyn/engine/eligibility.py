@@ -41,10 +41,14 @@ def why_not(robot: Any) -> str | None:
     kinds = [joint.shortname().removeprefix("JointModel") for joint in robot.model.joints[1:]]
     for name, kind in zip(names, kinds):
         if kind not in _ONE_AXIS:
-            return (f"joint '{name}' is {kind}; closed forms are generated for revolute and "
-                    "prismatic joints only")
+            return (
+                f"joint '{name}' is {kind}; closed forms are generated for revolute and "
+                "prismatic joints only"
+            )
     revolute = sum(kind[0] == "R" for kind in kinds)
     if len(kinds) > MAX_TREE_JOINTS or revolute > MAX_TREE_REVOLUTE:
-        return (f"{len(kinds)} joints, {revolute} revolute; closed forms are generated for "
-                f"at most {MAX_TREE_JOINTS} joints, {MAX_TREE_REVOLUTE} of them revolute")
+        return (
+            f"{len(kinds)} joints, {revolute} revolute; closed forms are generated for "
+            f"at most {MAX_TREE_JOINTS} joints, {MAX_TREE_REVOLUTE} of them revolute"
+        )
     return None

@@ -44,15 +44,19 @@ def workers_for(count: int, chunk: int, workers: int | None) -> int:
     if workers is None:
         workers = available_workers() if count >= PARALLEL_N else 1
     elif isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ArmdynError(f"workers={workers!r} is not allowed; a positive integer or None "
-                          "(all available cores) is", value=workers,
-                          allowed="a positive integer or None")
+        raise ArmdynError(
+            f"workers={workers!r} is not allowed; a positive integer or None "
+            "(all available cores) is",
+            value=workers,
+            allowed="a positive integer or None",
+        )
     chunks = -(-count // chunk) if count else 0
     return max(1, min(workers, chunks))
 
 
-def run_chunks(count: int, chunk: int, fill: Callable[[slice, int], None],
-               workers: int = 1) -> None:
+def run_chunks(
+    count: int, chunk: int, fill: Callable[[slice, int], None], workers: int = 1
+) -> None:
     """Call ``fill(part, worker)`` for every chunk ``part`` of range(count).
 
     Chunk c is ``slice(c·chunk, min(count, (c + 1)·chunk))``; ``worker`` (0 … workers − 1)

@@ -47,8 +47,15 @@ def key(robot: Any, symbolic: bool) -> str:
     # An arm's parameters fix its URDF; hashing them avoids generating the URDF text.
     params = robot.arm if robot.arm is not None else robot.dh
     what = repr(params) if params is not None else robot.urdf
-    text = json.dumps({"robot": what, "gravity": [float(x) for x in robot.gravity],
-                       "symbolic": bool(symbolic), "version": __version__, "format": FORMAT})
+    text = json.dumps(
+        {
+            "robot": what,
+            "gravity": [float(x) for x in robot.gravity],
+            "symbolic": bool(symbolic),
+            "version": __version__,
+            "format": FORMAT,
+        }
+    )
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
@@ -121,8 +128,9 @@ def _decode(tree: list, memo: dict | None) -> sp.Expr:
         return _OPS[kind]._from_args([decode(a, memo) for a in args])
     if kind == "Pow" and len(args) == 2:
         base, exp = decode(args[0], memo), decode(args[1], memo)
-        if exp.is_Number and (not exp.is_Rational or abs(exp.p) > MAX_EXPONENT
-                              or exp.q > MAX_EXPONENT):
+        if exp.is_Number and (
+            not exp.is_Rational or abs(exp.p) > MAX_EXPONENT or exp.q > MAX_EXPONENT
+        ):
             raise ValueError("cache exponent out of range")
         return sp.Pow(base, exp)
     if kind in _FUNCS and len(args) == 1:
@@ -143,8 +151,11 @@ def _safe_folder(folder: Any) -> bool:
         info = os.lstat(folder)
     except OSError:
         return False
-    return (stat.S_ISDIR(info.st_mode) and not info.st_mode & 0o022
-            and (not hasattr(os, "getuid") or info.st_uid == os.getuid()))
+    return (
+        stat.S_ISDIR(info.st_mode)
+        and not info.st_mode & 0o022
+        and (not hasattr(os, "getuid") or info.st_uid == os.getuid())
+    )
 
 
 def usable_root() -> Any:
@@ -156,8 +167,11 @@ def usable_root() -> Any:
         return root
     if str(root) not in _WARNED:
         _WARNED.add(str(root))
-        print(f"armdyn: warning: cache folder {root} is not this user's own or others can "
-              "write it; working without the cache", file=sys.stderr)
+        print(
+            f"armdyn: warning: cache folder {root} is not this user's own or others can "
+            "write it; working without the cache",
+            file=sys.stderr,
+        )
     return None
 
 
@@ -170,8 +184,11 @@ def _read(path: Any) -> str:
     fd = os.open(path, flags)
     try:
         info = os.fstat(fd)
-        if (not stat.S_ISREG(info.st_mode) or info.st_mode & 0o022
-                or (hasattr(os, "getuid") and info.st_uid != os.getuid())):
+        if (
+            not stat.S_ISREG(info.st_mode)
+            or info.st_mode & 0o022
+            or (hasattr(os, "getuid") and info.st_uid != os.getuid())
+        ):
             raise ValueError("cache file refused")
         data = b""
         while len(data) <= MAX_BYTES:
@@ -194,11 +211,19 @@ def store(cache_key: str, d: Any) -> None:
 
     memo: dict = {}
     try:
-        data = {"format": FORMAT, "n": d.n, "symbolic": d.symbolic, "robot": d.robot_name,
-                "source": d.source, "gravity": list(d.gravity),
-                "parameters": [[s.name, v] for s, v in d.parameters.items()],
-                **{name: [[encode(x, memo) for x in getattr(d, name).row(i)]
-                          for i in range(d.n)] for name in ("M", "B", "C", "G")}}
+        data = {
+            "format": FORMAT,
+            "n": d.n,
+            "symbolic": d.symbolic,
+            "robot": d.robot_name,
+            "source": d.source,
+            "gravity": list(d.gravity),
+            "parameters": [[s.name, v] for s, v in d.parameters.items()],
+            **{
+                name: [[encode(x, memo) for x in getattr(d, name).row(i)] for i in range(d.n)]
+                for name in ("M", "B", "C", "G")
+            },
+        }
         folder = usable_root()
         if folder is None:
             return
@@ -234,11 +259,25 @@ def load(cache_key: str, build: Callable[..., Any]) -> Any:
         for name, value in data["parameters"]:
             params[symbol(name)] = float(value)
         return build(
-            n=n, q=q_symbols(n), M=_matrix(data["M"], n, memo),
+            n=n,
+            q=q_symbols(n),
+            M=_matrix(data["M"], n, memo),
             B=_matrix(data["B"], len(pairs(n)), memo),
-            C=_matrix(data["C"], n, memo), G=_matrix(data["G"], 1, memo), parameters=params,
-            symbolic=bool(data["symbolic"]), robot_name=str(data["robot"]),
-            gravity=tuple(float(x) for x in data["gravity"]), source=str(data["source"]))
-    except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError,
-            UnicodeDecodeError):
+            C=_matrix(data["C"], n, memo),
+            G=_matrix(data["G"], 1, memo),
+            parameters=params,
+            symbolic=bool(data["symbolic"]),
+            robot_name=str(data["robot"]),
+            gravity=tuple(float(x) for x in data["gravity"]),
+            source=str(data["source"]),
+        )
+    except (
+        OSError,
+        ValueError,
+        KeyError,
+        TypeError,
+        AttributeError,
+        RecursionError,
+        UnicodeDecodeError,
+    ):
         return None

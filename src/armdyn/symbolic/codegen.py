@@ -47,8 +47,7 @@ class _Printer(PythonCodePrinter):
     """Prints ``cos(x)``, ``x*x`` and floats with all 17 significant digits."""
 
     def __init__(self) -> None:
-        super().__init__({"fully_qualified_modules": False, "standard": "python3",
-                          "order": "none"})
+        super().__init__({"fully_qualified_modules": False, "standard": "python3", "order": "none"})
 
     def _print_Float(self, expr: sp.Float) -> str:
         return repr(float(expr))
@@ -71,9 +70,12 @@ def _checked_name(symbol: sp.Symbol) -> str:
     """Return a symbol's name, or raise ModelError when it is not a fixed symbol name."""
     name = symbol.name
     if not SYMBOL_NAME.fullmatch(name) or keyword.iskeyword(name):
-        raise ModelError(f"symbol {name[:40]!r} is not one of armdyn's symbol names; "
-                         "no code is generated for it", value=name[:40],
-                         allowed=SYMBOL_NAME.pattern)
+        raise ModelError(
+            f"symbol {name[:40]!r} is not one of armdyn's symbol names; "
+            "no code is generated for it",
+            value=name[:40],
+            allowed=SYMBOL_NAME.pattern,
+        )
     return name
 
 
@@ -89,8 +91,11 @@ def entries(derivation: object, numbers: bool = True, check: bool = True) -> lis
     allowed = set(d.q) | (set() if numbers else set(d.parameters))
     for e in exprs if check else ():
         for s in e.free_symbols - allowed:
-            raise ModelError(f"entry holds the unknown symbol {str(s)[:40]!r}",
-                             value=str(s)[:40], allowed=sorted(map(str, allowed)))
+            raise ModelError(
+                f"entry holds the unknown symbol {str(s)[:40]!r}",
+                value=str(s)[:40],
+                allowed=sorted(map(str, allowed)),
+            )
     for s in allowed:
         _checked_name(s)
     return exprs
@@ -152,8 +157,9 @@ def _parameter_lines(derivation: object, numbers: bool) -> list[str]:
     return [f"    {_checked_name(s)} = P[{s.name!r}]" for s in derivation.parameters]
 
 
-def single_lines(derivation: object, numbers: bool = True,
-                 eliminated: tuple[list, list] | None = None) -> list[str]:
+def single_lines(
+    derivation: object, numbers: bool = True, eliminated: tuple[list, list] | None = None
+) -> list[str]:
     """Return the lines of ``single(q1, …, qn, P=PARAMETERS)`` (flat tuple M, B, C, G).
 
     ``eliminated``: :func:`reduced` of the derivation, when already computed.
@@ -161,8 +167,10 @@ def single_lines(derivation: object, numbers: bool = True,
     temps, exprs = eliminated or reduced(derivation, numbers)
     pr = _Printer()
     names = ", ".join(_checked_name(s) for s in derivation.q)
-    lines = [f"def single({names}, P=PARAMETERS):",
-             '    """Return the flat tuple M (row-major), B, C, G at one configuration."""']
+    lines = [
+        f"def single({names}, P=PARAMETERS):",
+        '    """Return the flat tuple M (row-major), B, C, G at one configuration."""',
+    ]
     lines += _parameter_lines(derivation, numbers)
     lines += [f"    {s} = {pr.doprint(e)}" for s, e in temps]
     lines.append(f"    return ({', '.join(pr.doprint(e) for e in exprs)},)")
@@ -206,8 +214,15 @@ def _trig_definitions(used: list[sp.Symbol], q: tuple) -> list:
         c, s = sym(f"_c{key}"), sym(f"_s{key}")
         if len(key) == 1:
             t, tt, r = sym(f"_t{key}"), sym(f"_tt{key}"), sym(f"_r{key}")
-            defs.extend([(t, sp.tan(q[int(key) - 1] / 2)), (tt, t * t), (r, 1 / (1 + tt)),
-                         (c, (1 - tt) * r), (s, 2 * t * r)])
+            defs.extend(
+                [
+                    (t, sp.tan(q[int(key) - 1] / 2)),
+                    (tt, t * t),
+                    (r, 1 / (1 + tt)),
+                    (c, (1 - tt) * r),
+                    (s, 2 * t * r),
+                ]
+            )
             return
         head, last = key[:-1], key[-1]
         make(head)
@@ -245,9 +260,12 @@ def _inline_angle_sums(temps: list, exprs: list, q: tuple) -> tuple[list, list]:
     return kept, [sp.sympify(e).xreplace(sums) for e in exprs]
 
 
-def batch_parts(derivation: object, numbers: bool = True,
-                eliminated: tuple[list, list] | None = None,
-                nest: bool = True) -> tuple[list, list]:
+def batch_parts(
+    derivation: object,
+    numbers: bool = True,
+    eliminated: tuple[list, list] | None = None,
+    nest: bool = True,
+) -> tuple[list, list]:
     """Return (definitions, outputs) that ``batch`` is printed from (one CSE).
 
     ``definitions`` are (symbol, expression) in evaluation order (sines and cosines, then
@@ -265,17 +283,20 @@ def batch_parts(derivation: object, numbers: bool = True,
     if n <= 9:
         values, used = _angle_sums([e for _, e in temps] + list(exprs), q)
         temps = [(s, v) for (s, _), v in zip(temps, values)]
-        exprs = values[len(temps):]
-    targets = ([f"M[:, {i}, {j}]" for i in range(n) for j in range(n)]
-               + [f"B[:, {i}, {p}]" for i in range(n) for p in range(npairs)]
-               + [f"C[:, {i}, {j}]" for i in range(n) for j in range(n)]
-               + [f"G[:, {i}]" for i in range(n)])
+        exprs = values[len(temps) :]
+    targets = (
+        [f"M[:, {i}, {j}]" for i in range(n) for j in range(n)]
+        + [f"B[:, {i}, {p}]" for i in range(n) for p in range(npairs)]
+        + [f"C[:, {i}, {j}]" for i in range(n) for j in range(n)]
+        + [f"G[:, {i}]" for i in range(n)]
+    )
     outputs = [(t, e) for t, e in zip(targets, exprs) if not (e.is_Number and e == 0)]
     return _trig_definitions(used, q) + list(temps), outputs
 
 
-def batch_lines(derivation: object, numbers: bool = True,
-                eliminated: tuple[list, list] | None = None) -> tuple[list[str], int]:
+def batch_lines(
+    derivation: object, numbers: bool = True, eliminated: tuple[list, list] | None = None
+) -> tuple[list[str], int]:
     """Return the lines of ``batch`` and its number of workspace rows (:func:`batch_parts`)."""
     from armdyn.symbolic.vectorcode import Program
 
@@ -302,11 +323,13 @@ def batch_lines(derivation: object, numbers: bool = True,
         for s in [s for s in prog.names if last.get(s, -1) == k]:
             prog.release(s)  # read for the last time: its row is free again
     names = [f"w{k}" for k in range(prog.rows)]
-    lines = ["def batch(q, M, B, C, G, W=None, P=PARAMETERS):",
-             '    """Fill M, B, C, G (m, ...; zero-filled) at the rows of q (m, n)."""',
-             "    if W is None:",
-             f"        W = _np.empty(({prog.rows}, len(q)))",
-             f"    W[:{n}] = q.T"]
+    lines = [
+        "def batch(q, M, B, C, G, W=None, P=PARAMETERS):",
+        '    """Fill M, B, C, G (m, ...; zero-filled) at the rows of q (m, n)."""',
+        "    if W is None:",
+        f"        W = _np.empty(({prog.rows}, len(q)))",
+        f"    W[:{n}] = q.T",
+    ]
     lines += _parameter_lines(derivation, numbers)
     if len(names) <= 200:  # one unpacking (Python allows at most 256 targets in one)
         lines += [f"    {', '.join(names)}, *_ = W"]
@@ -314,10 +337,6 @@ def batch_lines(derivation: object, numbers: bool = True,
         lines += [f"    {name} = W[{k}]" for k, name in enumerate(names)]
     lines += [f"    {line}" for line in prog.lines]
     return lines, prog.rows
-
-
-
-
 
 
 _TEMPLATE = '''
@@ -356,14 +375,26 @@ def module_source(derivation: object, numbers: bool = True) -> str:
     eliminated = reduced(d, numbers)
     batch, rows = batch_lines(d, numbers, eliminated)
     body = single_lines(d, numbers, eliminated) + ["", ""] + batch
-    lines = ['"""Khatib\'s explicit form M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ.',
-             "",
-             "Generated by armdyn (do not edit); needs only numpy. ROBOT names the robot,",
-             "GRAVITY the gravity used [m/s²], PAIRS the 1-based (j, k) of B's columns.",
-             '"""', "", "from math import cos, sin, sqrt, tan", "", "import numpy as _np", "",
-             f"ROBOT = {name!r}", f"N_JOINTS = {int(d.n)}", f"N = {int(d.n)}",
-             f"N_ROWS = {rows}",
-             f"FORMAT = {FORMAT}", f"GRAVITY = {gravity!r}",
-             f"PAIRS = {tuple((j + 1, k + 1) for j, k in pairs(d.n))!r}",
-             f"PARAMETERS = {params!r}", "", ""]
+    lines = [
+        '"""Khatib\'s explicit form M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ.',
+        "",
+        "Generated by armdyn (do not edit); needs only numpy. ROBOT names the robot,",
+        "GRAVITY the gravity used [m/s²], PAIRS the 1-based (j, k) of B's columns.",
+        '"""',
+        "",
+        "from math import cos, sin, sqrt, tan",
+        "",
+        "import numpy as _np",
+        "",
+        f"ROBOT = {name!r}",
+        f"N_JOINTS = {int(d.n)}",
+        f"N = {int(d.n)}",
+        f"N_ROWS = {rows}",
+        f"FORMAT = {FORMAT}",
+        f"GRAVITY = {gravity!r}",
+        f"PAIRS = {tuple((j + 1, k + 1) for j, k in pairs(d.n))!r}",
+        f"PARAMETERS = {params!r}",
+        "",
+        "",
+    ]
     return "\n".join(lines + body) + "\n" + _TEMPLATE

@@ -66,9 +66,13 @@ def _planar(n: int, gravity: tuple[float, float, float]):
     M = sp.zeros(n, n)
     G = sp.zeros(n, 1)
     for k in range(n):
-        pc = sp.Matrix([sum((L[a] * sp.cos(theta[a]) for a in range(k)), r[k] * sp.cos(theta[k])),
-                        sum((L[a] * sp.sin(theta[a]) for a in range(k)), r[k] * sp.sin(theta[k])),
-                        0])
+        pc = sp.Matrix(
+            [
+                sum((L[a] * sp.cos(theta[a]) for a in range(k)), r[k] * sp.cos(theta[k])),
+                sum((L[a] * sp.sin(theta[a]) for a in range(k)), r[k] * sp.sin(theta[k])),
+                0,
+            ]
+        )
         jv = pc.jacobian(q)
         jw = sp.zeros(3, n)
         jw[2, : k + 1] = sp.ones(1, k + 1)
@@ -114,9 +118,19 @@ def _derive_arm(robot: Robot) -> Derivation:
         values.update({s: float(getattr(link, attr)) for s, link in zip(ps[kind], arm.links)})
     if gravity_along_y(gravity):
         values[symbol("g")] = gravity[1]
-    return Derivation(n=n, q=q_symbols(n), M=M, B=B, C=C, G=G, parameters=values,
-                      symbolic=True, robot_name=robot.name, gravity=gravity,
-                      source=robot.source)
+    return Derivation(
+        n=n,
+        q=q_symbols(n),
+        M=M,
+        B=B,
+        C=C,
+        G=G,
+        parameters=values,
+        symbolic=True,
+        robot_name=robot.name,
+        gravity=gravity,
+        source=robot.source,
+    )
 
 
 def _derive_urdf(robot: Robot, progress: Progress) -> Derivation:
@@ -144,23 +158,34 @@ def _derive_urdf(robot: Robot, progress: Progress) -> Derivation:
 
     def b(i: int, j: int, k: int):
         z = zero
-        return ((dm.get((k, i, j), z) + dm.get((j, i, k), z) - dm.get((i, j, k), z))
-                .scale(0.5).chop(tol_m))
+        return (
+            (dm.get((k, i, j), z) + dm.get((j, i, k), z) - dm.get((i, j, k), z))
+            .scale(0.5)
+            .chop(tol_m)
+        )
 
     if progress is not None:
         progress("converting to sympy")
     M = sp.Matrix(n, n, lambda i, j: m_of(i, j).chop(tol_m).to_sympy(q))
-    B = sp.Matrix(n, len(pairs(n)),
-                  lambda i, p: b(i, *pairs(n)[p]).scale(2.0).to_sympy(q))
+    B = sp.Matrix(n, len(pairs(n)), lambda i, p: b(i, *pairs(n)[p]).scale(2.0).to_sympy(q))
     C = sp.Matrix(n, n, lambda i, j: b(i, j, j).to_sympy(q))
     G = sp.Matrix([p.chop(tol_g).to_sympy(q) for p in gpoly])
-    return Derivation(n=n, q=q, M=M, B=B, C=C, G=G, parameters={}, symbolic=False,
-                      robot_name=robot.name, gravity=tuple(float(x) for x in robot.gravity),
-                      source=robot.source)
+    return Derivation(
+        n=n,
+        q=q,
+        M=M,
+        B=B,
+        C=C,
+        G=G,
+        parameters={},
+        symbolic=False,
+        robot_name=robot.name,
+        gravity=tuple(float(x) for x in robot.gravity),
+        source=robot.source,
+    )
 
 
-def derive(robot: object, *, symbolic: bool | None = None,
-           progress: Progress = None) -> Derivation:
+def derive(robot: object, *, symbolic: bool | None = None, progress: Progress = None) -> Derivation:
     """Derive the closed form of ``robot`` (cached on disk, see :mod:`armdyn.symbolic.cache`).
 
     Args:
@@ -180,9 +205,12 @@ def derive(robot: object, *, symbolic: bool | None = None,
     if symbolic is None:
         symbolic = robot.arm is not None or (robot.dh is not None and robot.n <= DH_SYMBOLIC_MAX)
     if symbolic and not has_params:
-        raise ModelError(f"{robot.source}: symbolic parameters need an arm from a parameters "
-                         "file; a URDF robot derives with its own numbers",
-                         value=robot.source, allowed="a parameters file (.toml/.yaml/.json)")
+        raise ModelError(
+            f"{robot.source}: symbolic parameters need an arm from a parameters "
+            "file; a URDF robot derives with its own numbers",
+            value=robot.source,
+            allowed="a parameters file (.toml/.yaml/.json)",
+        )
     key = derive_cache.key(robot, symbolic)
     cached = derive_cache.load(key, Derivation)
     if cached is not None:
@@ -194,8 +222,9 @@ def derive(robot: object, *, symbolic: bool | None = None,
     if robot.dh is not None:
         from armdyn.symbolic.dh import derive_dh, with_armature
 
-        result = derive_dh(robot) if symbolic else with_armature(_derive_urdf(robot, progress),
-                                                                  robot.dh)
+        result = (
+            derive_dh(robot) if symbolic else with_armature(_derive_urdf(robot, progress), robot.dh)
+        )
     else:
         result = _derive_arm(robot) if symbolic else _derive_urdf(robot, progress)
     derive_cache.store(key, result)

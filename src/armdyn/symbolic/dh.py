@@ -55,15 +55,29 @@ def gravity_axis(gravity: tuple[float, float, float]) -> int | None:
 
 
 def _fields(link) -> list[tuple[str, float]]:
-    return [("a", link.a), ("d", link.d), ("m", link.m), ("rx", link.com[0]),
-            ("ry", link.com[1]), ("rz", link.com[2]), ("Ixx", link.Ixx), ("Iyy", link.Iyy),
-            ("Izz", link.Izz), ("Ixy", link.Ixy), ("Ixz", link.Ixz), ("Iyz", link.Iyz)]
+    return [
+        ("a", link.a),
+        ("d", link.d),
+        ("m", link.m),
+        ("rx", link.com[0]),
+        ("ry", link.com[1]),
+        ("rz", link.com[2]),
+        ("Ixx", link.Ixx),
+        ("Iyy", link.Iyy),
+        ("Izz", link.Izz),
+        ("Ixy", link.Ixy),
+        ("Ixz", link.Ixz),
+        ("Iyz", link.Iyz),
+    ]
 
 
 def table_values(arm: DHArm, gravity: tuple[float, float, float]) -> dict[sp.Symbol, float]:
     """Return {symbol: value} of every parameter of a DH arm (zeros too) and g, if defined."""
-    values = {symbol(f"{kind}{i}"): float(value) for i, link in enumerate(arm.links, start=1)
-              for kind, value in _fields(link)}
+    values = {
+        symbol(f"{kind}{i}"): float(value)
+        for i, link in enumerate(arm.links, start=1)
+        for kind, value in _fields(link)
+    }
     axis = gravity_axis(gravity)
     if axis is not None:
         values[symbol("g")] = float(gravity[axis])
@@ -77,8 +91,9 @@ class _Chain:
         self.arm = arm
         self.n = arm.n
         self.prismatic = [link.prismatic for link in arm.links]
-        self.values = {s: v for s, v in table_values(arm, gravity).items()
-                       if v != 0.0 or s == symbol("g")}
+        self.values = {
+            s: v for s, v in table_values(arm, gravity).items() if v != 0.0 or s == symbol("g")
+        }
         params = list(self.values)
         self.axis = gravity_axis(gravity)
         q = q_symbols(self.n)
@@ -119,8 +134,10 @@ class _Chain:
 
 
 def _mul(a: list, b: list) -> list:
-    return [[sum((a[i][k] * b[k][j] for k in range(4)), a[0][0].ring.zero) for j in range(4)]
-            for i in range(4)]
+    return [
+        [sum((a[i][k] * b[k][j] for k in range(4)), a[0][0].ring.zero) for j in range(4)]
+        for i in range(4)
+    ]
 
 
 def _eye(r) -> list:
@@ -149,8 +166,10 @@ def _origin(ch: _Chain, i: int) -> list:
     """Joint i's placement in the body of joint i−1, times joint i's motion."""
     r, link = ch.ring, ch.arm.links[i]
     if ch.arm.convention == "mdh":
-        t = _mul(_mul(_rot(r, *ch.cos_sin(link.alpha), "x"), _trans(r, x=ch.p("a", i))),
-                 _mul(_rot(r, *ch.cos_sin(link.theta), "z"), _trans(r, z=ch.p("d", i))))
+        t = _mul(
+            _mul(_rot(r, *ch.cos_sin(link.alpha), "x"), _trans(r, x=ch.p("a", i))),
+            _mul(_rot(r, *ch.cos_sin(link.theta), "z"), _trans(r, z=ch.p("d", i))),
+        )
     else:
         t = _offset(ch, i - 1) if i > 0 else _eye(r)
     if ch.prismatic[i]:
@@ -165,13 +184,17 @@ def _offset(ch: _Chain, i: int) -> list:
     r, link = ch.ring, ch.arm.links[i]
     if ch.arm.convention == "mdh":
         return _eye(r)
-    return _mul(_mul(_rot(r, *ch.cos_sin(link.theta), "z"), _trans(r, z=ch.p("d", i))),
-                _mul(_trans(r, x=ch.p("a", i)), _rot(r, *ch.cos_sin(link.alpha), "x")))
+    return _mul(
+        _mul(_rot(r, *ch.cos_sin(link.theta), "z"), _trans(r, z=ch.p("d", i))),
+        _mul(_trans(r, x=ch.p("a", i)), _rot(r, *ch.cos_sin(link.alpha), "x")),
+    )
 
 
 def _matvec(t: list, v: list, translate: bool) -> list:
-    return [sum((t[i][k] * v[k] for k in range(3)), t[i][3] if translate else t[0][0].ring.zero)
-            for i in range(3)]
+    return [
+        sum((t[i][k] * v[k] for k in range(3)), t[i][3] if translate else t[0][0].ring.zero)
+        for i in range(3)
+    ]
 
 
 def _cross(a: list, b: list) -> list:
@@ -187,17 +210,24 @@ def _body(ch: _Chain, i: int) -> tuple[list, list]:
     post = _offset(ch, i)
     com = _matvec(post, [ch.p("rx", i), ch.p("ry", i), ch.p("rz", i)], True)
     p = lambda kind: ch.p(kind, i)  # noqa: E731
-    inertia = [[p("Ixx"), p("Ixy"), p("Ixz")], [p("Ixy"), p("Iyy"), p("Iyz")],
-               [p("Ixz"), p("Iyz"), p("Izz")]]
+    inertia = [
+        [p("Ixx"), p("Ixy"), p("Ixz")],
+        [p("Ixy"), p("Iyy"), p("Iyz")],
+        [p("Ixz"), p("Iyz"), p("Izz")],
+    ]
     return com, _turn(post, inertia)
 
 
 def _turn(t: list, inertia: list) -> list:
     """Return R I Rᵀ for the rotation of t."""
-    ri = [[sum((t[a][k] * inertia[k][b] for k in range(3)), t[0][0].ring.zero)
-           for b in range(3)] for a in range(3)]
-    return [[sum((ri[a][k] * t[b][k] for k in range(3)), t[0][0].ring.zero) for b in range(3)]
-            for a in range(3)]
+    ri = [
+        [sum((t[a][k] * inertia[k][b] for k in range(3)), t[0][0].ring.zero) for b in range(3)]
+        for a in range(3)
+    ]
+    return [
+        [sum((ri[a][k] * t[b][k] for k in range(3)), t[0][0].ring.zero) for b in range(3)]
+        for a in range(3)
+    ]
 
 
 def _forms(ch: _Chain) -> tuple[list, list]:
@@ -268,13 +298,17 @@ def _to_sympy(ch: _Chain, p) -> sp.Expr:
     scale = max((abs(float(c)) for slot in basis.values() for c in slot.values()), default=0.0)
     terms = []
     for (kind, k), slot in basis.items():
-        kept = {rest: c for rest, c in slot.items()
-                if c != domain.zero and (ch.exact or abs(float(c)) > CHOP * scale)}
+        kept = {
+            rest: c
+            for rest, c in slot.items()
+            if c != domain.zero and (ch.exact or abs(float(c)) > CHOP * scale)
+        }
         if not kept:
             continue
         common = tuple(min(e) for e in zip(*kept))  # the monomial every term holds
-        poly = ch.params_ring.from_dict({tuple(x - y for x, y in zip(rest, common)): c
-                                         for rest, c in kept.items()})
+        poly = ch.params_ring.from_dict(
+            {tuple(x - y for x, y in zip(rest, common)): c for rest, c in kept.items()}
+        )
         factor = ch.params_ring.from_dict({common: domain.one}).as_expr()
         if ch.exact:
             content, poly = poly.primitive()
@@ -315,6 +349,16 @@ def derive_dh(robot: object) -> Derivation:
     B = sp.Matrix(n, len(pairs(n)), lambda i, p: convert(b(i, *pairs(n)[p]) * ch.num(2)))
     C = sp.Matrix(n, n, lambda i, j: convert(b(i, j, j)))
     Gsym = sp.Matrix([convert(x) for x in G])
-    return Derivation(n=n, q=q_symbols(n), M=Msym, B=B, C=C, G=Gsym, parameters=ch.values,
-                      symbolic=True, robot_name=robot.name, gravity=gravity,
-                      source=robot.source)
+    return Derivation(
+        n=n,
+        q=q_symbols(n),
+        M=Msym,
+        B=B,
+        C=C,
+        G=Gsym,
+        parameters=ch.values,
+        symbolic=True,
+        robot_name=robot.name,
+        gravity=gravity,
+        source=robot.source,
+    )

@@ -18,10 +18,12 @@ from sympy.printing.str import StrPrinter
 from armdyn.form import entry_name, pairs
 
 MARKDOWN_WIDTH = 100  # [columns] of a markdown line (entries wrap, indented)
-_TERMS = (("M", "(c) Kinetic energy matrix M(q), entries m_ij [kg·m²]"),
-          ("B", "(d) Coriolis matrix B(q), entries 2b_ijk (j < k) [kg·m²]"),
-          ("C", "(e) Centrifugal matrix C(q), entries b_ijj [kg·m²]"),
-          ("G", "(f) Gravity vector G(q), entries G_i [N·m]"))
+_TERMS = (
+    ("M", "(c) Kinetic energy matrix M(q), entries m_ij [kg·m²]"),
+    ("B", "(d) Coriolis matrix B(q), entries 2b_ijk (j < k) [kg·m²]"),
+    ("C", "(e) Centrifugal matrix C(q), entries b_ijj [kg·m²]"),
+    ("G", "(f) Gravity vector G(q), entries G_i [N·m]"),
+)
 
 
 def shorthand_name(func: sp.Function, n: int) -> str | None:
@@ -79,8 +81,9 @@ class SolutionPrinter(StrPrinter):
             parts.insert(0, self._print(coeff))
         text = sign + "*".join(parts)
         if den:
-            lower = [self.parenthesize(f, prec, strict=False)
-                     for f in sorted(den, key=self._factor_key)]
+            lower = [
+                self.parenthesize(f, prec, strict=False) for f in sorted(den, key=self._factor_key)
+            ]
             text += "/" + (lower[0] if len(lower) == 1 else "(" + "*".join(lower) + ")")
         return text
 
@@ -134,8 +137,10 @@ def _header(d: Any) -> list[str]:
     if d.g_symbolic:
         axis = next((k for k, x in enumerate(d.gravity) if x), 1)  # DH arms: often z
         vector = " ".join("g" if k == axis else "0" for k in range(3))
-        lines.append(f"G uses g = [{vector}]ᵀ with g = {d.gravity[axis]:g} m/s² (the "
-                     f"{'xyz'[axis]}-component)")
+        lines.append(
+            f"G uses g = [{vector}]ᵀ with g = {d.gravity[axis]:g} m/s² (the "
+            f"{'xyz'[axis]}-component)"
+        )
     if d.parameters:
         lines.append("parameters: " + ", ".join(f"{s} = {v:g}" for s, v in d.parameters.items()))
     else:
@@ -159,9 +164,17 @@ def to_markdown(d: Any) -> str:
     """Return the closed form as markdown in the order of the seed's parts (c)–(f)."""
     lines = [f"# Explicit form of {d.robot_name}", ""]
     lines += [w for x in _header(d) for w in _wrap(f"- {x}")]
-    lines += ["", *_wrap("M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ, [q̇q̇] = ("
-                         + ", ".join(f"q̇{j + 1}q̇{k + 1}" for j, k in pairs(d.n)) + ")"), "",
-              "Shorthands: c1 = cos(q1), s12 = sin(q1 + q2), c123 = cos(q1 + q2 + q3) …", ""]
+    lines += [
+        "",
+        *_wrap(
+            "M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ, [q̇q̇] = ("
+            + ", ".join(f"q̇{j + 1}q̇{k + 1}" for j, k in pairs(d.n))
+            + ")"
+        ),
+        "",
+        "Shorthands: c1 = cos(q1), s12 = sin(q1 + q2), c123 = cos(q1 + q2 + q3) …",
+        "",
+    ]
     for term, title in _TERMS:
         lines += [f"## {title}", ""]
         if term == "B" and d.n == 1:
@@ -181,8 +194,13 @@ def _wrap(line: str, indent: str = "  ") -> list[str]:
 
     if len(line) <= MARKDOWN_WIDTH:
         return [line]
-    return textwrap.wrap(line, MARKDOWN_WIDTH, subsequent_indent=indent,
-                         break_long_words=False, break_on_hyphens=False)
+    return textwrap.wrap(
+        line,
+        MARKDOWN_WIDTH,
+        subsequent_indent=indent,
+        break_long_words=False,
+        break_on_hyphens=False,
+    )
 
 
 class _Latex(LatexPrinter):
@@ -193,8 +211,8 @@ class _Latex(LatexPrinter):
     def _print_Symbol(self, expr: sp.Symbol, style: str = "plain") -> str:
         name = expr.name
         for kind in ("Izz", "L", "r", "m", "q"):
-            if name.startswith(kind) and name[len(kind):].isdigit():
-                index = name[len(kind):]
+            if name.startswith(kind) and name[len(kind) :].isdigit():
+                index = name[len(kind) :]
                 return f"I_{{zz_{{{index}}}}}" if kind == "Izz" else f"{kind}_{{{index}}}"
         return super()._print_Symbol(expr)
 
@@ -244,14 +262,22 @@ def _latex_name(name: str) -> str:
 
 def to_json(d: Any) -> dict[str, Any]:
     """Return {"robot", "gravity", "parameters", "M", "B", "C", "G"} in solution syntax."""
-    def rows(mat: sp.Matrix) -> list[list[str]]:
-        return [[to_solution_syntax(mat[i, j], d.n) for j in range(mat.shape[1])]
-                for i in range(mat.shape[0])]
 
-    return {"robot": d.robot_name, "gravity": list(d.gravity),
-            "parameters": {s.name: v for s, v in d.parameters.items()},
-            "M": rows(d.M), "B": rows(d.B), "C": rows(d.C),
-            "G": [to_solution_syntax(x, d.n) for x in d.G]}
+    def rows(mat: sp.Matrix) -> list[list[str]]:
+        return [
+            [to_solution_syntax(mat[i, j], d.n) for j in range(mat.shape[1])]
+            for i in range(mat.shape[0])
+        ]
+
+    return {
+        "robot": d.robot_name,
+        "gravity": list(d.gravity),
+        "parameters": {s.name: v for s, v in d.parameters.items()},
+        "M": rows(d.M),
+        "B": rows(d.B),
+        "C": rows(d.C),
+        "G": [to_solution_syntax(x, d.n) for x in d.G],
+    }
 
 
 def to_toml(d: Any) -> str:
@@ -259,8 +285,7 @@ def to_toml(d: Any) -> str:
     data = to_json(d)
     lines = [f"# {x}" for x in _header(d)]
     for term in ("M", "B", "C"):
-        body = ",\n".join("  [" + ", ".join(json.dumps(x) for x in row) + "]"
-                          for row in data[term])
+        body = ",\n".join("  [" + ", ".join(json.dumps(x) for x in row) + "]" for row in data[term])
         lines.append(f"{term} = [\n{body},\n]" if body else f"{term} = []")
     lines.append("G = [" + ", ".join(json.dumps(x) for x in data["G"]) + "]")
     return "\n".join(lines) + "\n"

@@ -167,10 +167,13 @@ def _load_parts(cache_key: str) -> tuple[list, list] | None:
     try:
         data = json.loads(_parts_file(cache_key).read_text(encoding="utf-8"))
         memo: dict = {}
-        definitions = [(sp.Symbol(_NAME.fullmatch(name).group(0)), decode(tree, memo))
-                       for name, tree in data["definitions"]]
-        outputs = [(_TARGET.fullmatch(t).group(0), decode(tree, memo))
-                   for t, tree in data["outputs"]]
+        definitions = [
+            (sp.Symbol(_NAME.fullmatch(name).group(0)), decode(tree, memo))
+            for name, tree in data["definitions"]
+        ]
+        outputs = [
+            (_TARGET.fullmatch(t).group(0), decode(tree, memo)) for t, tree in data["outputs"]
+        ]
         return definitions, outputs
     except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError):
         return None
@@ -183,8 +186,10 @@ def _store_parts(cache_key: str, definitions: list, outputs: list) -> None:
 
     memo: dict = {}
     try:
-        data = {"definitions": [[s.name, encode(e, memo)] for s, e in definitions],
-                "outputs": [[t, encode(sp.sympify(e), memo)] for t, e in outputs]}
+        data = {
+            "definitions": [[s.name, encode(e, memo)] for s, e in definitions],
+            "outputs": [[t, encode(sp.sympify(e), memo)] for t, e in outputs],
+        }
         path = _parts_file(cache_key)
         path.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(path, json.dumps(data))

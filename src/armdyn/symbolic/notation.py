@@ -75,6 +75,8 @@ def known_symbol(name: str, n: int) -> sp.Expr | None:
 
 def allowed_names(n: int) -> str:
     """Describe the allowed names of an n-joint solution file, for error messages."""
-    return (f"q1…q{n}, L1…L{n}, r1…r{n}, m1…m{n}, Izz1…Izz{n}, g, pi, "
-            f"c/s shorthands such as c1, s12 (joints 1…{n}), sin, cos; for DH arms also "
-            f"a1…a{n}, d1…d{n}, rx1, ry1, rz1 …, Ixx1, Iyy1, Ixy1, Ixz1, Iyz1 …")
+    return (
+        f"q1…q{n}, L1…L{n}, r1…r{n}, m1…m{n}, Izz1…Izz{n}, g, pi, "
+        f"c/s shorthands such as c1, s12 (joints 1…{n}), sin, cos; for DH arms also "
+        f"a1…a{n}, d1…d{n}, rx1, ry1, rz1 …, Ixx1, Iyy1, Ixy1, Ixz1, Iyz1 …"
+    )

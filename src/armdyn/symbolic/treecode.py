@@ -105,7 +105,7 @@ class _Builder:
     def node(self, terms: Terms, depth: int = 0) -> tuple[tuple | None, float]:
         """Return (key, k): the polynomial is k times the node ``key`` (None: the constant k)."""
         if len(terms) == 1:
-            (mono, coef), = terms.items()
+            ((mono, coef),) = terms.items()
             if not any(mono):
                 return None, coef
         while not any(m[3 * self.order[depth] + i] for m in terms for i in range(3)):
@@ -114,8 +114,8 @@ class _Builder:
         groups: dict[tuple[int, int, int], Terms] = {}
         for mono, coef in terms.items():
             rest = list(mono)
-            rest[3 * j:3 * j + 3] = (0, 0, 0)
-            groups.setdefault(tuple(mono[3 * j:3 * j + 3]), {})[tuple(rest)] = coef
+            rest[3 * j : 3 * j + 3] = (0, 0, 0)
+            groups.setdefault(tuple(mono[3 * j : 3 * j + 3]), {})[tuple(rest)] = coef
         parts = [(exps, *self.node(g, depth + 1)) for exps, g in sorted(groups.items())]
         lead = max((k for _, _, k in parts), key=abs)
         key = (j, *((exps, child, k / lead) for exps, child, k in parts))
@@ -158,6 +158,7 @@ def _number(x: float) -> sp.Expr:
 
 def _cost(definitions: list, outputs: list) -> int:
     """Return a count of the vector operations: the arguments of every sum and product."""
+
     def ops(e: sp.Expr) -> int:
         if e.is_Atom:
             return 0
@@ -203,4 +204,3 @@ def _nested(entries: Sequence[sp.Expr], q: Sequence[sp.Symbol]) -> tuple[list, l
         if best is None or cost < best[0]:
             best = (cost, builder.definitions, outputs)
     return best[1], best[2]
-

@@ -52,9 +52,12 @@ def joint_axes(robot: Robot) -> tuple[list[bool], list[np.ndarray]]:
             axis = np.array(joint.extract().axis, dtype=float)
             axis = axis / np.linalg.norm(axis)
         else:
-            raise ModelError(f"{robot.source}: joint '{name}' is {short}; the symbolic "
-                             "derivation supports revolute and prismatic joints", value=name,
-                             allowed="revolute, continuous, prismatic")
+            raise ModelError(
+                f"{robot.source}: joint '{name}' is {short}; the symbolic "
+                "derivation supports revolute and prismatic joints",
+                value=name,
+                allowed="revolute, continuous, prismatic",
+            )
         revolute.append(kind[0] == "R")
         axes.append(axis)
     return revolute, axes
@@ -89,8 +92,13 @@ def _joint_transform(space: Space, j: int, placement, revolute: bool, axis: np.n
     x, y, z = axis
     skew = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
     outer = np.outer(axis, axis)
-    rot = [[space.const(float(i == k)) * c + s.scale(skew[i, k]) + one_c.scale(outer[i, k])
-            for k in range(3)] for i in range(3)]
+    rot = [
+        [
+            space.const(float(i == k)) * c + s.scale(skew[i, k]) + one_c.scale(outer[i, k])
+            for k in range(3)
+        ]
+        for i in range(3)
+    ]
     return _chop_mat(mat_mul(rot0, rot)), p0
 
 
@@ -106,8 +114,10 @@ def tree_form(robot: Robot, progress: Callable[[str], None] | None = None):
     revolute, axes = joint_axes(robot)
     space = Space(revolute)
     parents = [int(model.parents[j + 1]) - 1 for j in range(n)]
-    local = [_joint_transform(space, j, model.jointPlacements[j + 1], revolute[j], axes[j])
-             for j in range(n)]
+    local = [
+        _joint_transform(space, j, model.jointPlacements[j + 1], revolute[j], axes[j])
+        for j in range(n)
+    ]
     children = [[k for k in range(n) if parents[k] == j] for j in range(n)]
     subtree = [[] for _ in range(n)]
     for j in reversed(range(n)):
@@ -137,8 +147,15 @@ def tree_form(robot: Robot, progress: Callable[[str], None] | None = None):
             pc = _chop_vec(vec_add(mat_vec(rot, _const_vec(space, body.lever)), pos))
             rot_i = mat_mul(mat_mul(rot, _const_mat(space, body.inertia)), transpose(rot))
             sq = dot(pc, pc)
-            jk = [[rot_i[a][b] + (sq if a == b else space.const(0.0)).scale(body.mass)
-                   - (pc[a] * pc[b]).scale(body.mass) for b in range(3)] for a in range(3)]
+            jk = [
+                [
+                    rot_i[a][b]
+                    + (sq if a == b else space.const(0.0)).scale(body.mass)
+                    - (pc[a] * pc[b]).scale(body.mass)
+                    for b in range(3)
+                ]
+                for a in range(3)
+            ]
             mass[k], first[k] = body.mass, [p.scale(body.mass) for p in pc]
             inertia[k] = _chop_mat(jk)
         a = _const_vec(space, axes[i])
@@ -148,8 +165,13 @@ def tree_form(robot: Robot, progress: Callable[[str], None] | None = None):
             rot, o = frames[j]
             b = _chop_vec(mat_vec(rot, _const_vec(space, axes[j])))
             if revolute[i] and revolute[j]:
-                jc = [[sum((inertia[k][r][c] for k in subtree[j][1:]), inertia[j][r][c])
-                       for c in range(3)] for r in range(3)]
+                jc = [
+                    [
+                        sum((inertia[k][r][c] for k in subtree[j][1:]), inertia[j][r][c])
+                        for c in range(3)
+                    ]
+                    for r in range(3)
+                ]
                 m_ij = dot(a, mat_vec(jc, b)) - dot(cross(a, h), cross(b, o))
             elif revolute[i]:
                 m_ij = dot(cross(a, h), b)

@@ -159,8 +159,7 @@ class TrigPoly:
             if coef == 0.0:
                 continue
             if mono not in cache:
-                args = [f if mono[s] == 1 else sp.Pow(f, mono[s]) for s, f in factors
-                        if mono[s]]
+                args = [f if mono[s] == 1 else sp.Pow(f, mono[s]) for s, f in factors if mono[s]]
                 _mulsort(args)
                 cache[mono] = args
             args = list(cache[mono])
@@ -176,6 +175,7 @@ class TrigPoly:
 
 
 # 3-vectors and 3×3 matrices of TrigPoly: lists (rows).
+
 
 def mat_mul(a: list[list[TrigPoly]], b: list[list[TrigPoly]]) -> list[list[TrigPoly]]:
     """Return the matrix product a·b."""

@@ -85,8 +85,12 @@ class Program:
             return self._call(_FUNCTIONS[type(e)], [self._value(e.args[0], None)], out)
         raise NotImplementedError(f"no vectorised form for {type(e).__name__}")
 
-    def _call(self, ufunc: str, operands: list[tuple[str, bool]], out: str | None,
-              ) -> tuple[str, bool]:
+    def _call(
+        self,
+        ufunc: str,
+        operands: list[tuple[str, bool]],
+        out: str | None,
+    ) -> tuple[str, bool]:
         """Emit one ufunc call; its result goes to ``out``, an owned operand or a new row."""
         dest = out
         if dest is None:
@@ -108,8 +112,7 @@ class Program:
         for k, (term, plus) in enumerate(terms[1:], start=2):
             operand = self._value(term, None)
             last = k == len(terms)
-            acc = self._call("add" if plus else "subtract", [acc, operand],
-                             out if last else None)
+            acc = self._call("add" if plus else "subtract", [acc, operand], out if last else None)
         return acc
 
     def _mul(self, e: sp.Expr, out: str | None) -> tuple[str, bool]:
