@@ -310,7 +310,7 @@ def explore_pages(tmp_path_factory):
 
     def page(robot: str | None) -> Path:
         if robot not in made:
-            path = folder / f"{(robot or 'default').replace(':', '_')}.html"
+            path = folder / f"{(robot or 'default').replace(':', '_').replace('/', '_')}.html"
             res = run_armdyn(
                 "explore", *([robot] if robot else []), "--html", str(path), timeout=1500
             )

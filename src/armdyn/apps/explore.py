@@ -270,16 +270,12 @@ class Explorer:
                 self.set_header("Content-Type", "text/html; charset=utf-8")
                 self.write(page)
 
-        bridge = self.scene.viewer.window.bridge
-        meshcat_app = bridge.make_app
-
-        def make_app():  # meshcat's app, with the page beside its viewer
-            app = meshcat_app()
-            app.wildcard_router.add_rules([(r"/explore", Page)])
-            return app
-
-        bridge.make_app = make_app
-        serve(self.scene, port, lambda url: ready(url.replace("/static/", "/explore")))
+        serve(
+            self.scene,
+            port,
+            lambda url: ready(url.replace("/static/", "/explore")),
+            routes=((r"/explore", Page),),
+        )
 
 
 def notebook_explore(robot: object, height: int = 600):

@@ -64,8 +64,11 @@ class StopRequest:
         self._wake = wake
 
 
-def _application(bridge: Any):
-    """Return meshcat's tornado application with a WebSocket handler that never raises."""
+def _application(bridge: Any, routes: tuple = ()):
+    """Return meshcat's tornado application with a WebSocket handler that never raises.
+
+    ``routes``: more (pattern, handler) rules served beside the viewer.
+    """
     import tornado.web
     from meshcat.servers.zmqserver import (
         VIEWER_HTML,
@@ -93,6 +96,7 @@ def _application(bridge: Any):
                 {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML},
             ),
             (r"/", Handler, {"bridge": bridge}),
+            *routes,
         ],
         websocket_max_message_size=MAX_MESSAGE_BYTES,
     )
@@ -115,12 +119,14 @@ def serve(
     port: int = DEFAULT_PORT,
     ready: Callable[[str], None] = print,
     stop: StopRequest | None = None,
+    routes: tuple = (),
 ) -> None:
     """Serve ``scene`` on 127.0.0.1 until SIGINT or SIGTERM.
 
     A busy port is skipped (the next ones up to 65535 are tried); ``ready`` gets the URL
     of the port really listened on. ``stop``: an installed :class:`StopRequest` (one is
-    made for the call otherwise).
+    made for the call otherwise). ``routes``: more (pattern, tornado handler) rules served
+    beside meshcat's viewer (the explorer's page).
 
     Raises:
         ModelError: No free port.
@@ -128,12 +134,14 @@ def serve(
     check_port(port)
     if stop is None:
         with StopRequest() as own:
-            asyncio.run(_serve(scene, port, ready, own))
+            asyncio.run(_serve(scene, port, ready, own, routes))
     else:
-        asyncio.run(_serve(scene, port, ready, stop))
+        asyncio.run(_serve(scene, port, ready, stop, routes))
 
 
-async def _serve(scene: Any, port: int, ready: Callable[[str], None], stop: StopRequest) -> None:
+async def _serve(
+    scene: Any, port: int, ready: Callable[[str], None], stop: StopRequest, routes: tuple
+) -> None:
     bridge = scene.viewer.window.bridge
     loop = asyncio.get_running_loop()
     stopped = asyncio.Event()
@@ -141,7 +149,7 @@ async def _serve(scene: Any, port: int, ready: Callable[[str], None], stop: Stop
     try:
         if stop.requested:
             return
-        app = _application(bridge)
+        app = _application(bridge, routes)
         last = min(port + MAX_PORT_TRIES, MAX_PORT + 1)
         for p in range(port, last):
             try:
