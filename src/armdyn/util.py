@@ -181,6 +181,9 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     tmp = None
     try:
         with _sigterm_unwinds():
+            # SIGINT/SIGTERM wait until the temporary file is renamed or removed (a signal
+            # between its creation and the cleanup would leave it behind).
+            held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
             try:
                 fd, tmp = tempfile.mkstemp(
                     prefix=f".{path.name}{TEMP_MARK}", suffix=TEMP_SUFFIX, dir=folder
@@ -195,6 +198,7 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
                 if tmp is not None:
                     with contextlib.suppress(OSError):
                         os.unlink(tmp)
+                signal.pthread_sigmask(signal.SIG_SETMASK, held)
     except _Terminated:
         raise SystemExit(128 + signal.SIGTERM) from None
     except OSError as exc:
