@@ -68,26 +68,20 @@ def _check_keys(
             allowed="a table",
         )
     for key in data:
-        if key not in allowed and other is not None and key in other[0]:
-            raise ParameterError(
-                f"belongs to {other[1]}, not to this file's convention; allowed: "
-                + ", ".join(allowed),
-                source=source,
-                link=link,
-                field=str(key),
-                value=key,
-                allowed=list(allowed),
-            )
-        if key not in allowed:
-            raise ParameterError(
-                f"unknown field '{key}'{near_names(str(key), allowed)}; allowed: "
-                + ", ".join(allowed),
-                source=source,
-                link=link,
-                field=str(key),
-                value=key,
-                allowed=list(allowed),
-            )
+        if key in allowed:
+            continue
+        if other is not None and key in other[0]:
+            why = f"belongs to {other[1]}, not to this file's convention"
+        else:
+            why = f"unknown field '{key}'{near_names(str(key), allowed)}"
+        raise ParameterError(
+            f"{why}; allowed: " + ", ".join(allowed),
+            source=source,
+            link=link,
+            field=str(key),
+            value=key,
+            allowed=list(allowed),
+        )
     return data
 
 

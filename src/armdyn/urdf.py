@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import yourdfpy
 
-from armdyn.colors import BASE_COLOR, PALETTE, link_color  # noqa: F401
+from armdyn.colors import BASE_COLOR, link_color
 from armdyn.dh import DHArm
 from armdyn.params import BASE_LINK, TIP_LINK, Arm
 from armdyn.util import atomic_write_text
