@@ -40,7 +40,7 @@ class Result:
         return asdict(self)
 
 
-def _median_us(
+def median_us(
     fn: Callable[[], object],
     count: int,
     reps: int,
@@ -73,7 +73,8 @@ def _median_us(
     return statistics.median(a), (statistics.median(b) if b else float("nan"))
 
 
-def _result(case: str, n: int, armdyn_us: float, baseline: str, base_us: float) -> Result:
+def make_result(case: str, n: int, armdyn_us: float, baseline: str, base_us: float) -> Result:
+    """Return the :class:`Result` of a case, its ratio armdyn / baseline computed."""
     return Result(case, n, armdyn_us, baseline, base_us, armdyn_us / base_us)
 
 
@@ -98,11 +99,11 @@ def _single(
 
     q = np.random.default_rng(1).uniform(-np.pi, np.pi, robot.n)
     base = direct_calls(robot, unit_velocities)
-    us, base_us = _median_us(
+    us, base_us = median_us(
         lambda: explicit_form(robot, q, engine), count, reps, lambda: base(q), count
     )
     name = "crba + coriolis×" + ("n" if unit_velocities else "1") + " + gravity (direct)"
-    return _result(case, robot.n, us, name, base_us)
+    return make_result(case, robot.n, us, name, base_us)
 
 
 def _batch(
@@ -118,19 +119,19 @@ def _batch(
         for q in loop_rows:
             base(q)
 
-    us, loop_us = _median_us(lambda: explicit_form(robot, Q, engine), 1, reps, loop, 1)
+    us, loop_us = median_us(lambda: explicit_form(robot, Q, engine), 1, reps, loop, 1)
     us, loop_us = us / N, loop_us / len(loop_rows)
     name = "crba + coriolis×" + ("n" if unit_velocities else "1") + " + gravity, Python loop"
-    results = [_result(case, robot.n, us, name, loop_us)]
+    results = [make_result(case, robot.n, us, name, loop_us)]
     if robot.arm is not None and robot.n == 3:
         from armdyn.apps.seed import SeedParameters, seed_explicit
 
         p = SeedParameters.from_arm(robot.arm, robot.gravity)
-        us, seed_us = _median_us(
+        us, seed_us = median_us(
             lambda: explicit_form(robot, Q, engine), 1, reps, lambda: seed_explicit(p, Q), 1
         )
         results.append(
-            _result(case, robot.n, us / N, "seed closed form, numpy (by hand)", seed_us / N)
+            make_result(case, robot.n, us / N, "seed closed form, numpy (by hand)", seed_us / N)
         )
     return results
 
@@ -166,7 +167,9 @@ def _derive(case: str, n: int, reps: int) -> Result:
             t = time.perf_counter()
             derive(robot)
             warm.append((time.perf_counter() - t) * 1e6)
-    return _result(case, n, statistics.median(cold), "derive, warm cache", statistics.median(warm))
+    return make_result(
+        case, n, statistics.median(cold), "derive, warm cache", statistics.median(warm)
+    )
 
 
 def _wall_us(argv: list[str], reps: int) -> float:
@@ -182,7 +185,7 @@ def _main_job(reps: int) -> Result:
     with tempfile.TemporaryDirectory(prefix="armdyn-bench-out-") as tmp:
         us = _wall_us([sys.executable, "-m", "armdyn", "--out-dir", tmp], reps)
     base = _wall_us([sys.executable, "-c", "import armdyn"], reps)
-    return _result("main-job", 3, us, "python -c 'import armdyn' (start-up)", base)
+    return make_result("main-job", 3, us, "python -c 'import armdyn' (start-up)", base)
 
 
 def _rtb(robot, count: int, reps: int) -> Result | None:
@@ -207,10 +210,10 @@ def _rtb(robot, count: int, reps: int) -> Result | None:
         arm.coriolis(q, qd)
         arm.gravload(q)
 
-    us, base_us = _median_us(
+    us, base_us = median_us(
         lambda: explicit_form(robot, q), count, reps, baseline, max(1, count // 20)
     )
-    return _result(
+    return make_result(
         "rtb-3link", robot.n, us, "roboticstoolbox inertia + coriolis + gravload", base_us
     )
 

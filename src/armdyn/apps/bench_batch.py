@@ -24,7 +24,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from armdyn.apps.bench import Result, _median_us, _result, direct_calls, empty_cache
+from armdyn.apps.bench import Result, direct_calls, empty_cache, make_result, median_us
 
 
 def short(name: str) -> str:
@@ -79,9 +79,9 @@ def robot_cases(name: str, N: int, reps: int) -> list[Result]:
             base(q)
 
     lam = _lambdified(robot)
-    us, loop_us = _median_us(batch, 1, reps, loop, 1)
+    us, loop_us = median_us(batch, 1, reps, loop, 1)
     results = [
-        _result(
+        make_result(
             f"{tag}-closed",
             n,
             us / N,
@@ -89,13 +89,13 @@ def robot_cases(name: str, N: int, reps: int) -> list[Result]:
             loop_us / len(rows),
         )
     ]
-    us, lam_us = _median_us(batch, 1, reps, lambda: lam(Q), 1)
+    us, lam_us = median_us(batch, 1, reps, lambda: lam(Q), 1)
     results.append(
-        _result(f"{tag}-lambdify", n, us / N, "sympy.lambdify of the derivation", lam_us / N)
+        make_result(f"{tag}-lambdify", n, us / N, "sympy.lambdify of the derivation", lam_us / N)
     )
-    us, write_us = _median_us(batch, 1, reps, _write_bound(N, n), 1)
+    us, write_us = median_us(batch, 1, reps, _write_bound(N, n), 1)
     results.append(
-        _result(f"{tag}-write", n, us / N, "np.empty + fill of M, B, C, G", write_us / N)
+        make_result(f"{tag}-write", n, us / N, "np.empty + fill of M, B, C, G", write_us / N)
     )
     return results
 
@@ -107,10 +107,10 @@ def workers_case(name: str, robot, N: int, reps: int) -> Result:
     engine = _closed(robot)
     Q = np.random.default_rng(5).uniform(-np.pi, np.pi, (N, robot.n))
     cores = available_workers()
-    us, one_us = _median_us(
+    us, one_us = median_us(
         lambda: engine.batch(Q, workers=cores), 1, reps, lambda: engine.batch(Q, workers=1), 1
     )
-    return _result(
+    return make_result(
         f"{name}-workers", robot.n, us / N, f"workers=1 (armdyn on {cores} cores)", one_us / N
     )
 
@@ -130,7 +130,7 @@ def build_case(name: str, reps: int) -> Result:
             compile_closed_form(load(name))  # a new robot: the derivation from the cache
             warm.append((time.perf_counter() - t) * 1e6)
     robot = load(name)
-    return _result(
+    return make_result(
         f"build-{short(name)}",
         robot.n,
         statistics.median(cold),
