@@ -6,7 +6,7 @@ import importlib.util
 import json
 
 import pytest
-from conftest import run_armdyn
+from conftest import assert_refused, run_armdyn
 
 from armdyn.apps.bench import Result, machine, markdown, table
 
@@ -27,6 +27,7 @@ CASES = {
     "dpend-closed",
     "dpend-lambdify",
     "dpend-write",
+    "dpend-single-closed",
     "dpend-workers",
     "build-dpend",
 }
@@ -87,3 +88,19 @@ def test_markdown_table_for_the_readme(quick_json):
     assert lines[2].startswith("| case | n | armdyn µs |"), "header row"
     assert len(lines) == len(results) + 4, "machine, blank, header, rule, one row per result"
     assert all(line.count("|") == 7 for line in lines[2:]), "six columns in every row"
+
+
+def test_bench_takes_robots_and_runs_their_cases(tmp_path):
+    result = run_armdyn("bench", "urdf/rp_arm.toml", "--quick", "--json")
+    assert result.returncode == 0, f"bench urdf/rp_arm.toml: {result.stderr}"
+    cases = [r["case"] for r in json.loads(result.stdout)]
+    want = ["single", "batch", "closed", "lambdify", "write", "single-closed"]
+    assert cases == [f"rp_arm-{c}" for c in want], f"cases of one robot: {cases}"
+
+
+def test_bench_refuses_a_robot_without_a_closed_form(tmp_path):
+    links = "".join("[[links]]\nL = 0.5\nr = 0.25\nm = 1.0\nIzz = 0.02\n" for _ in range(8))
+    arm = tmp_path / "eight.toml"
+    arm.write_text(links)
+    result = run_armdyn("bench", str(arm), "--quick")
+    assert_refused(result, f"ROBOT {arm}: no closed form", "links", case="8-link arm")

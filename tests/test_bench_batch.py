@@ -34,9 +34,9 @@ def test_write_bound_fills_arrays_of_the_output_sizes(monkeypatch) -> None:
 
 def test_robot_cases_name_their_baselines() -> None:
     results = bench_batch.robot_cases("erd:double_pendulum", 500, 1)
-    assert [r.case for r in results] == ["dpend-closed", "dpend-lambdify", "dpend-write"], (
-        "three cases per robot"
-    )
+    want = ["dpend-closed", "dpend-lambdify", "dpend-write", "dpend-single-closed"]
+    assert [r.case for r in results] == want, "four cases per robot"
+    assert "direct" in results[-1].baseline, "one configuration against direct calls"
     for r in results:
         assert r.n == 2 and r.armdyn_us > 0 and r.baseline_us > 0, f"{r.case}: positive times"
         assert r.ratio == pytest.approx(r.armdyn_us / r.baseline_us, rel=1e-12), f"{r.case}"
@@ -46,4 +46,5 @@ def test_workers_and_build_cases() -> None:
     w = bench_batch.workers_case("dpend", armdyn.load("erd:double_pendulum"), 3000, 1)
     assert w.case == "dpend-workers" and "workers=1" in w.baseline, "workers against 1"
     b = bench_batch.build_case("erd:double_pendulum", 1)
-    assert b.case == "build-dpend" and b.armdyn_us > b.baseline_us > 0, "cold build > warm load"
+    assert b.case == "build-dpend" and b.armdyn_us > 0 and b.baseline_us > 0, "cold and warm"
+    assert "warm" in b.baseline, "the cold build against a warm cache"

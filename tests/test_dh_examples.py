@@ -6,6 +6,7 @@ the physical fixes move M as their comments say, and the commands work on them.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 import json
 
 import numpy as np
@@ -168,3 +169,12 @@ def test_commands_work_on_shipped_arms(tmp_path, name):
     html = tmp_path / f"{name}.html"
     result = run_armdyn("view", str(path_of(name)), "--html", str(html))
     assert result.returncode == 0 and html.stat().st_size > 1000, f"{name}: view: {result.stderr}"
+
+
+def test_the_benchmarks_puma_is_the_shipped_file():
+    from armdyn.apps.bench_batch import PUMA560
+
+    assert (REPO / "urdf" / "puma560.toml").read_text() == Path(PUMA560).read_text(), (
+        "urdf/puma560.toml and src/armdyn/data/puma560.toml (armdyn bench's PUMA 560) "
+        "must be identical"
+    )

@@ -218,6 +218,21 @@ def _rtb(robot, count: int, reps: int) -> Result | None:
     )
 
 
+def reference_cases(robot, tag: str, quick: bool = False) -> list[Result]:
+    """Return ``TAG-single`` and ``TAG-batch``: the Pinocchio engine against direct calls.
+
+    One configuration against CRBA, the Coriolis matrix at each unit velocity and the
+    gravity called directly; a batch (2,000 configurations, 100 with ``quick``) against
+    the same calls in a Python loop.
+    """
+    count, reps = (20, 3) if quick else (50, 101)
+    n, breps = (100, 3) if quick else (2000, 5)
+    return [
+        _single(f"{tag}-single", robot, True, count, reps),
+        *_batch(f"{tag}-batch", robot, True, n, breps),
+    ]
+
+
 def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) -> list[Result]:
     """Run every case; ``quick``: smaller N and fewer repetitions (for tests)."""
     from armdyn.apps.engines import compile_closed_form
@@ -225,7 +240,7 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     from armdyn.params import planar_arm
 
     count, reps = (200, 3) if quick else (500, 101)  # short blocks, often alternated
-    big_n, erd_n, breps = (2000, 100, 3) if quick else (100_000, 2000, 5)
+    big_n, breps = (2000, 3) if quick else (100_000, 5)
     say = progress or (lambda _msg: None)
     three = load(None)
     compile_closed_form(three)  # built before timing
@@ -243,11 +258,8 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
             _single(f"planar-{n}", load(planar_arm(n)), False, max(20, count // n), reps)
         )
     for name in ("ur5", "panda"):
-        robot = load(f"erd:{name}")
         say(f"{name}-single")
-        results.append(_single(f"{name}-single", robot, True, max(20, count // 10), reps))
-        say(f"{name}-batch")
-        results += _batch(f"{name}-batch", robot, True, erd_n, breps)
+        results += reference_cases(load(f"erd:{name}"), name, quick)
     for n in (3, 6):
         say(f"derive-{n}link")
         results.append(_derive(f"derive-{n}link", n, 1 if quick else 3))
@@ -261,11 +273,11 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
 
 def table(results: list[Result]) -> str:
     """Return the results as a readable text table."""
-    head = f"{'case':<16} {'n':>3} {'armdyn µs':>12} {'baseline µs':>12} {'ratio':>7}  baseline"
+    head = f"{'case':<20} {'n':>3} {'armdyn µs':>12} {'baseline µs':>12} {'ratio':>7}  baseline"
     rows = [head, "-" * len(head)]
     for r in results:
         rows.append(
-            f"{r.case:<16} {r.n:>3} {r.armdyn_us:>12.3f} {r.baseline_us:>12.3f} "
+            f"{r.case:<20} {r.n:>3} {r.armdyn_us:>12.3f} {r.baseline_us:>12.3f} "
             f"{r.ratio:>7.3f}  {r.baseline}"
         )
     return "\n".join(rows)

@@ -1,14 +1,17 @@
-"""Benchmark cases of closed-form batches for real robots (part of ``armdyn bench``).
+"""Benchmark cases of closed-form code for real robots (part of ``armdyn bench``).
 
-For each robot (erd:ur5 and erd:panda; a 2-joint robot with ``quick``), a batch of N
-configurations through :func:`armdyn.explicit_form` with the robot's closed form, against
+For each robot (:data:`ROBOTS`: erd:ur5, erd:panda and the PUMA 560 in standard DH; the
+robots named on the command line; a 2-joint robot with ``quick``), the robot's closed
+form (:func:`armdyn.compile`) against
 
-- ``closed``: the Pinocchio calls giving the same information (CRBA, the Coriolis matrix
-  at each unit velocity, the gravity) in a Python loop;
-- ``lambdify``: ``sympy.lambdify`` (numpy) of armdyn's own derivation of the robot, the
-  naive peer (same entries, evaluated term by term);
-- ``write``: the memory-write bound of the output: ``np.empty`` and ``fill`` of arrays of
-  the sizes of M, B, C, G.
+- ``closed``: a batch of N configurations against the Pinocchio calls giving the same
+  information (CRBA, the Coriolis matrix at each unit velocity, the gravity) in a Python
+  loop over N/20 of them;
+- ``lambdify``: the batch against ``sympy.lambdify`` (numpy) of armdyn's own derivation
+  of the robot, the naive peer (same entries, evaluated term by term), on N/20 rows;
+- ``write``: the batch against the memory-write bound of its output: ``np.empty`` and
+  ``fill`` of arrays of the sizes of M, B, C, G for N configurations;
+- ``single-closed``: one configuration against the same Pinocchio calls, direct.
 
 Also ``workers``: N = 10⁶ (10⁴ with ``quick``) on all available cores against
 ``workers=1`` (3-link arm and erd:ur5; the pendulum with ``quick``), and ``build``: the
@@ -20,17 +23,21 @@ from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from importlib import resources
 
 import numpy as np
 
 from armdyn.apps.bench import Result, direct_calls, empty_cache, make_result, median_us
 
+PUMA560 = str(resources.files("armdyn") / "data" / "puma560.toml")  # urdf/puma560.toml
+ROBOTS = ("erd:ur5", "erd:panda", PUMA560)  # the default robots of the closed-form cases
+
 
 def short(name: str) -> str:
     """Return the case prefix of a robot: ``erd:ur5`` → ``ur5``, the 2-joint pendulum ``dpend``."""
     name = name.removeprefix("erd:")
-    return "dpend" if name == "double_pendulum" else name
+    return "dpend" if name in ("double_pendulum", "2dof_planar") else name
 
 
 def _closed(robot):
@@ -62,13 +69,21 @@ def _write_bound(N: int, n: int) -> Callable[[], None]:
     return write
 
 
-def robot_cases(name: str, N: int, reps: int) -> list[Result]:
-    """Return the ``closed``, ``lambdify`` and ``write`` cases of one robot."""
-    from armdyn.model import load
+def robot_cases(robot: object, N: int, reps: int, count: int = 200) -> list[Result]:
+    """Return the ``closed``, ``lambdify``, ``write`` and ``single-closed`` cases of a robot.
 
-    robot = load(name)
+    Args:
+        robot: A Robot or anything :func:`armdyn.load` takes.
+        N: Configurations of the batch.
+        reps: Repetitions of each timing (the medians are reported).
+        count: Calls per repetition of the single-configuration case.
+    """
+    from armdyn.apps.engines import explicit_form
+    from armdyn.model import Robot, load
+
+    robot = robot if isinstance(robot, Robot) else load(robot)
     engine = _closed(robot)
-    n, tag = robot.n, short(name)
+    n, tag = robot.n, short(robot.name)
     Q = np.random.default_rng(4).uniform(-np.pi, np.pi, (N, n))
     batch = lambda: engine.batch(Q)  # noqa: E731
     base = direct_calls(robot, True)
@@ -89,13 +104,22 @@ def robot_cases(name: str, N: int, reps: int) -> list[Result]:
             loop_us / len(rows),
         )
     ]
-    us, lam_us = median_us(batch, 1, reps, lambda: lam(Q), 1)
+    us, lam_us = median_us(batch, 1, reps, lambda: lam(rows), 1)
     results.append(
-        make_result(f"{tag}-lambdify", n, us / N, "sympy.lambdify of the derivation", lam_us / N)
+        make_result(
+            f"{tag}-lambdify", n, us / N, "sympy.lambdify of the derivation", lam_us / len(rows)
+        )
     )
     us, write_us = median_us(batch, 1, reps, _write_bound(N, n), 1)
     results.append(
         make_result(f"{tag}-write", n, us / N, "np.empty + fill of M, B, C, G", write_us / N)
+    )
+    q = Q[0].copy()
+    us, base_us = median_us(
+        lambda: explicit_form(robot, q, "closed-form"), count, reps, lambda: base(q), count
+    )
+    results.append(
+        make_result(f"{tag}-single-closed", n, us, "crba + coriolis×n + gravity (direct)", base_us)
     )
     return results
 
@@ -139,17 +163,34 @@ def build_case(name: str, reps: int) -> Result:
     )
 
 
-def run(quick: bool = False, progress: Callable[[str], None] | None = None) -> list[Result]:
-    """Run the cases of this module; ``quick``: only the 2-joint pendulum, tiny N."""
-    from armdyn.model import load
+def run(
+    quick: bool = False,
+    progress: Callable[[str], None] | None = None,
+    robots: Sequence[object] | None = None,
+    extras: bool = True,
+) -> list[Result]:
+    """Run the cases of this module.
+
+    Args:
+        quick: Tiny N and few repetitions; the 2-joint pendulum unless ``robots`` are given.
+        progress: Called with each case's name before it runs.
+        robots: Robots of the closed-form cases (Robots or ROBOT arguments; default
+            :data:`ROBOTS`).
+        extras: Also the ``workers`` and ``build`` cases.
+    """
+    from armdyn.model import Robot, load
 
     say = progress or (lambda _msg: None)
-    robots = ("erd:double_pendulum",) if quick else ("erd:ur5", "erd:panda")
-    N, big, reps = (2000, 10_000, 3) if quick else (100_000, 1_000_000, 5)
+    if robots is None:
+        robots = ("erd:double_pendulum",) if quick else ROBOTS
+    robots = [r if isinstance(r, Robot) else load(r) for r in robots]
+    N, big, reps, count = (2000, 10_000, 3, 50) if quick else (100_000, 1_000_000, 5, 200)
     results: list[Result] = []
-    for name in robots:
-        say(f"{short(name)}-closed")
-        results += robot_cases(name, N, reps)
+    for robot in robots:
+        say(f"{short(robot.name)}-closed")
+        results += robot_cases(robot, N, reps, count)
+    if not extras:
+        return results
     for name in ("erd:double_pendulum",) if quick else ("3link", "erd:ur5"):
         tag = short(name)
         say(f"{tag}-workers")

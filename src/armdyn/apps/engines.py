@@ -129,12 +129,12 @@ def compile_closed_form(robot: object) -> ClosedFormEngine:
         EngineError: The robot cannot have a closed form.
         ModelError: The generated code disagrees with Pinocchio.
     """
-    from armdyn.engine.loader import load_closed_form
-
     robot = robot if isinstance(robot, Robot) else load(robot)
     engine = _CLOSED.get(robot)
     if engine is not None:
         return engine
+    from armdyn.engine.loader import load_closed_form
+
     with _LOCK:
         engine = _CLOSED.get(robot)
         if engine is not None:

@@ -72,25 +72,26 @@ class ClosedFormEngine(Engine):
             [nn + np.flatnonzero(self.zero_b), nn + n * p + np.flatnonzero(self.zero_c)]
         )
         self.gravity = list(module.gravity)
+        self._motion = robot.model.gravity  # the model's own gravity, not a copy
 
     def _gravity(self) -> np.ndarray:
         """Return the robot's gravity, or raise ModelError if the code is for another."""
+        if self._motion.linear.tolist() == self.gravity:
+            return np.array(self.gravity)
         gravity = self.robot.gravity
-        if gravity.tolist() != self.gravity:
-            raise ModelError(
-                f"the closed form of {self.robot.name} was generated for gravity "
-                f"{tuple(self.gravity)} m/s², the robot has {tuple(gravity)}; "
-                "compile it again",
-                value=tuple(gravity),
-                allowed=tuple(self.gravity),
-            )
-        return gravity
+        raise ModelError(
+            f"the closed form of {self.robot.name} was generated for gravity "
+            f"{tuple(self.gravity)} m/s², the robot has {tuple(gravity)}; "
+            "compile it again",
+            value=tuple(gravity),
+            allowed=tuple(self.gravity),
+        )
 
     def single(self, q: np.ndarray) -> ExplicitForm:
         """Return the explicit form at one configuration ``q`` (n,)."""
         gravity = self._gravity()
-        n, (a, b, c, total) = self.n, self.cuts
-        flat = np.fromiter(self.values(*q.tolist()), float, total)
+        n, (a, b, c, _) = self.n, self.cuts
+        flat = np.array(self.values(*q.tolist()), dtype=float)
         flat[self.zeros] = 0.0
         return ExplicitForm(
             q.copy(),

@@ -74,6 +74,7 @@ class PinocchioEngine(Engine):
         self.blocks = [self.stack[k * n * n : (k + 1) * n * n].reshape(n, n) for k in range(n - 1)]
         probe = pin.crba(self.model, self.data, np.linspace(0.3, 0.9, n))
         self.mirror = not np.array_equal(probe, probe.T)  # older Pinocchio: upper only
+        self._motion = robot.model.gravity  # the model's own gravity, not a copy
 
     def terms(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Return new arrays M (n, n), B (n, p), C (n, n), G (n,) at one configuration."""
@@ -90,7 +91,7 @@ class PinocchioEngine(Engine):
     def single(self, q: np.ndarray) -> ExplicitForm:
         """Return the explicit form at one configuration ``q`` (n,)."""
         M, B, C, G = self.terms(q)
-        return ExplicitForm(q.copy(), M, B, C, G, self.robot.gravity, self.name)
+        return ExplicitForm(q.copy(), M, B, C, G, self._motion.linear.copy(), self.name)
 
     def batch(self, Q: np.ndarray) -> ExplicitForm:
         """Return the explicit form at every row of ``Q`` (N, n), row by row."""
