@@ -6,8 +6,8 @@ the physical fixes move M as their comments say, and the commands work on them.
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 import json
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
