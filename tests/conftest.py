@@ -304,19 +304,41 @@ PANDA_GROUP = pytest.mark.xdist_group("explore-panda")
 
 
 @pytest.fixture(scope="session")
-def explore_pages(tmp_path_factory):
-    """Build each robot's explorer page once (``armdyn explore ROBOT --html``); a getter."""
-    folder, made = tmp_path_factory.mktemp("explore"), {}
+def shared_dir(tmp_path_factory, worker_id) -> Path:
+    """A folder shared by every test process of the run (xdist workers included)."""
+    base = tmp_path_factory.getbasetemp()
+    folder = (base if worker_id == "master" else base.parent) / "shared"
+    folder.mkdir(exist_ok=True)
+    return folder
+
+
+def built_once(folder: Path, name: str, make) -> Path:
+    """Return ``folder/name``, made by ``make(path)`` once for all test processes.
+
+    A file lock serialises the processes that need it: the first makes it, the others
+    wait and reuse it (expensive outputs such as explorer pages are built once a run).
+    """
+    import fcntl
+
+    path = folder / name
+    with open(folder / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not path.exists():
+            make(path)
+    return path
+
+
+@pytest.fixture(scope="session")
+def explore_pages(shared_dir):
+    """Build each robot's explorer page once a run (``armdyn explore ROBOT --html``); a getter."""
+
+    def make(robot: str | None, path: Path) -> None:
+        res = run_armdyn("explore", *([robot] if robot else []), "--html", str(path), timeout=1500)
+        assert res.returncode == 0, f"explore {robot}: {res.stderr[-2000:]}"
 
     def page(robot: str | None) -> Path:
-        if robot not in made:
-            path = folder / f"{(robot or 'default').replace(':', '_').replace('/', '_')}.html"
-            res = run_armdyn(
-                "explore", *([robot] if robot else []), "--html", str(path), timeout=1500
-            )
-            assert res.returncode == 0, f"explore {robot}: {res.stderr[-2000:]}"
-            made[robot] = path
-        return made[robot]
+        name = f"{(robot or 'default').replace(':', '_').replace('/', '_')}.html"
+        return built_once(shared_dir, name, lambda path: make(robot, path))
 
     return page
 

@@ -6,7 +6,7 @@ import importlib.util
 import json
 
 import pytest
-from conftest import assert_refused, run_armdyn
+from conftest import assert_refused, built_once, run_armdyn
 
 from armdyn.apps.bench import Result, machine, markdown, table
 
@@ -35,10 +35,13 @@ KEYS = {"case", "n", "armdyn_us", "baseline", "baseline_us", "ratio"}
 
 
 @pytest.fixture(scope="module")
-def quick_json():
-    result = run_armdyn("bench", "--quick", "--json")
-    assert result.returncode == 0, f"armdyn bench --quick --json failed: {result.stderr}"
-    return json.loads(result.stdout)
+def quick_json(shared_dir):
+    def make(path):
+        result = run_armdyn("bench", "--quick", "--json")
+        assert result.returncode == 0, f"armdyn bench --quick --json failed: {result.stderr}"
+        path.write_text(result.stdout)
+
+    return json.loads(built_once(shared_dir, "bench-quick.json", make).read_text())
 
 
 def test_every_case_is_present_with_its_baselines(quick_json):

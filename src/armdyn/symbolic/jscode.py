@@ -11,10 +11,11 @@ numbers and ``out`` a zero-filled Float64Array of M (row-major), B, C, G (the la
 codegen's ``single``); entries identically 0 are never written. The text holds numbers
 (every float with 17 significant digits), the names ``q``, ``w``, ``out`` and the
 functions ``Math.cos``, ``Math.sin``, ``Math.tan``, ``Math.sqrt`` and ``Math.pow`` only:
-every sympy symbol becomes a workspace slot, and a symbol that is neither a joint nor
-defined before use, or a function outside that list, is refused. URDF robots' entries
-are eliminated product by product here (``nest=False``), not in the numpy batch's shared
-nested form.
+every sympy symbol becomes a workspace slot (a new one at each definition, so a symbol
+defined again never overwrites a slot still in use), and a symbol that is neither a joint
+nor defined before use, or a function outside that list, is refused. URDF robots'
+entries come in the numpy batch's shared nested form
+(:mod:`armdyn.symbolic.treecode`).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from sympy.printing.precedence import precedence
 FUNCTIONS = {"cos": "Math.cos", "sin": "Math.sin", "tan": "Math.tan"}
 _TARGET = re.compile(r"^([MBCG])\[:, (\d+)(?:, (\d+))?\]$")
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,30}")
-FORMAT = 1  # of the cached eliminated entries
+FORMAT = 2  # of the cached eliminated entries
 
 
 @dataclass(frozen=True)
@@ -143,15 +144,17 @@ def function_source(q: tuple[sp.Symbol, ...], definitions: list, outputs: list) 
     printer = _Printer(slots)
     lines = ["function (q, w, out) {"]
     lines += [f"w[{k}] = q[{k}];" for k in range(n)]
-    for symbol, expr in definitions:
+    rows = n
+    for symbol, expr in definitions:  # a symbol defined again gets a new slot
         text = printer.doprint(sp.sympify(expr))
-        slots[symbol] = len(slots)
-        lines.append(f"w[{slots[symbol]}] = {text};")
+        slots[symbol] = rows
+        lines.append(f"w[{rows}] = {text};")
+        rows += 1
     for target, expr in outputs:
         lines.append(f"out[{output_index(target, n)}] = {printer.doprint(sp.sympify(expr))};")
     lines.append("}")
     p = n * (n - 1) // 2
-    return JsCode(n=n, rows=len(slots), size=2 * n * n + n * p + n, source="\n".join(lines))
+    return JsCode(n=n, rows=rows, size=2 * n * n + n * p + n, source="\n".join(lines))
 
 
 def _parts_file(cache_key: str) -> Path:
@@ -210,7 +213,7 @@ def closed_form_js(derivation: object, cache_key: str | None = None) -> JsCode:
 
     parts = _load_parts(cache_key) if cache_key else None
     if parts is None:
-        parts = batch_parts(derivation, nest=False)  # see the module docstring
+        parts = batch_parts(derivation)
         if cache_key:
             _store_parts(cache_key, *parts)
     return function_source(tuple(derivation.q), *parts)
