@@ -198,7 +198,8 @@ def test_one_joint_has_empty_b(B):
         {"M": [["m1*r1^2 + Izz1"]], "B": B, "C": [["0"]], "G": ["-m1*r1*c1*g"]}, 1
     )
     assert [e.name for e in sol.entries] == ["m11", "b_111", "G1"], f"n=1 B={B}: entries"
-    assert sol.term("G")[0].position == (1,), "n=1: G1 position"
+    g = [e for e in sol.entries if e.term == "G"]
+    assert [e.position for e in g] == [(1,)], "n=1: G1 position"
 
 
 def test_read_solution_file_errors(tmp_path):

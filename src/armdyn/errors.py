@@ -7,7 +7,7 @@ message as one line ``armdyn: error: …`` and exits with status 2.
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from typing import Any
 
 
@@ -91,8 +91,3 @@ def near_names(name: str, allowed: Iterable[str]) -> str:
         if name.lower() in lowered:
             close = [lowered[name.lower()]]
     return f" (did you mean '{close[0]}'?)" if close else ""
-
-
-def listing(names: Sequence[str]) -> str:
-    """Return names as ``a, b, c`` for messages."""
-    return ", ".join(names)

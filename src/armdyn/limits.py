@@ -20,6 +20,7 @@ MAX_MESH_BYTES = 64_000_000  # [bytes] one mesh or texture (erd's largest mesh: 
 MAX_JOINTS = 128  # movable joints of any robot (erd's largest, tiago_dual, has 101)
 MAX_URDF_ELEMENTS = 1024  # <link> plus <joint> elements of a URDF, fixed joints included
 MAX_SAMPLES = 10_000  # `check --samples`
+DEFAULT_SAMPLES = 100  # random configurations of `check` when --samples is not given
 MAX_CHECK_WORK = 16_000_000  # configurations × check_cost(n) of one `check` (16 s, 0.5 GB)
 DERIVE_MAX_DOF = 9  # `derive` above this many joints needs --force (erd:panda has 9)
 SYMBOLIC_MAX_DOF = DERIVE_MAX_DOF  # `check` skips its symbolic solver above this many joints

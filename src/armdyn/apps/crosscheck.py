@@ -27,10 +27,9 @@ import pinocchio as pin
 
 from armdyn.engine.reference import PinocchioEngine
 from armdyn.form import _pair_index, christoffel_matrix, velocity_torques
-from armdyn.limits import SYMBOLIC_MAX_DOF
+from armdyn.limits import DEFAULT_SAMPLES, SYMBOLIC_MAX_DOF
 from armdyn.model import Robot
 
-DEFAULT_SAMPLES = 100  # random configurations of `armdyn check`
 EXACT_TOL = 1e-10  # relative, where the maths is exact
 FD_TOL = 1e-6  # relative, for finite differences
 FD_STEP = 1e-5  # [rad or m], central-difference step

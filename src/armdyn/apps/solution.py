@@ -59,10 +59,6 @@ class Solution:
     n: int
     entries: tuple[SolutionEntry, ...]
 
-    def term(self, term: str) -> tuple[SolutionEntry, ...]:
-        """Return the entries of one term, row by row."""
-        return tuple(e for e in self.entries if e.term == term)
-
 
 class _Builder:
     """Turns a whitelisted Python expression tree into a sympy expression."""

@@ -17,12 +17,17 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from armdyn.apps.crosscheck import DEFAULT_SAMPLES, SYMBOLIC_MAX_DOF, Samples, sample_configurations
+from armdyn.apps.crosscheck import Samples, sample_configurations
 from armdyn.apps.diagnose import Diagnosis, Difference, diagnose
 from armdyn.apps.solution import Solution, SolutionEntry
 from armdyn.engine.reference import PinocchioEngine
 from armdyn.errors import SolutionError
-from armdyn.limits import MAX_DIFFERENCE_TERMS, MAX_DIFFERENCES_TOTAL
+from armdyn.limits import (
+    DEFAULT_SAMPLES,
+    MAX_DIFFERENCE_TERMS,
+    MAX_DIFFERENCES_TOTAL,
+    SYMBOLIC_MAX_DOF,
+)
 from armdyn.model import Robot
 from armdyn.symbolic.notation import q_symbols, symbol
 

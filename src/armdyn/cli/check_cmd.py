@@ -14,9 +14,9 @@ import json
 from pathlib import Path
 
 from armdyn.cli.common import add_robot, load_robot
+from armdyn.limits import DEFAULT_SAMPLES
 
 HELP = "cross-check the explicit form of ROBOT: independent solvers or a solution file"
-DEFAULT_SAMPLES = 100  # the default of --samples: keeps the default arm's check fast
 SEED_SOLUTION = Path(__file__).resolve().parents[1] / "data" / "seed_three_link.toml"
 EXAMPLES = """\
 examples:
