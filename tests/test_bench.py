@@ -28,6 +28,7 @@ CASES = {
     "dpend-lambdify",
     "dpend-write",
     "dpend-single-closed",
+    "3link-write",
     "dpend-workers",
     "build-dpend",
 }

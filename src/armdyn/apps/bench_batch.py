@@ -13,10 +13,10 @@ form (:func:`armdyn.compile`) against
   ``fill`` of arrays of the sizes of M, B, C, G for N configurations;
 - ``single-closed``: one configuration against the same Pinocchio calls, direct.
 
-Also ``workers``: N = 10⁶ (10⁴ with ``quick``) on all available cores against
-``workers=1`` (3-link arm and erd:ur5; the pendulum with ``quick``), and ``build``: the
-first build of a robot's closed form in an empty cache against loading it from the cache
-(cold vs warm).
+Also ``3link-write`` (the 3-link arm's batch against its write bound), ``workers``:
+N = 10⁶ (10⁴ with ``quick``) on all available cores against ``workers=1`` (3-link arm
+and erd:ur5; the pendulum with ``quick``), and ``build``: the first build of a robot's
+closed form in an empty cache against loading it from the cache (cold vs warm).
 """
 
 from __future__ import annotations
@@ -110,10 +110,7 @@ def robot_cases(robot: object, N: int, reps: int, count: int = 200) -> list[Resu
             f"{tag}-lambdify", n, us / N, "sympy.lambdify of the derivation", lam_us / len(rows)
         )
     )
-    us, write_us = median_us(batch, 1, reps, _write_bound(N, n), 1)
-    results.append(
-        make_result(f"{tag}-write", n, us / N, "np.empty + fill of M, B, C, G", write_us / N)
-    )
+    results.append(write_case(tag, robot, N, reps, Q))
     q = Q[0].copy()
     us, base_us = median_us(
         lambda: explicit_form(robot, q, "closed-form"), count, reps, lambda: base(q), count
@@ -122,6 +119,20 @@ def robot_cases(robot: object, N: int, reps: int, count: int = 200) -> list[Resu
         make_result(f"{tag}-single-closed", n, us, "crba + coriolis×n + gravity (direct)", base_us)
     )
     return results
+
+
+def write_case(tag: str, robot, N: int, reps: int, Q: np.ndarray | None = None) -> Result:
+    """Return ``TAG-write``: a closed-form batch of N configurations against its write bound.
+
+    The bound: ``np.empty`` + ``fill`` of arrays of the sizes of M, B, C, G for N rows.
+    """
+    engine = _closed(robot)
+    if Q is None:
+        Q = np.random.default_rng(4).uniform(-np.pi, np.pi, (N, robot.n))
+    us, write_us = median_us(lambda: engine.batch(Q), 1, reps, _write_bound(N, robot.n), 1)
+    return make_result(
+        f"{tag}-write", robot.n, us / N, "np.empty + fill of M, B, C, G", write_us / N
+    )
 
 
 def workers_case(name: str, robot, N: int, reps: int) -> Result:
@@ -191,6 +202,8 @@ def run(
         results += robot_cases(robot, N, reps, count)
     if not extras:
         return results
+    say("3link-write")
+    results.append(write_case("3link", load(None), N, reps))
     for name in ("erd:double_pendulum",) if quick else ("3link", "erd:ur5"):
         tag = short(name)
         say(f"{tag}-workers")
