@@ -31,7 +31,7 @@ def _pair_index(n: int) -> tuple[np.ndarray, np.ndarray]:
     return (np.array([j for j, _ in p], dtype=np.intp), np.array([k for _, k in p], dtype=np.intp))
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, slots=True)
 class ExplicitForm:
     """The explicit-form terms at one configuration (shape (n,)) or a batch (N, n).
 

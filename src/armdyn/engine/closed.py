@@ -73,11 +73,13 @@ class ClosedFormEngine(Engine):
         )
         self.gravity = list(module.gravity)
         self._motion = robot.model.gravity  # the model's own gravity, not a copy
+        self._g = np.array(self.gravity)
+        self._g.flags.writeable = False  # shared by the results of single()
 
     def _gravity(self) -> np.ndarray:
-        """Return the robot's gravity, or raise ModelError if the code is for another."""
+        """Return the code's gravity (read-only), or raise ModelError if the robot's differs."""
         if self._motion.linear.tolist() == self.gravity:
-            return np.array(self.gravity)
+            return self._g
         gravity = self.robot.gravity
         raise ModelError(
             f"the closed form of {self.robot.name} was generated for gravity "
@@ -90,8 +92,8 @@ class ClosedFormEngine(Engine):
     def single(self, q: np.ndarray) -> ExplicitForm:
         """Return the explicit form at one configuration ``q`` (n,)."""
         gravity = self._gravity()
-        n, (a, b, c, _) = self.n, self.cuts
-        flat = np.array(self.values(*q.tolist()), dtype=float)
+        n, (a, b, c, total) = self.n, self.cuts
+        flat = np.fromiter(self.values(*q.tolist()), float, total)
         flat[self.zeros] = 0.0
         return ExplicitForm(
             q.copy(),
@@ -141,4 +143,4 @@ class ClosedFormEngine(Engine):
         run_chunks(N, chunk, fill, threads)
         B[:, self.zero_b] = 0.0
         C[:, self.zero_c] = 0.0
-        return ExplicitForm(q, M, B, C, G, gravity, self.name)
+        return ExplicitForm(q, M, B, C, G, gravity.copy(), self.name)
