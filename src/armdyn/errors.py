@@ -79,6 +79,10 @@ class ConfigurationError(ArmdynError):
     """A joint configuration (or velocity, motion …) of the wrong size or not numeric."""
 
 
+class WorkerError(ArmdynError):
+    """A worker process of a parallel batch that raised or was killed (no result is given)."""
+
+
 class SolutionError(ArmdynError):
     """A solution file that cannot be read as expressions (syntax, shape, symbols)."""
 

@@ -181,7 +181,7 @@ def explicit_form(
         robot: A :class:`~armdyn.model.Robot` or anything :func:`armdyn.load` takes.
         q: Joint configuration(s) [rad for revolute, m for prismatic joints].
         engine: "auto", "pinocchio" or "closed-form" (see the module docstring).
-        workers: Threads of a closed-form batch (None: all available cores from
+        workers: Processes of a closed-form batch (None: all available cores from
             :data:`armdyn.engine.parallel.PARALLEL_N` rows); the results do not depend on it.
 
     Raises:

@@ -16,7 +16,7 @@ import numpy as np
 
 from armdyn.engine.base import Engine
 from armdyn.engine.loader import ClosedFormModule
-from armdyn.engine.parallel import run_chunks, workers_for
+from armdyn.engine.parallel import run_chunks, workers_for, zeros
 from armdyn.engine.structure import zero_masks
 from armdyn.errors import ModelError
 from armdyn.form import ExplicitForm, pairs
@@ -24,6 +24,7 @@ from armdyn.model import Robot
 
 TEMP_BYTES = 256 * 2**20  # [B], budget of a batch's workspace
 MIN_CHUNK, MAX_CHUNK = 256, 4096  # configurations per chunk of a batch
+MARKER = 0x7FF4_0000_DEAD_BEEF  # the bits of a NaN that no arithmetic produces
 
 
 def batch_arrays(rows: int, n: int) -> tuple[np.ndarray, ...]:
@@ -33,11 +34,15 @@ def batch_arrays(rows: int, n: int) -> tuple[np.ndarray, ...]:
     one block, so each entry's values are contiguous (the generated code writes every
     entry as one run) and the result is one allocation.
     """
-    p = n * (n - 1) // 2
-    block = np.zeros((n + 2 * n * n + n * p + n, rows))
-    q, M, B, C, G = np.split(block, np.cumsum([n, n * n, n * p, n * n]))
+    block = np.zeros((n + 2 * n * n + n * (n * (n - 1) // 2) + n, rows))
+    return (block[:n].T, *term_views(block[n:], n))
+
+
+def term_views(block: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
+    """Return M, B, C, G as views of ``block`` (rows 2n² + n·n(n−1)/2 + n, one a column)."""
+    rows, p = block.shape[1], n * (n - 1) // 2
+    M, B, C, G = np.split(block, np.cumsum([n * n, n * p, n * n]))
     return (
-        q.T,
         M.reshape(n, n, rows).transpose(2, 0, 1),
         B.reshape(n, p, rows).transpose(2, 0, 1),
         C.reshape(n, n, rows).transpose(2, 0, 1),
@@ -73,6 +78,7 @@ class ClosedFormEngine(Engine):
         )
         self.gravity = list(module.gravity)
         self._motion = robot.model.gravity  # the model's own gravity, not a copy
+        self._written: tuple[ClosedFormModule, np.ndarray] | None = None
 
     def _gravity(self) -> np.ndarray:
         """Return the robot's gravity, or raise ModelError if the code is for another."""
@@ -103,6 +109,19 @@ class ClosedFormEngine(Engine):
             self.name,
         )
 
+    def written(self) -> np.ndarray:
+        """Return the rows of the term block (M, B, C, G flat) that the code writes.
+
+        Found once by running it on one configuration over a block of a marker value;
+        the code is straight-line, so it writes the same entries at every call.
+        """
+        if self._written is None or self._written[0] is not self.module:
+            bits = np.full((self.cuts[-1], 1), MARKER, dtype=np.uint64)
+            with np.errstate(all="ignore"):
+                self.module.batch(np.zeros((1, self.n)), *term_views(bits.view(float), self.n))
+            self._written = (self.module, np.flatnonzero(bits[:, 0] != MARKER))
+        return self._written[1]
+
     def chunk(self) -> int:
         """Return the configurations per chunk that keep the workspace under TEMP_BYTES."""
         rows = self.module.rows
@@ -113,32 +132,32 @@ class ClosedFormEngine(Engine):
 
         Args:
             Q: Configurations (N, n).
-            workers: Threads sharing the chunks (:mod:`armdyn.engine.parallel`; None: all
-                available cores from PARALLEL_N rows, one below). The chunks do not depend
-                on it, so neither do the results.
+            workers: Processes sharing the chunks (:mod:`armdyn.engine.parallel`; None:
+                all available cores from PARALLEL_N rows, one below). The chunks do not
+                depend on it, so neither do the results.
+
+        Raises:
+            WorkerError: A worker process failed (``workers=1`` shows the exception).
         """
         gravity = self._gravity()
         Q = np.ascontiguousarray(Q, dtype=float)
-        N = Q.shape[0]
-        q, M, B, C, G = batch_arrays(N, self.n)
-        q[...] = Q
+        N, n = Q.shape[0], self.n
         chunk = min(self.chunk(), max(N, 1))
-        threads = workers_for(N, chunk, workers)
-        # rows padded by 64 B so that they do not all start at the same offset modulo 4 KiB
-        spaces = [np.empty((self.module.rows, chunk + 8))[:, :chunk] for _ in range(threads)]
-        run = self.module.batch
+        workers = workers_for(N, chunk, workers)
+        block = zeros((n + self.cuts[-1], N), workers)  # the layout of batch_arrays
+        M, B, C, G = term_views(block[n:], n)
+        rows, run = self.module.rows, self.module.batch
+        spaces: dict[int, np.ndarray] = {}  # worker: workspace, allocated in its process
 
-        def fill(part: slice, worker: int) -> None:
-            run(
-                Q[part],
-                M[part],
-                B[part],
-                C[part],
-                G[part],
-                spaces[worker][:, : part.stop - part.start],
-            )
+        def fill(part: slice, worker: int, dest: np.ndarray) -> None:
+            space = spaces.get(worker)
+            if space is None:
+                # rows padded by 64 B so that they do not all start at one offset modulo 4 KiB
+                space = spaces[worker] = zeros((rows, chunk + 8), workers)[:, :chunk]
+            dest[:n] = Q[part].T
+            run(Q[part], *term_views(dest[n:], n), space[:, : part.stop - part.start])
 
-        run_chunks(N, chunk, fill, threads)
-        B[:, self.zero_b] = 0.0
-        C[:, self.zero_c] = 0.0
-        return ExplicitForm(q, M, B, C, G, gravity, self.name)
+        written = n + self.written()
+        run_chunks(block, chunk, fill, workers, [*range(n), *written])
+        block[np.intersect1d(n + self.zeros, written)] = 0.0  # the others were never written
+        return ExplicitForm(block[:n].T, M, B, C, G, gravity, self.name)
