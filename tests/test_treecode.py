@@ -183,6 +183,8 @@ def test_single_configurations_stay_on_pinocchio() -> None:
 
 
 def test_batch_memory_is_its_result_plus_bounded_workspaces() -> None:
+    """One worker, whose result and workspaces numpy allocates where tracemalloc sees them
+    (several workers map their memory with mmap, which tracemalloc does not trace)."""
     import tracemalloc
 
     robot = armdyn.load("erd:ur5")
@@ -190,11 +192,12 @@ def test_batch_memory_is_its_result_plus_bounded_workspaces() -> None:
     Q = np.random.default_rng(9).uniform(-np.pi, np.pi, (60_000, robot.n))
     tracemalloc.start()
     try:
-        form = armdyn.explicit_form(robot, Q, engine="closed-form", workers=2)
+        form = armdyn.explicit_form(robot, Q, engine="closed-form", workers=1)
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
     result = sum(getattr(form, t).nbytes for t in "qMBCG")
+    assert peak >= result, f"ur5, N = 60,000: the result ({result} B) is traced (peak {peak} B)"
     assert peak - result <= 16 * 2**20, (
         f"ur5, N = 60,000: {(peak - result) / 2**20:.1f} MiB beyond the result (workspaces of "
         "a few chunks, whatever N)"
