@@ -144,20 +144,24 @@ def test_jscode_checks_its_sizes():
         JsCode(n=2, rows=3, size=5, source="")
 
 
-def test_eliminated_entries_are_cached_and_read_back_as_data(tmp_path, monkeypatch):
+@pytest.mark.parametrize("name", ["random3", "erd:ur5"])
+def test_eliminated_entries_are_cached_and_read_back_as_data(tmp_path, monkeypatch, name):
+    """An arm's entries (sympy.cse) and a URDF robot's (treecode's nested form, whose
+    power products are named like _p2_1_1_0)."""
     from armdyn.symbolic import codegen
 
+    robot = armdyn.load(random_arm(3, seed=9) if name == "random3" else name)
+    d = derive(robot)
     monkeypatch.setenv("ARMDYN_CACHE_DIR", str(tmp_path))
-    d = derive(armdyn.load(random_arm(3, seed=9)))
     first = closed_form_js(d, "k1")
     files = list((tmp_path / "js").glob("k1-*.json"))
-    assert len(files) == 1, f"cache files {files}"
+    assert len(files) == 1, f"{name}: cache files {files}"
 
     def no_cse(*args, **kwargs):
-        raise AssertionError("the cached entries were not used")
+        raise AssertionError(f"{name}: the cached entries were not used")
 
     monkeypatch.setattr(codegen, "batch_parts", no_cse)
-    assert closed_form_js(d, "k1") == first, "random_arm(3): cached code differs"
+    assert closed_form_js(d, "k1") == first, f"{name}: cached code differs"
 
 
 @pytest.mark.parametrize("tamper", ["name", "node", "target", "garbage"])

@@ -30,7 +30,8 @@ import sympy as sp
 from armdyn.util import cache_dir
 
 FORMAT = 2
-SYMBOL_NAME = re.compile(r"_?[A-Za-z]{1,4}[0-9]{0,6}")  # q1, L2, Izz3, g, rx1; x120, _c12
+# q1, L2, Izz3, g, rx1; x120, _c12; treecode's power products _p2_1_1_0
+SYMBOL_NAME = re.compile(r"_?[A-Za-z]{1,4}[0-9]{0,6}(?:_[0-9]{1,4}){0,12}")
 MAX_DIGITS = 40  # of an integer, numerator or denominator
 MAX_EXPONENT = 64  # |exponent| of an integer power
 MAX_NODES = 2_000_000  # nodes decoded from one file
