@@ -34,8 +34,16 @@ def batch_arrays(rows: int, n: int) -> tuple[np.ndarray, ...]:
     one block, so each entry's values are contiguous (the generated code writes every
     entry as one run) and the result is one allocation.
     """
-    block = np.zeros((n + 2 * n * n + n * (n * (n - 1) // 2) + n, rows))
+    block = batch_block(rows, n)
     return (block[:n].T, *term_views(block[n:], n))
+
+
+def batch_block(rows: int, n: int, workers: int = 1) -> np.ndarray:
+    """Return the zero-filled block (n + 2n² + n·n(n−1)/2 + n, rows) of :func:`batch_arrays`.
+
+    Its memory is :func:`armdyn.engine.parallel.zeros` for ``workers``.
+    """
+    return zeros((n + 2 * n * n + n * (n * (n - 1) // 2) + n, rows), workers)
 
 
 def term_views(block: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
@@ -146,7 +154,7 @@ class ClosedFormEngine(Engine):
         N, n = Q.shape[0], self.n
         chunk = min(self.chunk(), max(N, 1))
         workers = workers_for(N, chunk, workers)
-        block = zeros((n + self.cuts[-1], N), workers)  # the layout of batch_arrays
+        block = batch_block(N, n, workers)
         M, B, C, G = term_views(block[n:], n)
         rows, run = self.module.rows, self.module.batch
         spaces: dict[int, np.ndarray] = {}  # worker: workspace, allocated in its process
