@@ -17,7 +17,10 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def run_armdyn(
-    *args: str, cwd: str | os.PathLike[str] | None = None, timeout: float = 300
+    *args: str,
+    cwd: str | os.PathLike[str] | None = None,
+    timeout: float = 300,
+    preexec_fn=None,
 ) -> subprocess.CompletedProcess[str]:
     """Run ``armdyn ARGS`` in a subprocess (the installed entry point's module)."""
     return subprocess.run(
@@ -26,6 +29,7 @@ def run_armdyn(
         text=True,
         cwd=cwd or REPO,
         timeout=timeout,
+        preexec_fn=preexec_fn,
     )
 
 
@@ -189,14 +193,7 @@ def run_bounded(
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
 
-    return subprocess.run(
-        [sys.executable, "-m", "armdyn", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd or REPO,
-        timeout=timeout,
-        preexec_fn=limit,
-    )
+    return run_armdyn(*args, cwd=cwd, timeout=timeout, preexec_fn=limit)
 
 
 def assert_refused(result: subprocess.CompletedProcess[str], *needles: str, case: str) -> None:
@@ -271,6 +268,25 @@ def listening_addresses(pid: int) -> list:
         for c in p.net_connections("inet")
         if c.status == psutil.CONN_LISTEN
     ]
+
+
+def start_armdyn(*args: str, path: str, stderr=subprocess.PIPE):
+    """Start ``armdyn ARGS`` (a server) in a session of its own; return (proc, line, match).
+
+    ``line`` is the first line it printed and ``match`` that of its URL
+    ``http://127.0.0.1:PORT/PATH`` in it (None if there is none).
+    """
+    import re
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "armdyn", *args],
+        stdout=subprocess.PIPE,
+        stderr=stderr,
+        text=True,
+        start_new_session=True,
+    )
+    line = proc.stdout.readline()
+    return proc, line, re.search(rf"http://127\.0\.0\.1:(\d+)/{path}", line)
 
 
 def stop_server(proc: subprocess.Popen, what: str) -> None:

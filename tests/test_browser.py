@@ -12,7 +12,6 @@ from __future__ import annotations
 import colorsys
 import io
 import os
-import re
 import signal
 import socket
 import subprocess
@@ -21,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import listening_addresses, stop_server
+from conftest import listening_addresses, start_armdyn, stop_server
 
 import armdyn
 from armdyn.apps.visualise import Scene, make_scene, write_html
@@ -145,28 +144,18 @@ def test_live_server_binds_localhost_and_leaves_nothing(browser, tmp_path):
     busy.bind(("127.0.0.1", 0))
     busy.listen()
     port = busy.getsockname()[1]
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "armdyn",
-            "view",
-            "--serve",
-            "--port",
-            str(port),
-            "--animate",
-            "hold",
-            "--q",
-            "0.3,0.3,0.3",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
+    proc, line, match = start_armdyn(
+        "view",
+        "--serve",
+        "--port",
+        str(port),
+        "--animate",
+        "hold",
+        "--q",
+        "0.3,0.3,0.3",
+        path="static/",
     )
     try:
-        line = proc.stdout.readline()
-        match = re.search(r"http://127\.0\.0\.1:(\d+)/static/", line)
         assert match, f"--serve printed {line!r}; stderr {proc.stderr.read()[:500]}"
         used = int(match.group(1))
         assert used != port, f"--serve: busy port {port} was not skipped"
@@ -248,16 +237,8 @@ def test_served_scene_is_framed_like_the_file(browser, tmp_path):
     robot = armdyn.load("erd:ur5")
     control = write_html(tmp_path / "control.html", make_scene(robot, arm=False))
     empty = screenshot(browser, file_url(control), 0, size=FRAME)
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "armdyn", "view", "erd:ur5", "--serve", "--port", "7460"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
+    proc, line, match = start_armdyn("view", "erd:ur5", "--serve", "--port", "7460", path="static/")
     try:
-        line = proc.stdout.readline()
-        match = re.search(r"http://127\.0\.0\.1:(\d+)/static/", line)
         assert match, f"--serve printed {line!r}"
         img = screenshot(browser, match.group(0), 7, size=FRAME)
         width, height = robot_extent(robot_pixels(img, empty))

@@ -7,7 +7,6 @@ import json
 import re
 import socket
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +19,7 @@ from conftest import (
     entries_by_name,
     explicit_json,
     listening_addresses,
+    start_armdyn,
     stop_server,
 )
 
@@ -118,16 +118,10 @@ def test_serve_binds_localhost_shows_the_page_and_stops_on_sigterm(browser):
     busy.bind(("127.0.0.1", 0))
     busy.listen()
     port = busy.getsockname()[1]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "armdyn", "explore", "--serve", "--port", str(port)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
-        text=True,
-        start_new_session=True,
+    proc, line, match = start_armdyn(
+        "explore", "--serve", "--port", str(port), path="explore", stderr=subprocess.DEVNULL
     )
     try:
-        line = proc.stdout.readline()
-        match = re.search(r"http://127\.0\.0\.1:(\d+)/explore", line)
         assert match, f"explore --serve printed {line!r}"
         assert int(match.group(1)) != port, f"explore --serve: busy port {port} not skipped"
         listening = listening_addresses(proc.pid)
