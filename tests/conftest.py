@@ -1,4 +1,4 @@
-"""Shared test set-up: a private derivation cache for the whole run, and common helpers."""
+"""Shared test set-up: one derivation cache for the whole run, and common helpers."""
 
 from __future__ import annotations
 
@@ -10,7 +10,9 @@ from pathlib import Path
 
 import pytest
 
-# Every test process (and the CLI subprocesses it starts) uses a fresh cache, never ~/.cache.
+# One fresh derivation cache for the run, never ~/.cache: xdist's workers inherit it from
+# the controller (so a robot derived by one worker is read by the other), as do the CLI
+# subprocesses. Tests that need an empty cache use the ``private_cache`` fixture.
 os.environ.setdefault("ARMDYN_CACHE_DIR", tempfile.mkdtemp(prefix="armdyn-test-cache-"))
 
 REPO = Path(__file__).resolve().parents[1]

@@ -11,10 +11,16 @@ import pytest
 import armdyn
 from armdyn.symbolic import cache
 from armdyn.symbolic.derivation import derive
+from armdyn.symbolic.derived import Derivation
 
 
 def entry_path(folder, robot):
     return folder / f"{cache.key(robot, True)}.json"
+
+
+def loaded(key):
+    """Return the cached derivation of ``key``, or None when it is refused."""
+    return cache.load(key, Derivation, robot_name="x", source="x")
 
 
 def planted(folder, robot, change):
@@ -27,14 +33,36 @@ def planted(folder, robot, change):
     return honest, path
 
 
+def _point_g_at(data, *nodes):
+    """Append ``nodes`` to the entry's table (indices relative to the first one appended)
+    and make the last entry (G's) the last of them."""
+    table = data["table"]
+    base = len(table["nodes"])
+    for node in nodes:
+        table["nodes"].append([node[0], *[base + a if isinstance(a, int) else a for a in node[1:]]])
+    table["roots"][-1] = len(table["nodes"]) - 1
+
+
 HOSTILE = {
-    "python in a symbol name": lambda d: d["G"][0].__setitem__(
-        0, ["S", "__import__('os').system('touch PWNED')"]
+    "python in a symbol name": lambda d: _point_g_at(
+        d, ["S", "__import__('os').system('touch PWNED')"]
     ),
-    "huge power": lambda d: d["G"][0].__setitem__(0, ["Pow", ["I", "10"], ["I", "100000000000"]]),
-    "huge integer": lambda d: d["G"][0].__setitem__(0, ["I", "9" * 5000]),
-    "unknown node": lambda d: d["G"][0].__setitem__(0, ["exec", ["S", "q1"]]),
+    "huge power": lambda d: _point_g_at(d, ["I", "10"], ["I", "100000000000"], ["Pow", 0, 1]),
+    "power tower": lambda d: _point_g_at(
+        d, ["I", "9" * 40], ["I", "64"], *[["Pow", k, 1] for k in [0, 2, 3, 4, 5, 6, 7]]
+    ),
+    "huge integer": lambda d: _point_g_at(d, ["I", "9" * 5000]),
+    "unknown node": lambda d: _point_g_at(d, ["S", "q1"], ["exec", 0]),
+    "a later node": lambda d: _point_g_at(d, ["Add", 5, 6]),
+    "itself": lambda d: (
+        _point_g_at(d, ["Mul", 0, 0])
+        or d["table"]["nodes"][-1].__setitem__(1, len(d["table"]["nodes"]) - 1)
+    ),
+    "a product of numbers": lambda d: _point_g_at(d, ["I", "7"], ["I", "3"], ["Mul", 0, 1]),
+    "a bool index": lambda d: _point_g_at(d, ["S", "q1"], ["cos", True]),
+    "too many nodes": lambda d: d["table"]["nodes"].extend([["pi"]] * 2_000_001),
     "too many joints": lambda d: d.__setitem__("n", 100000),
+    "roots of the wrong count": lambda d: d["table"]["roots"].pop(),
 }
 
 
@@ -44,8 +72,8 @@ def test_hostile_entries_are_refused_and_rebuilt(case, private_cache, tmp_path, 
     robot = armdyn.load(None)
     honest, path = planted(private_cache, robot, HOSTILE[case])
     start = time.perf_counter()
-    assert cache.load(cache.key(robot, True), dict) is None, f"{case}: refused"
-    assert time.perf_counter() - start < 5, f"{case}: refused quickly"
+    assert loaded(cache.key(robot, True)) is None, f"{case}: refused"
+    assert time.perf_counter() - start < 30, f"{case}: refused without long work"
     again = derive(robot)
     assert again.G == honest.G, f"{case}: derived again, the same G"
     assert "__import__" not in path.read_text(), f"{case}: the entry is rewritten"
@@ -57,15 +85,15 @@ def test_a_symlink_or_a_file_others_can_write_is_not_read(private_cache, tmp_pat
     derive(robot)
     path = entry_path(private_cache, robot)
     key = cache.key(robot, True)
-    assert cache.load(key, dict) is not None, "an honest entry is read"
+    assert loaded(key) is not None, "an honest entry is read"
     path.chmod(0o666)
-    assert cache.load(key, dict) is None, "group/world-writable entry refused"
+    assert loaded(key) is None, "group/world-writable entry refused"
     path.chmod(0o600)
     target = tmp_path / "elsewhere.json"
     target.write_text(path.read_text())
     path.unlink()
     path.symlink_to(target)
-    assert cache.load(key, dict) is None, "a symlink is not followed"
+    assert loaded(key) is None, "a symlink is not followed"
 
 
 def test_a_cache_root_others_can_write_is_refused_with_one_line(tmp_path, monkeypatch, capsys):

@@ -216,3 +216,79 @@ def test_hostile_urdf_robot_name_through_the_cli(tmp_path):
     )
     assert not (tmp_path / "PWNED").exists(), "nothing executed"
     assert "PWNED" not in out.read_text(), "the name is not in the module"
+
+
+@pytest.mark.parametrize("name", ["random3", "erd:ur5"])
+def test_eliminated_entries_are_cached_and_read_back_as_data(private_cache, monkeypatch, name):
+    """An arm's entries (sympy.cse) and a URDF robot's (treecode's nested form, whose
+    power products are named like _p2_1_1_0), keyed by the entries' fingerprint."""
+    import armdyn
+    from armdyn.params import random_arm
+    from armdyn.symbolic import cache, codegen
+    from armdyn.symbolic.derivation import derive
+
+    robot = armdyn.load(random_arm(3, seed=9) if name == "random3" else name)
+    d = derive(robot)
+    first = codegen.reduced(d)
+    files = list(private_cache.glob(f"{cache.fingerprint(d)}-code*.json"))
+    assert len(files) == 1, f"{name}: cache files {files}"
+
+    def no_elimination(*args, **kwargs):
+        raise AssertionError(f"{name}: the cached entries were not used")
+
+    monkeypatch.setattr(codegen, "_eliminated", no_elimination)
+    again = codegen.reduced(d)
+    assert again == first, f"{name}: cached entries differ"
+    assert module_source(d) == module_source(derive(robot)), f"{name}: the same source"
+
+
+def test_other_entries_never_read_the_cached_code(private_cache):
+    """The key is the entries' fingerprint: a changed derivation gets its own code."""
+    from dataclasses import replace
+
+    import armdyn
+    from armdyn.params import random_arm
+    from armdyn.symbolic import cache, codegen
+    from armdyn.symbolic.derivation import derive
+
+    d = derive(armdyn.load(random_arm(2, seed=4)))
+    codegen.reduced(d)
+    wrong = replace(d, G=d.G * 2)
+    assert cache.fingerprint(wrong) != cache.fingerprint(d), "a changed G, a new fingerprint"
+    temps, exprs = codegen.reduced(wrong)
+    value = dict(zip(d.q, (0.3, -0.2)))
+    g_wrong = [sp.sympify(e).subs(dict(temps[::-1])).subs(value) for e in exprs[-2:]]
+    temps, exprs = codegen.reduced(d)
+    g_right = [sp.sympify(e).subs(dict(temps[::-1])).subs(value) for e in exprs[-2:]]
+    for k in range(2):
+        assert math.isclose(float(g_wrong[k]), 2 * float(g_right[k]), rel_tol=1e-12), (
+            f"G{k + 1}: the changed derivation's own code"
+        )
+
+
+@pytest.mark.parametrize("tamper", ["name", "keyword", "node", "garbage"])
+def test_a_tampered_code_cache_is_ignored(private_cache, tamper):
+    import json
+
+    import armdyn
+    from armdyn.params import random_arm
+    from armdyn.symbolic import cache, codegen
+    from armdyn.symbolic.derivation import derive
+
+    d = derive(armdyn.load(random_arm(2, seed=4)))
+    fresh = module_source(d)
+    path = next(private_cache.glob(f"{cache.fingerprint(d)}-code*.json"))
+    data = json.loads(path.read_text())
+    if tamper == "name":
+        data["names"][0] = "__import__('os').system('true')"
+    elif tamper == "keyword":
+        data["names"][0] = "def"
+    elif tamper == "node":
+        data["table"]["nodes"].append(["eval", 0])
+        data["table"]["roots"][0] = len(data["table"]["nodes"]) - 1
+    text = "{not json" if tamper == "garbage" else json.dumps(data)
+    path.write_text(text)
+    assert cache.load_parts(path.stem, codegen.TEMP_NAME, None) is None, f"{tamper}: refused"
+    got = module_source(d)
+    assert got == fresh, f"{tamper}: a tampered cache changed the code"
+    assert "__import__" not in got and "eval" not in got, f"{tamper}: text leaked"

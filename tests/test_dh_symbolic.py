@@ -69,12 +69,12 @@ def lagrangian(arm: DHArm):
     """Return (M, B, C, G) of a DH arm from its energies, derived here with sympy.
 
     The table's nonzero numbers become the symbols of DESIGN.md; frames follow the
-    convention's T(i−1 → i); T = ½ Σ m vᵀv + ½ ωᵀ I ω with ω from Rᵀ Ṙ, M its Hessian in
-    q̇, the Christoffel symbols of M, and G = ∂V/∂q with V = −Σ m gᵀ p.
+    convention's T(i−1 → i). The kinetic energy T = ½ Σ m vᵀv + ½ ωᵀ I ω is ½ q̇ᵀ M q̇ with
+    v = Jv q̇, Jv = ∂p/∂q, and the body angular velocity ω = Jω q̇ read from Rᵀ ∂R/∂q_k; so
+    M = Σ m Jvᵀ Jv + Jωᵀ I Jω. Then the Christoffel symbols of M, and G = ∂V/∂q with
+    V = −Σ m gᵀ p.
     """
     n = arm.n
-    t = sp.Symbol("t")
-    qf = [sp.Function(f"q{i}", real=True)(t) for i in range(1, n + 1)]
     q = sp.symbols(f"q1:{n + 1}", real=True)
 
     def sym(kind, i, value):
@@ -108,10 +108,10 @@ def lagrangian(arm: DHArm):
 
     g = symbol("g")
     frame = sp.eye(4)
-    kinetic, potential = 0, 0
+    M, potential = sp.zeros(n, n), 0
     for i, link in enumerate(arm.links, start=1):
-        theta = angle(link.theta) + (0 if link.prismatic else qf[i - 1])
-        d = sym("d", i, link.d) + (qf[i - 1] if link.prismatic else 0)
+        theta = angle(link.theta) + (0 if link.prismatic else q[i - 1])
+        d = sym("d", i, link.d) + (q[i - 1] if link.prismatic else 0)
         a = sym("a", i, link.a)
         if arm.convention == "dh":
             frame = frame * rz(theta) * tr(0, d) * tr(a, 0) * rx(angle(link.alpha))
@@ -120,25 +120,27 @@ def lagrangian(arm: DHArm):
         com = sp.Matrix([sym(k, i, v) for k, v in zip(("rx", "ry", "rz"), link.com)] + [1])
         p = (frame * com)[:3, 0]
         rot = frame[:3, :3]
-        w = rot.T * rot.diff(t)  # body angular velocity, skew
-        omega = sp.Matrix([w[2, 1], w[0, 2], w[1, 0]])
+        jv = p.jacobian(q)
+        jw = sp.zeros(3, n)
+        for k in range(n):
+            w = rot.T * rot.diff(q[k])  # body angular velocity per unit q̇_k, skew
+            jw[:, k] = sp.Matrix([w[2, 1], w[0, 2], w[1, 0]])
         names = ("Ixx", "Ixy", "Ixz", "Ixy", "Iyy", "Iyz", "Ixz", "Iyz", "Izz")
         inertia = sp.Matrix(3, 3, [sym(k, i, getattr(link, k)) for k in names])
         m = symbol(f"m{i}")
-        v = p.diff(t)
-        kinetic += m * (v.T * v)[0] / 2 + (omega.T * inertia * omega)[0] / 2
+        M += m * jv.T * jv + jw.T * inertia * jw
         potential += -m * g * p[2] if arm.gravity[2] else -m * g * p[1]
-    qd = sp.symbols(f"qd1:{n + 1}", real=True)
-    subs = {f.diff(t): s for f, s in zip(qf, qd)}
-    subs.update(dict(zip(qf, q)))
-    kinetic = kinetic.subs(subs)
-    potential = potential.subs(dict(zip(qf, q)))
-    M = sp.Matrix(n, n, lambda i, j: sp.expand(sp.diff(kinetic, qd[i], qd[j])))
+    M = M.applyfunc(sp.expand)
     G = sp.Matrix([sp.diff(potential, qi) for qi in q])
     pairs = [(j, k) for j in range(n) for k in range(j + 1, n)]
 
+    dM = {(i, j, k): M[i, j].diff(q[k]) for i in range(n) for j in range(i, n) for k in range(n)}
+
+    def D(i, j, k):  # ∂m_ij/∂q_k
+        return dM[(min(i, j), max(i, j), k)]
+
     def b(i, j, k):
-        return (M[i, j].diff(q[k]) + M[i, k].diff(q[j]) - M[j, k].diff(q[i])) / 2
+        return (D(i, j, k) + D(i, k, j) - D(j, k, i)) / 2
 
     B = sp.Matrix(n, len(pairs), lambda i, p: 2 * b(i, *pairs[p]))
     C = sp.Matrix(n, n, lambda i, j: b(i, j, j))
@@ -152,7 +154,7 @@ def zero(expr) -> bool:
         return True
     angles = sorted({f.args[0] for f in expr.atoms(sp.sin, sp.cos)}, key=str)
     cs = [(sp.Dummy(), sp.Dummy()) for _ in angles]
-    poly = expr.subs(
+    poly = expr.xreplace(
         {f(x): v for x, (c, s) in zip(angles, cs) for f, v in ((sp.cos, c), (sp.sin, s))}
     )
     relations = [c**2 + s**2 - 1 for c, s in cs]

@@ -8,6 +8,7 @@ import armdyn
 from armdyn.errors import ModelError
 from armdyn.params import random_arm
 from armdyn.symbolic import cache as derive_cache
+from armdyn.symbolic import exprdata
 from armdyn.symbolic.derivation import derive, numeric
 from armdyn.symbolic.notation import symbol
 
@@ -114,11 +115,19 @@ def test_cache_round_trip_and_corrupt_file(cache_dir):
     assert (third.M - first.M).applyfunc(sp.simplify) == sp.zeros(2, 2), "corrupt cache: M"
 
 
-def test_decode_refuses_unknown_nodes():
-    with pytest.raises(ValueError, match="unknown cache node"):
-        derive_cache.decode(["eval", ["S", "x"]])
-    expr = sp.cos(symbol("q1") + symbol("q2")) * symbol("L1") ** 2 / 3 + sp.Float(0.1)
-    assert derive_cache.decode(derive_cache.encode(expr)) == expr, "encode/decode round trip"
+def test_decode_refuses_unknown_nodes_and_round_trips():
+    with pytest.raises(ValueError, match="unknown expression node 'eval'"):
+        exprdata.decode({"nodes": [["S", "x"], ["eval", 0]], "roots": [1]})
+    exprs = [
+        sp.cos(symbol("q1") + symbol("q2")) * symbol("L1") ** 2 / 3 + sp.Float(0.1),
+        sp.sin(symbol("q2")) ** 2 * sp.cos(symbol("q2") + symbol("q1")),
+        sp.Rational(-7, 3) * symbol("m2") ** sp.Rational(1, 2) + sp.pi,
+    ]
+    table = exprdata.encode(exprs)
+    assert exprdata.decode(table) == exprs, "encode/decode round trip"
+    assert len(table["nodes"]) < sum(len(list(sp.preorder_traversal(e))) for e in exprs), (
+        "a shared subexpression (cos(q1 + q2), q1 + q2) is written once"
+    )
 
 
 def test_symbolic_urdf_robot_is_refused():

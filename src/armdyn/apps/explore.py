@@ -226,7 +226,6 @@ class Explorer:
         from armdyn.apps.simulate import default_pose
         from armdyn.apps.visualise import make_scene
         from armdyn.model import load
-        from armdyn.symbolic import cache as derive_cache
         from armdyn.symbolic.derivation import derive
         from armdyn.symbolic.jscode import closed_form_js
 
@@ -235,9 +234,7 @@ class Explorer:
         self.derivation = derive(self.robot, progress=progress)
         if progress is not None:
             progress("printing the closed form as JavaScript")
-        self.code = closed_form_js(
-            self.derivation, derive_cache.key(self.robot, self.derivation.symbolic)
-        )
+        self.code = closed_form_js(self.derivation)
         self.scene = make_scene(
             self.robot, default_pose(self.robot), allow_outside_meshes=allow_outside_meshes
         )

@@ -139,16 +139,25 @@ def check_source(source: str) -> ast.Module:
             f"generated code does not parse: {exc.msg}", value=exc.lineno
         ) from None
     defined = set(BUILTINS) | {"_np"} | MATH_NAMES
+    read: dict[str, ast.Name] = {}  # each name read, at its first node
     for node in ast.walk(tree):
-        if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
-            defined.add(node.id)
-        elif isinstance(node, ast.FunctionDef):
+        if type(node) is ast.Name:
+            if type(node.ctx) is ast.Store:
+                defined.add(node.id)
+            else:
+                read.setdefault(node.id, node)
+            continue
+        if isinstance(node, ast.FunctionDef):
             defined.add(node.name)
             defined.update(a.arg for a in node.args.args + node.args.kwonlyargs)
             if node.args.kwarg is not None:
                 defined.add(node.args.kwarg.arg)
-    for node in ast.walk(tree):
         _check_node(node, defined)
+    for node in read.values():
+        _check_node(node, defined)
+    for name in sorted(defined):
+        if name.startswith("__"):  # a dunder defined, even if never read
+            _check_node(ast.Name(id=name, ctx=ast.Load()), set())
     return tree
 
 

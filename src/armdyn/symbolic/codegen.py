@@ -39,6 +39,8 @@ from armdyn.params import NAME
 
 FORMAT = 5  # of the generated source; bump when it changes
 SYMBOL_NAME = re.compile(r"[A-Za-z]{1,4}[0-9]{0,3}")  # q1, L2, Izz3, g, rx1, Ixy2
+# the eliminations' names: x12 (sympy.cse, products), treecode's _n3, _c2, _s2, _p2_1_0_0
+TEMP_NAME = re.compile(r"x[0-9]{1,7}|_n[0-9]{1,7}|_[cs][0-9]{1,2}|_p[0-9]{1,2}(?:_[0-9]{1,2}){3}")
 
 _UNPACK = 200  # workspace rows named per unpacking statement of the batch
 
@@ -129,11 +131,28 @@ def _monomials(exprs: list) -> tuple[list, list]:
 def reduced(derivation: object, numbers: bool = True, nest: bool = True) -> tuple[list, list]:
     """Return the eliminated entries (the lower triangle of M repeating the upper).
 
+    Cached by the derivation's :func:`armdyn.symbolic.cache.fingerprint` (the elimination
+    of a 9-joint URDF robot takes seconds); cached definitions must be named by
+    :data:`TEMP_NAME`.
+
     sympy.cse for a derivation with symbolic parameters (an arm's: compact expressions
     of angle sums); for one without (a URDF robot's expanded polynomials in cos q_j,
     sin q_j and q_j) :func:`armdyn.symbolic.treecode.nested`'s shared nested form (far
     fewer operations, in a fraction of the time), else :func:`_monomials`.
     """
+    from armdyn.symbolic import cache
+
+    name = f"{cache.fingerprint(derivation)}-code{FORMAT}-{int(numbers)}{int(nest)}"
+    own = [*derivation.q, *([] if numbers else derivation.parameters)]
+    found = cache.load_parts(name, TEMP_NAME, None, {_checked_name(s): s for s in own})
+    if found is not None:
+        return found
+    temps, exprs = _eliminated(derivation, numbers, nest)
+    cache.store_parts(name, temps, list(enumerate(exprs)))
+    return temps, exprs
+
+
+def _eliminated(derivation: object, numbers: bool, nest: bool) -> tuple[list, list]:
     from armdyn.symbolic.treecode import nested
 
     n = derivation.n

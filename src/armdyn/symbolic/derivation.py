@@ -14,7 +14,6 @@ sums (the seed's c23 …). URDF and erd: robots keep the URDF's numbers
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import replace
 from itertools import accumulate
 
 import numpy as np
@@ -212,11 +211,11 @@ def derive(robot: object, *, symbolic: bool | None = None, progress: Progress = 
             allowed="a parameters file (.toml/.yaml/.json)",
         )
     key = derive_cache.key(robot, symbolic)
-    cached = derive_cache.load(key, Derivation)
+    cached = derive_cache.load(key, Derivation, robot_name=robot.name, source=robot.source)
     if cached is not None:
         if progress is not None:
             progress(f"read the derivation of {robot.name} from the cache")
-        return replace(cached, robot_name=robot.name, source=robot.source)
+        return cached
     if progress is not None:
         progress(f"deriving the closed form of {robot.name} (n = {robot.n})")
     if robot.dh is not None:

@@ -8,6 +8,7 @@ with every digit, so they read back exactly), + − * / ** and parentheses.
 from __future__ import annotations
 
 import json
+from functools import lru_cache
 from typing import Any
 
 import sympy as sp
@@ -26,6 +27,7 @@ _TERMS = (
 )
 
 
+@lru_cache(maxsize=4096)
 def shorthand_name(func: sp.Function, n: int) -> str | None:
     """Return ``c12``/``s3`` when func is cos/sin of a sum of distinct q's (n ≤ 9), else None."""
     from armdyn.symbolic.notation import q_symbols
@@ -88,15 +90,16 @@ class SolutionPrinter(StrPrinter):
         return text
 
     def _factor_key(self, factor: sp.Expr) -> tuple:
+        """Return the sort key of a product's factor (its base is unique in the product)."""
         base = factor.base if factor.is_Pow else factor
         if base.is_Number:
             return (-1, 0, "", str(factor))
         if base.is_Symbol:
             kind = base.name.rstrip("0123456789")
             rank = {"m": 0, "L": 1, "r": 2, "Izz": 3, "q": 4, "g": 6}.get(kind, 7)
-            return (rank, len(base.name), base.name, str(factor))
+            return (rank, len(base.name), base.name, "")
         if isinstance(base, (sp.sin, sp.cos)):
-            return (5, 0, self._print(base), str(factor))
+            return (5, 0, self._print(base), "")
         return (8, 0, "", str(factor))
 
     def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:

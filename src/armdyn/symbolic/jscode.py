@@ -20,11 +20,9 @@ entries come in the numpy batch's shared nested form
 
 from __future__ import annotations
 
-import json
 import math
 import re
 from dataclasses import dataclass
-from pathlib import Path
 
 import sympy as sp
 from sympy.printing.jscode import JavascriptCodePrinter
@@ -32,8 +30,6 @@ from sympy.printing.precedence import precedence
 
 FUNCTIONS = {"cos": "Math.cos", "sin": "Math.sin", "tan": "Math.tan"}
 _TARGET = re.compile(r"^([MBCG])\[:, (\d+)(?:, (\d+))?\]$")
-_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,30}")
-FORMAT = 2  # of the cached eliminated entries
 
 
 @dataclass(frozen=True)
@@ -157,63 +153,12 @@ def function_source(q: tuple[sp.Symbol, ...], definitions: list, outputs: list) 
     return JsCode(n=n, rows=rows, size=2 * n * n + n * p + n, source="\n".join(lines))
 
 
-def _parts_file(cache_key: str) -> Path:
-    from armdyn.util import cache_dir
-
-    return cache_dir() / "js" / f"{cache_key}-{FORMAT}.json"
-
-
-def _load_parts(cache_key: str) -> tuple[list, list] | None:
-    """Return cached (definitions, outputs), or None (missing, stale or malformed)."""
-    from armdyn.symbolic.cache import decode
-
-    try:
-        data = json.loads(_parts_file(cache_key).read_text(encoding="utf-8"))
-        memo: dict = {}
-        definitions = [
-            (sp.Symbol(_NAME.fullmatch(name).group(0)), decode(tree, memo))
-            for name, tree in data["definitions"]
-        ]
-        outputs = [
-            (_TARGET.fullmatch(t).group(0), decode(tree, memo)) for t, tree in data["outputs"]
-        ]
-        return definitions, outputs
-    except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError):
-        return None
-
-
-def _store_parts(cache_key: str, definitions: list, outputs: list) -> None:
-    """Write (definitions, outputs) to the cache; skipped silently when it cannot."""
-    from armdyn.symbolic.cache import encode
-    from armdyn.util import atomic_write_text
-
-    memo: dict = {}
-    try:
-        data = {
-            "definitions": [[s.name, encode(e, memo)] for s, e in definitions],
-            "outputs": [[t, encode(sp.sympify(e), memo)] for t, e in outputs],
-        }
-        path = _parts_file(cache_key)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(path, json.dumps(data))
-    except Exception:  # noqa: BLE001 - the cache is best effort, never an error
-        return
-
-
-def closed_form_js(derivation: object, cache_key: str | None = None) -> JsCode:
+def closed_form_js(derivation: object) -> JsCode:
     """Return the JavaScript closed form of a derivation (its parameters' values in place).
 
-    With ``cache_key`` (the derivation's key, :func:`armdyn.symbolic.cache.key`) the
-    eliminated entries are kept on disk as expression trees (the common-subexpression
-    elimination of a 9-joint URDF takes minutes); a cached file is data: its trees are
-    rebuilt by :func:`armdyn.symbolic.cache.decode`, its names checked, and the source is
-    printed from the expressions, never copied from the file.
+    The eliminated entries are :func:`armdyn.symbolic.codegen.batch_parts`', the numpy
+    batch's own (cached as data by :func:`armdyn.symbolic.codegen.reduced`).
     """
     from armdyn.symbolic.codegen import batch_parts
 
-    parts = _load_parts(cache_key) if cache_key else None
-    if parts is None:
-        parts = batch_parts(derivation)
-        if cache_key:
-            _store_parts(cache_key, *parts)
-    return function_source(tuple(derivation.q), *parts)
+    return function_source(tuple(derivation.q), *batch_parts(derivation))

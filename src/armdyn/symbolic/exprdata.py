@@ -1,0 +1,155 @@
+"""Expressions as data: a table of nodes, each distinct subexpression written once.
+
+:func:`encode` turns sympy expressions into ``{"nodes": [...], "roots": [...]}``, JSON of
+a few node kinds: ``["S", name]``, ``["I", digits]``, ``["R", p, q]``, ``["F", repr]``,
+``["pi"]``, and ``["Add" | "Mul" | "Pow" | "cos" | "sin" | "tan", i, …]`` whose arguments
+are indices of earlier nodes. A robot's entries share their subtrees (a 9-joint
+derivation has ~90k distinct nodes and would be ~700k written as trees), so the table is
+small and is read in one pass.
+
+:func:`decode` is the reader of hostile data: it knows only those kinds, symbol names of
+:data:`SYMBOL_NAME`, integers of at most :data:`MAX_DIGITS` digits, powers with rational
+exponents of at most :data:`MAX_EXPONENT`, numbers of at most :data:`MAX_BITS` bits
+anywhere (powers cannot grow them), sums and products in sympy's canonical form (at
+most one number, first), and at most :data:`MAX_NODES` nodes, each referring only to
+nodes before it. Nothing is evaluated beyond sympy's construction of a node from
+its arguments.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import sympy as sp
+
+# q1, L2, Izz3, g, rx1; x120, _c12; treecode's _n31 and power products _p2_1_1_0
+SYMBOL_NAME = re.compile(r"_?[A-Za-z]{1,4}[0-9]{0,6}(?:_[0-9]{1,4}){0,12}")
+MAX_DIGITS = 40  # of an integer, numerator or denominator
+MAX_EXPONENT = 64  # numerator and denominator of a power's rational exponent
+MAX_BITS = 4096  # of any integer, numerator or denominator a node holds
+MAX_NODES = 2_000_000  # nodes in one table
+_FUNCS = {"cos": sp.cos, "sin": sp.sin, "tan": sp.tan}
+_OPS = {"Add": sp.Add, "Mul": sp.Mul}
+_INTEGER = re.compile(rf"-?[0-9]{{1,{MAX_DIGITS}}}")
+
+
+def encode(exprs: Sequence[sp.Expr]) -> dict[str, list]:
+    """Return the node table of ``exprs``; raise ValueError for a kind it does not know."""
+    index: dict[sp.Basic, int] = {}
+    nodes: list[list] = []
+
+    def visit(expr: sp.Basic) -> int:
+        found = index.get(expr)
+        if found is not None:
+            return found
+        nodes.append(_node(expr, visit))
+        index[expr] = len(nodes) - 1
+        return len(nodes) - 1
+
+    roots = [visit(sp.sympify(e)) for e in exprs]
+    return {"nodes": nodes, "roots": roots}
+
+
+def _node(expr: sp.Basic, visit) -> list:
+    if isinstance(expr, sp.Symbol):
+        return ["S", expr.name]
+    if isinstance(expr, sp.Integer):
+        return ["I", str(int(expr))]
+    if isinstance(expr, sp.Rational):
+        return ["R", str(expr.p), str(expr.q)]
+    if isinstance(expr, sp.Float):
+        return ["F", repr(float(expr))]
+    if expr is sp.pi:
+        return ["pi"]
+    for name, op in (*_OPS.items(), ("Pow", sp.Pow)):
+        if isinstance(expr, op):
+            return [name, *[visit(a) for a in expr.args]]
+    for name, func in _FUNCS.items():
+        if isinstance(expr, func):
+            return [name, visit(expr.args[0])]
+    raise ValueError(f"cannot encode {type(expr).__name__}")
+
+
+def decode(table: Any, symbols: Mapping[str, sp.Symbol] | None = None) -> list[sp.Expr]:
+    """Return the expressions of a node table; raise ValueError on anything else.
+
+    A name of ``symbols`` becomes that symbol, another DESIGN.md name armdyn's symbol
+    (:func:`armdyn.symbolic.notation.symbol`), any other a plain symbol.
+    """
+    from armdyn.symbolic.notation import symbol
+
+    symbols = symbols or {}
+
+    if not isinstance(table, dict):
+        raise ValueError("malformed expression table")
+    nodes, roots = table.get("nodes"), table.get("roots")
+    if not isinstance(nodes, list) or not isinstance(roots, list):
+        raise ValueError("malformed expression table")
+    if len(nodes) > MAX_NODES:
+        raise ValueError("too many expression nodes")
+    built: list[sp.Expr] = []
+    for node in nodes:
+        if not isinstance(node, list) or not node or not isinstance(node[0], str):
+            raise ValueError("malformed expression node")
+        kind, args = node[0], node[1:]
+        if kind == "S" and len(args) == 1 and isinstance(args[0], str):
+            if not SYMBOL_NAME.fullmatch(args[0]):
+                raise ValueError("unknown symbol name in an expression table")
+            try:
+                built.append(symbols.get(args[0]) or symbol(args[0]))
+            except KeyError:
+                built.append(sp.Symbol(args[0]))
+            continue
+        if kind == "I" and len(args) == 1:
+            built.append(sp.Integer(_integer(args[0])))
+        elif kind == "R" and len(args) == 2:
+            built.append(sp.Rational(_integer(args[0]), _integer(args[1])))
+        elif kind == "F" and len(args) == 1 and isinstance(args[0], str) and len(args[0]) <= 32:
+            built.append(sp.Float(float(args[0])))
+        elif kind == "pi" and not args:
+            built.append(sp.pi)
+        else:
+            parts = [_earlier(a, built) for a in args]
+            built.append(_compound(kind, parts))
+        _bounded(built[-1])
+    return [_earlier(r, built) for r in roots]
+
+
+def _compound(kind: str, parts: list[sp.Expr]) -> sp.Expr:
+    if kind in _OPS and len(parts) >= 2:
+        if any(p.is_Number for p in parts[1:]):
+            raise ValueError("a sum or product not in canonical form")
+        # Written by encode in sympy's canonical order: rebuilt as is, not re-evaluated
+        # (every symbol a table can name is commutative, so is every node).
+        return _OPS[kind]._from_args(parts, is_commutative=True)
+    if kind == "Pow" and len(parts) == 2:
+        base, exp = parts
+        if not exp.is_Rational or abs(exp.p) > MAX_EXPONENT or exp.q > MAX_EXPONENT:
+            if exp.is_Number or base.is_Number:
+                raise ValueError("power out of range in an expression table")
+        return sp.Pow(base, exp)
+    if kind in _FUNCS and len(parts) == 1:
+        return _FUNCS[kind](parts[0])
+    raise ValueError(f"unknown expression node {kind[:20]!r}")
+
+
+def _earlier(ref: Any, built: list) -> sp.Expr:
+    if type(ref) is not int or not 0 <= ref < len(built):
+        raise ValueError("an expression node refers to no earlier node")
+    return built[ref]
+
+
+def _bounded(expr: sp.Expr) -> None:
+    """Raise ValueError when a node holds a number of more than MAX_BITS bits."""
+    head = expr.args[0] if expr.is_Mul and expr.args else expr
+    if head.is_Rational and max(abs(head.p).bit_length(), head.q.bit_length()) > MAX_BITS:
+        raise ValueError("number out of range in an expression table")
+
+
+def _integer(text: Any) -> int:
+    """Return a decimal integer of at most MAX_DIGITS digits, or raise ValueError."""
+    if not isinstance(text, str) or not _INTEGER.fullmatch(text):
+        raise ValueError("integer out of range in an expression table")
+    return int(text)
