@@ -35,10 +35,13 @@ MESHES = (
 )
 
 
-def screenshot(
-    browser, url: str, meshes: int, seek: float | None = None, size: tuple[int, int] = (640, 480)
-) -> np.ndarray:
-    """Open ``url`` offline, wait for ``meshes`` meshes, return the RGB screenshot."""
+def screenshots(
+    browser, url: str, meshes: int, seeks: list, size: tuple[int, int] = (640, 480)
+) -> list[np.ndarray]:
+    """Open ``url`` offline, wait for ``meshes`` meshes; return an RGB screenshot per seek.
+
+    A seek is a time of the animation [s] (paused there) or None (the page as loaded).
+    """
     from PIL import Image
 
     page = browser.new_page(viewport={"width": size[0], "height": size[1]})
@@ -51,19 +54,29 @@ def screenshot(
         return route.abort()
 
     page.route("**/*", offline)
+    images = []
     try:
         page.goto(url)
         page.wait_for_function(f"() => ({MESHES})() >= {meshes}", timeout=30_000)
-        if seek is not None:
-            page.evaluate(f"() => {{ viewer.animator.pause(); viewer.animator.seek({seek}); }}")
-        page.evaluate(
-            "() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
-        )
-        png = page.screenshot()
+        for seek in seeks:
+            if seek is not None:
+                page.evaluate(f"() => {{ viewer.animator.pause(); viewer.animator.seek({seek}); }}")
+            page.evaluate(
+                "() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
+            )
+            png = page.screenshot()
+            images.append(np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float))
     finally:
         page.close()
     assert remote == [], f"{url}: the page asked the network for {remote}"
-    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float) / 255.0
+    return [img / 255.0 for img in images]
+
+
+def screenshot(
+    browser, url: str, meshes: int, seek: float | None = None, size: tuple[int, int] = (640, 480)
+) -> np.ndarray:
+    """Open ``url`` offline, wait for ``meshes`` meshes, return the RGB screenshot."""
+    return screenshots(browser, url, meshes, [seek], size)[0]
 
 
 def hue_counts(img: np.ndarray, n: int) -> list[int]:
@@ -119,8 +132,7 @@ def test_cli_animation_later_frame_changes_the_picture(browser, tmp_path):
         timeout=120,
     )
     assert res.returncode == 0, f"view --animate: {res.stderr}"
-    first = screenshot(browser, file_url(out), 4, seek=0.0)
-    later = screenshot(browser, file_url(out), 4, seek=1.0)
+    first, later = screenshots(browser, file_url(out), 4, [0.0, 1.0])
     for name, img in (("t=0", first), ("t=1", later)):
         counts = hue_counts(img, 3)
         assert min(counts) >= MIN_PIXELS, f"free-fall {name}: links drawn {counts}"
@@ -208,8 +220,7 @@ def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
     empty = screenshot(browser, file_url(control), 0, size=FRAME)
     seeks = [0.0, 1.0, 2.0, 3.0, 4.0] if motion else [None]
     union = np.zeros(empty.shape[:2], dtype=bool)
-    for t in seeks:
-        img = screenshot(browser, file_url(page), robot.n, seek=t, size=FRAME)
+    for img in screenshots(browser, file_url(page), robot.n, seeks, size=FRAME):
         union |= robot_pixels(img, empty)
     width, height = robot_extent(union)
     assert max(width, height) >= FILL, (

@@ -9,7 +9,7 @@ import time
 import pytest
 
 import armdyn
-from armdyn.symbolic import cache
+from armdyn.symbolic import cache, exprdata
 from armdyn.symbolic.derivation import derive
 from armdyn.symbolic.derived import Derivation
 
@@ -60,7 +60,6 @@ HOSTILE = {
     ),
     "a product of numbers": lambda d: _point_g_at(d, ["I", "7"], ["I", "3"], ["Mul", 0, 1]),
     "a bool index": lambda d: _point_g_at(d, ["S", "q1"], ["cos", True]),
-    "too many nodes": lambda d: d["table"]["nodes"].extend([["pi"]] * 2_000_001),
     "too many joints": lambda d: d.__setitem__("n", 100000),
     "roots of the wrong count": lambda d: d["table"]["roots"].pop(),
 }
@@ -78,6 +77,17 @@ def test_hostile_entries_are_refused_and_rebuilt(case, private_cache, tmp_path, 
     assert again.G == honest.G, f"{case}: derived again, the same G"
     assert "__import__" not in path.read_text(), f"{case}: the entry is rewritten"
     assert not (tmp_path / "PWNED").exists(), f"{case}: nothing ran"
+
+
+def test_a_table_of_too_many_nodes_is_refused(private_cache):
+    robot = armdyn.load(None)
+    honest = derive(robot)
+    path = entry_path(private_cache, robot)
+    text, head = path.read_text(), '"nodes": ['
+    assert head in text, "the entry's node table"
+    path.write_text(text.replace(head, head + '["pi"], ' * (exprdata.MAX_NODES + 1), 1))
+    assert loaded(cache.key(robot, True)) is None, "more than MAX_NODES nodes: refused"
+    assert derive(robot).G == honest.G, "derived again, the same G"
 
 
 def test_a_symlink_or_a_file_others_can_write_is_not_read(private_cache, tmp_path):

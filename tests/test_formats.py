@@ -17,14 +17,6 @@ from armdyn.symbolic.derivation import derive
 from armdyn.symbolic.notation import allowed_names, known_symbol, symbol
 
 
-@pytest.fixture(autouse=True, scope="module")
-def cache_dir(tmp_path_factory):
-    mp = pytest.MonkeyPatch()
-    mp.setenv("ARMDYN_CACHE_DIR", str(tmp_path_factory.mktemp("armdyn_cache")))
-    yield
-    mp.undo()
-
-
 def parse_back(text, n):
     """Parse our own output (tests only) with every name looked up in armdyn.symbolic.notation."""
     import re

@@ -13,15 +13,6 @@ from armdyn.symbolic.derivation import derive, numeric
 from armdyn.symbolic.notation import symbol
 
 
-@pytest.fixture(autouse=True, scope="module")
-def cache_dir(tmp_path_factory):
-    mp = pytest.MonkeyPatch()
-    folder = tmp_path_factory.mktemp("armdyn_cache")
-    mp.setenv("ARMDYN_CACHE_DIR", str(folder))
-    yield folder
-    mp.undo()
-
-
 def _configurations(n, count=12, seed=7):
     return np.random.default_rng(seed).uniform(-np.pi, np.pi, (count, n))
 
@@ -95,7 +86,7 @@ def test_gravity_off_y_axis_is_numeric(tmp_path):
     assert_matches_pinocchio(robot, d, "gravity (2, -9, 1)")
 
 
-def test_cache_round_trip_and_corrupt_file(cache_dir):
+def test_cache_round_trip_and_corrupt_file(private_cache):
     robot = armdyn.load(random_arm(2, seed=42))
     messages = []
     first = derive(robot, progress=messages.append)
@@ -106,7 +97,7 @@ def test_cache_round_trip_and_corrupt_file(cache_dir):
     for name in "MBCG":
         diff = (getattr(first, name) - getattr(second, name)).applyfunc(sp.simplify)
         assert diff == sp.zeros(*diff.shape), f"cache round trip: {name} changed"
-    path = cache_dir / f"{derive_cache.key(robot, True)}.json"
+    path = private_cache / f"{derive_cache.key(robot, True)}.json"
     assert path.is_file(), f"cache file {path} missing"
     path.write_text('["Add", ["__import__", "os"]]')
     messages.clear()

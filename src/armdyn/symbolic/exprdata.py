@@ -4,7 +4,7 @@
 a few node kinds: ``["S", name]``, ``["I", digits]``, ``["R", p, q]``, ``["F", repr]``,
 ``["pi"]``, and ``["Add" | "Mul" | "Pow" | "cos" | "sin" | "tan", i, …]`` whose arguments
 are indices of earlier nodes. A robot's entries share their subtrees (a 9-joint
-derivation has ~90k distinct nodes and would be ~700k written as trees), so the table is
+derivation has ~70k distinct nodes and would be ~700k written as trees), so the table is
 small and is read in one pass.
 
 :func:`decode` is the reader of hostile data: it knows only those kinds, symbol names of
@@ -29,7 +29,7 @@ SYMBOL_NAME = re.compile(r"_?[A-Za-z]{1,4}[0-9]{0,6}(?:_[0-9]{1,4}){0,12}")
 MAX_DIGITS = 40  # of an integer, numerator or denominator
 MAX_EXPONENT = 64  # numerator and denominator of a power's rational exponent
 MAX_BITS = 4096  # of any integer, numerator or denominator a node holds
-MAX_NODES = 2_000_000  # nodes in one table
+MAX_NODES = 1_000_000  # nodes in one table (a 9-joint robot's derivation: ~70k)
 _FUNCS = {"cos": sp.cos, "sin": sp.sin, "tan": sp.tan}
 _OPS = {"Add": sp.Add, "Mul": sp.Mul}
 _INTEGER = re.compile(rf"-?[0-9]{{1,{MAX_DIGITS}}}")
