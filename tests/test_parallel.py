@@ -295,3 +295,27 @@ def test_explicit_form_refuses_bad_workers() -> None:
     robot = armdyn.load(random_arm(2, seed=1))
     with pytest.raises(ArmdynError, match="workers=0 is not allowed"):
         armdyn.explicit_form(robot, np.zeros((3, 2)), workers=0)
+
+
+def test_only_this_modules_fork_warning_is_silenced():
+    """Python 3.12+ warns at fork() in a multi-threaded process: ignored for the workers'
+    forks (attributed to armdyn.engine.parallel), kept for anybody else's."""
+    import warnings
+
+    from armdyn.engine import parallel
+
+    text = "This process (pid=1) is multi-threaded, use of fork() may lead to deadlocks."
+    probe = (
+        "import warnings, armdyn.engine.parallel as p\n"
+        "print(any(f[0] == 'ignore' and f[3] is not None and f[3].pattern == p.__name__ "
+        "for f in warnings.filters))"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert out.stdout.strip() == "True", f"the filter is installed on import: {out}"
+    with warnings.catch_warnings():
+        warnings.resetwarnings()  # without the test runner's own filters
+        warnings.filterwarnings("ignore", **parallel.FORK_WARNING)
+        warnings.filterwarnings("error", append=True)
+        warnings.warn_explicit(text, DeprecationWarning, parallel.__file__, 1, parallel.__name__)
+        with pytest.raises(DeprecationWarning, match="may lead to deadlocks"):
+            warnings.warn_explicit(text, DeprecationWarning, "other.py", 1, "other")

@@ -26,9 +26,13 @@ def pairs(n: int) -> tuple[tuple[int, int], ...]:
 
 
 @lru_cache(maxsize=None)
-def _pair_index(n: int) -> tuple[np.ndarray, np.ndarray]:
-    p = pairs(n)
-    return (np.array([j for j, _ in p], dtype=np.intp), np.array([k for _, k in p], dtype=np.intp))
+def pair_index(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return the 0-based j and k of :func:`pairs` as two index arrays (shared, read-only)."""
+    j = np.array([j for j, _ in pairs(n)], dtype=np.intp)
+    k = np.array([k for _, k in pairs(n)], dtype=np.intp)
+    j.setflags(write=False)
+    k.setflags(write=False)
+    return j, k
 
 
 @dataclass(frozen=True, eq=False, slots=True)
@@ -88,7 +92,7 @@ class ExplicitForm:
 def velocity_torques(B: np.ndarray, C: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """Return B[q̇q̇] + C[q̇²]: the velocity-dependent torques [N·m]."""
     qd = np.asarray(qd, dtype=float)
-    j, k = _pair_index(C.shape[-1])
+    j, k = pair_index(C.shape[-1])
     prods = qd[..., j] * qd[..., k]
     return np.einsum("...ip,...p->...i", B, prods) + np.einsum("...ij,...j->...i", C, qd * qd)
 
@@ -96,7 +100,7 @@ def velocity_torques(B: np.ndarray, C: np.ndarray, qd: np.ndarray) -> np.ndarray
 def christoffel_from_bc(B: np.ndarray, C: np.ndarray) -> np.ndarray:
     """Rebuild b[..., i, j, k] from B (2 b_ijk, j < k) and C (b_ijj)."""
     n = C.shape[-1]
-    j, k = _pair_index(n)
+    j, k = pair_index(n)
     b = np.zeros(C.shape[:-2] + (n, n, n))
     diag = np.arange(n)
     b[..., diag, diag] = C

@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from armdyn.engine.reference import PinocchioEngine
-from armdyn.form import _pair_index, christoffel_matrix, velocity_torques
+from armdyn.form import christoffel_matrix, pair_index, velocity_torques
 from armdyn.limits import DEFAULT_SAMPLES, SYMBOLIC_MAX_DOF
 from armdyn.model import Robot
 
@@ -164,7 +164,7 @@ def _fd_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             step[k] = FD_STEP
             dM[s, :, :, k] = (_crba(robot, q[s] + step) - _crba(robot, q[s] - step)) / (2 * FD_STEP)
     b = 0.5 * (dM + dM.transpose(0, 1, 3, 2) - dM.transpose(0, 3, 1, 2))
-    j, k = _pair_index(n)
+    j, k = pair_index(n)
     d = np.arange(n)
     return 2.0 * b[:, :, j, k], b[:, :, d, d]
 

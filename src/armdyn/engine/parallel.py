@@ -53,6 +53,16 @@ PIPES: set[int] = set()  # the open pipe ends of every batch of this process
 
 Fill = Callable[[slice, int, np.ndarray], None]
 
+# Python 3.12+ warns that fork() in a multi-threaded process may deadlock the child; a
+# child here runs only numpy on its own arrays and pipe I/O (module docstring). The filter
+# matches only this module's fork calls and, unlike warnings.catch_warnings, is thread-safe.
+FORK_WARNING = {
+    "message": r".*fork\(\) may lead to deadlocks",
+    "category": DeprecationWarning,
+    "module": __name__,
+}
+warnings.filterwarnings("ignore", **FORK_WARNING)
+
 
 def available_workers() -> int:
     """Return the number of cores this process may run on (``os.sched_getaffinity``)."""
@@ -175,11 +185,9 @@ class _Team:
         PIPES.update((task_r, self.tasks[k], done_r, done_w))
         self.done[done_r] = k
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", DeprecationWarning)  # "multi-threaded" (3.12+)
-                pid = os.fork()
-                if pid:
-                    self.pids[k] = pid
+            pid = os.fork()
+            if pid:
+                self.pids[k] = pid
             if pid == 0:
                 status = 1
                 try:
