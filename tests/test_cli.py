@@ -112,13 +112,15 @@ def test_main_job(tmp_path):
         assert needle in result.stdout, f"main job prints {needle!r}"
 
 
-def test_help_has_examples():
+def test_help_has_examples(capsys):
+    """The entry point's --help (a process), then every command's (in this process)."""
     result = run_armdyn("--help")
     assert result.returncode == 0 and "examples:" in result.stdout, "top-level help"
     for command in COMMANDS:
-        sub = run_armdyn(command, "--help")
-        assert sub.returncode == 0, f"{command} --help"
-        assert "examples:" in sub.stdout, f"{command} --help shows examples"
+        with pytest.raises(SystemExit) as exit_:
+            main([command, "--help"])
+        assert exit_.value.code == 0, f"{command} --help"
+        assert "examples:" in capsys.readouterr().out, f"{command} --help shows examples"
 
 
 BAD_PARAMS = {
