@@ -74,13 +74,12 @@ class SolutionPrinter(StrPrinter):
         if coeff.is_Rational and coeff.q != 1:
             den.insert(0, sp.Integer(coeff.q))
             coeff = sp.Integer(coeff.p)
-        sign = "-" if coeff < 0 else ""
-        coeff = abs(coeff)
+        sign, number, one = _sign_and_size(coeff, self._print)
         prec = PRECEDENCE["Mul"]
         num.sort(key=self._factor_key)
         parts = [self.parenthesize(f, prec, strict=False) for f in num]
-        if coeff != 1 or not parts:
-            parts.insert(0, self._print(coeff))
+        if not one or not parts:
+            parts.insert(0, number)
         text = sign + "*".join(parts)
         if den:
             lower = [
@@ -109,6 +108,19 @@ class SolutionPrinter(StrPrinter):
         return super()._print_Pow(expr, rational)
 
 
+def _sign_and_size(number: sp.Expr, show) -> tuple[str, str, bool]:
+    """Return ("-" or "", the printed absolute value, whether it is 1) of a number.
+
+    Floats (every coefficient of a URDF robot's entries) are read as Python floats, which
+    prints them as ``show`` would and skips sympy's slow Float arithmetic.
+    """
+    if number.is_Float:
+        value = float(number)
+        return ("-" if value < 0 else ""), repr(abs(value)), abs(value) == 1.0
+    size = abs(number)
+    return ("-" if number < 0 else ""), show(size), size == 1
+
+
 LARGE = 200  # sums with more terms are printed in stored order (sorting them is slow)
 
 
@@ -127,9 +139,9 @@ def to_solution_syntax(expr: sp.Expr, n: int) -> str:
             if f not in memo:
                 memo[f] = printer.parenthesize(f, PRECEDENCE["Mul"], strict=False)
             factors.append(memo[f])
-        number = printer.doprint(abs(coef))
+        sign, number, _ = _sign_and_size(coef, printer.doprint)
         body = "*".join(factors if number == "1" and factors else [number, *factors])
-        out.append(("- " if coef < 0 else "+ ") + body)
+        out.append(("- " if sign else "+ ") + body)
     text = " ".join(out)
     return text[2:] if text.startswith("+ ") else "-" + text[2:]
 
