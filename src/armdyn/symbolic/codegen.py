@@ -91,16 +91,36 @@ def entries(derivation: object, numbers: bool = True, check: bool = True) -> lis
     exprs = [sp.sympify(e) for e in list(d.M) + list(d.B) + list(d.C) + list(d.G)]
     exprs = [e.xreplace(subs) if subs else e for e in exprs]
     allowed = set(d.q) | (set() if numbers else set(d.parameters))
-    for e in exprs if check else ():
-        for s in e.free_symbols - allowed:
-            raise ModelError(
-                f"entry holds the unknown symbol {str(s)[:40]!r}",
-                value=str(s)[:40],
-                allowed=sorted(map(str, allowed)),
-            )
+    for s in sorted(_symbols(exprs) - allowed, key=str) if check else ():
+        raise ModelError(
+            f"entry holds the unknown symbol {str(s)[:40]!r}",
+            value=str(s)[:40],
+            allowed=sorted(map(str, allowed)),
+        )
     for s in allowed:
         _checked_name(s)
     return exprs
+
+
+def _symbols(exprs: list) -> set[sp.Symbol]:
+    """Return the symbols of ``exprs``, each distinct subexpression visited once.
+
+    (``free_symbols`` walks a shared subtree again at every use: a 9-joint robot's
+    entries are ~70k distinct nodes, ~800k as trees.)
+    """
+    seen: set[sp.Basic] = set()
+    found: set[sp.Symbol] = set()
+    stack = list(exprs)
+    while stack:
+        e = stack.pop()
+        if e in seen:
+            continue
+        seen.add(e)
+        if e.is_Symbol:
+            found.add(e)
+        else:
+            stack.extend(e.args)
+    return found
 
 
 def _monomials(exprs: list) -> tuple[list, list]:
