@@ -149,7 +149,11 @@ def lagrangian(arm: DHArm):
 
 def zero(expr) -> bool:
     """Whether expr is 0 as a polynomial in cos q_i, sin q_i modulo cos² + sin² = 1."""
-    expr = sp.expand(sp.expand_trig(sp.expand(expr)))
+    expr = sp.expand(expr)
+    # cos/sin of sums and multiples as products of each angle's (one atom at a time)
+    trig = {f: sp.expand_trig(f) for f in expr.atoms(sp.sin, sp.cos) if not f.args[0].is_Symbol}
+    if trig:
+        expr = sp.expand(expr.xreplace(trig))
     if expr == 0:
         return True
     angles = sorted({f.args[0] for f in expr.atoms(sp.sin, sp.cos)}, key=str)
@@ -191,8 +195,9 @@ def test_derivation_equals_a_lagrangian_derived_from_scratch(case):
     q = np.array([0.3, 0.6, -0.4][: robot.n])
     form = armdyn.explicit_form(robot, q)
     at = {**values, **{symbol(f"q{i + 1}"): x for i, x in enumerate(q)}}
+    at = {s: sp.Float(float(v)) for s, v in at.items()}  # numbers: xreplace evaluates
     for name, expected in zip("MBCG", ref):
-        got = np.array(expected.subs(at).evalf(), dtype=float).reshape(getattr(form, name).shape)
+        got = np.array(expected.xreplace(at), dtype=float).reshape(getattr(form, name).shape)
         assert np.allclose(
             got, getattr(form, name), rtol=0, atol=1e-12 * max(np.max(np.abs(got)), 1.0)
         ), f"{case}: {name} value"
