@@ -266,7 +266,7 @@ def test_other_entries_never_read_the_cached_code(private_cache):
         )
 
 
-@pytest.mark.parametrize("tamper", ["name", "keyword", "node", "garbage"])
+@pytest.mark.parametrize("tamper", ["name", "keyword", "node", "order", "garbage"])
 def test_a_tampered_code_cache_is_ignored(private_cache, tamper):
     import json
 
@@ -283,12 +283,15 @@ def test_a_tampered_code_cache_is_ignored(private_cache, tamper):
         data["names"][0] = "__import__('os').system('true')"
     elif tamper == "keyword":
         data["names"][0] = "def"
+    elif tamper == "order":  # the first definition reads the last one: NameError if used
+        data["names"][0], data["names"][-1] = data["names"][-1], data["names"][0]
     elif tamper == "node":
         data["table"]["nodes"].append(["eval", 0])
         data["table"]["roots"][0] = len(data["table"]["nodes"]) - 1
     text = "{not json" if tamper == "garbage" else json.dumps(data)
     path.write_text(text)
-    assert cache.load_parts(path.stem, codegen.TEMP_NAME, None) is None, f"{tamper}: refused"
+    parts = cache.load_parts(path.stem, codegen.TEMP_NAME, None, {s.name: s for s in d.q})
+    assert parts is None or not codegen._in_order(*parts, d.q), f"{tamper}: refused"
     got = module_source(d)
     assert got == fresh, f"{tamper}: a tampered cache changed the code"
     assert "__import__" not in got and "eval" not in got, f"{tamper}: text leaked"

@@ -165,11 +165,21 @@ def reduced(derivation: object, numbers: bool = True, nest: bool = True) -> tupl
     name = f"{cache.fingerprint(derivation)}-code{FORMAT}-{int(numbers)}{int(nest)}"
     own = [*derivation.q, *([] if numbers else derivation.parameters)]
     found = cache.load_parts(name, TEMP_NAME, None, {_checked_name(s): s for s in own})
-    if found is not None:
+    if found is not None and _in_order(*found, own):
         return found
     temps, exprs = _eliminated(derivation, numbers, nest)
     cache.store_parts(name, temps, list(enumerate(exprs)))
     return temps, exprs
+
+
+def _in_order(temps: list, exprs: list, own: list) -> bool:
+    """Return whether each definition reads only ``own`` symbols and earlier definitions."""
+    known = set(own)
+    for symbol, expr in temps:
+        if not _symbols([expr]) <= known:
+            return False
+        known.add(symbol)
+    return _symbols(exprs) <= known
 
 
 def _eliminated(derivation: object, numbers: bool, nest: bool) -> tuple[list, list]:
