@@ -60,6 +60,9 @@ HOSTILE = {
     ),
     "a product of numbers": lambda d: _point_g_at(d, ["I", "7"], ["I", "3"], ["Mul", 0, 1]),
     "a bool index": lambda d: _point_g_at(d, ["S", "q1"], ["cos", True]),
+    "deep nesting": lambda d: _point_g_at(
+        d, ["S", "q1"], *[["Add" if k % 2 else "Mul", 0, k - 1] for k in range(1, 2001)]
+    ),
     "too many joints": lambda d: d.__setitem__("n", 100000),
     "roots of the wrong count": lambda d: d["table"]["roots"].pop(),
 }

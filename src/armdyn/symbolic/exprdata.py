@@ -11,9 +11,9 @@ small and is read in one pass.
 :data:`SYMBOL_NAME`, integers of at most :data:`MAX_DIGITS` digits, powers with rational
 exponents of at most :data:`MAX_EXPONENT`, numbers of at most :data:`MAX_BITS` bits
 anywhere (powers cannot grow them), sums and products in sympy's canonical form (at
-most one number, first), and at most :data:`MAX_NODES` nodes, each referring only to
-nodes before it. Nothing is evaluated beyond sympy's construction of a node from
-its arguments.
+most one number, first), at most :data:`MAX_NODES` nodes, each referring only to
+nodes before it, nested at most :data:`MAX_DEPTH` deep. Nothing is evaluated beyond
+sympy's construction of a node from its arguments.
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ MAX_DIGITS = 40  # of an integer, numerator or denominator
 MAX_EXPONENT = 64  # numerator and denominator of a power's rational exponent
 MAX_BITS = 4096  # of any integer, numerator or denominator a node holds
 MAX_NODES = 1_000_000  # nodes in one table (a 9-joint robot's derivation: ~70k)
+MAX_DEPTH = 100  # nesting of a node (armdyn writes at most ~15; deeper recursion fails)
 _FUNCS = {"cos": sp.cos, "sin": sp.sin, "tan": sp.tan}
 _OPS = {"Add": sp.Add, "Mul": sp.Mul}
 _INTEGER = re.compile(rf"-?[0-9]{{1,{MAX_DIGITS}}}")
@@ -90,6 +91,7 @@ def decode(table: Any, symbols: Mapping[str, sp.Symbol] | None = None) -> list[s
     if len(nodes) > MAX_NODES:
         raise ValueError("too many expression nodes")
     built: list[sp.Expr] = []
+    depth: list[int] = []
     for node in nodes:
         if not isinstance(node, list) or not node or not isinstance(node[0], str):
             raise ValueError("malformed expression node")
@@ -101,6 +103,7 @@ def decode(table: Any, symbols: Mapping[str, sp.Symbol] | None = None) -> list[s
                 built.append(symbols.get(args[0]) or symbol(args[0]))
             except KeyError:
                 built.append(sp.Symbol(args[0]))
+            depth.append(1)
             continue
         if kind == "I" and len(args) == 1:
             built.append(sp.Integer(_integer(args[0])))
@@ -112,7 +115,12 @@ def decode(table: Any, symbols: Mapping[str, sp.Symbol] | None = None) -> list[s
             built.append(sp.pi)
         else:
             parts = [_earlier(a, built) for a in args]
+            depth.append(1 + max((depth[a] for a in args), default=0))
+            if depth[-1] > MAX_DEPTH:
+                raise ValueError("expression nested too deeply")
             built.append(_compound(kind, parts))
+        if len(depth) < len(built):
+            depth.append(1)
         _bounded(built[-1])
     return [_earlier(r, built) for r in roots]
 
