@@ -6,6 +6,7 @@ import json
 import os
 import time
 
+import numpy as np
 import pytest
 
 import armdyn
@@ -18,9 +19,11 @@ def entry_path(folder, robot):
     return folder / f"{cache.key(robot, True)}.json"
 
 
-def loaded(key):
-    """Return the cached derivation of ``key``, or None when it is refused."""
-    return cache.load(key, Derivation, robot_name="x", source="x")
+def loaded(key, robot=None):
+    """Return the cached derivation of ``key`` for ``robot`` (default arm), or None."""
+    robot = robot or armdyn.load(None)
+    expect = {"n": robot.n, "gravity": tuple(robot.gravity.tolist()), "symbolic": True}
+    return cache.load(key, Derivation, expect, robot_name="x", source="x")
 
 
 def planted(folder, robot, change):
@@ -133,3 +136,71 @@ def test_planted_python_files_in_the_cache_never_run(private_cache, tmp_path, mo
     form = armdyn.explicit_form(robot, [[0.1, 0.2, 0.3]] * 2, engine="closed-form")
     assert form.engine == "closed-form", "the closed form is built in memory"
     assert not (tmp_path / "PWNED").exists(), "no file from the cache folder ran"
+
+
+def test_a_cache_entry_that_fails_the_build_check_is_made_again(private_cache, tmp_path):
+    """Numbers changed in a valid entry pass the reader; the closed form made from them
+    disagrees with Pinocchio, so it is made again without the cache, which is rewritten."""
+    from armdyn.apps.engines import compile_closed_form
+
+    robot = armdyn.load(None)
+    honest = derive(robot)
+    path = entry_path(private_cache, robot)
+    data = json.loads(path.read_text())
+    data["parameters"] = [[name, 2.0 * value] for name, value in data["parameters"]]
+    path.write_text(json.dumps(data))
+    q = np.array([0.3, -0.2, 0.5])
+    engine = compile_closed_form(armdyn.load(None))
+    ref = armdyn.explicit_form(robot, q, engine="pinocchio")
+    assert np.allclose(engine.single(q).M, ref.M, rtol=1e-12, atol=0), "the honest numbers"
+    assert loaded(cache.key(robot, True)).parameters == honest.parameters, "entry rewritten"
+
+
+SHARED = {
+    # (q1 + q2) doubled 40 times by sharing: 2^40 terms written out, 43 nodes in the file
+    "a doubling shared subtree": lambda d: _point_g_at(
+        d,
+        ["S", "q1"],
+        ["S", "q2"],
+        ["Add", 0, 1],
+        *[["Add", 2 + k, 2 + k] for k in range(40)],
+    ),
+    # a product of distinct factors that doubles: canonical, caught by the tree size
+    "an alternating doubling": lambda d: _point_g_at(
+        d,
+        ["S", "q1"],
+        ["S", "q2"],
+        ["S", "q3"],
+        ["Add", 0, 1],
+        *[
+            node
+            for k in range(30)
+            for node in (
+                ["Mul", 1, 3 + 3 * k],
+                ["Mul", 2, 3 + 3 * k],
+                ["Add", 4 + 3 * k, 5 + 3 * k],
+            )
+        ],
+    ),
+    "a float that is not finite": lambda d: _point_g_at(d, ["F", "nan"]),
+    "a rational of denominator 0": lambda d: _point_g_at(d, ["R", "1", "0"]),
+    "i from a power": lambda d: _point_g_at(d, ["I", "-1"], ["R", "1", "2"], ["Pow", 0, 1]),
+    "a power of a power": lambda d: _point_g_at(
+        d, ["S", "q1"], ["I", "16"], ["Pow", 0, 1], ["Pow", 2, 1]
+    ),
+    "a symbolic exponent": lambda d: _point_g_at(d, ["S", "q1"], ["Pow", 0, 0]),
+    "gravity of another robot": lambda d: d.__setitem__("gravity", [0.0, -1.0, 0.0]),
+    "n as a float": lambda d: d.__setitem__("n", 3.0),
+    "a huge gravity": lambda d: d.__setitem__("gravity", [0.0, 10**400, 0.0]),
+    "a symbol that is no joint or parameter": lambda d: _point_g_at(d, ["S", "q7"]),
+}
+
+
+@pytest.mark.parametrize("case", list(SHARED))
+def test_entries_costly_or_not_this_robots_are_refused(case, private_cache):
+    robot = armdyn.load(None)
+    honest, path = planted(private_cache, robot, SHARED[case])
+    start = time.perf_counter()
+    assert loaded(cache.key(robot, True)) is None, f"{case}: refused"
+    assert time.perf_counter() - start < 30, f"{case}: refused without long work"
+    assert derive(robot).G == honest.G, f"{case}: derived again, the same G"

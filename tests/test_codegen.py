@@ -266,7 +266,9 @@ def test_other_entries_never_read_the_cached_code(private_cache):
         )
 
 
-@pytest.mark.parametrize("tamper", ["name", "keyword", "node", "order", "garbage"])
+@pytest.mark.parametrize(
+    "tamper", ["name", "keyword", "node", "order", "fewer", "twice", "trig", "garbage"]
+)
 def test_a_tampered_code_cache_is_ignored(private_cache, tamper):
     import json
 
@@ -285,13 +287,21 @@ def test_a_tampered_code_cache_is_ignored(private_cache, tamper):
         data["names"][0] = "def"
     elif tamper == "order":  # the first definition reads the last one: NameError if used
         data["names"][0], data["names"][-1] = data["names"][-1], data["names"][0]
+    elif tamper == "fewer":  # one output fewer: single() would return too few values
+        data["labels"].pop()
+        data["table"]["roots"].pop()
+    elif tamper == "twice":  # a definition again, with another value
+        data["names"].append(data["names"][0])
+        data["table"]["roots"].insert(len(data["names"]) - 1, data["table"]["roots"][-1])
+    elif tamper == "trig":  # treecode's name of cos(q1) for another value
+        data["names"][0] = "_c1"
     elif tamper == "node":
         data["table"]["nodes"].append(["eval", 0])
         data["table"]["roots"][0] = len(data["table"]["nodes"]) - 1
     text = "{not json" if tamper == "garbage" else json.dumps(data)
     path.write_text(text)
     parts = cache.load_parts(path.stem, codegen.TEMP_NAME, None, {s.name: s for s in d.q})
-    assert parts is None or not codegen._in_order(*parts, d.q), f"{tamper}: refused"
+    assert parts is None or not codegen._well_formed(*parts, d, d.q), f"{tamper}: refused"
     got = module_source(d)
     assert got == fresh, f"{tamper}: a tampered cache changed the code"
     assert "__import__" not in got and "eval" not in got, f"{tamper}: text leaked"

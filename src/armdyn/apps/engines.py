@@ -16,7 +16,8 @@
   same engine (and the same numbers) whatever ran before.
 
 Building a closed form checks it against Pinocchio at :data:`CHECK_SAMPLES`
-configurations (1e-10 relative per term) and refuses it otherwise.
+configurations (q = 0 and fresh random ones in [−4, 4] per joint; 1e-10 relative per
+term) and refuses it otherwise.
 """
 
 from __future__ import annotations
@@ -85,18 +86,32 @@ def pinocchio_engine(robot: Robot) -> PinocchioEngine:
     return engine
 
 
-def closed_form_source(robot: Robot) -> str:
-    """Return the generated source of ``robot``'s closed form (parameters as numbers)."""
+def closed_form_source(robot: Robot, use_cache: bool = True) -> str:
+    """Return the generated source of ``robot``'s closed form (parameters as numbers).
+
+    ``use_cache``: read the derivation and its elimination from the cache (False: make
+    them again, and overwrite the cache).
+    """
     from armdyn.symbolic.codegen import module_source
     from armdyn.symbolic.derivation import derive
 
-    return module_source(derive(robot), numbers=True)
+    return module_source(derive(robot, use_cache=use_cache), True, use_cache)
+
+
+def _build(robot: Robot, use_cache: bool) -> ClosedFormEngine:
+    from armdyn.engine.loader import load_closed_form
+
+    module = load_closed_form(closed_form_source(robot, use_cache))
+    return _checked(robot, ClosedFormEngine(robot, module))
 
 
 def _checked(robot: Robot, engine: ClosedFormEngine) -> ClosedFormEngine:
     """Return ``engine`` if it agrees with Pinocchio (single and batch), else raise."""
-    rng = np.random.default_rng(12345)
-    Q = np.vstack([np.zeros(robot.n), rng.uniform(-np.pi, np.pi, (CHECK_SAMPLES - 1, robot.n))])
+    # Fresh configurations at every build, beyond ±π too: code made from a tampered cache
+    # cannot be fitted to points known in advance (the engine's results do not depend on
+    # them: an honest closed form agrees everywhere to ~1e-14).
+    rng = np.random.default_rng()
+    Q = np.vstack([np.zeros(robot.n), rng.uniform(-4.0, 4.0, (CHECK_SAMPLES - 1, robot.n))])
     want = PinocchioEngine(robot).batch(Q)
     got = engine.batch(Q)
     singles = [engine.single(q) for q in Q]
@@ -133,8 +148,6 @@ def compile_closed_form(robot: object) -> ClosedFormEngine:
     engine = _CLOSED.get(robot)
     if engine is not None:
         return engine
-    from armdyn.engine.loader import load_closed_form
-
     with _LOCK:
         engine = _CLOSED.get(robot)
         if engine is not None:
@@ -146,8 +159,13 @@ def compile_closed_form(robot: object) -> ClosedFormEngine:
                 value=robot.name,
                 allowed="pinocchio",
             )
-        module = load_closed_form(closed_form_source(robot))
-        engine = _CLOSED[robot] = _checked(robot, ClosedFormEngine(robot, module))
+        try:
+            engine = _build(robot, use_cache=True)
+        except (ArmdynError, ArithmeticError, NotImplementedError, TypeError, ValueError):
+            # Made from cached data that armdyn did not write: made again from scratch
+            # (the cache is overwritten); a failure then is the code's own.
+            engine = _build(robot, use_cache=False)
+        _CLOSED[robot] = engine
         return engine
 
 

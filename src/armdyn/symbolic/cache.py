@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import re
 import stat
@@ -35,7 +36,15 @@ from armdyn.util import cache_dir
 FORMAT = 3
 MAX_BYTES = 32 * 2**20  # [B], size of one file (a 9-joint robot's derivation: 3 MB)
 MAX_JOINTS = 64
-_ERRORS = (OSError, ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError)
+_ERRORS = (
+    OSError,
+    ValueError,
+    KeyError,
+    TypeError,
+    AttributeError,
+    UnicodeDecodeError,
+    ArithmeticError,
+)
 _FILE = re.compile(r"[0-9a-f]{64}(?:-[a-z]{1,8}[0-9]{0,3}(?:-[0-9a-z]{1,8})*)?")
 _FINGERPRINTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _WARNED: set[str] = set()
@@ -197,11 +206,18 @@ def _remember(d: Any, table: dict) -> str:
     return found
 
 
-def load(cache_key: str, build: Callable[..., Any], **fields: Any) -> Any:
+def load(
+    cache_key: str,
+    build: Callable[..., Any],
+    expect: dict[str, Any] | None = None,
+    **fields: Any,
+) -> Any:
     """Return ``build(**entries, **fields)`` of the cached derivation ``cache_key``, or None.
 
     ``build`` is the derivation type (:class:`armdyn.symbolic.derived.Derivation`);
-    ``fields`` the ones not cached (robot_name, source).
+    ``expect`` the robot's ``n``, ``gravity`` and ``symbolic`` (the entry must hold
+    them); ``fields`` the ones not cached (robot_name, source). Parameter values must be
+    finite and the entries may hold only the joint and parameter symbols.
     """
     from armdyn.form import pairs
     from armdyn.symbolic.notation import q_symbols, symbol
@@ -210,24 +226,39 @@ def load(cache_key: str, build: Callable[..., Any], **fields: Any) -> Any:
     try:
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             return None
-        n = int(data["n"])
-        if not 1 <= n <= MAX_JOINTS:
+        n, gravity, symbolic = data["n"], data["gravity"], data["symbolic"]
+        if type(n) is not int or not 1 <= n <= MAX_JOINTS or type(symbolic) is not bool:
+            return None
+        if not (isinstance(gravity, list) and len(gravity) == 3):
+            return None
+        gravity = tuple(float(x) for x in gravity)
+        parameters = {symbol(name): float(value) for name, value in data["parameters"]}
+        if not all(math.isfinite(x) for x in (*gravity, *parameters.values())):
+            return None
+        wanted = expect or {}
+        if any(
+            (key, value) != (key, wanted.get(key, value))
+            for key, value in (("n", n), ("gravity", gravity), ("symbolic", symbolic))
+        ):
             return None
         counts = (n * n, n * len(pairs(n)), n * n, n)
         values = exprdata.decode(data["table"])
         if len(values) != sum(counts):
             return None
+        q = q_symbols(n)
+        if not exprdata.symbols_of(values) <= set(q) | set(parameters):
+            return None
         M, B, C, G = (values[sum(counts[:k]) : sum(counts[: k + 1])] for k in range(4))
         result = build(
             n=n,
-            q=q_symbols(n),
+            q=q,
             M=sp.Matrix(n, n, M),
             B=sp.Matrix(n, len(pairs(n)), B),
             C=sp.Matrix(n, n, C),
             G=sp.Matrix(n, 1, G),
-            parameters={symbol(name): float(value) for name, value in data["parameters"]},
-            symbolic=bool(data["symbolic"]),
-            gravity=tuple(float(x) for x in data["gravity"]),
+            parameters=parameters,
+            symbolic=symbolic,
+            gravity=gravity,
             **fields,
         )
     except (*_ERRORS, RecursionError):

@@ -36,6 +36,7 @@ from sympy.printing.pycode import PythonCodePrinter
 from armdyn.errors import ModelError
 from armdyn.form import pairs
 from armdyn.params import NAME
+from armdyn.symbolic.exprdata import symbols_of
 
 FORMAT = 5  # of the generated source; bump when it changes
 SYMBOL_NAME = re.compile(r"[A-Za-z]{1,4}[0-9]{0,3}")  # q1, L2, Izz3, g, rx1, Ixy2
@@ -91,7 +92,7 @@ def entries(derivation: object, numbers: bool = True, check: bool = True) -> lis
     exprs = [sp.sympify(e) for e in list(d.M) + list(d.B) + list(d.C) + list(d.G)]
     exprs = [e.xreplace(subs) if subs else e for e in exprs]
     allowed = set(d.q) | (set() if numbers else set(d.parameters))
-    for s in sorted(_symbols(exprs) - allowed, key=str) if check else ():
+    for s in sorted(symbols_of(exprs) - allowed, key=str) if check else ():
         raise ModelError(
             f"entry holds the unknown symbol {str(s)[:40]!r}",
             value=str(s)[:40],
@@ -100,27 +101,6 @@ def entries(derivation: object, numbers: bool = True, check: bool = True) -> lis
     for s in allowed:
         _checked_name(s)
     return exprs
-
-
-def _symbols(exprs: list) -> set[sp.Symbol]:
-    """Return the symbols of ``exprs``, each distinct subexpression visited once.
-
-    (``free_symbols`` walks a shared subtree again at every use: a 9-joint robot's
-    entries are ~70k distinct nodes, ~800k as trees.)
-    """
-    seen: set[sp.Basic] = set()
-    found: set[sp.Symbol] = set()
-    stack = list(exprs)
-    while stack:
-        e = stack.pop()
-        if e in seen:
-            continue
-        seen.add(e)
-        if e.is_Symbol:
-            found.add(e)
-        else:
-            stack.extend(e.args)
-    return found
 
 
 def _monomials(exprs: list) -> tuple[list, list]:
@@ -148,7 +128,9 @@ def _monomials(exprs: list) -> tuple[list, list]:
     return temps, reduced
 
 
-def reduced(derivation: object, numbers: bool = True, nest: bool = True) -> tuple[list, list]:
+def reduced(
+    derivation: object, numbers: bool = True, nest: bool = True, use_cache: bool = True
+) -> tuple[list, list]:
     """Return the eliminated entries (the lower triangle of M repeating the upper).
 
     Cached by the derivation's :func:`armdyn.symbolic.cache.fingerprint` (the elimination
@@ -164,22 +146,38 @@ def reduced(derivation: object, numbers: bool = True, nest: bool = True) -> tupl
 
     name = f"{cache.fingerprint(derivation)}-code{FORMAT}-{int(numbers)}{int(nest)}"
     own = [*derivation.q, *([] if numbers else derivation.parameters)]
-    found = cache.load_parts(name, TEMP_NAME, None, {_checked_name(s): s for s in own})
-    if found is not None and _in_order(*found, own):
+    names = {_checked_name(s): s for s in own}
+    found = cache.load_parts(name, TEMP_NAME, None, names) if use_cache else None
+    if found is not None and _well_formed(*found, derivation, own):
         return found
     temps, exprs = _eliminated(derivation, numbers, nest)
     cache.store_parts(name, temps, list(enumerate(exprs)))
     return temps, exprs
 
 
-def _in_order(temps: list, exprs: list, own: list) -> bool:
-    """Return whether each definition reads only ``own`` symbols and earlier definitions."""
+def _well_formed(temps: list, exprs: list, derivation: object, own: list) -> bool:
+    """Return whether cached eliminated entries can be those of ``derivation``.
+
+    One output per entry; definitions named once, each reading only ``own`` symbols and
+    earlier definitions; treecode's ``_cK``/``_sK`` exactly cos/sin of joint K (the batch
+    code defines those names too, from tangents).
+    """
+    n, q = derivation.n, tuple(derivation.q)
+    if len(exprs) != 2 * n * n + n * len(pairs(n)) + n:
+        return False
+    if len({s for s, _ in temps}) != len(temps):
+        return False
     known = set(own)
     for symbol, expr in temps:
-        if not _symbols([expr]) <= known:
+        if symbol.name[:2] in ("_c", "_s"):
+            k = int(symbol.name[2:]) - 1
+            func = sp.cos if symbol.name[1] == "c" else sp.sin
+            if not (0 <= k < n and expr == func(q[k])):
+                return False
+        if not symbols_of([expr]) <= known:
             return False
         known.add(symbol)
-    return _symbols(exprs) <= known
+    return symbols_of(exprs) <= known
 
 
 def _eliminated(derivation: object, numbers: bool, nest: bool) -> tuple[list, list]:
@@ -415,13 +413,13 @@ def explicit_form(q, **overrides):
 '''
 
 
-def module_source(derivation: object, numbers: bool = True) -> str:
-    """Return the module described in the module docstring."""
+def module_source(derivation: object, numbers: bool = True, use_cache: bool = True) -> str:
+    """Return the module described in the module docstring (``use_cache``: :func:`reduced`'s)."""
     d = derivation
     name = d.robot_name if isinstance(d.robot_name, str) and NAME.match(d.robot_name) else None
     params = {} if numbers else {_checked_name(s): float(v) for s, v in d.parameters.items()}
     gravity = tuple(float(x) for x in d.gravity)
-    eliminated = reduced(d, numbers)
+    eliminated = reduced(d, numbers, use_cache=use_cache)
     batch, rows = batch_lines(d, numbers, eliminated)
     body = single_lines(d, numbers, eliminated) + ["", ""] + batch
     lines = [

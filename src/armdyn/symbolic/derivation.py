@@ -184,7 +184,13 @@ def _derive_urdf(robot: Robot, progress: Progress) -> Derivation:
     )
 
 
-def derive(robot: object, *, symbolic: bool | None = None, progress: Progress = None) -> Derivation:
+def derive(
+    robot: object,
+    *,
+    symbolic: bool | None = None,
+    progress: Progress = None,
+    use_cache: bool = True,
+) -> Derivation:
     """Derive the closed form of ``robot`` (cached on disk, see :mod:`armdyn.symbolic.cache`).
 
     Args:
@@ -193,6 +199,7 @@ def derive(robot: object, *, symbolic: bool | None = None, progress: Progress = 
             only for arms from parameters files; ``None``: symbolic for planar arms and DH
             tables of up to DH_SYMBOLIC_MAX joints, the URDF's numbers otherwise.
         progress: Called with a message at each step of a long derivation.
+        use_cache: Read the cache (False: derive again; the result is written either way).
 
     Raises:
         ModelError: ``symbolic=True`` for a robot without parameters, or an unsupported joint.
@@ -211,7 +218,12 @@ def derive(robot: object, *, symbolic: bool | None = None, progress: Progress = 
             allowed="a parameters file (.toml/.yaml/.json)",
         )
     key = derive_cache.key(robot, symbolic)
-    cached = derive_cache.load(key, Derivation, robot_name=robot.name, source=robot.source)
+    expect = {"n": robot.n, "gravity": tuple(float(x) for x in robot.gravity), "symbolic": symbolic}
+    cached = (
+        derive_cache.load(key, Derivation, expect, robot_name=robot.name, source=robot.source)
+        if use_cache
+        else None
+    )
     if cached is not None:
         if progress is not None:
             progress(f"read the derivation of {robot.name} from the cache")

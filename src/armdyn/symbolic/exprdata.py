@@ -4,20 +4,24 @@
 a few node kinds: ``["S", name]``, ``["I", digits]``, ``["R", p, q]``, ``["F", repr]``,
 ``["pi"]``, and ``["Add" | "Mul" | "Pow" | "cos" | "sin" | "tan", i, …]`` whose arguments
 are indices of earlier nodes. A robot's entries share their subtrees (a 9-joint
-derivation has ~70k distinct nodes and would be ~700k written as trees), so the table is
+derivation has ~70k distinct nodes and would be 1.3M written as trees), so the table is
 small and is read in one pass.
 
 :func:`decode` is the reader of hostile data: it knows only those kinds, symbol names of
 :data:`SYMBOL_NAME`, integers of at most :data:`MAX_DIGITS` digits, powers with rational
 exponents of at most :data:`MAX_EXPONENT`, numbers of at most :data:`MAX_BITS` bits
 anywhere (powers cannot grow them), sums and products in sympy's canonical form (at
-most one number, first), at most :data:`MAX_NODES` nodes, each referring only to
-nodes before it, nested at most :data:`MAX_DEPTH` deep. Nothing is evaluated beyond
+most one number, first; no sum in a sum, product in a product or repeated term), at
+most :data:`MAX_NODES` nodes, each referring only to
+nodes before it, nested at most :data:`MAX_DEPTH` deep and at most :data:`MAX_TREE`
+nodes written out as trees (shared subtrees can double the size at each level); no
+infinities, nan, or powers that make i. Nothing is evaluated beyond
 sympy's construction of a node from its arguments.
 """
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -31,6 +35,8 @@ MAX_EXPONENT = 64  # numerator and denominator of a power's rational exponent
 MAX_BITS = 4096  # of any integer, numerator or denominator a node holds
 MAX_NODES = 1_000_000  # nodes in one table (a 9-joint robot's derivation: ~70k)
 MAX_DEPTH = 100  # nesting of a node (armdyn writes at most ~15; deeper recursion fails)
+MAX_TREE = 2_000_000  # nodes of the roots written out as trees (the Panda's: 1.29M)
+_NOT_REAL = frozenset(type(x) for x in (sp.zoo, sp.nan, sp.oo, -sp.oo, sp.I))
 _FUNCS = {"cos": sp.cos, "sin": sp.sin, "tan": sp.tan}
 _OPS = {"Add": sp.Add, "Mul": sp.Mul}
 _INTEGER = re.compile(rf"-?[0-9]{{1,{MAX_DIGITS}}}")
@@ -73,6 +79,27 @@ def _node(expr: sp.Basic, visit) -> list:
     raise ValueError(f"cannot encode {type(expr).__name__}")
 
 
+def symbols_of(exprs: Sequence[sp.Expr]) -> set[sp.Symbol]:
+    """Return the symbols of ``exprs``, each distinct subexpression visited once.
+
+    (``free_symbols`` walks a shared subtree again at every use: a 9-joint robot's
+    entries are ~70k distinct nodes, 1.3M as trees.)
+    """
+    seen: set[sp.Basic] = set()
+    found: set[sp.Symbol] = set()
+    stack = list(exprs)
+    while stack:
+        e = stack.pop()
+        if e in seen:
+            continue
+        seen.add(e)
+        if e.is_Symbol:
+            found.add(e)
+        else:
+            stack.extend(e.args)
+    return found
+
+
 def decode(table: Any, symbols: Mapping[str, sp.Symbol] | None = None) -> list[sp.Expr]:
     """Return the expressions of a node table; raise ValueError on anything else.
 
@@ -92,6 +119,7 @@ def decode(table: Any, symbols: Mapping[str, sp.Symbol] | None = None) -> list[s
         raise ValueError("too many expression nodes")
     built: list[sp.Expr] = []
     depth: list[int] = []
+    size: list[int] = []  # of each node as a tree, capped just above MAX_TREE
     for node in nodes:
         if not isinstance(node, list) or not node or not isinstance(node[0], str):
             raise ValueError("malformed expression node")
@@ -104,43 +132,71 @@ def decode(table: Any, symbols: Mapping[str, sp.Symbol] | None = None) -> list[s
             except KeyError:
                 built.append(sp.Symbol(args[0]))
             depth.append(1)
+            size.append(1)
             continue
         if kind == "I" and len(args) == 1:
             built.append(sp.Integer(_integer(args[0])))
         elif kind == "R" and len(args) == 2:
-            built.append(sp.Rational(_integer(args[0]), _integer(args[1])))
+            p, q = _integer(args[0]), _integer(args[1])
+            if q == 0:
+                raise ValueError("a rational of denominator 0 in an expression table")
+            built.append(sp.Rational(p, q))
         elif kind == "F" and len(args) == 1 and isinstance(args[0], str) and len(args[0]) <= 32:
-            built.append(sp.Float(float(args[0])))
+            value = float(args[0])
+            if not math.isfinite(value):
+                raise ValueError("a float that is not finite in an expression table")
+            built.append(sp.Float(value))
         elif kind == "pi" and not args:
             built.append(sp.pi)
         else:
             parts = [_earlier(a, built) for a in args]
+            if kind in _OPS and len(set(args)) != len(args):  # x + x is 2*x, x*x is x**2
+                raise ValueError("a sum or product not in canonical form")
             depth.append(1 + max((depth[a] for a in args), default=0))
+            size.append(min(1 + sum(size[a] for a in args), MAX_TREE + 1))
             if depth[-1] > MAX_DEPTH:
                 raise ValueError("expression nested too deeply")
+            if size[-1] > MAX_TREE:
+                raise ValueError("expressions too large written out as trees")
             built.append(_compound(kind, parts))
         if len(depth) < len(built):
             depth.append(1)
+            size.append(1)
         _bounded(built[-1])
-    return [_earlier(r, built) for r in roots]
+    out = [_earlier(r, built) for r in roots]
+    if sum(size[r] for r in roots) > MAX_TREE:  # shared subtrees cost their tree size later
+        raise ValueError("expressions too large written out as trees")
+    return out
 
 
 def _compound(kind: str, parts: list[sp.Expr]) -> sp.Expr:
     if kind in _OPS and len(parts) >= 2:
-        if any(p.is_Number for p in parts[1:]):
+        op = _OPS[kind]
+        if (
+            any(p.is_Number for p in parts[1:])
+            or any(type(p) is op for p in parts)  # a sum in a sum, a product in a product
+        ):
             raise ValueError("a sum or product not in canonical form")
         # Written by encode in sympy's canonical order: rebuilt as is, not re-evaluated
         # (every symbol a table can name is commutative, so is every node).
         return _OPS[kind]._from_args(parts, is_commutative=True)
     if kind == "Pow" and len(parts) == 2:
         base, exp = parts
-        if not exp.is_Rational or abs(exp.p) > MAX_EXPONENT or exp.q > MAX_EXPONENT:
-            if exp.is_Number or base.is_Number:
-                raise ValueError("power out of range in an expression table")
-        return sp.Pow(base, exp)
+        if not _small_exponent(exp) or (base.is_Number and not exp.is_Integer and base < 0):
+            raise ValueError("power out of range in an expression table")
+        power = sp.Pow(base, exp)
+        factors = sp.Mul.make_args(power)  # (x**16)**16 is x**256; (x*y**16)**16 too
+        if any(f.is_Pow and not _small_exponent(f.exp) for f in factors):
+            raise ValueError("power out of range in an expression table")
+        return power
     if kind in _FUNCS and len(parts) == 1:
         return _FUNCS[kind](parts[0])
     raise ValueError(f"unknown expression node {kind[:20]!r}")
+
+
+def _small_exponent(exp: sp.Expr) -> bool:
+    """Return whether ``exp`` is a rational of numerator and denominator ≤ MAX_EXPONENT."""
+    return bool(exp.is_Rational) and abs(exp.p) <= MAX_EXPONENT and exp.q <= MAX_EXPONENT
 
 
 def _earlier(ref: Any, built: list) -> sp.Expr:
@@ -150,7 +206,9 @@ def _earlier(ref: Any, built: list) -> sp.Expr:
 
 
 def _bounded(expr: sp.Expr) -> None:
-    """Raise ValueError when a node holds a number of more than MAX_BITS bits."""
+    """Raise ValueError for a node holding a number of more than MAX_BITS bits, or ∞, nan, i."""
+    if type(expr) in _NOT_REAL or (expr.is_Mul and any(type(a) in _NOT_REAL for a in expr.args)):
+        raise ValueError("a number that is not finite and real in an expression table")
     head = expr.args[0] if expr.is_Mul and expr.args else expr
     if head.is_Rational and max(abs(head.p).bit_length(), head.q.bit_length()) > MAX_BITS:
         raise ValueError("number out of range in an expression table")
