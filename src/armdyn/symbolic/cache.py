@@ -242,11 +242,10 @@ def load(
         ):
             return None
         counts = (n * n, n * len(pairs(n)), n * n, n)
-        values = exprdata.decode(data["table"])
-        if len(values) != sum(counts):
-            return None
+        found: set = set()
+        values = exprdata.decode(data["table"], found=found)
         q = q_symbols(n)
-        if not exprdata.symbols_of(values) <= set(q) | set(parameters):
+        if len(values) != sum(counts) or not found <= set(q) | set(parameters):
             return None
         M, B, C, G = (values[sum(counts[:k]) : sum(counts[: k + 1])] for k in range(4))
         result = build(

@@ -100,11 +100,14 @@ def symbols_of(exprs: Sequence[sp.Expr]) -> set[sp.Symbol]:
     return found
 
 
-def decode(table: Any, symbols: Mapping[str, sp.Symbol] | None = None) -> list[sp.Expr]:
+def decode(
+    table: Any, symbols: Mapping[str, sp.Symbol] | None = None, found: set | None = None
+) -> list[sp.Expr]:
     """Return the expressions of a node table; raise ValueError on anything else.
 
     A name of ``symbols`` becomes that symbol, another DESIGN.md name armdyn's symbol
-    (:func:`armdyn.symbolic.notation.symbol`), any other a plain symbol.
+    (:func:`armdyn.symbolic.notation.symbol`), any other a plain symbol. ``found``, when
+    given, receives every symbol of the table.
     """
     from armdyn.symbolic.notation import symbol
 
@@ -131,6 +134,8 @@ def decode(table: Any, symbols: Mapping[str, sp.Symbol] | None = None) -> list[s
                 built.append(symbols.get(args[0]) or symbol(args[0]))
             except KeyError:
                 built.append(sp.Symbol(args[0]))
+            if found is not None:
+                found.add(built[-1])
             depth.append(1)
             size.append(1)
             continue
