@@ -288,7 +288,6 @@ def test_a_tampered_code_cache_is_ignored(private_cache, tamper):
     elif tamper == "order":  # the first definition reads the last one: NameError if used
         data["names"][0], data["names"][-1] = data["names"][-1], data["names"][0]
     elif tamper == "fewer":  # one output fewer: single() would return too few values
-        data["labels"].pop()
         data["table"]["roots"].pop()
     elif tamper == "twice":  # a definition again, with another value
         data["names"].append(data["names"][0])
@@ -300,7 +299,7 @@ def test_a_tampered_code_cache_is_ignored(private_cache, tamper):
         data["table"]["roots"][0] = len(data["table"]["nodes"]) - 1
     text = "{not json" if tamper == "garbage" else json.dumps(data)
     path.write_text(text)
-    parts = cache.load_parts(path.stem, codegen.TEMP_NAME, None, {s.name: s for s in d.q})
+    parts = cache.load_parts(path.stem, codegen.TEMP_NAME, {s.name: s for s in d.q})
     assert parts is None or not codegen._well_formed(*parts, d, d.q), f"{tamper}: refused"
     got = module_source(d)
     assert got == fresh, f"{tamper}: a tampered cache changed the code"

@@ -44,6 +44,7 @@ _ERRORS = (
     AttributeError,
     UnicodeDecodeError,
     ArithmeticError,
+    RecursionError,
 )
 _FILE = re.compile(r"[0-9a-f]{64}(?:-[a-z]{1,8}[0-9]{0,3}(?:-[0-9a-z]{1,8})*)?")
 _FINGERPRINTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -157,7 +158,7 @@ def read(name: str) -> Any:
         return None
     try:
         return json.loads(_read(root / f"{name}.json"))
-    except (*_ERRORS, RecursionError):
+    except _ERRORS:
         return None
 
 
@@ -260,46 +261,39 @@ def load(
             gravity=gravity,
             **fields,
         )
-    except (*_ERRORS, RecursionError):
+    except _ERRORS:
         return None
     _remember(result, data["table"])
     return result
 
 
 def store_parts(name: str, definitions: list, outputs: list) -> None:
-    """Write eliminated code: definitions (symbol, expression) and outputs (label, expression)."""
+    """Write eliminated code: definitions (symbol, expression), then output expressions."""
     try:
-        table = exprdata.encode([e for _, e in definitions] + [e for _, e in outputs])
+        table = exprdata.encode([e for _, e in definitions] + list(outputs))
     except ValueError:
         return
-    names = [s.name for s, _ in definitions]
-    labels = [str(label) for label, _ in outputs]
-    write(name, {"format": FORMAT, "names": names, "labels": labels, "table": table})
+    write(name, {"format": FORMAT, "names": [s.name for s, _ in definitions], "table": table})
 
 
 def load_parts(
-    name: str, symbol_name: re.Pattern, label: re.Pattern | None, symbols: dict | None = None
+    name: str, symbol_name: re.Pattern, symbols: dict | None = None
 ) -> tuple[list, list] | None:
     """Return cached (definitions, outputs) of :func:`store_parts`, or None.
 
-    Every definition's name must match ``symbol_name`` and every output's label ``label``
-    (``label`` None: the outputs are returned as plain expressions); ``symbols``: {name:
-    symbol} of the names to read as those symbols (:func:`exprdata.decode`).
+    Every definition's name must match ``symbol_name``; ``symbols``: {name: symbol} of
+    the names to read as those symbols (:func:`exprdata.decode`).
     """
     data = read(name)
     try:
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             return None
-        names, labels = list(data["names"]), list(data["labels"])
+        names = list(data["names"])
         if not all(isinstance(s, str) and symbol_name.fullmatch(s) for s in names):
             return None
-        if label is not None and not all(isinstance(t, str) and label.fullmatch(t) for t in labels):
-            return None
         values = exprdata.decode(data["table"], symbols)
-        if len(values) != len(names) + len(labels):
+        if len(values) < len(names):
             return None
-    except (*_ERRORS, RecursionError):
+    except _ERRORS:
         return None
-    definitions = [(sp.Symbol(s), v) for s, v in zip(names, values)]
-    rest = values[len(names) :]
-    return definitions, (list(zip(labels, rest)) if label is not None else rest)
+    return [(sp.Symbol(s), v) for s, v in zip(names, values)], values[len(names) :]

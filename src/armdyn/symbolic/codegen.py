@@ -147,11 +147,11 @@ def reduced(
     name = f"{cache.fingerprint(derivation)}-code{FORMAT}-{int(numbers)}{int(nest)}"
     own = [*derivation.q, *([] if numbers else derivation.parameters)]
     names = {_checked_name(s): s for s in own}
-    found = cache.load_parts(name, TEMP_NAME, None, names) if use_cache else None
+    found = cache.load_parts(name, TEMP_NAME, names) if use_cache else None
     if found is not None and _well_formed(*found, derivation, own):
         return found
     temps, exprs = _eliminated(derivation, numbers, nest)
-    cache.store_parts(name, temps, list(enumerate(exprs)))
+    cache.store_parts(name, temps, exprs)
     return temps, exprs
 
 

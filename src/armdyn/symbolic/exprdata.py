@@ -109,10 +109,6 @@ def decode(
     (:func:`armdyn.symbolic.notation.symbol`), any other a plain symbol. ``found``, when
     given, receives every symbol of the table.
     """
-    from armdyn.symbolic.notation import symbol
-
-    symbols = symbols or {}
-
     if not isinstance(table, dict):
         raise ValueError("malformed expression table")
     nodes, roots = table.get("nodes"), table.get("roots")
@@ -127,32 +123,13 @@ def decode(
         if not isinstance(node, list) or not node or not isinstance(node[0], str):
             raise ValueError("malformed expression node")
         kind, args = node[0], node[1:]
-        if kind == "S" and len(args) == 1 and isinstance(args[0], str):
-            if not SYMBOL_NAME.fullmatch(args[0]):
-                raise ValueError("unknown symbol name in an expression table")
-            try:
-                built.append(symbols.get(args[0]) or symbol(args[0]))
-            except KeyError:
-                built.append(sp.Symbol(args[0]))
-            if found is not None:
-                found.add(built[-1])
+        leaf = _leaf(kind, args, symbols)
+        if leaf is not None:
+            built.append(leaf)
             depth.append(1)
             size.append(1)
-            continue
-        if kind == "I" and len(args) == 1:
-            built.append(sp.Integer(_integer(args[0])))
-        elif kind == "R" and len(args) == 2:
-            p, q = _integer(args[0]), _integer(args[1])
-            if q == 0:
-                raise ValueError("a rational of denominator 0 in an expression table")
-            built.append(sp.Rational(p, q))
-        elif kind == "F" and len(args) == 1 and isinstance(args[0], str) and len(args[0]) <= 32:
-            value = float(args[0])
-            if not math.isfinite(value):
-                raise ValueError("a float that is not finite in an expression table")
-            built.append(sp.Float(value))
-        elif kind == "pi" and not args:
-            built.append(sp.pi)
+            if found is not None and leaf.is_Symbol:
+                found.add(leaf)
         else:
             parts = [_earlier(a, built) for a in args]
             if kind in _OPS and len(set(args)) != len(args):  # x + x is 2*x, x*x is x**2
@@ -164,9 +141,6 @@ def decode(
             if size[-1] > MAX_TREE:
                 raise ValueError("expressions too large written out as trees")
             built.append(_compound(kind, parts))
-        if len(depth) < len(built):
-            depth.append(1)
-            size.append(1)
         _bounded(built[-1])
     out = [_earlier(r, built) for r in roots]
     if sum(size[r] for r in roots) > MAX_TREE:  # shared subtrees cost their tree size later
@@ -174,17 +148,45 @@ def decode(
     return out
 
 
+def _leaf(kind: str, args: list, symbols: Mapping[str, sp.Symbol] | None) -> sp.Expr | None:
+    """Return the symbol or number of a leaf node (None for another kind)."""
+    from armdyn.symbolic.notation import symbol
+
+    if kind == "S" and len(args) == 1 and isinstance(args[0], str):
+        if not SYMBOL_NAME.fullmatch(args[0]):
+            raise ValueError("unknown symbol name in an expression table")
+        if symbols and args[0] in symbols:
+            return symbols[args[0]]
+        try:
+            return symbol(args[0])
+        except KeyError:
+            return sp.Symbol(args[0])
+    if kind == "I" and len(args) == 1:
+        return sp.Integer(_integer(args[0]))
+    if kind == "R" and len(args) == 2:
+        p, q = _integer(args[0]), _integer(args[1])
+        if q == 0:
+            raise ValueError("a rational of denominator 0 in an expression table")
+        return sp.Rational(p, q)
+    if kind == "F" and len(args) == 1 and isinstance(args[0], str) and len(args[0]) <= 32:
+        value = float(args[0])
+        if not math.isfinite(value):
+            raise ValueError("a float that is not finite in an expression table")
+        return sp.Float(value)
+    if kind == "pi" and not args:
+        return sp.pi
+    return None
+
+
 def _compound(kind: str, parts: list[sp.Expr]) -> sp.Expr:
     if kind in _OPS and len(parts) >= 2:
         op = _OPS[kind]
-        if (
-            any(p.is_Number for p in parts[1:])
-            or any(type(p) is op for p in parts)  # a sum in a sum, a product in a product
-        ):
+        # a sum in a sum (a product in a product), or a number after the first argument
+        if op in map(type, parts) or any(p.is_Number for p in parts[1:]):
             raise ValueError("a sum or product not in canonical form")
         # Written by encode in sympy's canonical order: rebuilt as is, not re-evaluated
         # (every symbol a table can name is commutative, so is every node).
-        return _OPS[kind]._from_args(parts, is_commutative=True)
+        return op._from_args(parts, is_commutative=True)
     if kind == "Pow" and len(parts) == 2:
         base, exp = parts
         if not _small_exponent(exp) or (base.is_Number and not exp.is_Integer and base < 0):
@@ -212,7 +214,7 @@ def _earlier(ref: Any, built: list) -> sp.Expr:
 
 def _bounded(expr: sp.Expr) -> None:
     """Raise ValueError for a node holding a number of more than MAX_BITS bits, or ∞, nan, i."""
-    if type(expr) in _NOT_REAL or (expr.is_Mul and any(type(a) in _NOT_REAL for a in expr.args)):
+    if type(expr) in _NOT_REAL or (expr.is_Mul and not _NOT_REAL.isdisjoint(map(type, expr.args))):
         raise ValueError("a number that is not finite and real in an expression table")
     head = expr.args[0] if expr.is_Mul and expr.args else expr
     if head.is_Rational and max(abs(head.p).bit_length(), head.q.bit_length()) > MAX_BITS:
