@@ -77,7 +77,7 @@ def test_structural_zeros_are_zero_whatever_the_code_computes():
             term += 0.5
 
     engine.module = ClosedFormModule(
-        3, module.rows, module.gravity, noisy, noisy_batch, module.namespace
+        3, module.rows, module.gravity, noisy, noisy_batch, module.namespace, module.tree
     )
     many = engine.batch(np.zeros((4, 3)))
     assert np.all(many.B[:, zero_b] == 0.0) and np.all(many.C[:, zero_c] == 0.0), "batch"

@@ -25,18 +25,24 @@ from __future__ import annotations
 import importlib.util
 import math
 import threading
+import warnings
 import weakref
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from armdyn.engine import eligibility
 from armdyn.engine.base import Engine
-from armdyn.engine.closed import ClosedFormEngine
+from armdyn.engine.closed import ClosedFormEngine, zero_rows
+from armdyn.engine.loader import ClosedFormModule, load_closed_form
 from armdyn.engine.parallel import workers_for
 from armdyn.engine.reference import PinocchioEngine
 from armdyn.errors import ArmdynError, ModelError
 from armdyn.form import ExplicitForm, as_configuration
 from armdyn.model import Robot, load
+
+if TYPE_CHECKING:
+    from armdyn.engine import native
 
 ENGINES = ("auto", "pinocchio", "closed-form")
 AUTO_BATCH_N = 20_000  # batches from this size get the closed form under "auto"
@@ -98,11 +104,27 @@ def closed_form_source(robot: Robot, use_cache: bool = True) -> str:
     return module_source(derive(robot, use_cache=use_cache), True, use_cache)
 
 
-def _build(robot: Robot, use_cache: bool) -> ClosedFormEngine:
-    from armdyn.engine.loader import load_closed_form
+def native_kernel(module: ClosedFormModule) -> native.NativeKernel | None:
+    """Return ``module``'s batch compiled by :mod:`armdyn.engine.native`, or None.
 
+    None when no C compiler is on PATH (:func:`armdyn.engine.native.compiler`), or with
+    a RuntimeWarning when the compiler fails: the closed form then runs on numpy, with
+    the same numbers to round-off.
+    """
+    from armdyn.engine import native
+
+    if native.compiler() is None:
+        return None
+    try:
+        return native.build(native.translate(module.tree, module.n, zero_rows(module.n)))
+    except native.NativeError as exc:
+        warnings.warn(f"{exc}; the closed form runs on numpy", RuntimeWarning, stacklevel=3)
+        return None
+
+
+def _build(robot: Robot, use_cache: bool) -> ClosedFormEngine:
     module = load_closed_form(closed_form_source(robot, use_cache))
-    return _checked(robot, ClosedFormEngine(robot, module))
+    return _checked(robot, ClosedFormEngine(robot, module, native_kernel(module)))
 
 
 def _checked(robot: Robot, engine: ClosedFormEngine) -> ClosedFormEngine:

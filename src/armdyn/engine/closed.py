@@ -12,7 +12,12 @@ whose model gravity differs from it is refused.
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
 import numpy as np
+import pinocchio as pin
 
 from armdyn.engine.base import Engine
 from armdyn.engine.loader import ClosedFormModule
@@ -22,8 +27,12 @@ from armdyn.errors import ModelError
 from armdyn.form import ExplicitForm, pairs
 from armdyn.model import Robot
 
+if TYPE_CHECKING:  # the kernel's module (ctypes, subprocess) is imported when one is built
+    from armdyn.engine.native import NativeKernel
+
 TEMP_BYTES = 256 * 2**20  # [B], budget of a batch's workspace
-MIN_CHUNK, MAX_CHUNK = 256, 4096  # configurations per chunk of a batch
+MIN_CHUNK, MAX_CHUNK = 256, 4096  # configurations per chunk of a numpy batch
+NATIVE_CHUNK = 8192  # configurations a thread takes at a time in a native batch
 MARKER = 0x7FF4_0000_DEAD_BEEF  # the bits of a NaN that no arithmetic produces
 
 
@@ -58,13 +67,28 @@ def term_views(block: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
     )
 
 
+def zero_rows(n: int) -> frozenset[int]:
+    """Return the rows of the block (:func:`batch_block`) of the structurally zero entries."""
+    zero_b, zero_c = zero_masks(n)
+    nn, p = n * n, n * (n - 1) // 2
+    rows = [n + nn + np.flatnonzero(zero_b), n + nn + n * p + np.flatnonzero(zero_c)]
+    return frozenset(int(k) for k in np.concatenate(rows))
+
+
 class ClosedFormEngine(Engine):
     """Generated closed-form code of one robot."""
 
     name = "closed-form"
 
-    def __init__(self, robot: Robot, module: ClosedFormModule) -> None:
-        """Wrap ``module``, generated for ``robot``.
+    def __init__(
+        self, robot: Robot, module: ClosedFormModule, kernel: NativeKernel | None = None
+    ) -> None:
+        """Wrap ``module``, generated for ``robot``, and its compiled ``kernel`` if any.
+
+        With a kernel (:mod:`armdyn.engine.native`), single configurations and batches
+        are evaluated by it; without, by the module's Python and numpy functions. It must
+        be the translation of ``module``'s ``batch`` with the structurally zero rows
+        skipped (:func:`zero_rows`).
 
         Raises:
             ModelError: The module is for another number of joints.
@@ -86,13 +110,29 @@ class ClosedFormEngine(Engine):
         )
         self.gravity = list(module.gravity)
         self._motion = robot.model.gravity  # the model's own gravity, not a copy
+        self._code_motion = pin.Motion(np.array([*self.gravity, 0.0, 0.0, 0.0]))
         self._g = np.array(self.gravity)
         self._g.flags.writeable = False  # shared by the results of single()
         self._written: tuple[ClosedFormModule, np.ndarray] | None = None
+        self.kernel = kernel
+        self._local = threading.local()  # each thread's scratch block of a native single
+
+    @property
+    def native(self) -> bool:
+        """Whether a compiled kernel evaluates this closed form."""
+        return self.kernel is not None
+
+    def _scratch(self) -> tuple[np.ndarray, Callable[[], None]]:
+        """Return this thread's block (n + terms,) of one configuration and its kernel call."""
+        scratch = getattr(self._local, "scratch", None)
+        if scratch is None:
+            block = np.zeros(self.n + self.cuts[-1])  # the skipped rows stay 0.0
+            scratch = self._local.scratch = (block, self.kernel.single_call(block))
+        return scratch
 
     def _gravity(self) -> np.ndarray:
         """Return the code's gravity (read-only), or raise ModelError if the robot's differs."""
-        if self._motion.linear.tolist() == self.gravity:
+        if self._motion == self._code_motion:
             return self._g
         gravity = self.robot.gravity
         raise ModelError(
@@ -107,8 +147,14 @@ class ClosedFormEngine(Engine):
         """Return the explicit form at one configuration ``q`` (n,)."""
         gravity = self._gravity()
         n, (a, b, c, total) = self.n, self.cuts
-        flat = np.fromiter(self.values(*q.tolist()), float, total)
-        flat[self.zeros] = 0.0
+        if self.kernel is not None:
+            block, call = self._scratch()
+            block[:n] = q
+            call()
+            flat = block[n:].copy()
+        else:
+            flat = np.fromiter(self.values(*q.tolist()), float, total)
+            flat[self.zeros] = 0.0
         return ExplicitForm(
             q.copy(),
             flat[:a].reshape(n, n),
@@ -152,6 +198,12 @@ class ClosedFormEngine(Engine):
         gravity = self._gravity()
         Q = np.ascontiguousarray(Q, dtype=float)
         N, n = Q.shape[0], self.n
+        if self.kernel is not None:
+            block = batch_block(N, n)
+            block[:n] = Q.T
+            self.kernel.run(block, workers_for(N, NATIVE_CHUNK, workers), NATIVE_CHUNK)
+            M, B, C, G = term_views(block[n:], n)
+            return ExplicitForm(block[:n].T, M, B, C, G, gravity.copy(), self.name)
         chunk = min(self.chunk(), max(N, 1))
         workers = workers_for(N, chunk, workers)
         block = batch_block(N, n, workers)

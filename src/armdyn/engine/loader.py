@@ -120,6 +120,7 @@ class ClosedFormModule:
         single: single(q1, …, qn) -> flat tuple M, B, C, G.
         batch: batch(q, M, B, C, G, W=None) filling the arrays.
         namespace: Everything the source defined.
+        tree: The checked syntax tree of the source (:mod:`armdyn.engine.native` reads it).
     """
 
     n: int
@@ -128,6 +129,7 @@ class ClosedFormModule:
     single: Callable[..., tuple]
     batch: Callable[..., None]
     namespace: dict[str, Any]
+    tree: ast.Module
 
 
 def check_source(source: str) -> ast.Module:
@@ -217,7 +219,8 @@ def load_closed_form(source: str) -> ClosedFormModule:
         GeneratedCodeError: The source is not of the generator's form, or lacks a name
             of the contract.
     """
-    code = compile(check_source(source), "<armdyn closed form>", "exec")
+    tree = check_source(source)
+    code = compile(tree, "<armdyn closed form>", "exec")
     namespace: dict[str, Any] = {
         "__builtins__": {**BUILTINS, "__import__": _import},
         "__name__": "armdyn_closed_form",
@@ -235,4 +238,4 @@ def load_closed_form(source: str) -> ClosedFormModule:
         ) from None
     if len(gravity) != 3:
         raise GeneratedCodeError("generated GRAVITY is not a 3-vector", value=gravity)
-    return ClosedFormModule(n, rows, gravity, single, batch, namespace)
+    return ClosedFormModule(n, rows, gravity, single, batch, namespace, tree)

@@ -1,0 +1,234 @@
+"""Native kernels: the C translation of the generated batch, its compiler and its results."""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import os
+import re
+import stat
+import tempfile
+import time
+
+import numpy as np
+import pytest
+from conftest import configurations
+
+import armdyn
+from armdyn.engine import native
+from armdyn.engine.closed import ClosedFormEngine, zero_rows
+from armdyn.engine.native import NativeError, translate
+from armdyn.engine.reference import pinocchio_terms
+from armdyn.params import random_arm
+
+
+@pytest.fixture(scope="module", autouse=True)
+def need_a_compiler():
+    """The kernels need a C compiler; CI (ARMDYN_CI=1) installs one, so there it must exist."""
+    if native.compiler() is None:
+        if os.environ.get("ARMDYN_CI"):
+            pytest.fail("no C compiler on PATH (CI installs gcc)")
+        pytest.skip("no C compiler on PATH")
+
+
+def both_engines(robot):
+    """Return the compiled (native) engine of ``robot`` and a numpy one of the same module."""
+    compiled = armdyn.compile(robot)
+    assert compiled.native, f"{robot.name}: compiled to a native kernel"
+    return compiled, ClosedFormEngine(robot, compiled.module)
+
+
+ARMS = [
+    pytest.param(lambda: armdyn.load(None), id="3-link"),
+    *(
+        pytest.param(lambda n=n: armdyn.load(random_arm(n, seed=40 + n)), id=f"random{n}")
+        for n in (1, 2, 4)
+    ),
+    pytest.param(lambda: armdyn.load("erd:ur5"), id="ur5", marks=pytest.mark.slow),
+    pytest.param(lambda: armdyn.load("urdf/puma560.toml"), id="puma560", marks=pytest.mark.slow),
+]
+
+
+@pytest.mark.parametrize("make", ARMS)
+def test_the_kernel_gives_the_numpy_programs_numbers_bit_for_bit(make):
+    robot = make()
+    fast, plain = both_engines(robot)
+    Q = np.vstack([np.zeros(robot.n), configurations(robot, 300, robot.n + 1)])
+    got, want = fast.batch(Q, 1), plain.batch(Q, 1)
+    for term in "qMBCG":
+        assert np.array_equal(getattr(got, term), getattr(want, term)), (
+            f"{robot.name}: batch {term} equals the numpy program's"
+        )
+    for s in (0, 1, 299):
+        one = fast.single(Q[s])
+        for term in "MBCG":
+            assert np.array_equal(getattr(one, term), getattr(got, term)[s]), (
+                f"{robot.name}: single {s} {term} equals the batch row"
+            )
+    for term, ref in zip("MBCG", pinocchio_terms(robot, Q)):
+        scale = max(float(np.abs(ref).max(initial=0.0)), 1e-300)
+        err = float(np.abs(getattr(got, term) - ref).max(initial=0.0)) / scale
+        assert err <= 1e-12, f"{robot.name}: {term} equals Pinocchio's (relative {err:.2g})"
+
+
+LINE = re.compile(
+    r"\s*(?:w\d+|b\[\d+ \* ld \+ r\]) = "
+    r"(?:-?(?:tan|cos|sin|sqrt)?\(?(?:w\d+|\(-?[0-9.e+-]+\))\)?"
+    r"|(?:w\d+|\(-?[0-9.e+-]+\)) [-+*/] (?:w\d+|\(-?[0-9.e+-]+\)));"
+)
+FRAME = {
+    "double tan(double), cos(double), sin(double), sqrt(double);",
+    f"void {native.SYMBOL}(double *restrict b, long ld, long start, long stop)",
+    "{",
+    "  for (long r = start; r < stop; ++r) {",
+    "  }",
+    "}",
+    "",
+}
+DECLARATION = re.compile(r"    double w\d+ = (?:b\[\d+ \* ld \+ r\]|0\.0);")
+
+
+@pytest.mark.parametrize("name", [None, "erd:double_pendulum"])
+def test_the_c_source_holds_only_rows_block_entries_and_numbers(name):
+    robot = armdyn.load(name)
+    module = armdyn.compile(robot).module
+    source = translate(module.tree, robot.n, zero_rows(robot.n))
+    for number, line in enumerate(source.split("\n"), 1):
+        assert line in FRAME or DECLARATION.fullmatch(line) or LINE.fullmatch(line), (
+            f"{robot.name}: C line {number} is of the translator's grammar: {line!r}"
+        )
+    skipped = {int(k) for k in re.findall(r"b\[(\d+) \* ld \+ r\] =", source)} & zero_rows(robot.n)
+    assert not skipped, f"{robot.name}: no store into a structurally zero entry"
+
+
+def test_a_robot_name_never_reaches_the_c_source():
+    name = 'x"); system("touch /tmp/armdyn-pwned"); /* */ #include <stdlib.h>'
+    robot = armdyn.load(dataclasses.replace(random_arm(2, seed=3), name=name))
+    assert robot.name == name, "the hostile name is the robot's"
+    source = translate(armdyn.compile(robot).module.tree, 2, zero_rows(2))
+    for piece in ("system", "include", '"', "/*", "armdyn-pwned"):
+        assert piece not in source, f"C source holds no {piece!r} of the robot's name"
+
+
+BATCH = """
+def batch(q, M, B, C, G, W=None, P=PARAMETERS):
+    \"\"\"Fill M, B, C, G.\"\"\"
+    if W is None:
+        W = _np.empty((4, len(q)))
+    W[:2] = q.T
+    w0, w1, w2, w3, *_ = W
+    {statement}
+"""
+
+
+def _translate(statement: str) -> str:
+    return translate(ast.parse(BATCH.format(statement=statement)), 2)
+
+
+def test_the_generators_statements_are_translated():
+    source = _translate(
+        "_np.add(w0, w1, out=w2); _np.tan(w2, out=w3); _np.negative(-2.5, out=w2); "
+        "_np.copyto(w3, w2); M[:, 1, 0] = w3; G[:, 1] = 0.25; _np.divide(1, w3, out=B[:, 1, 0])"
+    )
+    body = [line.strip() for line in source.split("\n")]
+    for line in (
+        "w2 = w0 + w1;",
+        "w3 = tan(w2);",
+        "w2 = -(-2.5);",
+        "w3 = w2;",
+        "b[4 * ld + r] = w3;",
+        "b[13 * ld + r] = (0.25);",
+        "b[7 * ld + r] = (1.0) / w3;",
+    ):
+        assert line in body, f"translated: {line}"
+
+
+@pytest.mark.parametrize(
+    ("statement", "message"),
+    [
+        ("_np.power(w0, 2, out=w2)", "the call 'power'"),
+        ("_np.add(w0, P['m'], out=w2)", "an operand that is not a workspace row"),
+        ("_np.add(w0, 'x', out=w2)", "an operand that is not a workspace row"),
+        ("_np.add(w0, 1e999, out=w2)", "a number that is not finite"),
+        ("_np.add(w0, w1, out=w2, where=w3)", "add with other arguments"),
+        ("_np.negative(-w1, out=w2)", "a negated operand"),
+        ("w2 = w0 + w1", "an operand that is not a workspace row"),
+        ("w01 = w0", "an operand that is not a workspace row"),
+        ("wx = w0", "an operand that is not a workspace row"),
+        ("print(w0)", "a call that is not numpy's"),
+        ("_np.lib.add(w0, w1, out=w2)", "a call that is not numpy's"),
+        ("M[:, 5, 0] = w1", "an entry index out of range"),
+        ("B[:, 0, 1] = w1", "an entry index out of range"),
+        ("M[1:, 0, 0] = w1", "a store into part of the batch"),
+        ("q[:, 0] = w1", "a store into something other than M, B, C, G"),
+        ("G[:, 0, 0] = w1", "a store into something other than M, B, C, G"),
+        ("if w0:\n        w1 = w2", "a If statement"),
+        ("for k in w0:\n        pass", "a For statement"),
+        ("return w0", "a Return statement"),
+    ],
+)
+def test_anything_else_is_refused(statement, message):
+    with pytest.raises(NativeError, match=re.escape(message)):
+        _translate(statement)
+
+
+def _fake_compiler(folder, script: str) -> str:
+    path = folder / "cc"
+    path.write_text("#!/bin/sh\n" + script + "\n")
+    path.chmod(path.stat().st_mode | stat.S_IXUSR)
+    return str(path)
+
+
+def test_a_failing_compiler_leaves_the_numpy_closed_form(tmp_path, monkeypatch):
+    _fake_compiler(tmp_path, "echo 'kernel.c: broken toolchain' >&2; exit 3")
+    monkeypatch.setenv("PATH", str(tmp_path))
+    robot = armdyn.load(random_arm(2, seed=8))
+    with pytest.warns(RuntimeWarning, match=r"failed \(exit 3\): kernel.c: broken toolchain"):
+        engine = armdyn.compile(robot)
+    assert not engine.native, "a failed compile: the numpy closed form"
+    Q = configurations(robot, 20, 2)
+    for term, ref in zip("MBCG", pinocchio_terms(robot, Q)):
+        err = float(np.abs(getattr(engine.batch(Q), term) - ref).max())
+        assert err <= 1e-12 * max(float(np.abs(ref).max()), 1.0), f"numpy closed form {term}"
+
+
+def test_no_compiler_on_path_leaves_the_numpy_closed_form(tmp_path, monkeypatch):
+    monkeypatch.setenv("PATH", str(tmp_path))
+    assert native.compiler() is None, "an empty PATH has no compiler"
+    engine = armdyn.compile(armdyn.load(random_arm(2, seed=9)))
+    assert not engine.native, "no compiler: the numpy closed form"
+    with pytest.raises(NativeError, match="no C compiler on PATH; allowed: cc, gcc, clang"):
+        native.build("void armdyn_batch(void) {}")
+
+
+def test_a_compiler_over_its_time_is_stopped(tmp_path, monkeypatch):
+    cc = _fake_compiler(tmp_path, "exec sleep 30")
+    monkeypatch.setattr(native, "COMPILE_SECONDS", 1)
+    start = time.monotonic()
+    with pytest.raises(NativeError, match="did not run: .*timed out after 1 seconds"):
+        native.build("void armdyn_batch(void) {}", cc)
+    assert time.monotonic() - start < 10, "stopped at its time limit"
+
+
+def test_a_library_without_the_kernel_is_refused():
+    with pytest.raises(NativeError, match="does not load"):
+        native.build("void something_else(void) {}")
+
+
+def test_nothing_compiled_stays_on_disk(tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    kernel = native.build(translate(armdyn.compile(armdyn.load(None)).module.tree, 3))
+    assert kernel.source_bytes > 0, "compiled"
+    assert list(tmp_path.iterdir()) == [], "the compiler's folder is removed after loading"
+
+
+def test_threads_share_a_batch_bit_for_bit():
+    engine = armdyn.compile(armdyn.load(random_arm(3, seed=11)))
+    Q = configurations(engine.robot, 40_000, 5)
+    one = engine.batch(Q, workers=1)
+    for workers in (2, 3):
+        other = engine.batch(Q, workers=workers)
+        for term in "MBCG":
+            assert np.array_equal(getattr(other, term), getattr(one, term)), (
+                f"workers={workers}: {term} equals workers=1 bit for bit"
+            )
