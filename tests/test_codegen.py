@@ -54,9 +54,10 @@ def expected(q1, q2, a=A_VALUE, g=G_VALUE):
     )
 
 
+@pytest.mark.parametrize("trig", ["tangent", "sincos"])
 @pytest.mark.parametrize("numbers", [True, False], ids=["numbers", "names"])
-def test_single_batch_and_explicit_form_equal_direct_evaluation(numbers):
-    mod = load_closed_form(module_source(toy(), numbers=numbers))
+def test_single_batch_and_explicit_form_equal_direct_evaluation(numbers, trig):
+    mod = load_closed_form(module_source(toy(), numbers=numbers, trig=trig))
     Q = np.vstack(
         [
             np.random.default_rng(1).uniform(-3, 3, (7, 2)),  # and tan(q/2) → ±∞:
@@ -113,6 +114,14 @@ def test_batch_builds_angle_sums_from_one_tangent_per_joint():
     lines, _ = batch_lines(toy())
     calls = re.findall(r"_np\.(cos|sin|tan)\(", "\n".join(lines))
     assert calls == ["tan", "tan"], f"one tangent per joint (n = 2), got {calls}"
+
+
+def test_batch_for_compiled_code_takes_each_joints_cos_and_sin():
+    lines, _ = batch_lines(toy(), trig="sincos")
+    calls = re.findall(r"_np\.(cos|sin|tan)\(", "\n".join(lines))
+    assert sorted(calls) == ["cos", "cos", "sin", "sin"], f"cos and sin per joint, got {calls}"
+    with pytest.raises(ValueError, match="trig='sine'; allowed: tangent, sincos"):
+        module_source(toy(), trig="sine")
 
 
 def test_batch_allocates_nothing_per_operation():

@@ -15,6 +15,14 @@
   installed, never call counts, timings or cache contents, so the same call gives the
   same engine (and the same numbers) whatever ran before.
 
+Where a C compiler is on PATH (:func:`armdyn.engine.native.compiler`), the closed form
+is compiled: its ``batch`` program, generated with each joint's cos and sin, is
+translated to C and evaluates single configurations and batches (threads share a batch).
+Without one, the generated Python and numpy functions evaluate it (one tangent per joint
+in the batch). Both are the closed form (``engine == "closed-form"``), equal to
+Pinocchio's numbers to round-off; whether a compiler is installed is part of what
+"installed" means above.
+
 Building a closed form checks it against Pinocchio at :data:`CHECK_SAMPLES`
 configurations (q = 0 and fresh random ones in [−4, 4] per joint; 1e-10 relative per
 term) and refuses it otherwise.
@@ -92,29 +100,27 @@ def pinocchio_engine(robot: Robot) -> PinocchioEngine:
     return engine
 
 
-def closed_form_source(robot: Robot, use_cache: bool = True) -> str:
+def closed_form_source(robot: Robot, use_cache: bool = True, trig: str = "tangent") -> str:
     """Return the generated source of ``robot``'s closed form (parameters as numbers).
 
     ``use_cache``: read the derivation and its elimination from the cache (False: make
-    them again, and overwrite the cache).
+    them again, and overwrite the cache). ``trig``: how its ``batch`` makes the joints'
+    cosines and sines (:data:`armdyn.symbolic.codegen.TRIG`).
     """
     from armdyn.symbolic.codegen import module_source
     from armdyn.symbolic.derivation import derive
 
-    return module_source(derive(robot, use_cache=use_cache), True, use_cache)
+    return module_source(derive(robot, use_cache=use_cache), True, use_cache, trig)
 
 
 def native_kernel(module: ClosedFormModule) -> native.NativeKernel | None:
     """Return ``module``'s batch compiled by :mod:`armdyn.engine.native`, or None.
 
-    None when no C compiler is on PATH (:func:`armdyn.engine.native.compiler`), or with
-    a RuntimeWarning when the compiler fails: the closed form then runs on numpy, with
-    the same numbers to round-off.
+    None, with a RuntimeWarning, when the compiler fails: the closed form then runs on
+    numpy (the same program, the same numbers).
     """
     from armdyn.engine import native
 
-    if native.compiler() is None:
-        return None
     try:
         return native.build(native.translate(module.tree, module.n, zero_rows(module.n)))
     except native.NativeError as exc:
@@ -123,7 +129,12 @@ def native_kernel(module: ClosedFormModule) -> native.NativeKernel | None:
 
 
 def _build(robot: Robot, use_cache: bool) -> ClosedFormEngine:
-    module = load_closed_form(closed_form_source(robot, use_cache))
+    from armdyn.engine import native
+
+    if native.compiler() is None:
+        module = load_closed_form(closed_form_source(robot, use_cache))
+        return _checked(robot, ClosedFormEngine(robot, module))
+    module = load_closed_form(closed_form_source(robot, use_cache, "sincos"))
     return _checked(robot, ClosedFormEngine(robot, module, native_kernel(module)))
 
 

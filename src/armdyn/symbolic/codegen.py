@@ -9,7 +9,8 @@ through one common-subexpression elimination and are printed as:
   (m, …) arrays at the rows of q (m, n), every operation a ufunc writing into a row of
   the workspace W or straight into its output entry (:mod:`armdyn.symbolic.vectorcode`),
   entries that are identically 0 skipped; sines and cosines of joint-angle sums built
-  from one tangent of the half angle per joint (:func:`_trig_definitions`);
+  from one tangent of the half angle per joint, or from each joint's cos and sin for
+  compiled code (:func:`_trig_definitions`);
 - ``explicit_form(q, **overrides)``: (M, B, C, G) at q of shape (n,) or (N, n), a fixed
   template around ``batch``.
 
@@ -39,6 +40,7 @@ from armdyn.params import NAME
 from armdyn.symbolic.exprdata import symbols_of
 
 FORMAT = 5  # of the generated source; bump when it changes
+TRIG = ("tangent", "sincos")  # how ``batch`` makes the joints' cosines and sines
 SYMBOL_NAME = re.compile(r"[A-Za-z]{1,4}[0-9]{0,3}")  # q1, L2, Izz3, g, rx1, Ixy2
 # the eliminations' names: x12 (sympy.cse, products), treecode's _n3, _c2, _s2, _p2_1_0_0
 TEMP_NAME = re.compile(r"x[0-9]{1,7}|_n[0-9]{1,7}|_[cs][0-9]{1,2}|_p[0-9]{1,2}(?:_[0-9]{1,2}){3}")
@@ -243,12 +245,14 @@ def _angle_sums(exprs: list, q: tuple) -> tuple[list, list[sp.Symbol]]:
     return [sp.sympify(e).xreplace(found) for e in exprs], list(found.values())
 
 
-def _trig_definitions(used: list[sp.Symbol], q: tuple) -> list:
+def _trig_definitions(used: list[sp.Symbol], q: tuple, trig: str = "tangent") -> list:
     """Return the definitions (symbol, expression) of ``used`` in evaluation order.
 
-    Per joint one tangent t = tan(q/2): cos q = (1 − t²)/(1 + t²), sin q = 2t/(1 + t²)
-    (numpy's float64 tan is SIMD-vectorised where its sin and cos are not). Sums by the
-    angle-sum identities; what nothing uses is dropped.
+    ``trig`` (:data:`TRIG`) "tangent": per joint one tangent t = tan(q/2),
+    cos q = (1 − t²)/(1 + t²), sin q = 2t/(1 + t²) (numpy's float64 tan is
+    SIMD-vectorised where its sin and cos are not); "sincos": cos q and sin q (compiled
+    code, where a libm tan costs more than a sin and a cos). Sums by the angle-sum
+    identities; what nothing uses is dropped.
     """
     defs: list[tuple[sp.Symbol, sp.Expr]] = []
     made: set[str] = set()
@@ -259,6 +263,9 @@ def _trig_definitions(used: list[sp.Symbol], q: tuple) -> list:
             return
         made.add(key)
         c, s = sym(f"_c{key}"), sym(f"_s{key}")
+        if len(key) == 1 and trig == "sincos":
+            defs.extend([(c, sp.cos(q[int(key) - 1])), (s, sp.sin(q[int(key) - 1]))])
+            return
         if len(key) == 1:
             t, tt, r = sym(f"_t{key}"), sym(f"_tt{key}"), sym(f"_r{key}")
             defs.extend(
@@ -312,6 +319,7 @@ def batch_parts(
     numbers: bool = True,
     eliminated: tuple[list, list] | None = None,
     nest: bool = True,
+    trig: str = "tangent",
 ) -> tuple[list, list]:
     """Return (definitions, outputs) that ``batch`` is printed from (one CSE).
 
@@ -319,7 +327,8 @@ def batch_parts(
     the common subexpressions); ``outputs`` are (target, expression) with targets
     ``"M[:, i, j]"``, ``"B[:, i, p]"``, ``"C[:, i, j]"``, ``"G[:, i]"`` (0-based), entries
     that are identically 0 left out. ``eliminated``: :func:`reduced` of the derivation,
-    when already computed. Cos/sin of joint-angle sums are replaced (:func:`_angle_sums`).
+    when already computed. Cos/sin of joint-angle sums are replaced (:func:`_angle_sums`),
+    the joints' own made as ``trig`` says (:func:`_trig_definitions`).
     The JavaScript printer (:mod:`armdyn.symbolic.jscode`) prints the same parts.
     """
     n, q = derivation.n, tuple(derivation.q)
@@ -338,17 +347,20 @@ def batch_parts(
         + [f"G[:, {i}]" for i in range(n)]
     )
     outputs = [(t, e) for t, e in zip(targets, exprs) if not (e.is_Number and e == 0)]
-    return _trig_definitions(used, q) + list(temps), outputs
+    return _trig_definitions(used, q, trig) + list(temps), outputs
 
 
 def batch_lines(
-    derivation: object, numbers: bool = True, eliminated: tuple[list, list] | None = None
+    derivation: object,
+    numbers: bool = True,
+    eliminated: tuple[list, list] | None = None,
+    trig: str = "tangent",
 ) -> tuple[list[str], int]:
     """Return the lines of ``batch`` and its number of workspace rows (:func:`batch_parts`)."""
     from armdyn.symbolic.vectorcode import Program
 
     n, q = derivation.n, tuple(derivation.q)
-    definitions, outputs = batch_parts(derivation, numbers, eliminated)
+    definitions, outputs = batch_parts(derivation, numbers, eliminated, trig=trig)
     statements = [(s, sp.sympify(e)) for s, e in definitions]
     last: dict[sp.Symbol, int] = {}
     for k, (_, e) in enumerate(statements + [(None, sp.sympify(e)) for _, e in outputs]):
@@ -413,14 +425,28 @@ def explicit_form(q, **overrides):
 '''
 
 
-def module_source(derivation: object, numbers: bool = True, use_cache: bool = True) -> str:
-    """Return the module described in the module docstring (``use_cache``: :func:`reduced`'s)."""
+def module_source(
+    derivation: object, numbers: bool = True, use_cache: bool = True, trig: str = "tangent"
+) -> str:
+    """Return the module described in the module docstring.
+
+    Args:
+        derivation: The derivation.
+        numbers: Parameter values substituted (True) or read from ``P`` by name.
+        use_cache: Read and write :func:`reduced`'s elimination in the cache.
+        trig: How ``batch`` makes each joint's cosine and sine (:data:`TRIG`).
+
+    Raises:
+        ValueError: ``trig`` is not one of :data:`TRIG`.
+    """
+    if trig not in TRIG:
+        raise ValueError(f"trig={trig!r}; allowed: {', '.join(TRIG)}")
     d = derivation
     name = d.robot_name if isinstance(d.robot_name, str) and NAME.match(d.robot_name) else None
     params = {} if numbers else {_checked_name(s): float(v) for s, v in d.parameters.items()}
     gravity = tuple(float(x) for x in d.gravity)
     eliminated = reduced(d, numbers, use_cache=use_cache)
-    batch, rows = batch_lines(d, numbers, eliminated)
+    batch, rows = batch_lines(d, numbers, eliminated, trig)
     body = single_lines(d, numbers, eliminated) + ["", ""] + batch
     lines = [
         '"""Khatib\'s explicit form M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ.',
