@@ -19,6 +19,7 @@ from armdyn.engine import native
 from armdyn.engine.closed import ClosedFormEngine, zero_rows
 from armdyn.engine.native import NativeError, translate
 from armdyn.engine.reference import pinocchio_terms
+from armdyn.engine.structure import zero_masks
 from armdyn.params import random_arm
 
 
@@ -103,6 +104,29 @@ def test_the_c_source_holds_only_rows_block_entries_and_numbers(name):
         )
     skipped = {int(k) for k in re.findall(r"b\[(\d+) \* ld \+ r\] =", source)} & zero_rows(robot.n)
     assert not skipped, f"{robot.name}: no store into a structurally zero entry"
+
+
+@pytest.mark.parametrize("name", [None, "erd:ur5"])
+def test_every_block_row_is_written_once_by_q_the_kernel_or_zero(name):
+    robot = armdyn.load(name)
+    engine = armdyn.compile(robot)
+    n, rows = robot.n, robot.n + engine.cuts[-1]
+    source = translate(engine.module.tree, n, zero_rows(n))
+    stores = {int(k) for k in re.findall(r"b\[(\d+) \* ld \+ r\] =", source)}
+    zeroed = set(engine._unwritten().tolist())
+    assert not stores & zeroed, f"{robot.name}: no row both computed and zeroed"
+    assert stores | zeroed | set(range(n)) == set(range(rows)), f"{robot.name}: every row"
+    assert zero_rows(n) <= zeroed, f"{robot.name}: the structural zeros are zeroed"
+    Q = configurations(robot, 20_000, 3)
+    for attempt in range(3):  # freed NaN memory of the block's size, as np.empty may reuse
+        junk = np.full((rows, len(Q)), np.nan)
+        del junk
+        form = engine.batch(Q)
+        for term in "MBCG":
+            assert np.isfinite(getattr(form, term)).all(), f"{robot.name}: {term} all written"
+        zero_b, zero_c = zero_masks(n)
+        assert np.all(form.B[:, zero_b] == 0.0), f"{robot.name}, {attempt}: B's zeros"
+        assert np.all(form.C[:, zero_c] == 0.0), f"{robot.name}, {attempt}: C's zeros"
 
 
 def test_a_robot_name_never_reaches_the_c_source():

@@ -33,6 +33,7 @@ if TYPE_CHECKING:  # the kernel's module (ctypes, subprocess) is imported when o
 TEMP_BYTES = 256 * 2**20  # [B], budget of a batch's workspace
 MIN_CHUNK, MAX_CHUNK = 256, 4096  # configurations per chunk of a numpy batch
 NATIVE_CHUNK = 8192  # configurations a thread takes at a time in a native batch
+NATIVE_PARALLEL_N = 4 * NATIVE_CHUNK  # configurations from which a native batch is threaded
 MARKER = 0x7FF4_0000_DEAD_BEEF  # the bits of a NaN that no arithmetic produces
 
 
@@ -115,6 +116,7 @@ class ClosedFormEngine(Engine):
         self._g.flags.writeable = False  # shared by the results of single()
         self._written: tuple[ClosedFormModule, np.ndarray] | None = None
         self.kernel = kernel
+        self._kernel_rows: np.ndarray | None = None
         self._local = threading.local()  # each thread's scratch block of a native single
 
     @property
@@ -178,6 +180,15 @@ class ClosedFormEngine(Engine):
             self._written = (self.module, np.flatnonzero(bits[:, 0] != MARKER))
         return self._written[1]
 
+    def _unwritten(self) -> np.ndarray:
+        """Return the block rows the kernel never writes (0.0 in every result)."""
+        if self._kernel_rows is None:
+            n, zero = self.n, zero_rows(self.n)
+            written = {int(k) for k in n + self.written()} - zero
+            unwritten = [k for k in range(n, n + self.cuts[-1]) if k not in written]
+            self._kernel_rows = np.array(unwritten, dtype=np.intp)
+        return self._kernel_rows
+
     def chunk(self) -> int:
         """Return the configurations per chunk that keep the workspace under TEMP_BYTES."""
         rows = self.module.rows
@@ -188,8 +199,9 @@ class ClosedFormEngine(Engine):
 
         Args:
             Q: Configurations (N, n).
-            workers: Processes sharing the chunks (:mod:`armdyn.engine.parallel`; None:
-                all available cores from PARALLEL_N rows, one below). The chunks do not
+            workers: Threads of the kernel (:data:`NATIVE_PARALLEL_N`), or processes of
+                the numpy code (:mod:`armdyn.engine.parallel`), sharing the chunks; None:
+                all available cores from that many rows, one below. The chunks do not
                 depend on it, so neither do the results.
 
         Raises:
@@ -199,9 +211,12 @@ class ClosedFormEngine(Engine):
         Q = np.ascontiguousarray(Q, dtype=float)
         N, n = Q.shape[0], self.n
         if self.kernel is not None:
-            block = batch_block(N, n)
+            # every row is written once: q here, the kernel's entries by it, the rest 0.0
+            block = np.empty((n + self.cuts[-1], N))
             block[:n] = Q.T
-            self.kernel.run(block, workers_for(N, NATIVE_CHUNK, workers), NATIVE_CHUNK)
+            block[self._unwritten()] = 0.0
+            threads = workers_for(N, NATIVE_CHUNK, workers, NATIVE_PARALLEL_N)
+            self.kernel.run(block, threads, NATIVE_CHUNK)
             M, B, C, G = term_views(block[n:], n)
             return ExplicitForm(block[:n].T, M, B, C, G, gravity.copy(), self.name)
         chunk = min(self.chunk(), max(N, 1))

@@ -72,20 +72,22 @@ def available_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def workers_for(count: int, chunk: int, workers: int | None) -> int:
+def workers_for(count: int, chunk: int, workers: int | None, threshold: int = PARALLEL_N) -> int:
     """Return the workers a batch of ``count`` configurations in chunks of ``chunk`` uses.
 
     Args:
         count: Configurations in the batch.
         chunk: Configurations per chunk.
-        workers: Requested processes (``None``: :func:`available_workers` from
-            :data:`PARALLEL_N` configurations on, 1 below).
+        workers: Requested workers (``None``: :func:`available_workers` from
+            ``threshold`` configurations on, 1 below).
+        threshold: Configurations from which ``None`` means all cores (default
+            :data:`PARALLEL_N`, for processes).
 
     Raises:
         ArmdynError: ``workers`` is not a positive integer.
     """
     if workers is None:
-        workers = available_workers() if count >= PARALLEL_N else 1
+        workers = available_workers() if count >= threshold else 1
     elif isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ArmdynError(
             f"workers={workers!r} is not allowed; a positive integer or None "
