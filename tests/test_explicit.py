@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import armdyn
 from armdyn.apps.seed import SeedParameters, seed_explicit
-from armdyn.form import christoffel_matrix, pairs, velocity_torques
+from armdyn.form import ExplicitForm, assemble, christoffel_matrix, pairs, velocity_torques
 from armdyn.params import random_arm
 
 ARMS = [
@@ -174,3 +176,16 @@ def test_bad_configurations(q, needle):
     with pytest.raises(armdyn.ArmdynError) as info:
         armdyn.explicit_form(armdyn.load(), q)
     assert needle in str(info.value), f"{q!r}: {info.value}"
+
+
+def test_assemble_makes_the_constructors_frozen_object():
+    values = [np.zeros(2), np.eye(2), np.ones((2, 1)), np.full((2, 2), 3.0), np.ones(2)]
+    made = assemble(*values, np.array([0.0, 0.0, -9.81]), "pinocchio")
+    built = ExplicitForm(*values, np.array([0.0, 0.0, -9.81]), "pinocchio")
+    assert type(made) is ExplicitForm, "an ExplicitForm"
+    for field in dataclasses.fields(ExplicitForm):
+        a, b = getattr(made, field.name), getattr(built, field.name)
+        assert a is b or np.array_equal(a, b), f"field {field.name} as the constructor sets it"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        made.M = np.zeros((2, 2))
+    assert repr(made) == repr(built), "the same repr"

@@ -89,6 +89,36 @@ class ExplicitForm:
         return christoffel_from_bc(self.B, self.C)
 
 
+_SET_Q, _SET_M, _SET_B, _SET_C, _SET_G, _SET_GRAVITY, _SET_ENGINE = (
+    getattr(ExplicitForm, name).__set__ for name in ("q", "M", "B", "C", "G", "gravity", "engine")
+)
+
+
+def assemble(
+    q: np.ndarray,
+    M: np.ndarray,
+    B: np.ndarray,
+    C: np.ndarray,
+    G: np.ndarray,
+    gravity: np.ndarray,
+    engine: str,
+) -> ExplicitForm:
+    """Return ``ExplicitForm(q, M, B, C, G, gravity, engine)``, made in half the time.
+
+    For the engines' one-configuration calls: the object is the constructor's, its
+    fields set through their slots instead of the frozen dataclass's ``object.__setattr__``.
+    """
+    form = object.__new__(ExplicitForm)
+    _SET_Q(form, q)
+    _SET_M(form, M)
+    _SET_B(form, B)
+    _SET_C(form, C)
+    _SET_G(form, G)
+    _SET_GRAVITY(form, gravity)
+    _SET_ENGINE(form, engine)
+    return form
+
+
 def velocity_torques(B: np.ndarray, C: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """Return B[q̇q̇] + C[q̇²]: the velocity-dependent torques [N·m]."""
     qd = np.asarray(qd, dtype=float)

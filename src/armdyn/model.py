@@ -63,9 +63,9 @@ class Robot:
     joint_names: tuple[str, ...] = field(default=())
     dh: DHArm | None = None  # the DH table, for arms from a dh/mdh parameters file
 
-    @property
+    @cached_property
     def n(self) -> int:
-        """Number of degrees of freedom."""
+        """Number of degrees of freedom (the model's nv, which a model never changes)."""
         return self.model.nv
 
     @property

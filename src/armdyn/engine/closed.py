@@ -13,7 +13,6 @@ whose model gravity differs from it is refused.
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -24,7 +23,7 @@ from armdyn.engine.loader import ClosedFormModule
 from armdyn.engine.parallel import run_chunks, workers_for, zeros
 from armdyn.engine.structure import zero_masks
 from armdyn.errors import ModelError
-from armdyn.form import ExplicitForm, pairs
+from armdyn.form import ExplicitForm, assemble, pairs
 from armdyn.model import Robot
 
 if TYPE_CHECKING:  # the kernel's module (ctypes, subprocess) is imported when one is built
@@ -124,12 +123,25 @@ class ClosedFormEngine(Engine):
         """Whether a compiled kernel evaluates this closed form."""
         return self.kernel is not None
 
-    def _scratch(self) -> tuple[np.ndarray, Callable[[], None]]:
-        """Return this thread's block (n + terms,) of one configuration and its kernel call."""
+    def _scratch(self) -> tuple:
+        """Return this thread's one-configuration block as (q, kernel call, M, B, C, G).
+
+        q, M, B, C, G are views of the block (n + terms,); the rows the kernel skips
+        stay 0.0.
+        """
         scratch = getattr(self._local, "scratch", None)
         if scratch is None:
-            block = np.zeros(self.n + self.cuts[-1])  # the skipped rows stay 0.0
-            scratch = self._local.scratch = (block, self.kernel.single_call(block))
+            n, (a, b, c, _) = self.n, self.cuts
+            block = np.zeros(n + self.cuts[-1])
+            terms = block[n:]
+            scratch = self._local.scratch = (
+                block[:n],
+                self.kernel.single_call(block),
+                terms[:a].reshape(n, n),
+                terms[a:b].reshape(n, self.p),
+                terms[b:c].reshape(n, n),
+                terms[c:],
+            )
         return scratch
 
     def _gravity(self) -> np.ndarray:
@@ -148,16 +160,15 @@ class ClosedFormEngine(Engine):
     def single(self, q: np.ndarray) -> ExplicitForm:
         """Return the explicit form at one configuration ``q`` (n,)."""
         gravity = self._gravity()
-        n, (a, b, c, total) = self.n, self.cuts
         if self.kernel is not None:
-            block, call = self._scratch()
-            block[:n] = q
+            into, call, M, B, C, G = self._scratch()
+            into[...] = q
             call()
-            flat = block[n:].copy()
-        else:
-            flat = np.fromiter(self.values(*q.tolist()), float, total)
-            flat[self.zeros] = 0.0
-        return ExplicitForm(
+            return assemble(q.copy(), M.copy(), B.copy(), C.copy(), G.copy(), gravity, self.name)
+        n, (a, b, c, total) = self.n, self.cuts
+        flat = np.fromiter(self.values(*q.tolist()), float, total)
+        flat[self.zeros] = 0.0
+        return assemble(
             q.copy(),
             flat[:a].reshape(n, n),
             flat[a:b].reshape(n, self.p),

@@ -18,7 +18,7 @@ import pinocchio as pin
 
 from armdyn.engine.base import Engine
 from armdyn.engine.structure import zero_masks
-from armdyn.form import ExplicitForm, pairs
+from armdyn.form import ExplicitForm, assemble, pairs
 from armdyn.model import Robot
 
 
@@ -91,7 +91,7 @@ class PinocchioEngine(Engine):
     def single(self, q: np.ndarray) -> ExplicitForm:
         """Return the explicit form at one configuration ``q`` (n,)."""
         M, B, C, G = self.terms(q)
-        return ExplicitForm(q.copy(), M, B, C, G, self._motion.linear.copy(), self.name)
+        return assemble(q.copy(), M, B, C, G, self._motion.linear.copy(), self.name)
 
     def batch(self, Q: np.ndarray) -> ExplicitForm:
         """Return the explicit form at every row of ``Q`` (N, n), row by row."""
