@@ -15,7 +15,7 @@ import pytest
 from conftest import configurations
 
 import armdyn
-from armdyn.engine import native
+from armdyn.engine import closed, native
 from armdyn.engine.closed import ClosedFormEngine, zero_rows
 from armdyn.engine.native import NativeError, translate
 from armdyn.engine.reference import pinocchio_terms
@@ -118,6 +118,7 @@ def test_every_block_row_is_written_once_by_q_the_kernel_or_zero(name):
     assert stores | zeroed | set(range(n)) == set(range(rows)), f"{robot.name}: every row"
     assert zero_rows(n) <= zeroed, f"{robot.name}: the structural zeros are zeroed"
     Q = configurations(robot, 20_000, 3)
+    assert 8 * rows * len(Q) < closed.FRESH_BYTES, "a block the engine zeroes row by row"
     for attempt in range(3):  # freed NaN memory of the block's size, as np.empty may reuse
         junk = np.full((rows, len(Q)), np.nan)
         del junk
@@ -250,10 +251,16 @@ def test_nothing_compiled_stays_on_disk(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == [], "the compiler's folder is removed after loading"
 
 
-def test_threads_share_a_batch_bit_for_bit():
+@pytest.mark.parametrize("fresh", [0, 2**62], ids=["zero-filled", "zeroed-by-rows"])
+def test_threads_share_a_batch_bit_for_bit(fresh, monkeypatch):
+    monkeypatch.setattr(closed, "FRESH_BYTES", fresh)  # either way of making the block
     engine = armdyn.compile(armdyn.load(random_arm(3, seed=11)))
     Q = configurations(engine.robot, 40_000, 5)
     one = engine.batch(Q, workers=1)
+    plain = ClosedFormEngine(engine.robot, engine.module).batch(Q[:500])
+    for term in "MBCG":
+        err = float(np.abs(getattr(one, term)[:500] - getattr(plain, term)).max())
+        assert err <= 1e-13, f"{fresh=}: {term} is the numpy program's ({err:.2g})"
     for workers in (2, 3):
         other = engine.batch(Q, workers=workers)
         for term in "MBCG":

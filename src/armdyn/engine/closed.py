@@ -33,6 +33,7 @@ TEMP_BYTES = 256 * 2**20  # [B], budget of a batch's workspace
 MIN_CHUNK, MAX_CHUNK = 256, 4096  # configurations per chunk of a numpy batch
 NATIVE_CHUNK = 8192  # configurations a thread takes at a time in a native batch
 NATIVE_PARALLEL_N = 4 * NATIVE_CHUNK  # configurations from which a native batch is threaded
+FRESH_BYTES = 64 * 2**20  # [B], a native block from this size is zero-filled by the OS
 MARKER = 0x7FF4_0000_DEAD_BEEF  # the bits of a NaN that no arithmetic produces
 
 
@@ -222,10 +223,15 @@ class ClosedFormEngine(Engine):
         Q = np.ascontiguousarray(Q, dtype=float)
         N, n = Q.shape[0], self.n
         if self.kernel is not None:
-            # every row is written once: q here, the kernel's entries by it, the rest 0.0
-            block = np.empty((n + self.cuts[-1], N))
+            # each row written once: q here, the kernel's entries by it, the rest 0.0 (a
+            # big block comes zero-filled from the OS, the rows never written unmapped)
+            shape = (n + self.cuts[-1], N)
+            if 8 * shape[0] * N >= FRESH_BYTES:
+                block = np.zeros(shape)
+            else:
+                block = np.empty(shape)
+                block[self._unwritten()] = 0.0
             block[:n] = Q.T
-            block[self._unwritten()] = 0.0
             threads = workers_for(N, NATIVE_CHUNK, workers, NATIVE_PARALLEL_N)
             self.kernel.run(block, threads, NATIVE_CHUNK)
             M, B, C, G = term_views(block[n:], n)
