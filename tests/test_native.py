@@ -227,7 +227,7 @@ def test_no_compiler_on_path_leaves_the_numpy_closed_form(tmp_path, monkeypatch)
     engine = armdyn.compile(armdyn.load(random_arm(2, seed=9)))
     assert not engine.native, "no compiler: the numpy closed form"
     with pytest.raises(NativeError, match="no C compiler on PATH; allowed: cc, gcc, clang"):
-        native.build("void armdyn_batch(void) {}")
+        native.build("void armdyn_batch(void) {}", 1)
 
 
 def test_a_compiler_over_its_time_is_stopped(tmp_path, monkeypatch):
@@ -235,18 +235,18 @@ def test_a_compiler_over_its_time_is_stopped(tmp_path, monkeypatch):
     monkeypatch.setattr(native, "COMPILE_SECONDS", 1)
     start = time.monotonic()
     with pytest.raises(NativeError, match="did not run: .*timed out after 1 seconds"):
-        native.build("void armdyn_batch(void) {}", cc)
+        native.build("void armdyn_batch(void) {}", 1, cc)
     assert time.monotonic() - start < 10, "stopped at its time limit"
 
 
 def test_a_library_without_the_kernel_is_refused():
     with pytest.raises(NativeError, match="does not load"):
-        native.build("void something_else(void) {}")
+        native.build("void something_else(void) {}", 1)
 
 
 def test_nothing_compiled_stays_on_disk(tmp_path, monkeypatch):
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
-    kernel = native.build(translate(armdyn.compile(armdyn.load(None)).module.tree, 3))
+    kernel = native.build(translate(armdyn.compile(armdyn.load(None)).module.tree, 3), 3)
     assert kernel.source_bytes > 0, "compiled"
     assert list(tmp_path.iterdir()) == [], "the compiler's folder is removed after loading"
 
@@ -267,3 +267,27 @@ def test_threads_share_a_batch_bit_for_bit(fresh, monkeypatch):
             assert np.array_equal(getattr(other, term), getattr(one, term)), (
                 f"workers={workers}: {term} equals workers=1 bit for bit"
             )
+
+
+@pytest.mark.parametrize(
+    "block",
+    [
+        np.zeros((32, 10)),  # one row short
+        np.zeros((34, 10)),
+        np.zeros((33, 10))[:, ::2],  # not C-ordered
+        np.zeros((33, 10), dtype=np.float32),
+        np.zeros(33 * 10),
+    ],
+    ids=["short", "long", "strided", "float32", "flat"],
+)
+def test_a_block_of_another_shape_never_reaches_the_kernel(block):
+    kernel = armdyn.compile(armdyn.load(None)).kernel
+    assert kernel.rows == 33, "3 joints: 3 + 18 + 9 + 3 rows"
+    with pytest.raises(NativeError, match="a kernel block must be a writable C-ordered float64"):
+        kernel.run(block)
+    frozen = np.zeros((33, 4))
+    frozen.flags.writeable = False
+    with pytest.raises(NativeError, match="of 33 rows and 2 dimension"):
+        kernel.run(frozen)
+    with pytest.raises(NativeError, match="of 33 rows and 1 dimension"):
+        kernel.single_call(np.zeros(32))

@@ -122,7 +122,8 @@ def native_kernel(module: ClosedFormModule) -> native.NativeKernel | None:
     from armdyn.engine import native
 
     try:
-        return native.build(native.translate(module.tree, module.n, zero_rows(module.n)))
+        source = native.translate(module.tree, module.n, zero_rows(module.n))
+        return native.build(source, module.n)
     except native.NativeError as exc:
         warnings.warn(f"{exc}; the closed form runs on numpy", RuntimeWarning, stacklevel=3)
         return None

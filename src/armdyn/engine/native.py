@@ -62,19 +62,36 @@ class NativeKernel:
         function: The ctypes function (block address, ld, start, stop).
         library: The loaded shared library (kept alive with the function).
         source_bytes: Size of the C source [B].
+        rows: Rows of the blocks it reads and writes (n + 2n² + n·n(n−1)/2 + n); a block
+            of another size is refused before the kernel can touch it.
     """
 
     function: ctypes._CFuncPtr
     library: ctypes.CDLL
     source_bytes: int
+    rows: int
+
+    def _refuse_other(self, block: np.ndarray, ndim: int) -> None:
+        if not (
+            block.ndim == ndim
+            and block.shape[0] == self.rows
+            and block.flags.c_contiguous
+            and block.flags.writeable
+            and block.dtype == np.float64
+        ):
+            raise NativeError(
+                f"a kernel block must be a writable C-ordered float64 array of {self.rows} "
+                f"rows and {ndim} dimension(s), not {block.dtype} {block.shape}",
+                value=block.shape,
+                allowed=self.rows,
+            )
 
     def single_call(self, block: np.ndarray) -> Callable[[], None]:
         """Return a call of the kernel on the one column of ``block`` (kept alive by it).
 
         Its arguments are made once as ctypes objects (the cheapest call ctypes has).
         """
-        if block.ndim != 1 or not block.flags.c_contiguous or block.dtype != np.float64:
-            raise NativeError("a single-column block must be 1-D float64", value=block.shape)
+        self._refuse_other(block, 1)
         function = self.library[SYMBOL]  # a function object of its own: no argtypes
         function.restype = None
         one, zero = ctypes.c_long(1), ctypes.c_long(0)
@@ -88,8 +105,7 @@ class NativeKernel:
         depend on ``workers``. An exception in the caller (Ctrl-C) stops the threads
         after the chunk in hand, before it propagates.
         """
-        if not block.flags.c_contiguous or block.dtype != np.float64:
-            raise NativeError("a kernel block must be C-ordered float64", value=block.dtype)
+        self._refuse_other(block, 2)
         address, count = block.ctypes.data, block.shape[1]
         if workers <= 1 or count <= chunk:
             self.function(address, count, 0, count)
@@ -224,6 +240,11 @@ class _Translator:
         return f"{lhs} = -{args[0]};" if op == "-" else f"{lhs} = {op}({args[0]});"
 
 
+def block_rows(n: int) -> int:
+    """Return the rows of a block of ``n`` joints: q, M, B, C, G."""
+    return n + 2 * n * n + n * (n * (n - 1) // 2) + n
+
+
 def _batch_function(tree: ast.Module) -> ast.FunctionDef:
     for node in tree.body:
         if type(node) is ast.FunctionDef and node.name == "batch":
@@ -296,11 +317,12 @@ def _limits() -> None:  # pragma: no cover - runs in the compiler's child proces
     resource.setrlimit(resource.RLIMIT_AS, (COMPILE_BYTES, COMPILE_BYTES))
 
 
-def build(source: str, cc: str | None = None) -> NativeKernel:
+def build(source: str, n: int, cc: str | None = None) -> NativeKernel:
     """Compile the C ``source`` of :func:`translate` and return its loaded kernel.
 
     Args:
         source: The translated program.
+        n: Number of joints it was translated for.
         cc: The compiler (default: :func:`compiler`).
 
     Raises:
@@ -341,4 +363,4 @@ def build(source: str, cc: str | None = None) -> NativeKernel:
             raise NativeError(f"the compiled kernel does not load: {exc}", value=cc) from None
     function.restype = None
     function.argtypes = (ctypes.c_void_p, ctypes.c_long, ctypes.c_long, ctypes.c_long)
-    return NativeKernel(function, loaded, len(source))
+    return NativeKernel(function, loaded, len(source), block_rows(n))
