@@ -79,7 +79,7 @@ def test_table_lists_every_result_and_machine_names_the_versions(quick_json):
     for line, r in zip(lines[2:], results):
         assert line.split()[0] == r.case and f"{r.ratio:.3f}" in line, f"{r.case}: row"
     info = machine()
-    for needle in ("nproc", "Python", "pin", "numpy"):
+    for needle in ("nproc", "Python", "pin", "numpy", "closed forms compiled by"):
         assert needle in info, f"machine line names {needle}: {info}"
 
 

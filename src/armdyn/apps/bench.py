@@ -300,7 +300,7 @@ def markdown(results: list[Result]) -> str:
 
 
 def machine() -> str:
-    """Return one line naming this machine: cores, CPU model, Python, pin, numpy."""
+    """Return one line naming this machine: cores, CPU, Python, pin, numpy, C compiler."""
     cpu = "unknown CPU"
     try:
         with open("/proc/cpuinfo", encoding="utf-8") as handle:
@@ -310,7 +310,11 @@ def machine() -> str:
                     break
     except OSError:
         pass
+    from armdyn.engine.native import compiler
+
+    cc = compiler()
     return (
         f"{os.cpu_count()} cores (nproc), {cpu}; Python {sys.version.split()[0]}, "
-        f"pin {pin.__version__}, numpy {np.__version__}"
+        f"pin {pin.__version__}, numpy {np.__version__}; closed forms compiled by "
+        f"{os.path.basename(cc) if cc else 'no C compiler (numpy)'}"
     )
