@@ -67,12 +67,13 @@ def joint_motions(robot: Robot) -> list[dict]:
 
 def geometry_nodes(scene: object) -> list[dict]:
     """Return, per visual of ``scene``, its meshcat path, joint and scaled placement."""
-    from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform
+    from armdyn.apps.visualise import meshcat_visualizer
 
+    scaled = meshcat_visualizer().applyScalingOnHomegeneousTransform
     out = []
     for obj in scene.gmodel.geometryObjects:
         name = scene.pv.getViewerNodeName(obj, pin.GeometryType.VISUAL)
-        local = applyScalingOnHomegeneousTransform(obj.placement.homogeneous, obj.meshScale)
+        local = scaled(obj.placement.homogeneous, obj.meshScale)
         out.append(
             {
                 "path": ["meshcat", *name.split("/")],
