@@ -223,9 +223,9 @@ CHROMIUM_ARGS = [
 ]
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def browser():
-    """Headless Chromium; missing: fail under ARMDYN_CI=1, else skip."""
+    """Headless Chromium, one per test process; missing: fail under ARMDYN_CI=1, else skip."""
     why = None
     try:
         from playwright.sync_api import sync_playwright

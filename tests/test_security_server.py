@@ -174,12 +174,12 @@ def test_cross_origin_websockets_are_refused_and_bad_messages_logged_in_one_line
 
 @pytest.mark.slow
 def test_the_first_signal_stops_the_server_every_time(arm):
-    for pair in range(25):  # two servers at a time: start-up dominates
-        ports = [24000 + 14 * pair, 24007 + 14 * pair]
+    for batch in range(10):  # five servers start at a time: start-up dominates
+        ports = [24000 + 35 * batch + 7 * k for k in range(5)]
         spawned = [_spawn(arm, port) for port in ports]
         started = [_start(arm, port, proc) for port, proc in zip(ports, spawned)]
         for k, (proc, port) in enumerate(started):
-            i = 2 * pair + k
+            i = 5 * batch + k
             sig = signal.SIGTERM if i % 5 == 4 else signal.SIGINT
             elapsed, _, err = _stop(proc, sig)
             case = f"try {i + 1} ({signal.Signals(sig).name})"
