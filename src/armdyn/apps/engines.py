@@ -32,9 +32,12 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import sys
 import threading
+import time
 import warnings
 import weakref
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -47,6 +50,7 @@ from armdyn.engine.parallel import workers_for
 from armdyn.engine.reference import PinocchioEngine
 from armdyn.errors import ArmdynError, ModelError
 from armdyn.form import ExplicitForm, as_configuration
+from armdyn.limits import shown
 from armdyn.model import Robot, load
 
 if TYPE_CHECKING:
@@ -56,6 +60,7 @@ ENGINES = ("auto", "pinocchio", "closed-form")
 AUTO_BATCH_N = 20_000  # batches from this size get the closed form under "auto"
 CHECK_SAMPLES = 3  # configurations a new closed form is checked at
 CHECK_RTOL = 1e-10  # relative to each term's largest magnitude
+BUILD_NOTE_SECONDS = 1.0  # [s], a build's steps are printed on stderr from then on
 
 _CLOSED: weakref.WeakKeyDictionary[Robot, ClosedFormEngine] = weakref.WeakKeyDictionary()
 _LOCK = threading.Lock()
@@ -100,17 +105,56 @@ def pinocchio_engine(robot: Robot) -> PinocchioEngine:
     return engine
 
 
-def closed_form_source(robot: Robot, use_cache: bool = True, trig: str = "tangent") -> str:
+def closed_form_source(
+    robot: Robot,
+    use_cache: bool = True,
+    trig: str = "tangent",
+    progress: Callable[[str], None] | None = None,
+) -> str:
     """Return the generated source of ``robot``'s closed form (parameters as numbers).
 
     ``use_cache``: read the derivation and its elimination from the cache (False: make
     them again, and overwrite the cache). ``trig``: how its ``batch`` makes the joints'
-    cosines and sines (:data:`armdyn.symbolic.codegen.TRIG`).
+    cosines and sines (:data:`armdyn.symbolic.codegen.TRIG`). ``progress``: called with
+    each step's message.
     """
     from armdyn.symbolic.codegen import module_source
     from armdyn.symbolic.derivation import derive
 
-    return module_source(derive(robot, use_cache=use_cache), True, use_cache, trig)
+    derivation = derive(robot, progress=progress, use_cache=use_cache)
+    if progress is not None:
+        progress("eliminating common subexpressions and printing the code")
+    return module_source(derivation, True, use_cache, trig)
+
+
+class BuildProgress:
+    """Messages of a closed-form build on stderr, from :data:`BUILD_NOTE_SECONDS` on.
+
+    A build that ends sooner prints nothing; a longer one prints the step it is at when
+    the time is reached, and each later step, as ``armdyn: building the closed form of
+    NAME (1.3 s): STEP``.
+    """
+
+    def __init__(self, name: str) -> None:
+        """Start the clock of the build of the robot ``name``."""
+        self.name, self.start, self.step = name, time.monotonic(), ""
+
+    def __call__(self, step: str) -> None:
+        """Note that the build is at ``step`` (printed once the time is reached)."""
+        self.step = step
+        self.show()
+
+    def show(self) -> None:
+        """Print the current step if the build has taken :data:`BUILD_NOTE_SECONDS`."""
+        elapsed = time.monotonic() - self.start
+        if elapsed >= BUILD_NOTE_SECONDS and self.step:
+            print(
+                f"armdyn: building the closed form of {shown(self.name)} ({elapsed:.1f} s): "
+                f"{self.step}",
+                file=sys.stderr,
+                flush=True,
+            )
+            self.step = ""
 
 
 def native_kernel(module: ClosedFormModule) -> native.NativeKernel | None:
@@ -132,11 +176,16 @@ def native_kernel(module: ClosedFormModule) -> native.NativeKernel | None:
 def _build(robot: Robot, use_cache: bool) -> ClosedFormEngine:
     from armdyn.engine import native
 
-    if native.compiler() is None:
-        module = load_closed_form(closed_form_source(robot, use_cache))
-        return _checked(robot, ClosedFormEngine(robot, module))
-    module = load_closed_form(closed_form_source(robot, use_cache, "sincos"))
-    return _checked(robot, ClosedFormEngine(robot, module, native_kernel(module)))
+    progress = BuildProgress(robot.name)
+    compiled = native.compiler() is not None
+    source = closed_form_source(robot, use_cache, "sincos" if compiled else "tangent", progress)
+    module = load_closed_form(source)
+    kernel = None
+    if compiled:
+        progress("compiling the C kernel")
+        kernel = native_kernel(module)
+    progress(f"checking it against Pinocchio at {CHECK_SAMPLES} configurations")
+    return _checked(robot, ClosedFormEngine(robot, module, kernel))
 
 
 def _checked(robot: Robot, engine: ClosedFormEngine) -> ClosedFormEngine:

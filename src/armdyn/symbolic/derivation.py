@@ -22,6 +22,7 @@ from sympy.simplify.fu import TR8
 
 from armdyn.errors import ModelError
 from armdyn.form import pairs
+from armdyn.limits import shown
 from armdyn.model import Robot, load
 from armdyn.symbolic.derived import Derivation
 from armdyn.symbolic.notation import parameter_symbols, q_symbols, symbol
@@ -226,10 +227,10 @@ def derive(
     )
     if cached is not None:
         if progress is not None:
-            progress(f"read the derivation of {robot.name} from the cache")
+            progress(f"read the derivation of {shown(robot.name)} from the cache")
         return cached
     if progress is not None:
-        progress(f"deriving the closed form of {robot.name} (n = {robot.n})")
+        progress(f"deriving the closed form of {shown(robot.name)} (n = {robot.n})")
     if robot.dh is not None:
         from armdyn.symbolic.dh import derive_dh, with_armature
 
