@@ -246,9 +246,32 @@ def test_a_library_without_the_kernel_is_refused():
 
 def test_nothing_compiled_stays_on_disk(tmp_path, monkeypatch):
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
-    kernel = native.build(translate(armdyn.compile(armdyn.load(None)).module.tree, 3), 3)
-    assert kernel.source_bytes > 0, "compiled"
+    folders = []
+    real = tempfile.TemporaryDirectory
+
+    def seen(*args, **kwargs):
+        folder = real(*args, **kwargs)
+        folders.append(folder.name)
+        return folder
+
+    monkeypatch.setattr(tempfile, "TemporaryDirectory", seen)
+    source = translate(armdyn.compile(armdyn.load(None)).module.tree, 3)
+    kernel = native.build(source + "/* a source of its own */\n", 3)
+    assert kernel.source_bytes > 0 and folders, "compiled in a temporary folder"
+    assert all(f.startswith(str(tmp_path)) for f in folders), "under the temporary folder"
     assert list(tmp_path.iterdir()) == [], "the compiler's folder is removed after loading"
+
+
+def test_the_same_source_gives_the_kernel_built_before(monkeypatch):
+    source = translate(armdyn.compile(armdyn.load(None)).module.tree, 3) + "/* memo */\n"
+    first = native.build(source, 3)
+    assert native.build(source, 3) is first, "the same source: the same kernel"
+    assert native.build(source + "\n", 3) is not first, "another source: another kernel"
+    monkeypatch.setattr(native, "KEPT", 2)
+    for k in range(3):
+        native.build(source + "\n" * (k + 2), 3)
+    assert len(native._BUILT) <= 2, "at most KEPT kernels are kept"
+    assert native.build(source, 3) is not first, "an evicted kernel is built again"
 
 
 @pytest.mark.parametrize("fresh", [0, 2**62], ids=["zero-filled", "zeroed-by-rows"])

@@ -25,6 +25,7 @@ from __future__ import annotations
 import ast
 import ctypes
 import functools
+import hashlib
 import itertools
 import math
 import os
@@ -46,8 +47,13 @@ FLAGS = ("-O1", "-fPIC", "-shared", "-nostdlib", "-ffp-contract=off", "-fno-math
 COMPILE_SECONDS = 300  # [s], the compiler's time limit
 COMPILE_BYTES = 4 * 2**30  # [B], the compiler's address-space limit
 SYMBOL = "armdyn_batch"
+KEPT = 32  # kernels kept in memory, by source (:func:`build`)
 _BINARY = {"add": "+", "subtract": "-", "multiply": "*", "divide": "/"}
 _UNARY = {"negative": "-", "tan": "tan", "cos": "cos", "sin": "sin", "sqrt": "sqrt"}
+
+
+_BUILT: dict[tuple[str, int, str], NativeKernel] = {}
+_BUILT_LOCK = threading.Lock()
 
 
 class NativeError(ArmdynError):
@@ -320,6 +326,9 @@ def _limits() -> None:  # pragma: no cover - runs in the compiler's child proces
 def build(source: str, n: int, cc: str | None = None) -> NativeKernel:
     """Compile the C ``source`` of :func:`translate` and return its loaded kernel.
 
+    The same source, joints and compiler give the kernel already built in this process
+    (the last :data:`KEPT` are kept): compiling is a function of them alone.
+
     Args:
         source: The translated program.
         n: Number of joints it was translated for.
@@ -336,6 +345,18 @@ def build(source: str, n: int, cc: str | None = None) -> NativeKernel:
             value=None,
             allowed=COMPILERS,
         )
+    key = (hashlib.sha256(source.encode("ascii")).hexdigest(), n, cc)
+    with _BUILT_LOCK:
+        kernel = _BUILT.pop(key, None)
+        if kernel is None:
+            kernel = _compile(source, n, cc)
+        _BUILT[key] = kernel  # the newest last
+        while len(_BUILT) > KEPT:
+            _BUILT.pop(next(iter(_BUILT)))
+    return kernel
+
+
+def _compile(source: str, n: int, cc: str) -> NativeKernel:
     with tempfile.TemporaryDirectory(prefix="armdyn-native-") as folder:
         c_file, library = os.path.join(folder, "kernel.c"), os.path.join(folder, "kernel.so")
         with open(c_file, "x", encoding="ascii") as handle:
