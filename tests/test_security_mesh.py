@@ -1,8 +1,9 @@
 """Meshes read only what they are: images a COLLADA names stay inside the robot's package.
 
-A URDF (built with yourdfpy) in a package folder uses example-robot-data's textured
-``hatch.dae``, whose ``<init_from>`` is pointed at files outside the package; ``armdyn
-view --html`` must refuse it and never embed those files. Run with 1 GB of address space.
+A URDF (built of armdyn.urdfxml's dataclasses) in a package folder uses
+example-robot-data's textured ``hatch.dae``, whose ``<init_from>`` is pointed at files
+outside the package; ``armdyn view --html`` must refuse it and never embed those files.
+Run with 1 GB of address space.
 """
 
 from __future__ import annotations
@@ -15,10 +16,10 @@ import shutil
 from pathlib import Path
 
 import pytest
-import yourdfpy
 from conftest import assert_refused, run_bounded
 from lxml import etree
 
+from armdyn import urdfxml
 from armdyn.model import erd_urdf_path
 from armdyn.params import planar_arm
 from armdyn.urdf import arm_to_robot
@@ -55,14 +56,12 @@ def _package(tmp_path, image: str, *, image_link: str | None = None) -> Path:
         links[1],
         visuals=[
             dataclasses.replace(
-                visual, geometry=yourdfpy.Geometry(mesh=yourdfpy.Mesh(filename="meshes/hatch.dae"))
+                visual, geometry=urdfxml.Geometry(mesh=urdfxml.Mesh(filename="meshes/hatch.dae"))
             )
         ],
     )
-    urdf = yourdfpy.URDF(
-        robot=dataclasses.replace(robot, links=links), build_scene_graph=False, load_meshes=False
-    )
-    (pkg / "robot.urdf").write_text(etree.tostring(urdf.write_xml(), encoding="unicode"))
+    element = urdfxml.robot_element(dataclasses.replace(robot, links=links))
+    (pkg / "robot.urdf").write_text(etree.tostring(element, encoding="unicode"))
     return pkg
 
 
