@@ -138,5 +138,5 @@ def _run(args: argparse.Namespace, stop) -> int:
     print("meshcat: stopped", flush=True)
     if stop is not None and stop.requested:
         sys.stderr.flush()
-        os._exit(0)  # finalizing pinocchio.visualize's imports (trimesh …) takes seconds
+        os._exit(0)  # stopped by a signal: exit now, without the interpreter's finalization
     return 0
