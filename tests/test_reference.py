@@ -116,3 +116,18 @@ def test_pinocchio_terms_is_the_engine():
         assert np.array_equal(got, getattr(form, name)), f"pinocchio_terms {name} (batch)"
     for name, got in zip("MBCG", pinocchio_terms(robot, Q[0])):
         assert np.array_equal(got, getattr(form, name)[0]), f"pinocchio_terms {name} (single)"
+
+
+def test_reported_gravity_follows_the_model_and_is_read_only():
+    robot = armdyn.load(random_arm(2, seed=17))
+    engine = PinocchioEngine(robot)
+    before = robot.gravity
+    first = engine.single(np.zeros(2)).gravity
+    assert np.array_equal(first, before), "the model's gravity"
+    assert not first.flags.writeable, "read-only (results share it)"
+    robot.model.gravity.linear = np.array([1.0, -2.0, 0.5])
+    later = engine.single(np.zeros(2))
+    assert np.array_equal(later.gravity, [1.0, -2.0, 0.5]), "a changed gravity is reported"
+    assert np.array_equal(first, before), "the earlier result keeps its gravity"
+    want = pinocchio_terms(robot, np.zeros(2))[3]
+    assert np.array_equal(later.G, want), "G of the changed gravity"

@@ -75,6 +75,7 @@ class PinocchioEngine(Engine):
         probe = pin.crba(self.model, self.data, np.linspace(0.3, 0.9, n))
         self.mirror = not np.array_equal(probe, probe.T)  # older Pinocchio: upper only
         self._motion = robot.model.gravity  # the model's own gravity, not a copy
+        self._seen: tuple[pin.Motion, np.ndarray] | None = None  # its last value, as given
 
     def terms(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Return new arrays M (n, n), B (n, p), C (n, n), G (n,) at one configuration."""
@@ -91,7 +92,16 @@ class PinocchioEngine(Engine):
     def single(self, q: np.ndarray) -> ExplicitForm:
         """Return the explicit form at one configuration ``q`` (n,)."""
         M, B, C, G = self.terms(q)
-        return assemble(q.copy(), M, B, C, G, self._motion.linear.copy(), self.name)
+        return assemble(q.copy(), M, B, C, G, self._gravity(), self.name)
+
+    def _gravity(self) -> np.ndarray:
+        """Return the model's gravity now [m/s²], read-only (shared while it is unchanged)."""
+        seen = self._seen
+        if seen is None or seen[0] != self._motion:
+            linear = self._motion.linear.copy()
+            linear.flags.writeable = False
+            seen = self._seen = (pin.Motion(self._motion), linear)
+        return seen[1]
 
     def batch(self, Q: np.ndarray) -> ExplicitForm:
         """Return the explicit form at every row of ``Q`` (N, n), row by row."""
