@@ -79,6 +79,10 @@ class ConfigurationError(ArmdynError):
     """A joint configuration (or velocity, motion …) of the wrong size or not numeric."""
 
 
+class NativeError(ArmdynError):
+    """A generated program that cannot be translated to C, or a C compiler that failed."""
+
+
 class WorkerError(ArmdynError):
     """A worker process of a parallel batch that raised or was killed (no result is given)."""
 

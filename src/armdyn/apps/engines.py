@@ -48,7 +48,7 @@ from armdyn.engine.closed import ClosedFormEngine, zero_rows
 from armdyn.engine.loader import ClosedFormModule, load_closed_form
 from armdyn.engine.parallel import workers_for
 from armdyn.engine.reference import PinocchioEngine
-from armdyn.errors import ArmdynError, ModelError
+from armdyn.errors import ArmdynError, ModelError, NativeError
 from armdyn.form import ExplicitForm, as_configuration
 from armdyn.limits import shown
 from armdyn.model import Robot, load
@@ -161,14 +161,14 @@ def native_kernel(module: ClosedFormModule) -> native.NativeKernel | None:
     """Return ``module``'s batch compiled by :mod:`armdyn.engine.native`, or None.
 
     None, with a RuntimeWarning, when the compiler fails: the closed form then runs on
-    numpy (the same program, the same numbers).
+    numpy (the same program, the same numbers to round-off).
     """
     from armdyn.engine import native
+    from armdyn.engine.ctranslate import translate
 
     try:
-        source = native.translate(module.tree, module.n, zero_rows(module.n))
-        return native.build(source, module.n)
-    except native.NativeError as exc:
+        return native.build(translate(module.tree, module.n, zero_rows(module.n)), module.n)
+    except NativeError as exc:
         warnings.warn(f"{exc}; the closed form runs on numpy", RuntimeWarning, stacklevel=3)
         return None
 

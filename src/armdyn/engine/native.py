@@ -1,33 +1,19 @@
-"""Native kernels: the generated ``batch`` program translated to C and compiled.
+"""Native kernels: the C translation of a closed form compiled and loaded.
 
-The generated module's ``batch`` (:mod:`armdyn.engine.loader`, already checked) is a
-straight line of numpy calls on workspace rows ``wK``: ``add``, ``subtract``,
-``multiply``, ``divide``, ``negative``, ``tan``, ``cos``, ``sin``, ``sqrt``, ``copyto``
-and stores into ``M``, ``B``, ``C``, ``G``. :func:`translate` writes the same program as C,
-one ``double`` per row and one loop over the configurations, and refuses any other
-statement: its text holds only the names ``wK``, the block indices and the
-program's numbers, printed from finite floats, never a string of the source. The same
-operations in the same order on IEEE doubles (``-ffp-contract=off``: no fused
-multiply-adds) give the numpy program's numbers bit for bit, with libm's tan, cos, sin.
-
-:func:`build` compiles it with the C compiler found on PATH (:func:`compiler`) in a
-private temporary folder, loads the shared library with :mod:`ctypes` and removes the
-folder; nothing compiled is kept on disk or read back from a cache. The compiler runs with
-a time limit and a memory limit. The kernel
-``armdyn_batch(block, ld, start, stop)`` reads q from the block's first n rows and
-writes the entries of M, B, C, G (the layout of :func:`armdyn.engine.closed.batch_block`,
-``ld`` configurations a row) for the configurations ``start ≤ r < stop``; a ctypes call
-releases the GIL, so threads share a batch.
+:func:`build` compiles the source of :func:`armdyn.engine.ctranslate.translate` with the
+C compiler found on PATH (:func:`compiler`) in a private temporary folder, loads the
+shared library with :mod:`ctypes` and removes the folder; nothing compiled is kept on
+disk or read back from a cache. The compiler runs with a time limit and a memory limit.
+A :class:`NativeKernel` evaluates blocks of its own shape only; a ctypes call releases
+the GIL, so threads share a batch (:meth:`NativeKernel.run`).
 """
 
 from __future__ import annotations
 
-import ast
 import ctypes
 import functools
 import hashlib
 import itertools
-import math
 import os
 import shutil
 import subprocess
@@ -38,7 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from armdyn.errors import ArmdynError
+from armdyn.engine.ctranslate import SYMBOL, block_rows
+from armdyn.errors import NativeError
 
 COMPILERS = ("cc", "gcc", "clang")  # looked up on PATH, in this order
 # no libc headers or start files are needed: libm's functions are declared in the source
@@ -46,18 +33,11 @@ COMPILERS = ("cc", "gcc", "clang")  # looked up on PATH, in this order
 FLAGS = ("-O1", "-fPIC", "-shared", "-nostdlib", "-ffp-contract=off", "-fno-math-errno", "-w")
 COMPILE_SECONDS = 300  # [s], the compiler's time limit
 COMPILE_BYTES = 4 * 2**30  # [B], the compiler's address-space limit
-SYMBOL = "armdyn_batch"
 KEPT = 32  # kernels kept in memory, by source (:func:`build`)
-_BINARY = {"add": "+", "subtract": "-", "multiply": "*", "divide": "/"}
-_UNARY = {"negative": "-", "tan": "tan", "cos": "cos", "sin": "sin", "sqrt": "sqrt"}
 
 
 _BUILT: dict[tuple[str, int, str], NativeKernel] = {}
 _BUILT_LOCK = threading.Lock()
-
-
-class NativeError(ArmdynError):
-    """A generated program that cannot be translated, or a compiler that failed."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,177 +124,6 @@ def compiler() -> str | None:
         if path is not None:
             return path
     return None
-
-
-def _refuse(node: ast.AST, what: str) -> NativeError:
-    return NativeError(
-        f"generated batch code holds {what} (line {getattr(node, 'lineno', '?')}); "
-        "only numpy arithmetic on workspace rows can be compiled",
-        value=what,
-        allowed="the generator's batch statements",
-    )
-
-
-class _Translator:
-    """Statement-by-statement translation of one ``batch`` function (module docstring)."""
-
-    def __init__(self, n: int, skip: frozenset[int]) -> None:
-        p, nn = n * (n - 1) // 2, n * n
-        self.n, self.skip = n, skip
-        # term: (first block row, entries per index of the second axis, axes after the first)
-        self.terms = {"M": (n, n, 2), "B": (n + nn, p, 2), "C": (n + nn + n * p, n, 2)}
-        self.terms["G"] = (n + 2 * nn + n * p, 1, 1)
-        self.rows: set[int] = set()
-
-    def row(self, node: ast.AST) -> str:
-        name = node.id if type(node) is ast.Name else ""
-        if name[:1] == "w" and name[1:].isdecimal() and name == f"w{int(name[1:])}":
-            self.rows.add(int(name[1:]))
-            return name
-        raise _refuse(node, "an operand that is not a workspace row")
-
-    def value(self, node: ast.AST) -> str:
-        sign = ""
-        if type(node) is ast.UnaryOp and type(node.op) is ast.USub:
-            sign, node = "-", node.operand
-        if type(node) is ast.Constant and type(node.value) in (int, float):
-            number = float(node.value)
-            if not math.isfinite(number):
-                raise _refuse(node, "a number that is not finite")
-            return f"({sign}{number!r})"
-        if sign:
-            raise _refuse(node, "a negated operand")
-        return self.row(node)
-
-    def target(self, node: ast.AST) -> str | None:
-        """Return the C lvalue of ``node``, or None for a structurally zero entry."""
-        if type(node) is not ast.Subscript:
-            return self.row(node)
-        term = node.value.id if type(node.value) is ast.Name else None
-        index = node.slice.elts if type(node.slice) is ast.Tuple else ()
-        if term not in self.terms or len(index) != 1 + self.terms[term][2]:
-            raise _refuse(node, "a store into something other than M, B, C, G")
-        first, width, axes = self.terms[term]
-        if type(index[0]) is not ast.Slice or any(
-            v is not None for v in (index[0].lower, index[0].upper, index[0].step)
-        ):
-            raise _refuse(node, "a store into part of the batch")
-        ks = [
-            e.value if type(e) is ast.Constant and type(e.value) is int else -1 for e in index[1:]
-        ]
-        if any(k < 0 for k in ks) or ks[0] >= self.n or (axes == 2 and ks[1] >= width):
-            raise _refuse(node, "an entry index out of range")
-        row = first + (ks[0] * width + ks[1] if axes == 2 else ks[0])
-        return None if row in self.skip else f"b[{row} * ld + r]"
-
-    def statement(self, node: ast.stmt) -> str | None:
-        if type(node) is ast.Assign and len(node.targets) == 1:
-            target, value = node.targets[0], node.value
-            if type(value) is ast.Subscript and type(value.value) is ast.Name:
-                if value.value.id == "W":  # wK = W[K]: the row's name, nothing computed
-                    return None
-            if type(target) is ast.Tuple:  # w0, w1, … = W
-                return None
-            lhs = self.target(target)
-            return None if lhs is None else f"{lhs} = {self.value(value)};"
-        if type(node) is ast.Expr and type(node.value) is ast.Call:
-            return self.call(node.value)
-        raise _refuse(node, f"a {type(node).__name__} statement")
-
-    def call(self, call: ast.Call) -> str | None:
-        func = call.func
-        if not (type(func) is ast.Attribute and type(func.value) is ast.Name):
-            raise _refuse(call, "a call that is not numpy's")
-        name = func.attr
-        if func.value.id != "_np" or name not in {*_BINARY, *_UNARY, "copyto"}:
-            raise _refuse(call, f"the call {name[:40]!r}")
-        if name == "copyto":
-            if len(call.args) != 2 or call.keywords:
-                raise _refuse(call, "copyto with other arguments")
-            lhs = self.target(call.args[0])
-            return None if lhs is None else f"{lhs} = {self.value(call.args[1])};"
-        arity = 2 if name in _BINARY else 1
-        if len(call.args) != arity or [k.arg for k in call.keywords] != ["out"]:
-            raise _refuse(call, f"{name} with other arguments")
-        lhs = self.target(call.keywords[0].value)
-        if lhs is None:
-            return None
-        args = [self.value(a) for a in call.args]
-        if name in _BINARY:
-            return f"{lhs} = {args[0]} {_BINARY[name]} {args[1]};"
-        op = _UNARY[name]
-        return f"{lhs} = -{args[0]};" if op == "-" else f"{lhs} = {op}({args[0]});"
-
-
-def block_rows(n: int) -> int:
-    """Return the rows of a block of ``n`` joints: q, M, B, C, G."""
-    return n + 2 * n * n + n * (n * (n - 1) // 2) + n
-
-
-def _batch_function(tree: ast.Module) -> ast.FunctionDef:
-    for node in tree.body:
-        if type(node) is ast.FunctionDef and node.name == "batch":
-            return node
-    raise NativeError("generated code has no batch function", value="batch")
-
-
-def translate(tree: ast.Module, n: int, skip: frozenset[int] = frozenset()) -> str:
-    """Return the C source of the ``batch`` function of the checked module ``tree``.
-
-    Args:
-        tree: The generated module's syntax tree (:func:`armdyn.engine.loader.check_source`).
-        n: Number of joints (q is the block's first n rows, read as w0 … w(n−1)).
-        skip: Block rows never written (the structurally zero entries).
-
-    Raises:
-        NativeError: A statement that is not one of the generator's (module docstring).
-    """
-    body = _batch_function(tree).body
-    if body and type(body[0]) is ast.Expr and type(body[0].value) is ast.Constant:
-        body = body[1:]  # the docstring
-    # ``if W is None: W = empty(…)`` and ``W[:n] = q.T``: the workspace, here C locals
-    body = [s for s in body if not (_is_workspace(s) or _is_q_copy(s))]
-    t = _Translator(n, skip)
-    lines = [line for line in map(t.statement, body) if line is not None]
-    t.rows.update(range(n))
-    declarations = [
-        f"    double w{k} = {f'b[{k} * ld + r]' if k < n else '0.0'};" for k in sorted(t.rows)
-    ]
-    return "\n".join(
-        [
-            "double tan(double), cos(double), sin(double), sqrt(double);",
-            f"void {SYMBOL}(double *restrict b, long ld, long start, long stop)",
-            "{",
-            "  for (long r = start; r < stop; ++r) {",
-            *declarations,
-            *("    " + line for line in lines),
-            "  }",
-            "}",
-            "",
-        ]
-    )
-
-
-def _is_workspace(node: ast.stmt) -> bool:
-    """Return whether ``node`` is ``if W is None: W = _np.empty(…)``."""
-    return (
-        type(node) is ast.If
-        and not node.orelse
-        and len(node.body) == 1
-        and ast.dump(node.test) == ast.dump(ast.parse("W is None", mode="eval").body)
-        and type(node.body[0]) is ast.Assign
-        and [ast.dump(t) for t in node.body[0].targets] == [ast.dump(ast.Name("W", ast.Store()))]
-    )
-
-
-def _is_q_copy(node: ast.stmt) -> bool:
-    return (
-        type(node) is ast.Assign
-        and len(node.targets) == 1
-        and type(node.targets[0]) is ast.Subscript
-        and type(node.targets[0].value) is ast.Name
-        and node.targets[0].value.id == "W"
-    )
 
 
 def _limits() -> None:  # pragma: no cover - runs in the compiler's child process
