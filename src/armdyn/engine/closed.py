@@ -1,11 +1,14 @@
 """The closed-form engine: a robot's generated code (:mod:`armdyn.engine.loader`).
 
-:class:`ClosedFormEngine` wraps a :class:`~armdyn.engine.loader.ClosedFormModule`. One
-configuration is one call of the generated ``single`` (plain floats with :mod:`math`); a
-batch is evaluated in chunks by the generated ``batch`` (numpy ufuncs writing into one
-workspace, at most about :data:`TEMP_BYTES`), into arrays whose batch axis is last in
-memory (:func:`batch_arrays`). Entries that vanish by the chain's structure are set to
-0.0 here, whatever the generated code computed for them
+:class:`ClosedFormEngine` wraps a :class:`~armdyn.engine.loader.ClosedFormModule` and,
+where one was compiled, its native kernel (:mod:`armdyn.engine.native`). With a kernel,
+one configuration is one kernel call on a per-thread block, and a batch one block filled
+by the kernel on threads (:data:`NATIVE_CHUNK` configurations at a time). Without, one
+configuration is one call of the generated ``single`` (plain floats with :mod:`math`);
+a batch is evaluated in chunks by the generated ``batch`` (numpy ufuncs writing into one
+workspace, at most about :data:`TEMP_BYTES`). Either way the result's arrays have the
+batch axis last in memory (:func:`batch_arrays`), and entries that vanish by the chain's
+structure are 0.0 whatever the generated code computes for them
 (:mod:`armdyn.engine.structure`). The code holds the numbers of one gravity: a robot
 whose model gravity differs from it is refused.
 """
