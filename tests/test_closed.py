@@ -57,7 +57,7 @@ def test_random_arms_equal_pinocchio(n):
 
 def test_structural_zeros_are_zero_whatever_the_code_computes():
     robot = armdyn.load(random_arm(3, seed=21))
-    module = load_closed_form(armdyn.apps.engines.closed_form_source(robot))
+    module = load_closed_form(armdyn.apps.closedbuild.closed_form_source(robot))
     honest = module.single
 
     def noisy(*q):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -150,27 +149,3 @@ def test_check_catches_a_wrong_derivation_even_with_its_closed_form(monkeypatch)
     assert not row.ok, f"the C row names the mismatch: {row}"
     form = armdyn.explicit_form(robot, np.zeros((2, 3)), engine="closed-form")
     assert np.all(form.C[:, 0, 0] == 0.0), "the closed form's b_111 stays 0.0"
-
-
-def test_a_long_build_shows_its_steps_on_stderr(capsys, private_cache, monkeypatch):
-    robot = armdyn.load(random_arm(2, seed=31))
-    monkeypatch.setattr(engines, "BUILD_NOTE_SECONDS", 0.0)  # every build counts as long
-    armdyn.compile(robot)
-    lines = capsys.readouterr().err.splitlines()
-    assert lines, "a long build says what it does"
-    for line in lines:
-        assert re.fullmatch(
-            r"armdyn: building the closed form of 'random_2_31' \(\d+\.\d s\): .+", line
-        ), f"one step a line: {line!r}"
-    steps = " | ".join(lines)
-    for step in (
-        "deriving the closed form of 'random_2_31' (n = 2)",
-        "checking it against Pinocchio",
-    ):
-        assert step in steps, f"the build names the step {step!r}: {steps}"
-
-
-def test_a_short_build_prints_nothing(capsys, monkeypatch):
-    monkeypatch.setattr(engines, "BUILD_NOTE_SECONDS", 3600.0)
-    armdyn.compile(armdyn.load(random_arm(2, seed=32)))
-    assert capsys.readouterr().err == "", "quiet under the time"
