@@ -221,4 +221,6 @@ def test_bad_output_suffix_and_workers(tmp_path, capsys) -> None:
 def test_torques_checks_its_shapes_on_construction() -> None:
     a, b = np.zeros((4, 3)), np.zeros((4, 2))
     with pytest.raises(ValueError, match=r"tau has shape \(4, 2\), q \(4, 3\)"):
-        armdyn.Torques(a, a, a, a, a, a, a, b, gravity=(0.0, 0.0, -9.81))
+        armdyn.Torques(a, a, a, a, a, a, a, b, gravity=(0.0, 0.0, -9.81), engine="pinocchio")
+    with pytest.raises(ValueError, match="engine 'numba'; allowed: pinocchio, closed-form"):
+        armdyn.Torques(a, a, a, a, a, a, a, a, gravity=(0.0, 0.0, -9.81), engine="numba")

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from armdyn.engine.base import ENGINE_NAMES
 from armdyn.errors import ConfigurationError, InputFileError, near_names
 
 MAX_BYTES = 512 * 2**20  # [B], largest trajectory file read
@@ -55,10 +56,12 @@ class Torques:
     gravity_torque: np.ndarray  # [N·m or N]
     tau: np.ndarray  # [N·m or N]
     gravity: tuple[float, float, float]  # [m/s²]
-    engine: str = "pinocchio"
+    engine: str
 
     def __post_init__(self) -> None:
-        """Check that every array has the shape of q."""
+        """Check that every array has the shape of q, and the engine's name."""
+        if self.engine not in ENGINE_NAMES:
+            raise ValueError(f"engine {self.engine!r}; allowed: {', '.join(ENGINE_NAMES)}")
         for name in ("qd", "qdd", "inertial", "coriolis", "centrifugal", "gravity_torque", "tau"):
             if getattr(self, name).shape != self.q.shape:
                 raise ValueError(f"{name} has shape {getattr(self, name).shape}, q {self.q.shape}")
