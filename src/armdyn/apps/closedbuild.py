@@ -26,7 +26,7 @@ import numpy as np
 
 from armdyn.engine.closed import ClosedFormEngine, zero_rows
 from armdyn.engine.loader import ClosedFormModule, load_closed_form
-from armdyn.engine.reference import PinocchioEngine
+from armdyn.engine.reference import pinocchio_terms
 from armdyn.errors import ModelError, NativeError
 from armdyn.limits import shown
 from armdyn.model import Robot
@@ -139,11 +139,11 @@ def checked(robot: Robot, engine: ClosedFormEngine) -> ClosedFormEngine:
     # them: an honest closed form agrees everywhere to ~1e-14).
     rng = np.random.default_rng()
     Q = np.vstack([np.zeros(robot.n), rng.uniform(-4.0, 4.0, (CHECK_SAMPLES - 1, robot.n))])
-    want = PinocchioEngine(robot).batch(Q)
+    want = dict(zip("MBCG", pinocchio_terms(robot, Q)))
     got = engine.batch(Q)
     singles = [engine.single(q) for q in Q]
     for term in "MBCG":
-        ref = getattr(want, term)
+        ref = want[term]
         tol = CHECK_RTOL * max(float(np.abs(ref).max(initial=0.0)), 1e-9)
         for label, values in (
             ("batch", getattr(got, term)),
@@ -152,7 +152,7 @@ def checked(robot: Robot, engine: ClosedFormEngine) -> ClosedFormEngine:
             err = float(np.abs(values - ref).max(initial=0.0))
             if not err <= tol:
                 raise ModelError(
-                    f"the generated closed form of {robot.name} disagrees with "
+                    f"the generated closed form of {shown(robot.name)} disagrees with "
                     f"Pinocchio ({label} {term}: error {err:.3g} > {tol:.3g}); "
                     "use engine='pinocchio'",
                     value=term,
