@@ -212,3 +212,28 @@ def test_a_block_of_another_shape_never_reaches_the_kernel(block):
         kernel.run(frozen)
     with pytest.raises(NativeError, match="of 33 rows and 1 dimension"):
         kernel.single_call(np.zeros(32))
+
+
+class Flaky:
+    """A stand-in kernel function that fails at one chunk, in whichever thread takes it."""
+
+    def __init__(self, bad_start: int, error: BaseException) -> None:
+        self.bad_start, self.error, self.calls = bad_start, error, []
+
+    def __call__(self, address, ld, start, stop):
+        self.calls.append(start)
+        if start == self.bad_start:
+            raise self.error
+        time.sleep(0.001)
+
+
+@pytest.mark.parametrize("error", [RuntimeError("chunk failed"), KeyboardInterrupt()])
+def test_a_failing_chunk_fails_the_batch_after_every_thread_stops(error):
+    flaky = Flaky(3 * 100, error)
+    kernel = native.NativeKernel(flaky, None, 0, 33)
+    with pytest.raises(type(error)):
+        kernel.run(np.zeros((33, 10_000)), workers=3, chunk=100)
+    taken = len(flaky.calls)
+    time.sleep(0.05)
+    assert len(flaky.calls) == taken, "no thread takes a chunk after the batch failed"
+    assert taken < 100, f"the threads stopped soon after the failure ({taken} of 100 chunks)"

@@ -98,23 +98,31 @@ class NativeKernel:
             return
         starts = itertools.count(0, chunk)  # next() of a count is atomic under the GIL
         stop = threading.Event()
+        failures: list[BaseException] = []
 
         def work() -> None:
-            while not stop.is_set():
-                start = next(starts)
-                if start >= count:
-                    return
-                self.function(address, count, start, min(count, start + chunk))
+            try:
+                while not stop.is_set():
+                    start = next(starts)
+                    if start >= count:
+                        return
+                    self.function(address, count, start, min(count, start + chunk))
+            except BaseException as exc:  # noqa: BLE001 - handed to the caller below
+                failures.append(exc)
+                stop.set()
 
-        threads = [threading.Thread(target=work, daemon=True) for _ in range(workers - 1)]
-        for thread in threads:
-            thread.start()
+        threads = []
         try:
+            for _ in range(workers - 1):
+                threads.append(threading.Thread(target=work, daemon=True))
+                threads[-1].start()
             work()
         finally:
             stop.set()
             for thread in threads:
                 thread.join()
+        if failures:
+            raise failures[0]
 
 
 def compiler() -> str | None:
