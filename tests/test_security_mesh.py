@@ -9,7 +9,6 @@ Run with 1 GB of address space.
 from __future__ import annotations
 
 import base64
-import dataclasses
 import os
 import re
 import shutil
@@ -50,17 +49,10 @@ def _package(tmp_path, image: str, *, image_link: str | None = None) -> Path:
     if image_link is not None:
         os.symlink(image_link, pkg / "meshes" / image)
     robot = arm_to_robot(planar_arm(1))
-    links = list(robot.links)
-    visual = links[1].visuals[0]
-    links[1] = dataclasses.replace(
-        links[1],
-        visuals=[
-            dataclasses.replace(
-                visual, geometry=urdfxml.Geometry(mesh=urdfxml.Mesh(filename="meshes/hatch.dae"))
-            )
-        ],
-    )
-    element = urdfxml.robot_element(dataclasses.replace(robot, links=links))
+    element = urdfxml.robot_element(robot)
+    geometry = element.find(f"link[@name='{robot.links[1].name}']/visual/geometry")
+    geometry.clear()  # the link's box becomes the mesh
+    etree.SubElement(geometry, "mesh", filename="meshes/hatch.dae")
     (pkg / "robot.urdf").write_text(etree.tostring(element, encoding="unicode"))
     return pkg
 

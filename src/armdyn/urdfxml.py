@@ -1,11 +1,11 @@
 """URDF elements as dataclasses, and their XML as yourdfpy's writer writes it.
 
-The elements armdyn's arms are made of: links with an inertial and visuals (a box, a
-cylinder or a mesh, with a coloured material) and joints with an origin, an axis and
-limits. Field names, defaults and the XML written (element order, attribute order, number
-text) are those of yourdfpy 0.0.60's dataclasses and writer (tests/test_urdf.py compares
-them), without importing yourdfpy: it imports trimesh and scipy at import time, about a
-second of every command that writes a URDF.
+The elements armdyn's arms are made of: links with an inertial and visuals (a box or a
+cylinder, with a coloured material) and joints with an origin, an axis and limits. Field
+names, defaults and the XML written (element order, attribute order, number text) are
+those of yourdfpy 0.0.60's dataclasses and writer (tests/test_urdf.py compares them),
+without importing yourdfpy: it imports trimesh and scipy at import time, about a second
+of every command that writes a URDF.
 """
 
 from __future__ import annotations
@@ -34,19 +34,11 @@ class Cylinder:
 
 
 @dataclass
-class Mesh:
-    """A mesh file, as written in the URDF."""
-
-    filename: str
-
-
-@dataclass
 class Geometry:
-    """One of a box, a cylinder or a mesh."""
+    """A box or a cylinder."""
 
     box: Box | None = None
     cylinder: Cylinder | None = None
-    mesh: Mesh | None = None
 
 
 @dataclass
@@ -162,8 +154,6 @@ def _geometry(parent: etree._Element, geometry: Geometry | None) -> None:
                 "length": str(geometry.cylinder.length),
             },
         )
-    elif geometry.mesh is not None:
-        etree.SubElement(element, "mesh", attrib={"filename": geometry.mesh.filename})
 
 
 def _material(parent: etree._Element, material: Material | None) -> None:
