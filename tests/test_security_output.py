@@ -102,6 +102,7 @@ def test_a_signal_during_a_long_view_html_leaves_no_temp_file(tmp_path, sig, cod
                 proc.send_signal(sig)
                 caught += 1
                 break
+            time.sleep(0.0005)  # the temp file lives for milliseconds; no core spent spinning
         _, err = proc.communicate(timeout=30)
         assert "Traceback" not in err, f"signal {sig}: traceback: {err[-800:]}"
         assert proc.returncode in (0, code), f"signal {sig}: exit {proc.returncode}: {err}"
