@@ -21,14 +21,14 @@ LINE = re.compile(
 )
 FRAME = {
     "double tan(double), cos(double), sin(double), sqrt(double);",
-    f"void {SYMBOL}(double *restrict b, long ld, long start, long stop)",
+    f"void {SYMBOL}(double *restrict b, const double *restrict q, long ld, long start, long stop)",
     "{",
     "  for (long r = start; r < stop; ++r) {",
     "  }",
     "}",
     "",
 }
-DECLARATION = re.compile(r"    double w\d+ = (?:b\[\d+ \* ld \+ r\]|0\.0);")
+DECLARATION = re.compile(r"    double w\d+ = (?:q\[r \* \d+ \+ \d+\]|0\.0);")
 
 
 @pytest.mark.parametrize("name", [None, "erd:double_pendulum"])

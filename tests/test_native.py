@@ -191,27 +191,33 @@ def test_threads_share_a_batch_bit_for_bit(fresh, monkeypatch):
 
 
 @pytest.mark.parametrize(
-    "block",
+    ("block", "q", "message"),
     [
-        np.zeros((32, 10)),  # one row short
-        np.zeros((34, 10)),
-        np.zeros((33, 10))[:, ::2],  # not C-ordered
-        np.zeros((33, 10), dtype=np.float32),
-        np.zeros(33 * 10),
+        (np.zeros((32, 10)), np.zeros((10, 3)), "a kernel block must be a writable"),  # short
+        (np.zeros((34, 10)), np.zeros((10, 3)), "a kernel block must be a writable"),
+        (np.zeros((33, 20))[:, ::2], np.zeros((10, 3)), "a kernel block must be a writable"),
+        (np.zeros((33, 10), np.float32), np.zeros((10, 3)), "a kernel block must be a writable"),
+        (np.zeros(330), np.zeros((10, 3)), "a batch block has 2 dimensions"),
+        (np.zeros((33, 10)), np.zeros((9, 3)), "configurations must be C-ordered float64 of"),
+        (np.zeros((33, 10)), np.zeros((10, 4)), r"of shape \(10, 3\)"),
+        (np.zeros((33, 10)), np.zeros((3, 10)).T, "configurations must be C-ordered"),
+        (np.zeros((33, 10)), np.zeros((10, 3), np.int64), "configurations must be C-ordered"),
     ],
-    ids=["short", "long", "strided", "float32", "flat"],
+    ids=["short", "long", "strided", "float32", "flat", "rows", "columns", "Fortran", "int"],
 )
-def test_a_block_of_another_shape_never_reaches_the_kernel(block):
+def test_arrays_of_another_shape_never_reach_the_kernel(block, q, message):
     kernel = armdyn.compile(armdyn.load(None)).kernel
-    assert kernel.rows == 33, "3 joints: 3 + 18 + 9 + 3 rows"
-    with pytest.raises(NativeError, match="a kernel block must be a writable C-ordered float64"):
-        kernel.run(block)
+    assert (kernel.rows, kernel.n) == (33, 3), "3 joints: 3 + 18 + 9 + 3 rows"
+    with pytest.raises(NativeError, match=message):
+        kernel.run(block, q)
     frozen = np.zeros((33, 4))
     frozen.flags.writeable = False
-    with pytest.raises(NativeError, match="of 33 rows and 2 dimension"):
-        kernel.run(frozen)
-    with pytest.raises(NativeError, match="of 33 rows and 1 dimension"):
-        kernel.single_call(np.zeros(32))
+    with pytest.raises(NativeError, match="writable C-ordered float64 array of 33 rows"):
+        kernel.run(frozen, np.zeros((4, 3)))
+    with pytest.raises(NativeError, match="of 33 rows, not float64 \\(32,\\)"):
+        kernel.single_call(np.zeros(32), np.zeros(3))
+    with pytest.raises(NativeError, match=r"of shape \(1, 3\), not float64 \(2,\)"):
+        kernel.single_call(np.zeros(33), np.zeros(2))
 
 
 class Flaky:
@@ -220,7 +226,7 @@ class Flaky:
     def __init__(self, bad_start: int, error: BaseException) -> None:
         self.bad_start, self.error, self.calls = bad_start, error, []
 
-    def __call__(self, address, ld, start, stop):
+    def __call__(self, address, source, ld, start, stop):
         self.calls.append(start)
         if start == self.bad_start:
             raise self.error
@@ -230,9 +236,9 @@ class Flaky:
 @pytest.mark.parametrize("error", [RuntimeError("chunk failed"), KeyboardInterrupt()])
 def test_a_failing_chunk_fails_the_batch_after_every_thread_stops(error):
     flaky = Flaky(3 * 100, error)
-    kernel = native.NativeKernel(flaky, None, 0, 33)
+    kernel = native.NativeKernel(flaky, None, 0, 33, 3)
     with pytest.raises(type(error)):
-        kernel.run(np.zeros((33, 10_000)), workers=3, chunk=100)
+        kernel.run(np.zeros((33, 10_000)), np.zeros((10_000, 3)), workers=3, chunk=100)
     taken = len(flaky.calls)
     time.sleep(0.05)
     assert len(flaky.calls) == taken, "no thread takes a chunk after the batch failed"

@@ -128,19 +128,19 @@ class ClosedFormEngine(Engine):
         return self.kernel is not None
 
     def _scratch(self) -> tuple:
-        """Return this thread's one-configuration block as (q, kernel call, M, B, C, G).
+        """Return this thread's one-configuration arrays as (q, kernel call, M, B, C, G).
 
-        q, M, B, C, G are views of the block (n + terms,); the rows the kernel skips
-        stay 0.0.
+        The kernel reads q and writes a block (n + terms,) of which M, B, C, G are views;
+        the rows it skips stay 0.0.
         """
         scratch = getattr(self._local, "scratch", None)
         if scratch is None:
             n, (a, b, c, _) = self.n, self.cuts
-            block = np.zeros(n + self.cuts[-1])
+            block, into = np.zeros(n + self.cuts[-1]), np.zeros(n)
             terms = block[n:]
             scratch = self._local.scratch = (
-                block[:n],
-                self.kernel.single_call(block),
+                into,
+                self.kernel.single_call(block, into),
                 terms[:a].reshape(n, n),
                 terms[a:b].reshape(n, self.p),
                 terms[b:c].reshape(n, n),
@@ -226,7 +226,7 @@ class ClosedFormEngine(Engine):
         Q = np.ascontiguousarray(Q, dtype=float)
         N, n = Q.shape[0], self.n
         if self.kernel is not None:
-            # each row written once: q here, the kernel's entries by it, the rest 0.0 (a
+            # each row written once: q and the entries by the kernel, the rest 0.0 here (a
             # big block comes zero-filled from the OS, the rows never written unmapped)
             shape = (n + self.cuts[-1], N)
             if 8 * shape[0] * N >= FRESH_BYTES:
@@ -234,9 +234,8 @@ class ClosedFormEngine(Engine):
             else:
                 block = np.empty(shape)
                 block[self._unwritten()] = 0.0
-            block[:n] = Q.T
             threads = workers_for(N, NATIVE_CHUNK, workers, NATIVE_PARALLEL_N)
-            self.kernel.run(block, threads, NATIVE_CHUNK)
+            self.kernel.run(block, Q, threads, NATIVE_CHUNK)
             M, B, C, G = term_views(block[n:], n)
             return ExplicitForm(block[:n].T, M, B, C, G, gravity.copy(), self.name)
         chunk = min(self.chunk(), max(N, 1))

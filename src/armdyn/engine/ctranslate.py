@@ -9,10 +9,10 @@ statement: its text holds only the names ``wK``, the block indices and the progr
 numbers, printed from finite floats, never a string of the source. The same operations
 in the same order on IEEE doubles (compiled with ``-ffp-contract=off``: no fused
 multiply-adds) give the numpy program's numbers, bit for bit where numpy's cos and sin
-are libm's. The function ``armdyn_batch(block, ld, start, stop)`` reads q from the
-block's first n rows and writes the entries of M, B, C, G (the layout of
-:func:`armdyn.engine.closed.batch_block`, ``ld`` configurations a row) for the
-configurations ``start ≤ r < stop``.
+are libm's. The function ``armdyn_batch(block, q, ld, start, stop)`` reads the
+configurations ``start ≤ r < stop`` from q (count, n) in C order and writes them into the
+block's first n rows, and the entries of M, B, C, G into the others (the layout of
+:func:`armdyn.engine.closed.batch_block`, ``ld`` configurations a row).
 """
 
 from __future__ import annotations
@@ -159,15 +159,18 @@ def translate(tree: ast.Module, n: int, skip: frozenset[int] = frozenset()) -> s
     lines = [line for line in map(t.statement, body) if line is not None]
     t.rows.update(range(n))
     declarations = [
-        f"    double w{k} = {f'b[{k} * ld + r]' if k < n else '0.0'};" for k in sorted(t.rows)
+        f"    double w{k} = {f'q[r * {n} + {k}]' if k < n else '0.0'};" for k in sorted(t.rows)
     ]
+    q_rows = [f"    b[{k} * ld + r] = w{k};" for k in range(n)]  # the result's q
     return "\n".join(
         [
             "double tan(double), cos(double), sin(double), sqrt(double);",
-            f"void {SYMBOL}(double *restrict b, long ld, long start, long stop)",
+            f"void {SYMBOL}(double *restrict b, const double *restrict q, long ld, long start,"
+            " long stop)",
             "{",
             "  for (long r = start; r < stop; ++r) {",
             *declarations,
+            *q_rows,
             *("    " + line for line in lines),
             "  }",
             "}",

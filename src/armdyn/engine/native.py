@@ -48,18 +48,22 @@ class NativeKernel:
         function: The ctypes function (block address, ld, start, stop).
         library: The loaded shared library (kept alive with the function).
         source_bytes: Size of the C source [B].
-        rows: Rows of the blocks it reads and writes (n + 2n² + n·n(n−1)/2 + n); a block
-            of another size is refused before the kernel can touch it.
+        rows: Rows of the blocks it writes (n + 2n² + n·n(n−1)/2 + n); a block of another
+            size is refused before the kernel can touch it.
+        n: Number of joints (columns of the configurations it reads).
     """
 
     function: ctypes._CFuncPtr
     library: ctypes.CDLL
     source_bytes: int
     rows: int
+    n: int
 
-    def _refuse_other(self, block: np.ndarray, ndim: int) -> None:
+    def _refuse_other(self, block: np.ndarray, q: np.ndarray) -> None:
+        """Raise NativeError unless ``block`` and ``q`` are arrays this kernel can fill."""
+        count = block.shape[-1] if block.ndim == 2 else 1
         if not (
-            block.ndim == ndim
+            block.ndim in (1, 2)
             and block.shape[0] == self.rows
             and block.flags.c_contiguous
             and block.flags.writeable
@@ -67,34 +71,49 @@ class NativeKernel:
         ):
             raise NativeError(
                 f"a kernel block must be a writable C-ordered float64 array of {self.rows} "
-                f"rows and {ndim} dimension(s), not {block.dtype} {block.shape}",
+                f"rows, not {block.dtype} {block.shape}",
                 value=block.shape,
                 allowed=self.rows,
             )
+        if not (
+            q.shape == ((count, self.n) if block.ndim == 2 else (self.n,))
+            and q.flags.c_contiguous
+            and q.dtype == np.float64
+        ):
+            raise NativeError(
+                f"kernel configurations must be C-ordered float64 of shape ({count}, "
+                f"{self.n}), not {q.dtype} {q.shape}",
+                value=q.shape,
+                allowed=(count, self.n),
+            )
 
-    def single_call(self, block: np.ndarray) -> Callable[[], None]:
-        """Return a call of the kernel on the one column of ``block`` (kept alive by it).
+    def single_call(self, block: np.ndarray, q: np.ndarray) -> Callable[[], None]:
+        """Return a call of the kernel from ``q`` (n,) into ``block`` (rows,), both kept alive.
 
-        Its arguments are made once as ctypes objects (the cheapest call ctypes has).
+        Its arguments are made once as ctypes objects (the cheapest call ctypes has): write
+        a configuration into ``q``, call, read the block.
         """
-        self._refuse_other(block, 1)
+        self._refuse_other(block, q)
         function = self.library[SYMBOL]  # a function object of its own: no argtypes
         function.restype = None
         one, zero = ctypes.c_long(1), ctypes.c_long(0)
-        return functools.partial(function, ctypes.c_void_p(block.ctypes.data), one, zero, one)
+        to, of = ctypes.c_void_p(block.ctypes.data), ctypes.c_void_p(q.ctypes.data)
+        return functools.partial(function, to, of, one, zero, one)
 
-    def run(self, block: np.ndarray, workers: int = 1, chunk: int = 8192) -> None:
-        """Evaluate every column of ``block`` (rows, count; C order), on ``workers`` threads.
+    def run(self, block: np.ndarray, q: np.ndarray, workers: int = 1, chunk: int = 8192) -> None:
+        """Fill ``block`` (rows, count; C order) from ``q`` (count, n), on ``workers`` threads.
 
         The caller takes chunks of ``chunk`` columns as the other threads do; each
         column is computed by the same code whoever takes it, so the numbers do not
-        depend on ``workers``. An exception in the caller (Ctrl-C) stops the threads
-        after the chunk in hand, before it propagates.
+        depend on ``workers``. An exception in a thread or the caller (Ctrl-C) stops the
+        threads after the chunk in hand, and is raised once every thread has stopped.
         """
-        self._refuse_other(block, 2)
-        address, count = block.ctypes.data, block.shape[1]
+        if block.ndim != 2:
+            raise NativeError("a batch block has 2 dimensions", value=block.shape)
+        self._refuse_other(block, q)
+        address, source, count = block.ctypes.data, q.ctypes.data, block.shape[1]
         if workers <= 1 or count <= chunk:
-            self.function(address, count, 0, count)
+            self.function(address, source, count, 0, count)
             return
         starts = itertools.count(0, chunk)  # next() of a count is atomic under the GIL
         stop = threading.Event()
@@ -106,7 +125,7 @@ class NativeKernel:
                     start = next(starts)
                     if start >= count:
                         return
-                    self.function(address, count, start, min(count, start + chunk))
+                    self.function(address, source, count, start, min(count, start + chunk))
             except BaseException as exc:  # noqa: BLE001 - handed to the caller below
                 failures.append(exc)
                 stop.set()
@@ -200,5 +219,5 @@ def _compile(source: str, n: int, cc: str) -> NativeKernel:
         except (OSError, AttributeError) as exc:
             raise NativeError(f"the compiled kernel does not load: {exc}", value=cc) from None
     function.restype = None
-    function.argtypes = (ctypes.c_void_p, ctypes.c_long, ctypes.c_long, ctypes.c_long)
-    return NativeKernel(function, loaded, len(source), block_rows(n))
+    function.argtypes = (ctypes.c_void_p,) * 2 + (ctypes.c_long,) * 3
+    return NativeKernel(function, loaded, len(source), block_rows(n), n)
