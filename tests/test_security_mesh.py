@@ -1,24 +1,24 @@
 """Meshes read only what they are: images a COLLADA names stay inside the robot's package.
 
-A URDF (built of armdyn.urdfxml's dataclasses) in a package folder uses
-example-robot-data's textured ``hatch.dae``, whose ``<init_from>`` is pointed at files
-outside the package; ``armdyn view --html`` must refuse it and never embed those files.
-Run with 1 GB of address space.
+A URDF (built with yourdfpy) in a package folder uses example-robot-data's textured
+``hatch.dae``, whose ``<init_from>`` is pointed at files outside the package; ``armdyn
+view --html`` must refuse it and never embed those files. Run with 1 GB of address space.
 """
 
 from __future__ import annotations
 
 import base64
+import dataclasses
 import os
 import re
 import shutil
 from pathlib import Path
 
 import pytest
+import yourdfpy
 from conftest import assert_refused, run_bounded
 from lxml import etree
 
-from armdyn import urdfxml
 from armdyn.model import erd_urdf_path
 from armdyn.params import planar_arm
 from armdyn.urdf import arm_to_robot
@@ -49,11 +49,20 @@ def _package(tmp_path, image: str, *, image_link: str | None = None) -> Path:
     if image_link is not None:
         os.symlink(image_link, pkg / "meshes" / image)
     robot = arm_to_robot(planar_arm(1))
-    element = urdfxml.robot_element(robot)
-    geometry = element.find(f"link[@name='{robot.links[1].name}']/visual/geometry")
-    geometry.clear()  # the link's box becomes the mesh
-    etree.SubElement(geometry, "mesh", filename="meshes/hatch.dae")
-    (pkg / "robot.urdf").write_text(etree.tostring(element, encoding="unicode"))
+    links = list(robot.links)
+    visual = links[1].visuals[0]
+    links[1] = dataclasses.replace(
+        links[1],
+        visuals=[
+            dataclasses.replace(
+                visual, geometry=yourdfpy.Geometry(mesh=yourdfpy.Mesh(filename="meshes/hatch.dae"))
+            )
+        ],
+    )
+    urdf = yourdfpy.URDF(
+        robot=dataclasses.replace(robot, links=links), build_scene_graph=False, load_meshes=False
+    )
+    (pkg / "robot.urdf").write_text(etree.tostring(urdf.write_xml(), encoding="unicode"))
     return pkg
 
 

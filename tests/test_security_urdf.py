@@ -1,6 +1,6 @@
 """Hostile URDFs through the command line: DTDs in any encoding, broken trees, caps.
 
-URDFs are built of armdyn.urdfxml's dataclasses by armdyn's own arm generator and then
+URDFs are built with yourdfpy's dataclasses from armdyn's own arm generator and then
 broken on purpose; each attack runs in a subprocess with 1 GB of address space.
 """
 
@@ -11,20 +11,21 @@ import time
 
 import numpy as np
 import pytest
+import yourdfpy
 from conftest import assert_refused, run_bounded
 from lxml import etree
 
-from armdyn import urdfxml
 from armdyn.limits import MAX_JOINTS, MAX_URDF_ELEMENTS
 from armdyn.params import planar_arm
 from armdyn.urdf import arm_to_robot
 
 
-def _xml(robot: urdfxml.Robot) -> str:
-    return etree.tostring(urdfxml.robot_element(robot), encoding="unicode")
+def _xml(robot: yourdfpy.Robot) -> str:
+    urdf = yourdfpy.URDF(robot=robot, build_scene_graph=False, load_meshes=False)
+    return etree.tostring(urdf.write_xml(), encoding="unicode")
 
 
-def _chain(n: int) -> urdfxml.Robot:
+def _chain(n: int) -> yourdfpy.Robot:
     """A planar chain of n revolute joints (more than an Arm's 64 allowed links)."""
     robot = arm_to_robot(planar_arm(2))
     base, first, _, tip = robot.links
@@ -34,7 +35,7 @@ def _chain(n: int) -> urdfxml.Robot:
         dataclasses.replace(joint, name=f"j{i}", parent=links[i - 1].name, child=links[i].name)
         for i in range(1, n + 1)
     ]
-    return urdfxml.Robot(
+    return yourdfpy.Robot(
         name="chain",
         links=[*links, tip],
         joints=[*joints, dataclasses.replace(tip_joint, parent=links[-1].name)],
@@ -77,7 +78,7 @@ def test_a_utf16_urdf_without_doctype_still_loads(tmp_path):
     assert result.returncode == 0, f"utf-16 URDF: {result.stderr}"
 
 
-def _broken(kind: str) -> urdfxml.Robot:
+def _broken(kind: str) -> yourdfpy.Robot:
     robot = arm_to_robot(planar_arm(3))
     joints = list(robot.joints)
     links = list(robot.links)
@@ -88,10 +89,10 @@ def _broken(kind: str) -> urdfxml.Robot:
     elif kind == "missing parent":
         joints[1] = dataclasses.replace(joints[1], parent="nowhere")
     elif kind == "two roots":
-        links.append(urdfxml.Link(name="floating"))
+        links.append(yourdfpy.Link(name="floating"))
     elif kind == "duplicate link":
         links.append(dataclasses.replace(links[1]))
-    return urdfxml.Robot(name=kind.replace(" ", "_"), links=links, joints=joints)
+    return yourdfpy.Robot(name=kind.replace(" ", "_"), links=links, joints=joints)
 
 
 @pytest.mark.parametrize(

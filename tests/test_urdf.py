@@ -65,46 +65,6 @@ def test_structure_in_yourdfpy(arm):
     assert len(colors) == arm.n, f"{case}: distinct colours"
 
 
-def _as_yourdfpy(element):
-    """Return yourdfpy's dataclass of the same name and fields (lists element by element)."""
-    import dataclasses
-
-    if isinstance(element, list):
-        return [_as_yourdfpy(e) for e in element]
-    if dataclasses.is_dataclass(element):
-        fields = {
-            f.name: _as_yourdfpy(getattr(element, f.name)) for f in dataclasses.fields(element)
-        }
-        return getattr(yourdfpy, type(element).__name__)(**fields)
-    return element
-
-
-def test_urdf_text_is_yourdfpys_for_the_same_elements():
-    """armdyn.urdfxml writes what yourdfpy's writer writes, byte for byte: every shipped
-    parameters file, random planar arms and random DH arms of both conventions."""
-    from lxml import etree
-
-    from armdyn.dh import DHArm, random_dh_arm
-    from armdyn.dhurdf import dh_to_robot
-    from armdyn.urdf import arm_to_robot
-
-    arms = [read_params(path) for path in sorted((REPO / "urdf").glob("*.toml"))]
-    arms += [random_arm(n, seed=s) for n in range(1, 8) for s in range(3)]
-    arms += [
-        random_dh_arm(n, seed=s, convention=c)
-        for n in range(1, 8)
-        for s in range(3)
-        for c in ("dh", "mdh")
-    ]
-    for arm in arms:
-        robot = dh_to_robot(arm) if isinstance(arm, DHArm) else arm_to_robot(arm)
-        urdf = yourdfpy.URDF(robot=_as_yourdfpy(robot), build_scene_graph=False, load_meshes=False)
-        expected = etree.tostring(
-            urdf.write_xml(), pretty_print=True, xml_declaration=True, encoding="utf-8"
-        ).decode("utf-8")
-        assert urdf_string(arm) == expected, f"{arm.name}: not the URDF yourdfpy writes"
-
-
 def test_many_distinct_colors():
     colors = [tuple(np.round(link_color(i), 3)) for i in range(30)]
     assert len(set(colors)) == 30, "30 links, 30 colours"

@@ -1,4 +1,4 @@
-"""URDF of a DH arm, built of :mod:`armdyn.urdfxml`'s dataclasses (both conventions).
+"""URDF of a DH arm, built with yourdfpy's dataclasses (both conventions).
 
 Link i's URDF body is the frame that moves with joint i (:meth:`armdyn.dh.DHArm.joint_origin`):
 frame i itself for ``mdh``; for ``dh`` frame i−1 turned by q_i about (or moved along) z_{i−1},
@@ -12,8 +12,8 @@ colour; a massless ``tip`` frame marks frame n.
 from __future__ import annotations
 
 import numpy as np
+import yourdfpy
 
-from armdyn import urdfxml
 from armdyn.colors import BASE_COLOR, link_color
 from armdyn.dh import DHArm, rot_x, rot_z
 from armdyn.params import BASE_LINK, TIP_LINK
@@ -58,18 +58,18 @@ def offset_path(arm: DHArm, i: int) -> list[np.ndarray]:
     return [zero, p1, p1 + (rot_x(nxt.alpha)[:3, :3] @ [0.0, 0.0, nxt.d])]
 
 
-def _visuals(arm: DHArm, i: int, name: str, width: float) -> list[urdfxml.Visual]:
+def _visuals(arm: DHArm, i: int, name: str, width: float) -> list[yourdfpy.Visual]:
     link = arm.links[i]
-    material = urdfxml.Material(
-        name=f"{name}_color", color=urdfxml.Color(rgba=np.array(link.color or link_color(i)))
+    material = yourdfpy.Material(
+        name=f"{name}_color", color=yourdfpy.Color(rgba=np.array(link.color or link_color(i)))
     )
     visuals = [
-        urdfxml.Visual(
+        yourdfpy.Visual(
             name=f"{name}_axis",
             origin=np.eye(4),
             material=material,
-            geometry=urdfxml.Geometry(
-                cylinder=urdfxml.Cylinder(radius=0.8 * width, length=2.5 * width)
+            geometry=yourdfpy.Geometry(
+                cylinder=yourdfpy.Cylinder(radius=0.8 * width, length=2.5 * width)
             ),
         )
     ]
@@ -79,34 +79,34 @@ def _visuals(arm: DHArm, i: int, name: str, width: float) -> list[urdfxml.Visual
         if length < SEGMENT_MIN:
             continue
         visuals.append(
-            urdfxml.Visual(
+            yourdfpy.Visual(
                 name=f"{name}_offset{k + 1}",
                 origin=_along(p0, p1),
                 material=material,
-                geometry=urdfxml.Geometry(
-                    cylinder=urdfxml.Cylinder(radius=0.4 * width, length=length)
+                geometry=yourdfpy.Geometry(
+                    cylinder=yourdfpy.Cylinder(radius=0.4 * width, length=length)
                 ),
             )
         )
     return visuals
 
 
-def dh_to_robot(arm: DHArm) -> urdfxml.Robot:
-    """Return the :class:`~armdyn.urdfxml.Robot` description of a DH arm."""
+def dh_to_robot(arm: DHArm) -> yourdfpy.Robot:
+    """Return the yourdfpy :class:`~yourdfpy.Robot` description of a DH arm."""
     default_width = 0.03 * _size(arm)
-    base = urdfxml.Link(
+    base = yourdfpy.Link(
         name=BASE_LINK,
         visuals=[
-            urdfxml.Visual(
+            yourdfpy.Visual(
                 name="base_marker",
                 origin=np.eye(4),
-                geometry=urdfxml.Geometry(
-                    cylinder=urdfxml.Cylinder(
+                geometry=yourdfpy.Geometry(
+                    cylinder=yourdfpy.Cylinder(
                         radius=1.5 * default_width, length=0.5 * default_width
                     )
                 ),
-                material=urdfxml.Material(
-                    name="base", color=urdfxml.Color(rgba=np.array(BASE_COLOR))
+                material=yourdfpy.Material(
+                    name="base", color=yourdfpy.Color(rgba=np.array(BASE_COLOR))
                 ),
             )
         ],
@@ -118,30 +118,30 @@ def dh_to_robot(arm: DHArm) -> urdfxml.Robot:
         origin = np.eye(4)
         origin[:3, 3] = com
         links.append(
-            urdfxml.Link(
+            yourdfpy.Link(
                 name=name,
-                inertial=urdfxml.Inertial(origin=origin, mass=link.m, inertia=inertia),
+                inertial=yourdfpy.Inertial(origin=origin, mass=link.m, inertia=inertia),
                 visuals=_visuals(arm, i, name, link.width or default_width),
             )
         )
         lim = link.limits
         joints.append(
-            urdfxml.Joint(
+            yourdfpy.Joint(
                 name=f"joint{i + 1}",
                 type=link.joint,
                 parent=parent,
                 child=name,
                 origin=arm.joint_origin(i),
                 axis=np.array([0.0, 0.0, 1.0]),
-                limit=urdfxml.Limit(
+                limit=yourdfpy.Limit(
                     effort=lim.effort, velocity=lim.velocity, lower=lim.lower, upper=lim.upper
                 ),
             )
         )
         parent = name
-    links.append(urdfxml.Link(name=TIP_LINK))
+    links.append(yourdfpy.Link(name=TIP_LINK))
     joints.append(
-        urdfxml.Joint(
+        yourdfpy.Joint(
             name="tip_joint",
             type="fixed",
             parent=parent,
@@ -149,4 +149,4 @@ def dh_to_robot(arm: DHArm) -> urdfxml.Robot:
             origin=arm.frame_offset(arm.n - 1),
         )
     )
-    return urdfxml.Robot(name=arm.name, links=links, joints=joints)
+    return yourdfpy.Robot(name=arm.name, links=links, joints=joints)

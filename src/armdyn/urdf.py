@@ -1,4 +1,4 @@
-"""URDF of a planar arm, built of :mod:`armdyn.urdfxml`'s dataclasses and written by it.
+"""URDF of a planar arm, built with yourdfpy's dataclasses and written by its writer.
 
 Frames follow DESIGN.md: joint i is a revolute joint about z at the origin of link i's
 frame; joint i+1 sits at (L_i, 0, 0) in it; the inertial origin is (r_i, 0, 0) with Izz
@@ -12,8 +12,8 @@ import os
 from pathlib import Path
 
 import numpy as np
+import yourdfpy
 
-from armdyn import urdfxml
 from armdyn.colors import BASE_COLOR, link_color
 from armdyn.dh import DHArm
 from armdyn.params import BASE_LINK, TIP_LINK, Arm
@@ -26,21 +26,21 @@ def _origin(x: float = 0.0) -> np.ndarray:
     return t
 
 
-def arm_to_robot(arm: Arm) -> urdfxml.Robot:
-    """Return the :class:`~armdyn.urdfxml.Robot` description of ``arm``."""
+def arm_to_robot(arm: Arm) -> yourdfpy.Robot:
+    """Return the yourdfpy :class:`~yourdfpy.Robot` description of ``arm``."""
     width = 0.06 * max(link.L for link in arm.links)
     names = arm.link_names()
-    base = urdfxml.Link(
+    base = yourdfpy.Link(
         name=BASE_LINK,
         visuals=[
-            urdfxml.Visual(
+            yourdfpy.Visual(
                 name="base_marker",
                 origin=_origin(),
-                geometry=urdfxml.Geometry(
-                    cylinder=urdfxml.Cylinder(radius=1.5 * width, length=0.5 * width)
+                geometry=yourdfpy.Geometry(
+                    cylinder=yourdfpy.Cylinder(radius=1.5 * width, length=0.5 * width)
                 ),
-                material=urdfxml.Material(
-                    name="base", color=urdfxml.Color(rgba=np.array(BASE_COLOR))
+                material=yourdfpy.Material(
+                    name="base", color=yourdfpy.Color(rgba=np.array(BASE_COLOR))
                 ),
             )
         ],
@@ -53,17 +53,17 @@ def arm_to_robot(arm: Arm) -> urdfxml.Robot:
         w = link.width or width
         inertia = np.diag([link.Ixx, link.Iyy, link.Izz])
         links.append(
-            urdfxml.Link(
+            yourdfpy.Link(
                 name=name,
-                inertial=urdfxml.Inertial(origin=_origin(link.r), mass=link.m, inertia=inertia),
+                inertial=yourdfpy.Inertial(origin=_origin(link.r), mass=link.m, inertia=inertia),
                 visuals=[
-                    urdfxml.Visual(
+                    yourdfpy.Visual(
                         name=f"{name}_body",
                         origin=_origin(link.L / 2),
-                        geometry=urdfxml.Geometry(box=urdfxml.Box(size=np.array([link.L, w, w]))),
-                        material=urdfxml.Material(
+                        geometry=yourdfpy.Geometry(box=yourdfpy.Box(size=np.array([link.L, w, w]))),
+                        material=yourdfpy.Material(
                             name=f"{name}_color",
-                            color=urdfxml.Color(rgba=np.array(link.color or link_color(i))),
+                            color=yourdfpy.Color(rgba=np.array(link.color or link_color(i))),
                         ),
                     )
                 ],
@@ -71,35 +71,43 @@ def arm_to_robot(arm: Arm) -> urdfxml.Robot:
         )
         lim = link.limits
         joints.append(
-            urdfxml.Joint(
+            yourdfpy.Joint(
                 name=f"joint{i + 1}",
                 type="revolute",
                 parent=parent,
                 child=name,
                 origin=_origin(offset),
                 axis=np.array([0.0, 0.0, 1.0]),
-                limit=urdfxml.Limit(
+                limit=yourdfpy.Limit(
                     effort=lim.effort, velocity=lim.velocity, lower=lim.lower, upper=lim.upper
                 ),
             )
         )
         parent, offset = name, link.L
-    links.append(urdfxml.Link(name=TIP_LINK))
+    links.append(yourdfpy.Link(name=TIP_LINK))
     joints.append(
-        urdfxml.Joint(
+        yourdfpy.Joint(
             name="tip_joint", type="fixed", parent=parent, child=TIP_LINK, origin=_origin(offset)
         )
     )
-    return urdfxml.Robot(name=arm.name, links=links, joints=joints)
+    return yourdfpy.Robot(name=arm.name, links=links, joints=joints)
 
 
 def urdf_string(arm: Arm | DHArm) -> str:
-    """Return the URDF XML of ``arm`` (planar or DH), as yourdfpy's writer writes it."""
+    """Return the URDF XML of ``arm`` (planar or DH) as written by yourdfpy."""
+    from lxml import etree
+
     if isinstance(arm, DHArm):
         from armdyn.dhurdf import dh_to_robot
 
-        return urdfxml.xml_string(dh_to_robot(arm))
-    return urdfxml.xml_string(arm_to_robot(arm))
+        robot = dh_to_robot(arm)
+    else:
+        robot = arm_to_robot(arm)
+    urdf = yourdfpy.URDF(robot=robot, build_scene_graph=False, load_meshes=False)
+    element = urdf.write_xml()
+    return etree.tostring(
+        element, pretty_print=True, xml_declaration=True, encoding="utf-8"
+    ).decode("utf-8")
 
 
 def write_urdf(arm: Arm | DHArm, path: str | os.PathLike[str]) -> Path:

@@ -67,13 +67,12 @@ def joint_motions(robot: Robot) -> list[dict]:
 
 def geometry_nodes(scene: object) -> list[dict]:
     """Return, per visual of ``scene``, its meshcat path, joint and scaled placement."""
-    from armdyn.apps.visualise import meshcat_visualizer
+    from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform
 
-    scaled = meshcat_visualizer().applyScalingOnHomegeneousTransform
     out = []
     for obj in scene.gmodel.geometryObjects:
         name = scene.pv.getViewerNodeName(obj, pin.GeometryType.VISUAL)
-        local = scaled(obj.placement.homogeneous, obj.meshScale)
+        local = applyScalingOnHomegeneousTransform(obj.placement.homogeneous, obj.meshScale)
         out.append(
             {
                 "path": ["meshcat", *name.split("/")],

@@ -51,38 +51,6 @@ def visual_model(robot: Robot, *, allow_outside_meshes: bool = False) -> pin.Geo
         ) from None
 
 
-def meshcat_visualizer() -> types.ModuleType:
-    """Return ``pinocchio.visualize.meshcat_visualizer`` without Pinocchio's other viewers.
-
-    Importing the package ``pinocchio.visualize`` imports every visualizer it has (viser's
-    pulls in trimesh and scipy: about a second of every ``armdyn view``). Unless the package
-    is imported already, it is registered here without running its ``__init__``, holding
-    only the base class that the meshcat module reads from it; the first look-up of any
-    other name in the package runs its ``__init__`` then (a module ``__getattr__``,
-    PEP 562), so other code still finds the whole package.
-    """
-    import importlib
-    import importlib.util
-    import sys
-
-    name = "pinocchio.visualize"
-    if name not in sys.modules:
-        spec = importlib.util.find_spec(name)
-        package = importlib.util.module_from_spec(spec)
-
-        def complete(attr: str) -> object:
-            del package.__getattr__
-            spec.loader.exec_module(package)
-            return getattr(package, attr)
-
-        package.__getattr__ = complete
-        sys.modules[name] = package
-        pin.visualize = package
-        base = importlib.import_module(f"{name}.base_visualizer")
-        package.BaseVisualizer = base.BaseVisualizer
-    return importlib.import_module(f"{name}.meshcat_visualizer")
-
-
 def _meshcat():
     """Import meshcat without pyzmq's DeprecationWarning about zmq.eventloop."""
     import warnings
@@ -151,6 +119,7 @@ class Scene:
         """Build the scene (``arm=False``: the same scene without the robot, a control)."""
         meshcat = _meshcat()
         import meshcat.geometry as mg
+        from pinocchio.visualize import MeshcatVisualizer
 
         self.robot, self.frames, self.com = robot, frames, com
         self.viewer = meshcat.Visualizer(window=SceneWindow())
@@ -169,7 +138,7 @@ class Scene:
         self.arm = arm
         if not arm:
             return
-        self.pv = meshcat_visualizer().MeshcatVisualizer(robot.model, None, self.gmodel)
+        self.pv = MeshcatVisualizer(robot.model, None, self.gmodel)
         self.pv.initViewer(viewer=self.viewer)
         self.pv.loadViewerModel(rootNodeName=f"{ROOT}/robot")
         size = 0.04 * self.reach  # [m]
@@ -186,16 +155,17 @@ class Scene:
 
     def placements(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """Return the 4×4 placement of every drawn node at ``q`` (in the ROOT frame)."""
+        from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform
+
         if not self.arm:
             return {}
-        scaled = meshcat_visualizer().applyScalingOnHomegeneousTransform
         model, data = self.robot.model, self.data
         pin.forwardKinematics(model, data, np.asarray(q, float))
         pin.updateGeometryPlacements(model, data, self.gmodel, self.gdata)
         out = {}
         for i, obj in enumerate(self.gmodel.geometryObjects):
-            out[self.pv.getViewerNodeName(obj, pin.GeometryType.VISUAL)] = scaled(
-                self.gdata.oMg[i].homogeneous, obj.meshScale
+            out[self.pv.getViewerNodeName(obj, pin.GeometryType.VISUAL)] = (
+                applyScalingOnHomegeneousTransform(self.gdata.oMg[i].homogeneous, obj.meshScale)
             )
         for j in self.bodies if self.com else ():
             T = np.eye(4)
