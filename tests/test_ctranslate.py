@@ -28,18 +28,45 @@ FRAME = {
     "}",
     "",
 }
-DECLARATION = re.compile(r"    double w\d+ = (?:q\[r \* \d+ \+ \d+\]|0\.0);")
+DECLARATION = re.compile(r" +double w\d+ = (?:q\[r \* \d+ \+ \d+\]|0\.0);")
 
 
+VECTOR_FRAME = [
+    re.compile(p)
+    for p in (
+        r"typedef double armdyn_vd __attribute__\(\(vector_size\((16|32)\)\)\);",
+        r"armdyn_vd _ZGV[bd]N[24]v_cos\(armdyn_vd\), _ZGV[bd]N[24]v_sin\(armdyn_vd\);",
+        r"  for \(long r0 = start; r0 < stop; r0 \+= [24]\) \{",
+        r"    long m = stop - r0 < [24] \? stop - r0 : [24];",
+        r"    armdyn_vd x\d+;",
+        r"    for \(long i = 0; i < [24]; \+\+i\) \{",
+        r"      x\d+\[i\] = i < m \? q\[\(r0 \+ i\) \* \d+ \+ \d+\] : 0\.0;",
+        r"    \}",
+        r"    armdyn_vd [cs]q\d+ = _ZGV[bd]N[24]v_(cos|sin)\(x\d+\);",
+        r"    for \(long i = 0; i < m; \+\+i\) \{",
+        r"      long r = r0 \+ i;",
+        r"\s*w\d+ = [cs]q\d+\[i\];",
+    )
+]
+
+
+@pytest.mark.parametrize("lanes", [1, 2, 4])
 @pytest.mark.parametrize("name", [None, "erd:double_pendulum"])
-def test_the_c_source_holds_only_rows_block_entries_and_numbers(name):
+def test_the_c_source_holds_only_rows_block_entries_and_numbers(name, lanes):
     robot = armdyn.load(name)
     module = armdyn.compile(robot).module
-    source = translate(module.tree, robot.n, zero_rows(robot.n))
+    source = translate(module.tree, robot.n, zero_rows(robot.n), lanes)
     for number, line in enumerate(source.split("\n"), 1):
-        assert line in FRAME or DECLARATION.fullmatch(line) or LINE.fullmatch(line), (
-            f"{robot.name}: C line {number} is of the translator's grammar: {line!r}"
-        )
+        assert (
+            line in FRAME
+            or DECLARATION.fullmatch(line)
+            or LINE.fullmatch(line)
+            or any(p.fullmatch(line) for p in VECTOR_FRAME)
+        ), f"{robot.name}, {lanes} lanes: C line {number} is of the translator's grammar: {line!r}"
+    vector = "_ZGV" in source
+    assert vector == (lanes > 1 and "cos(" in ast.unparse(module.tree)), (
+        f"{robot.name}: vector cos/sin exactly when lanes > 1 and the code takes cos/sin"
+    )
     skipped = {int(k) for k in re.findall(r"b\[(\d+) \* ld \+ r\] =", source)} & zero_rows(robot.n)
     assert not skipped, f"{robot.name}: no store into a structurally zero entry"
 
@@ -113,3 +140,30 @@ def test_the_generators_statements_are_translated():
 def test_anything_else_is_refused(statement, message):
     with pytest.raises(NativeError, match=re.escape(message)):
         _translate(statement)
+
+
+def test_vector_trig_only_for_joints_whose_rows_still_hold_q():
+    source = translate(
+        ast.parse(
+            BATCH.format(
+                statement="_np.cos(w0, out=w2); _np.add(w0, w1, out=w0); _np.sin(w0, out=w3); "
+                "_np.sin(w1, out=w1); _np.cos(w1, out=w2)"
+            )
+        ),
+        2,
+        lanes=4,
+    )
+    body = [line.strip() for line in source.split("\n")]
+    for line in ("w2 = cq0[i];", "w3 = sin(w0);", "w1 = sq1[i];", "w2 = cos(w1);"):
+        assert line in body, f"translated: {line}"
+    assert "armdyn_vd cq0 = _ZGVdN4v_cos(x0);" in body, "joint 1's cosine from the vector call"
+    assert not any(line.startswith("armdyn_vd sq0") for line in body), "no unused vector sine"
+
+
+def test_lanes_libmvec_has_no_functions_for_are_refused():
+    with pytest.raises(NativeError, match="lanes=3; allowed: 1, 2, 4"):
+        _translate_lanes(3)
+
+
+def _translate_lanes(lanes: int) -> str:
+    return translate(ast.parse(BATCH.format(statement="_np.cos(w0, out=w2)")), 2, lanes=lanes)

@@ -49,10 +49,16 @@ ARMS = [
 ]
 
 
+LANES = sorted({1, 2, native.vector_lanes()} if native.vector_lanes() > 1 else {1})
+
+
+@pytest.mark.parametrize("lanes", LANES, ids=lambda k: f"{k}-lanes")
 @pytest.mark.parametrize("make", ARMS)
-def test_the_kernel_gives_the_numpy_programs_numbers(make):
+def test_the_kernel_gives_the_numpy_programs_numbers(make, lanes):
     robot = make()
-    fast, plain = both_engines(robot)
+    compiled, plain = both_engines(robot)
+    source = translate(compiled.module.tree, robot.n, zero_rows(robot.n), lanes)
+    fast = ClosedFormEngine(robot, compiled.module, native.build(source, robot.n, lanes=lanes))
     Q = np.vstack([np.zeros(robot.n), configurations(robot, 300, robot.n + 1)])
     got, want = fast.batch(Q, 1), plain.batch(Q, 1)
     assert np.array_equal(got.q, want.q), f"{robot.name}: q as given"
@@ -62,7 +68,7 @@ def test_the_kernel_gives_the_numpy_programs_numbers(make):
         # the same operations; numpy's cos/sin may differ from libm's in the last bit
         scale = max(float(np.abs(b).max(initial=0.0)), 1e-300)
         err = float(np.abs(a - b).max(initial=0.0)) / scale
-        assert err <= 1e-14, f"{robot.name}: batch {term} is the numpy program's ({err:.2g})"
+        assert err <= 1e-14, f"{robot.name}, {lanes} lanes: batch {term} ({err:.2g})"
     for s in (0, 1, 299):
         one = fast.single(Q[s])
         for term in "MBCG":
@@ -243,3 +249,14 @@ def test_a_failing_chunk_fails_the_batch_after_every_thread_stops(error):
     time.sleep(0.05)
     assert len(flaky.calls) == taken, "no thread takes a chunk after the batch failed"
     assert taken < 100, f"the threads stopped soon after the failure ({taken} of 100 chunks)"
+
+
+def test_vector_lanes_is_the_machines():
+    lanes = native.vector_lanes()
+    assert lanes in (1, 2, 4), f"lanes of libmvec's cos/sin: {lanes}"
+    x86 = os.uname().machine in ("x86_64", "amd64")
+    if x86 and os.path.exists("/lib/x86_64-linux-gnu/libmvec.so.1"):
+        assert lanes > 1, "x86-64 with glibc's libmvec: vector cos/sin"
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as handle:
+            avx2 = "avx2" in next(line for line in handle if line.startswith("flags")).split()
+        assert lanes == (4 if avx2 else 2), "4 lanes with AVX2, else 2"

@@ -101,7 +101,9 @@ def native_kernel(module: ClosedFormModule) -> native.NativeKernel | None:
     from armdyn.engine.ctranslate import translate
 
     try:
-        return native.build(translate(module.tree, module.n, zero_rows(module.n)), module.n)
+        lanes = native.vector_lanes()
+        source = translate(module.tree, module.n, zero_rows(module.n), lanes)
+        return native.build(source, module.n, lanes=lanes)
     except NativeError as exc:
         warnings.warn(f"{exc}; the closed form runs on numpy", RuntimeWarning, stacklevel=3)
         return None

@@ -25,6 +25,8 @@ from armdyn.errors import NativeError
 SYMBOL = "armdyn_batch"
 _BINARY = {"add": "+", "subtract": "-", "multiply": "*", "divide": "/"}
 _UNARY = {"negative": "-", "tan": "tan", "cos": "cos", "sin": "sin", "sqrt": "sqrt"}
+# lanes: glibc libmvec's (cos, sin) of that many doubles (x86-64: SSE2 for 2, AVX2 for 4)
+VECTOR_MATH = {2: ("_ZGVbN2v_cos", "_ZGVbN2v_sin"), 4: ("_ZGVdN4v_cos", "_ZGVdN4v_sin")}
 
 
 def _refuse(node: ast.AST, what: str) -> NativeError:
@@ -39,9 +41,11 @@ def _refuse(node: ast.AST, what: str) -> NativeError:
 class _Translator:
     """Statement-by-statement translation of one ``batch`` function (module docstring)."""
 
-    def __init__(self, n: int, skip: frozenset[int]) -> None:
+    def __init__(self, n: int, skip: frozenset[int], lanes: int) -> None:
         p, nn = n * (n - 1) // 2, n * n
-        self.n, self.skip = n, skip
+        self.n, self.skip, self.lanes = n, skip, lanes
+        self.written: set[int] = set()  # rows assigned so far (q rows still hold q before)
+        self.trig: set[tuple[str, int]] = set()  # (cos | sin, joint) taken from vectors
         # term: (first block row, entries per index of the second axis, axes after the first)
         self.terms = {"M": (n, n, 2), "B": (n + nn, p, 2), "C": (n + nn + n * p, n, 2)}
         self.terms["G"] = (n + 2 * nn + n * p, 1, 1)
@@ -88,6 +92,11 @@ class _Translator:
         row = first + (ks[0] * width + ks[1] if axes == 2 else ks[0])
         return None if row in self.skip else f"b[{row} * ld + r]"
 
+    def mark(self, node: ast.AST) -> None:
+        """Note that the row ``node`` (if it is one) has been assigned."""
+        if type(node) is ast.Name:
+            self.written.add(int(self.row(node)[1:]))
+
     def statement(self, node: ast.stmt) -> str | None:
         if type(node) is ast.Assign and len(node.targets) == 1:
             target, value = node.targets[0], node.value
@@ -96,11 +105,25 @@ class _Translator:
                     return None
             if type(target) is ast.Tuple:  # w0, w1, … = W
                 return None
-            lhs = self.target(target)
-            return None if lhs is None else f"{lhs} = {self.value(value)};"
+            lhs, rhs = self.target(target), self.value(value)
+            self.mark(target)
+            return None if lhs is None else f"{lhs} = {rhs};"
         if type(node) is ast.Expr and type(node.value) is ast.Call:
-            return self.call(node.value)
+            line = self.call(node.value)
+            out = node.value.keywords[0].value if node.value.keywords else node.value.args[0]
+            self.mark(out)
+            return line
         raise _refuse(node, f"a {type(node).__name__} statement")
+
+    def joint_trig(self, name: str, node: ast.AST) -> str | None:
+        """Return ``cqK[i]`` / ``sqK[i]`` for cos/sin of joint K's q row, else None."""
+        if self.lanes == 1 or name not in ("cos", "sin"):
+            return None
+        k = int(self.row(node)[1:]) if type(node) is ast.Name else -1
+        if not 0 <= k < self.n or k in self.written:
+            return None
+        self.trig.add((name, k))
+        return f"{name[0]}q{k}[i]"
 
     def call(self, call: ast.Call) -> str | None:
         func = call.func
@@ -120,6 +143,9 @@ class _Translator:
         lhs = self.target(call.keywords[0].value)
         if lhs is None:
             return None
+        vector = self.joint_trig(name, call.args[0])
+        if vector is not None:
+            return f"{lhs} = {vector};"
         args = [self.value(a) for a in call.args]
         if name in _BINARY:
             return f"{lhs} = {args[0]} {_BINARY[name]} {args[1]};"
@@ -139,44 +165,72 @@ def _batch_function(tree: ast.Module) -> ast.FunctionDef:
     raise NativeError("generated code has no batch function", value="batch")
 
 
-def translate(tree: ast.Module, n: int, skip: frozenset[int] = frozenset()) -> str:
+def translate(tree: ast.Module, n: int, skip: frozenset[int] = frozenset(), lanes: int = 1) -> str:
     """Return the C source of the ``batch`` function of the checked module ``tree``.
 
     Args:
         tree: The generated module's syntax tree (:func:`armdyn.engine.loader.check_source`).
         n: Number of joints (q is the block's first n rows, read as w0 … w(n−1)).
         skip: Block rows never written (the structurally zero entries).
+        lanes: Configurations whose joints' cos and sin one call of glibc's vector math
+            library (libmvec) computes (:data:`VECTOR_MATH`); 1: each by libm's cos and sin.
 
     Raises:
-        NativeError: A statement that is not one of the generator's (module docstring).
+        NativeError: A statement that is not one of the generator's (module docstring), or
+            lanes that libmvec has no functions for.
     """
+    if lanes not in (1, *VECTOR_MATH):
+        raise NativeError(
+            f"lanes={lanes!r}; allowed: 1, {', '.join(map(str, VECTOR_MATH))}",
+            value=lanes,
+            allowed=(1, *VECTOR_MATH),
+        )
     body = _batch_function(tree).body
     if body and type(body[0]) is ast.Expr and type(body[0].value) is ast.Constant:
         body = body[1:]  # the docstring
     # ``if W is None: W = empty(…)`` and ``W[:n] = q.T``: the workspace, here C locals
     body = [s for s in body if not (_is_workspace(s) or _is_q_copy(s))]
-    t = _Translator(n, skip)
+    t = _Translator(n, skip, lanes)
     lines = [line for line in map(t.statement, body) if line is not None]
     t.rows.update(range(n))
     declarations = [
-        f"    double w{k} = {f'q[r * {n} + {k}]' if k < n else '0.0'};" for k in sorted(t.rows)
+        f"double w{k} = {f'q[r * {n} + {k}]' if k < n else '0.0'};" for k in sorted(t.rows)
     ]
-    q_rows = [f"    b[{k} * ld + r] = w{k};" for k in range(n)]  # the result's q
-    return "\n".join(
-        [
-            "double tan(double), cos(double), sin(double), sqrt(double);",
-            f"void {SYMBOL}(double *restrict b, const double *restrict q, long ld, long start,"
-            " long stop)",
-            "{",
-            "  for (long r = start; r < stop; ++r) {",
-            *declarations,
-            *q_rows,
-            *("    " + line for line in lines),
-            "  }",
-            "}",
-            "",
-        ]
-    )
+    q_rows = [f"b[{k} * ld + r] = w{k};" for k in range(n)]  # the result's q
+    inner = [*declarations, *q_rows, *lines]
+    head = [
+        "double tan(double), cos(double), sin(double), sqrt(double);",
+        f"void {SYMBOL}(double *restrict b, const double *restrict q, long ld, long start,"
+        " long stop)",
+        "{",
+    ]
+    if not t.trig:
+        loop = ["  for (long r = start; r < stop; ++r) {", *("    " + x for x in inner), "  }"]
+        return "\n".join([*head, *loop, "}", ""])
+    width, (vcos, vsin) = lanes, VECTOR_MATH[lanes]
+    joints = sorted({k for _, k in t.trig})
+    head[1:1] = [
+        f"typedef double armdyn_vd __attribute__((vector_size({8 * width})));",
+        f"armdyn_vd {vcos}(armdyn_vd), {vsin}(armdyn_vd);",
+    ]
+    loop = [
+        f"  for (long r0 = start; r0 < stop; r0 += {width}) {{",
+        f"    long m = stop - r0 < {width} ? stop - r0 : {width};",
+        *(f"    armdyn_vd x{k};" for k in joints),
+        f"    for (long i = 0; i < {width}; ++i) {{",
+        *(f"      x{k}[i] = i < m ? q[(r0 + i) * {n} + {k}] : 0.0;" for k in joints),
+        "    }",
+        *(
+            f"    armdyn_vd {f[0]}q{k} = {vcos if f == 'cos' else vsin}(x{k});"
+            for f, k in sorted(t.trig, key=lambda x: (x[1], x[0]))
+        ),
+        "    for (long i = 0; i < m; ++i) {",
+        "      long r = r0 + i;",
+        *("      " + x for x in inner),
+        "    }",
+        "  }",
+    ]
+    return "\n".join([*head, *loop, "}", ""])
 
 
 def _is_workspace(node: ast.stmt) -> bool:

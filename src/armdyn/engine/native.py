@@ -15,6 +15,7 @@ import functools
 import hashlib
 import itertools
 import os
+import platform
 import shutil
 import subprocess
 import tempfile
@@ -36,7 +37,7 @@ COMPILE_BYTES = 4 * 2**30  # [B], the compiler's address-space limit
 KEPT = 32  # kernels kept in memory, by source (:func:`build`)
 
 
-_BUILT: dict[tuple[str, int, str], NativeKernel] = {}
+_BUILT: dict[tuple[str, int, str, int], NativeKernel] = {}
 _BUILT_LOCK = threading.Lock()
 
 
@@ -144,6 +145,27 @@ class NativeKernel:
             raise failures[0]
 
 
+@functools.lru_cache(maxsize=1)
+def vector_lanes() -> int:
+    """Return the lanes of glibc's vector math library on this machine (1: none).
+
+    4 on x86-64 with AVX2, 2 on other x86-64 (SSE2), where libmvec loads (it is then
+    loaded for every kernel to use); 1 elsewhere. A property of the machine, read once.
+    """
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return 1
+    try:
+        ctypes.CDLL("libmvec.so.1", mode=ctypes.RTLD_GLOBAL)
+    except OSError:
+        return 1
+    try:
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as handle:
+            flags = next((line for line in handle if line.startswith("flags")), "").split()
+    except OSError:
+        flags = []
+    return 4 if "avx2" in flags else 2
+
+
 def compiler() -> str | None:
     """Return the path of the first C compiler of :data:`COMPILERS` on PATH, or None."""
     for name in COMPILERS:
@@ -159,7 +181,7 @@ def _limits() -> None:  # pragma: no cover - runs in the compiler's child proces
     resource.setrlimit(resource.RLIMIT_AS, (COMPILE_BYTES, COMPILE_BYTES))
 
 
-def build(source: str, n: int, cc: str | None = None) -> NativeKernel:
+def build(source: str, n: int, cc: str | None = None, lanes: int = 1) -> NativeKernel:
     """Compile the C ``source`` of :func:`translate` and return its loaded kernel.
 
     The same source, joints and compiler give the kernel already built in this process
@@ -169,6 +191,7 @@ def build(source: str, n: int, cc: str | None = None) -> NativeKernel:
         source: The translated program.
         n: Number of joints it was translated for.
         cc: The compiler (default: :func:`compiler`).
+        lanes: The lanes it was translated for (4: compiled for AVX2).
 
     Raises:
         NativeError: No compiler, or it failed, ran over :data:`COMPILE_SECONDS`, or
@@ -181,25 +204,25 @@ def build(source: str, n: int, cc: str | None = None) -> NativeKernel:
             value=None,
             allowed=COMPILERS,
         )
-    key = (hashlib.sha256(source.encode("ascii")).hexdigest(), n, cc)
+    key = (hashlib.sha256(source.encode("ascii")).hexdigest(), n, cc, lanes)
     with _BUILT_LOCK:
         kernel = _BUILT.pop(key, None)
         if kernel is None:
-            kernel = _compile(source, n, cc)
+            kernel = _compile(source, n, cc, ("-mavx2",) if lanes == 4 else ())
         _BUILT[key] = kernel  # the newest last
         while len(_BUILT) > KEPT:
             _BUILT.pop(next(iter(_BUILT)))
     return kernel
 
 
-def _compile(source: str, n: int, cc: str) -> NativeKernel:
+def _compile(source: str, n: int, cc: str, extra: tuple[str, ...]) -> NativeKernel:
     with tempfile.TemporaryDirectory(prefix="armdyn-native-") as folder:
         c_file, library = os.path.join(folder, "kernel.c"), os.path.join(folder, "kernel.so")
         with open(c_file, "x", encoding="ascii") as handle:
             handle.write(source)
         try:
             done = subprocess.run(
-                [cc, *FLAGS, "-o", library, c_file],
+                [cc, *FLAGS, *extra, "-o", library, c_file],
                 capture_output=True,
                 timeout=COMPILE_SECONDS,
                 preexec_fn=_limits if os.name == "posix" else None,  # noqa: PLW1509
