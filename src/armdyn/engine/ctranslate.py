@@ -9,9 +9,14 @@ statement: its text holds only the names ``wK``, the block indices and the progr
 numbers, printed from finite floats, never a string of the source. The same operations
 in the same order on IEEE doubles (compiled with ``-ffp-contract=off``: no fused
 multiply-adds) give the numpy program's numbers, bit for bit where numpy's cos and sin
-are libm's. The function ``armdyn_batch(block, q, ld, start, stop)`` reads the
-configurations ``start ≤ r < stop`` from q (count, n) in C order and writes them into the
-block's first n rows, and the entries of M, B, C, G into the others (the layout of
+are libm's. With ``lanes`` > 1 the cos and sin of each joint angle (while its row still
+holds q) come from glibc's vector math library (:data:`VECTOR_MATH`, at most 4 ulp from
+the exact value), ``lanes`` configurations a call; each lane is computed alone, so a
+configuration gets the same bits whichever others share its call.
+
+The function ``armdyn_batch(block, q, ld, start, stop)`` reads the configurations
+``start ≤ r < stop`` from q (count, n) in C order and writes them into the block's first
+n rows, and the entries of M, B, C, G into the others (the layout of
 :func:`armdyn.engine.closed.batch_block`, ``ld`` configurations a row).
 """
 
