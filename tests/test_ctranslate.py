@@ -120,6 +120,7 @@ def test_the_generators_statements_are_translated():
         ("_np.add(w0, P['m'], out=w2)", "an operand that is not a workspace row"),
         ("_np.add(w0, 'x', out=w2)", "an operand that is not a workspace row"),
         ("_np.add(w0, 1e999, out=w2)", "a number that is not finite"),
+        ("_np.add(w0, 1" + "0" * 400 + ", out=w2)", "a number that is not finite"),
         ("_np.add(w0, w1, out=w2, where=w3)", "add with other arguments"),
         ("_np.negative(-w1, out=w2)", "a negated operand"),
         ("w2 = w0 + w1", "an operand that is not a workspace row"),

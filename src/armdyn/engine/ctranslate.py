@@ -68,7 +68,10 @@ class _Translator:
         if type(node) is ast.UnaryOp and type(node.op) is ast.USub:
             sign, node = "-", node.operand
         if type(node) is ast.Constant and type(node.value) in (int, float):
-            number = float(node.value)
+            try:
+                number = float(node.value)
+            except OverflowError:  # an int beyond any double
+                number = math.inf
             if not math.isfinite(number):
                 raise _refuse(node, "a number that is not finite")
             return f"({sign}{number!r})"
