@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import gc
 import os
 import re
 import stat
+import subprocess
+import sys
 import tempfile
 import time
+import weakref
 
 import numpy as np
 import pytest
@@ -220,10 +224,26 @@ def test_arrays_of_another_shape_never_reach_the_kernel(block, q, message):
     frozen.flags.writeable = False
     with pytest.raises(NativeError, match="writable C-ordered float64 array of 33 rows"):
         kernel.run(frozen, np.zeros((4, 3)))
-    with pytest.raises(NativeError, match="of 33 rows, not float64 \\(32,\\)"):
-        kernel.single_call(np.zeros(32), np.zeros(3))
-    with pytest.raises(NativeError, match=r"of shape \(1, 3\), not float64 \(2,\)"):
-        kernel.single_call(np.zeros(33), np.zeros(2))
+    for block, q in (
+        (np.zeros(32), np.zeros(3)),
+        (np.zeros(33), np.zeros(2)),
+        (np.zeros((33, 0)), np.zeros((0, 3))),  # empty: C would write past both
+        (np.zeros((33, 2)), np.zeros((2, 3))),
+    ):
+        with pytest.raises(NativeError, match=r"a single configuration needs a block \(33,\)"):
+            kernel.single_call(block, q)
+
+
+def test_a_single_call_holds_its_arrays():
+    kernel = armdyn.compile(armdyn.load(None)).kernel
+    block, q = np.zeros(33), np.array([0.3, -0.2, 0.5])
+    alive = (weakref.ref(block), weakref.ref(q))
+    call = kernel.single_call(block, q)
+    del block, q
+    gc.collect()
+    assert all(ref() is not None for ref in alive), "the call keeps its block and q alive"
+    call()
+    assert alive[0]()[0] == 0.3, "it still writes (q first) into its own block"
 
 
 class Flaky:
@@ -260,3 +280,63 @@ def test_vector_lanes_is_the_machines():
         with open("/proc/cpuinfo", encoding="ascii", errors="replace") as handle:
             avx2 = "avx2" in next(line for line in handle if line.startswith("flags")).split()
         assert lanes == (4 if avx2 else 2), "4 lanes with AVX2, else 2"
+
+
+def test_ctrl_c_while_waiting_for_the_threads_waits_for_them(tmp_path):
+    """SIGINTs every 3 ms reach the caller, also while it joins: the threads leave first.
+
+    A batch of 105 MB (memory the OS unmaps when the block is freed) in a loop that
+    survives Ctrl-C; a thread still in the kernel after its caller gave up would write
+    into unmapped memory.
+    """
+    script = tmp_path / "interrupt.py"
+    script.write_text(
+        "import signal, threading, time\n"
+        "import numpy as np\n"
+        "import armdyn\n"
+        "engine = armdyn.compile(armdyn.load(None))\n"
+        "Q = np.random.default_rng(1).uniform(-3, 3, (400_000, 3))\n"
+        "armed = False  # Ctrl-C raises only inside the batch call, not in this script's lines\n"
+        "def interrupt(signum, frame):\n"
+        "    if armed:\n"
+        "        raise KeyboardInterrupt\n"
+        "signal.signal(signal.SIGINT, interrupt)\n"
+        "main, stop = threading.main_thread().ident, threading.Event()\n"
+        "def pester():\n"
+        "    while not stop.is_set():\n"
+        "        time.sleep(0.003)\n"
+        "        signal.pthread_kill(main, signal.SIGINT)\n"
+        "pesterer = threading.Thread(target=pester, daemon=True)\n"
+        "pesterer.start()\n"
+        "caught, deadline = 0, time.monotonic() + 4\n"
+        "while time.monotonic() < deadline:\n"
+        "    try:\n"
+        "        armed = True\n"
+        "        engine.batch(Q, workers=2)\n"
+        "    except KeyboardInterrupt:\n"
+        "        caught += 1\n"
+        "    finally:\n"
+        "        armed = False\n"
+        "stop.set()\n"
+        "pesterer.join()\n"
+        "print('survived', caught)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0 and "survived" in done.stdout, (
+        f"interrupted batches never crash the process: exit {done.returncode}, {done.stderr[-300:]}"
+    )
+    assert int(done.stdout.split()[-1]) > 10, "the batches were interrupted"
+
+
+def test_a_compiler_over_its_time_leaves_no_process_behind(tmp_path, monkeypatch):
+    child = tmp_path / "child.pid"
+    cc = _fake_compiler(tmp_path, f"sleep 60 & echo $! > {child}; wait")
+    monkeypatch.setattr(native, "COMPILE_SECONDS", 1)
+    with pytest.raises(NativeError, match="timed out after 1 seconds"):
+        native.build("void armdyn_batch(void) {}", 1, cc)
+    pid = int(child.read_text())
+    time.sleep(0.2)
+    gone = not os.path.exists(f"/proc/{pid}") or "Z" in open(f"/proc/{pid}/stat").read().split()[2]
+    assert gone, "the compiler's own children are killed with it"

@@ -50,6 +50,7 @@ class _Translator:
         p, nn = n * (n - 1) // 2, n * n
         self.n, self.skip, self.lanes = n, skip, lanes
         self.written: set[int] = set()  # rows assigned so far (q rows still hold q before)
+        self.names: set[str] = set()  # the statements that only name rows (:meth:`naming`)
         self.trig: set[tuple[str, int]] = set()  # (cos | sin, joint) taken from vectors
         # term: (first block row, entries per index of the second axis, axes after the first)
         self.terms = {"M": (n, n, 2), "B": (n + nn, p, 2), "C": (n + nn + n * p, n, 2)}
@@ -58,7 +59,12 @@ class _Translator:
 
     def row(self, node: ast.AST) -> str:
         name = node.id if type(node) is ast.Name else ""
-        if name[:1] == "w" and name[1:].isdecimal() and name == f"w{int(name[1:])}":
+        digits = name[1:]
+        if name[:1] == "w" and 0 < len(digits) <= 7 and digits.isascii() and digits.isdigit():
+            name = name if name == f"w{int(digits)}" else ""
+        else:
+            name = ""
+        if name:
             self.rows.add(int(name[1:]))
             return name
         raise _refuse(node, "an operand that is not a workspace row")
@@ -100,6 +106,15 @@ class _Translator:
         row = first + (ks[0] * width + ks[1] if axes == 2 else ks[0])
         return None if row in self.skip else f"b[{row} * ld + r]"
 
+    def naming(self, rows: int) -> None:
+        """Accept the generator's naming statements of ``rows`` workspace rows, and no other.
+
+        ``w0, …, w(rows−1), *_ = W`` (up to 200 rows) or ``wK = W[K]`` for each row.
+        """
+        names = ", ".join(f"w{k}" for k in range(rows))
+        self.names = {_dump(ast.parse(f"{names}, *_ = W").body[0])}
+        self.names |= {_dump(ast.parse(f"w{k} = W[{k}]").body[0]) for k in range(rows)}
+
     def mark(self, node: ast.AST) -> None:
         """Note that the row ``node`` (if it is one) has been assigned."""
         if type(node) is ast.Name:
@@ -108,10 +123,7 @@ class _Translator:
     def statement(self, node: ast.stmt) -> str | None:
         if type(node) is ast.Assign and len(node.targets) == 1:
             target, value = node.targets[0], node.value
-            if type(value) is ast.Subscript and type(value.value) is ast.Name:
-                if value.value.id == "W":  # wK = W[K]: the row's name, nothing computed
-                    return None
-            if type(target) is ast.Tuple:  # w0, w1, … = W
+            if _dump(node) in self.names:  # wK = W[K] or w0, w1, …, *_ = W: names only
                 return None
             lhs, rhs = self.target(target), self.value(value)
             self.mark(target)
@@ -197,8 +209,9 @@ def translate(tree: ast.Module, n: int, skip: frozenset[int] = frozenset(), lane
     if body and type(body[0]) is ast.Expr and type(body[0].value) is ast.Constant:
         body = body[1:]  # the docstring
     # ``if W is None: W = empty(…)`` and ``W[:n] = q.T``: the workspace, here C locals
-    body = [s for s in body if not (_is_workspace(s) or _is_q_copy(s))]
+    body = [s for s in body if not (_is_workspace(s) or _is_q_copy(s, n))]
     t = _Translator(n, skip, lanes)
+    t.naming(_rows_named(body))
     lines = [line for line in map(t.statement, body) if line is not None]
     t.rows.update(range(n))
     declarations = [
@@ -253,11 +266,23 @@ def _is_workspace(node: ast.stmt) -> bool:
     )
 
 
-def _is_q_copy(node: ast.stmt) -> bool:
-    return (
-        type(node) is ast.Assign
-        and len(node.targets) == 1
-        and type(node.targets[0]) is ast.Subscript
-        and type(node.targets[0].value) is ast.Name
-        and node.targets[0].value.id == "W"
-    )
+def _rows_named(body: list[ast.stmt]) -> int:
+    """Return the workspace rows the body's naming statements name (0 if none)."""
+    for node in body:
+        if type(node) is ast.Assign and type(node.targets[0]) is ast.Tuple:
+            return max(len(node.targets[0].elts) - 1, 0)
+    count = 0
+    for node in body:
+        if type(node) is ast.Assign and type(node.value) is ast.Subscript:
+            count += type(node.value.value) is ast.Name and node.value.value.id == "W"
+    return min(count, 10**6)
+
+
+def _dump(node: ast.AST) -> str:
+    """Return the structure of ``node`` without positions (to compare statements)."""
+    return ast.dump(node, include_attributes=False)
+
+
+def _is_q_copy(node: ast.stmt, n: int) -> bool:
+    """Return whether ``node`` is ``W[:n] = q.T`` (q goes into the first rows)."""
+    return _dump(node) == _dump(ast.parse(f"W[:{n}] = q.T").body[0])

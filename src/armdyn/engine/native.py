@@ -10,6 +10,7 @@ the GIL, so threads share a batch (:meth:`NativeKernel.run`).
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
 import hashlib
@@ -17,6 +18,7 @@ import itertools
 import os
 import platform
 import shutil
+import signal
 import subprocess
 import tempfile
 import threading
@@ -91,14 +93,21 @@ class NativeKernel:
     def single_call(self, block: np.ndarray, q: np.ndarray) -> Callable[[], None]:
         """Return a call of the kernel from ``q`` (n,) into ``block`` (rows,), both kept alive.
 
-        Its arguments are made once as ctypes objects (the cheapest call ctypes has): write
-        a configuration into ``q``, call, read the block.
+        Its arguments are made once as ctypes objects (the cheapest call ctypes has; each
+        pointer holds its array): write a configuration into ``q``, call, read the block.
         """
+        if block.shape != (self.rows,) or q.shape != (self.n,):
+            raise NativeError(
+                f"a single configuration needs a block ({self.rows},) and q ({self.n},), not "
+                f"{block.shape} and {q.shape}",
+                value=(block.shape, q.shape),
+                allowed=((self.rows,), (self.n,)),
+            )
         self._refuse_other(block, q)
         function = self.library[SYMBOL]  # a function object of its own: no argtypes
         function.restype = None
         one, zero = ctypes.c_long(1), ctypes.c_long(0)
-        to, of = ctypes.c_void_p(block.ctypes.data), ctypes.c_void_p(q.ctypes.data)
+        to, of = block.ctypes.data_as(ctypes.c_void_p), q.ctypes.data_as(ctypes.c_void_p)
         return functools.partial(function, to, of, one, zero, one)
 
     def run(self, block: np.ndarray, q: np.ndarray, workers: int = 1, chunk: int = 8192) -> None:
@@ -106,15 +115,17 @@ class NativeKernel:
 
         The caller takes chunks of ``chunk`` columns as the other threads do; each
         column is computed by the same code whoever takes it, so the numbers do not
-        depend on ``workers``. An exception in a thread or the caller (Ctrl-C) stops the
-        threads after the chunk in hand, and is raised once every thread has stopped.
+        depend on ``workers``. An exception in a thread or the caller (Ctrl-C, even while
+        it waits for the others) stops the threads after the chunk in hand, and is raised
+        once every thread has left the kernel: no thread ever writes into a block its
+        caller has stopped waiting for.
         """
         if block.ndim != 2:
             raise NativeError("a batch block has 2 dimensions", value=block.shape)
         self._refuse_other(block, q)
-        address, source, count = block.ctypes.data, q.ctypes.data, block.shape[1]
+        count = block.shape[1]
         if workers <= 1 or count <= chunk:
-            self.function(address, source, count, 0, count)
+            self.function(block.ctypes.data, q.ctypes.data, count, 0, count)
             return
         starts = itertools.count(0, chunk)  # next() of a count is atomic under the GIL
         stop = threading.Event()
@@ -126,21 +137,28 @@ class NativeKernel:
                     start = next(starts)
                     if start >= count:
                         return
-                    self.function(address, source, count, start, min(count, start + chunk))
+                    end = min(count, start + chunk)  # the arrays are held by this closure
+                    self.function(block.ctypes.data, q.ctypes.data, count, start, end)
             except BaseException as exc:  # noqa: BLE001 - handed to the caller below
                 failures.append(exc)
                 stop.set()
 
-        threads = []
+        threads: list[threading.Thread] = []
         try:
             for _ in range(workers - 1):
                 threads.append(threading.Thread(target=work, daemon=True))
                 threads[-1].start()
             work()
+        except BaseException as exc:  # noqa: BLE001 - a thread that could not start
+            failures.append(exc)
         finally:
             stop.set()
             for thread in threads:
-                thread.join()
+                while thread.is_alive():
+                    try:
+                        thread.join()
+                    except BaseException as exc:  # noqa: BLE001 - Ctrl-C: wait all the same
+                        failures.insert(0, exc)
         if failures:
             raise failures[0]
 
@@ -179,6 +197,8 @@ def _limits() -> None:  # pragma: no cover - runs in the compiler's child proces
     import resource
 
     resource.setrlimit(resource.RLIMIT_AS, (COMPILE_BYTES, COMPILE_BYTES))
+    # inherited by the compiler's own children (cc1, as, ld): none outlives the limit
+    resource.setrlimit(resource.RLIMIT_CPU, (COMPILE_SECONDS, COMPILE_SECONDS))
 
 
 def build(source: str, n: int, cc: str | None = None, lanes: int = 1) -> NativeKernel:
@@ -220,21 +240,11 @@ def _compile(source: str, n: int, cc: str, extra: tuple[str, ...]) -> NativeKern
         c_file, library = os.path.join(folder, "kernel.c"), os.path.join(folder, "kernel.so")
         with open(c_file, "x", encoding="ascii") as handle:
             handle.write(source)
-        try:
-            done = subprocess.run(
-                [cc, *FLAGS, *extra, "-o", library, c_file],
-                capture_output=True,
-                timeout=COMPILE_SECONDS,
-                preexec_fn=_limits if os.name == "posix" else None,  # noqa: PLW1509
-                check=False,
-            )
-        except (OSError, subprocess.TimeoutExpired) as exc:
-            raise NativeError(f"the C compiler {cc} did not run: {exc}", value=cc) from None
-        if done.returncode != 0 or not os.path.isfile(library):
-            tail = done.stderr.decode("utf-8", "replace").strip().splitlines()[-1:] or ["-"]
+        returncode, stderr = _run_compiler([cc, *FLAGS, *extra, "-o", library, c_file], folder)
+        if returncode != 0 or not os.path.isfile(library):
+            tail = stderr.decode("utf-8", "replace").strip().splitlines()[-1:] or ["-"]
             raise NativeError(
-                f"the C compiler {cc} failed (exit {done.returncode}): {tail[0][:200]}",
-                value=cc,
+                f"the C compiler {cc} failed (exit {returncode}): {tail[0][:200]}", value=cc
             )
         try:
             loaded = ctypes.CDLL(library)
@@ -244,3 +254,46 @@ def _compile(source: str, n: int, cc: str, extra: tuple[str, ...]) -> NativeKern
     function.restype = None
     function.argtypes = (ctypes.c_void_p,) * 2 + (ctypes.c_long,) * 3
     return NativeKernel(function, loaded, len(source), block_rows(n), n)
+
+
+def _run_compiler(argv: list[str], folder: str) -> tuple[int, bytes]:
+    """Run the compiler in a session of its own, killed whole if it runs over or is stopped.
+
+    Its temporary files go into ``folder`` (TMPDIR). Returns (exit status, stderr).
+
+    Raises:
+        NativeError: It could not start, or ran over :data:`COMPILE_SECONDS`.
+    """
+    env = {**os.environ, "TMPDIR": folder}
+    try:
+        proc = subprocess.Popen(
+            argv,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            env=env,
+            start_new_session=True,
+            preexec_fn=_limits if os.name == "posix" else None,  # noqa: PLW1509
+        )
+    except OSError as exc:
+        raise NativeError(f"the C compiler {argv[0]} did not run: {exc}", value=argv[0]) from None
+    try:
+        _, stderr = proc.communicate(timeout=COMPILE_SECONDS)
+    except BaseException as exc:
+        _kill_session(proc)  # not reaped yet, so its session is still its own
+        if isinstance(exc, subprocess.TimeoutExpired):
+            raise NativeError(
+                f"the C compiler {argv[0]} did not run: timed out after {COMPILE_SECONDS} seconds",
+                value=argv[0],
+            ) from None
+        raise
+    return proc.returncode, stderr
+
+
+def _kill_session(proc: subprocess.Popen) -> None:
+    """Kill every process of the compiler's session (cc1 and the others too) and reap it."""
+    if os.name == "posix":
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    else:  # pragma: no cover - not on Linux
+        proc.kill()
+    proc.wait()
