@@ -150,7 +150,8 @@ def explicit_form(
         robot: A :class:`~armdyn.model.Robot` or anything :func:`armdyn.load` takes.
         q: Joint configuration(s) [rad for revolute, m for prismatic joints].
         engine: "auto", "pinocchio" or "closed-form" (see the module docstring).
-        workers: Processes of a closed-form batch (None: all available cores from
+        workers: Threads (compiled) or processes (numpy) of a closed-form batch (None: all
+            available cores from :data:`armdyn.engine.closed.NATIVE_PARALLEL_N` or
             :data:`armdyn.engine.parallel.PARALLEL_N` rows); the results do not depend on it.
 
     Raises:

@@ -98,7 +98,7 @@ def torques(
         q: Positions, (n,) or (N, n) [rad or m].
         qd: Velocities of the same shape.
         qdd: Accelerations of the same shape.
-        workers: Processes of the batch (see :func:`armdyn.explicit_form`).
+        workers: Workers of the batch (see :func:`armdyn.explicit_form`).
 
     Raises:
         ConfigurationError: Shapes that differ or are not (n,) / (N, n); values not finite.

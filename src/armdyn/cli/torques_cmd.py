@@ -51,7 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=None,
         metavar="N",
-        help="processes of the batch (default: all available cores)",
+        help="workers of a closed-form batch (default: all available cores)",
     )
     add_gravity(parser)
 
