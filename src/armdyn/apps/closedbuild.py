@@ -64,31 +64,23 @@ def closed_form_source(
 class BuildProgress:
     """Messages of a closed-form build on stderr, from :data:`BUILD_NOTE_SECONDS` on.
 
-    A build that ends sooner prints nothing; a longer one prints the step it is at when
-    the time is reached, and each later step, as ``armdyn: building the closed form of
-    NAME (1.3 s): STEP``.
+    A build that ends sooner prints nothing; a longer one prints each step it reaches
+    after that time, as ``armdyn: building the closed form of NAME (1.3 s): STEP``.
     """
 
     def __init__(self, name: str) -> None:
         """Start the clock of the build of the robot ``name``."""
-        self.name, self.start, self.step = name, time.monotonic(), ""
+        self.name, self.start = name, time.monotonic()
 
     def __call__(self, step: str) -> None:
-        """Note that the build is at ``step`` (printed once the time is reached)."""
-        self.step = step
-        self.show()
-
-    def show(self) -> None:
-        """Print the current step if the build has taken :data:`BUILD_NOTE_SECONDS`."""
+        """Note that the build is at ``step``; print it once the time is reached."""
         elapsed = time.monotonic() - self.start
-        if elapsed >= BUILD_NOTE_SECONDS and self.step:
+        if elapsed >= BUILD_NOTE_SECONDS:
             print(
-                f"armdyn: building the closed form of {shown(self.name)} ({elapsed:.1f} s): "
-                f"{self.step}",
+                f"armdyn: building the closed form of {shown(self.name)} ({elapsed:.1f} s): {step}",
                 file=sys.stderr,
                 flush=True,
             )
-            self.step = ""
 
 
 def native_kernel(module: ClosedFormModule) -> native.NativeKernel | None:

@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from armdyn.engine.base import Engine
+from armdyn.engine.ctranslate import block_rows
 from armdyn.engine.loader import ClosedFormModule
 from armdyn.engine.parallel import run_chunks, workers_for, zeros
 from armdyn.engine.structure import zero_masks
@@ -56,7 +57,7 @@ def batch_block(rows: int, n: int, workers: int = 1) -> np.ndarray:
 
     Its memory is :func:`armdyn.engine.parallel.zeros` for ``workers``.
     """
-    return zeros((n + 2 * n * n + n * (n * (n - 1) // 2) + n, rows), workers)
+    return zeros((block_rows(n), rows), workers)
 
 
 def term_views(block: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
@@ -71,12 +72,16 @@ def term_views(block: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
     )
 
 
-def zero_rows(n: int) -> frozenset[int]:
-    """Return the rows of the block (:func:`batch_block`) of the structurally zero entries."""
+def zero_entries(n: int) -> np.ndarray:
+    """Return the indices of the structurally zero entries in M, B, C, G flat (term rows)."""
     zero_b, zero_c = zero_masks(n)
     nn, p = n * n, n * (n - 1) // 2
-    rows = [n + nn + np.flatnonzero(zero_b), n + nn + n * p + np.flatnonzero(zero_c)]
-    return frozenset(int(k) for k in np.concatenate(rows))
+    return np.concatenate([nn + np.flatnonzero(zero_b), nn + n * p + np.flatnonzero(zero_c)])
+
+
+def zero_rows(n: int) -> frozenset[int]:
+    """Return the rows of the block (:func:`batch_block`) of the structurally zero entries."""
+    return frozenset(int(k) for k in n + zero_entries(n))
 
 
 class ClosedFormEngine(Engine):
@@ -109,9 +114,7 @@ class ClosedFormEngine(Engine):
         nn, p = n * n, self.p
         self.cuts = (nn, nn + n * p, 2 * nn + n * p, 2 * nn + n * p + n)
         self.zero_b, self.zero_c = zero_masks(n)
-        self.zeros = np.concatenate(
-            [nn + np.flatnonzero(self.zero_b), nn + n * p + np.flatnonzero(self.zero_c)]
-        )
+        self.zeros = zero_entries(n)
         self.gravity = list(module.gravity)
         self._motion = robot.model.gravity  # the model's own gravity, not a copy
         self._code_motion = pin.Motion(np.array([*self.gravity, 0.0, 0.0, 0.0]))

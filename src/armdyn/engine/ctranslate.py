@@ -112,8 +112,8 @@ class _Translator:
         ``w0, …, w(rows−1), *_ = W`` (up to 200 rows) or ``wK = W[K]`` for each row.
         """
         names = ", ".join(f"w{k}" for k in range(rows))
-        self.names = {_dump(ast.parse(f"{names}, *_ = W").body[0])}
-        self.names |= {_dump(ast.parse(f"w{k} = W[{k}]").body[0]) for k in range(rows)}
+        self.names = {ast.dump(ast.parse(f"{names}, *_ = W").body[0])}
+        self.names |= {ast.dump(ast.parse(f"w{k} = W[{k}]").body[0]) for k in range(rows)}
 
     def mark(self, node: ast.AST) -> None:
         """Note that the row ``node`` (if it is one) has been assigned."""
@@ -123,7 +123,7 @@ class _Translator:
     def statement(self, node: ast.stmt) -> str | None:
         if type(node) is ast.Assign and len(node.targets) == 1:
             target, value = node.targets[0], node.value
-            if _dump(node) in self.names:  # wK = W[K] or w0, w1, …, *_ = W: names only
+            if ast.dump(node) in self.names:  # wK = W[K] or w0, w1, …, *_ = W: names only
                 return None
             lhs, rhs = self.target(target), self.value(value)
             self.mark(target)
@@ -190,7 +190,7 @@ def translate(tree: ast.Module, n: int, skip: frozenset[int] = frozenset(), lane
 
     Args:
         tree: The generated module's syntax tree (:func:`armdyn.engine.loader.check_source`).
-        n: Number of joints (q is the block's first n rows, read as w0 … w(n−1)).
+        n: Number of joints (each configuration's q read as w0 … w(n−1)).
         skip: Block rows never written (the structurally zero entries).
         lanes: Configurations whose joints' cos and sin one call of glibc's vector math
             library (libmvec) computes (:data:`VECTOR_MATH`); 1: each by libm's cos and sin.
@@ -278,11 +278,6 @@ def _rows_named(body: list[ast.stmt]) -> int:
     return min(count, 10**6)
 
 
-def _dump(node: ast.AST) -> str:
-    """Return the structure of ``node`` without positions (to compare statements)."""
-    return ast.dump(node, include_attributes=False)
-
-
 def _is_q_copy(node: ast.stmt, n: int) -> bool:
     """Return whether ``node`` is ``W[:n] = q.T`` (q goes into the first rows)."""
-    return _dump(node) == _dump(ast.parse(f"W[:{n}] = q.T").body[0])
+    return ast.dump(node) == ast.dump(ast.parse(f"W[:{n}] = q.T").body[0])

@@ -48,7 +48,7 @@ class NativeKernel:
     """A compiled ``armdyn_batch`` (see the module docstring).
 
     Attributes:
-        function: The ctypes function (block address, ld, start, stop).
+        function: The ctypes function (block address, q address, ld, start, stop).
         library: The loaded shared library (kept alive with the function).
         source_bytes: Size of the C source [B].
         rows: Rows of the blocks it writes (n + 2n² + n·n(n−1)/2 + n); a block of another
@@ -202,7 +202,7 @@ def _limits() -> None:  # pragma: no cover - runs in the compiler's child proces
 
 
 def build(source: str, n: int, cc: str | None = None, lanes: int = 1) -> NativeKernel:
-    """Compile the C ``source`` of :func:`translate` and return its loaded kernel.
+    """Compile the C ``source`` of :func:`~armdyn.engine.ctranslate.translate`; return its kernel.
 
     The same source, joints and compiler give the kernel already built in this process
     (the last :data:`KEPT` are kept): compiling is a function of them alone.
