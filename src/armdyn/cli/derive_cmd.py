@@ -50,14 +50,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Derive, render and print or write; return 0."""
-    from armdyn.symbolic import formats
-    from armdyn.symbolic.derivation import derive
     from armdyn.util import atomic_write_text, check_target
 
     robot = load_robot(args)
     check_derive_size(robot.n, args.force)
     if args.output is not None:
         check_target(args.output)  # fail before a long derivation, not after; '' refused
+    from armdyn.symbolic import formats  # sympy: ~1 s, once the input is valid
+    from armdyn.symbolic.derivation import derive
 
     def progress(message: str) -> None:
         print(f"armdyn: {message}", file=sys.stderr, flush=True)

@@ -32,7 +32,6 @@ def run(args: argparse.Namespace) -> int:
     from armdyn.model import DEFAULT_PARAMS
     from armdyn.paramfile import read_params
     from armdyn.params import EXTENSIONS
-    from armdyn.urdf import urdf_string, write_urdf
     from armdyn.util import plural
 
     source = args.robot or str(DEFAULT_PARAMS)
@@ -47,6 +46,8 @@ def run(args: argparse.Namespace) -> int:
         from armdyn.cli.common import gravity_of
 
         gravity_of(args)  # validated; a URDF carries no gravity
+    from armdyn.urdf import urdf_string, write_urdf  # yourdfpy: ~1.4 s, once the file is valid
+
     if args.output == "-":
         print(urdf_string(arm), end="")
     else:
