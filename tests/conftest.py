@@ -468,6 +468,28 @@ def private_cache(tmp_path, monkeypatch):
     return tmp_path / "cache"
 
 
+def entry_data(path):
+    """Return the JSON data of a cache entry file (after its MAC line)."""
+    import json
+
+    head, _, body = path.read_text().partition("\n")
+    assert head.startswith("armdyn-hmac-sha256 "), f"{path.name}: sealed"
+    return json.loads(body)
+
+
+def seal_entry(path, data):
+    """Write ``data`` as the entry ``path`` sealed with its folder's key, as an attacker
+    who could read the key would; the readers must still refuse what is hostile in it."""
+    import hashlib
+    import hmac
+    import json
+
+    key = bytes.fromhex((path.parent / "key").read_text())
+    body = data if isinstance(data, str) else json.dumps(data)
+    mac = hmac.new(key, f"{path.stem}\n{body}".encode(), hashlib.sha256).hexdigest()
+    path.write_text(f"armdyn-hmac-sha256 {mac}\n{body}")
+
+
 def configurations(robot, count, seed):
     """Return ``count`` reproducible configurations within the joint limits (and ±π)."""
     rng = np.random.default_rng(seed)

@@ -8,9 +8,11 @@ import time
 
 import numpy as np
 import pytest
+from conftest import entry_data, seal_entry
 
 import armdyn
-from armdyn.symbolic import cache, exprdata
+from armdyn.params import random_arm
+from armdyn.symbolic import cache, cachefile, exprdata
 from armdyn.symbolic.derivation import derive
 from armdyn.symbolic.derived import Derivation
 
@@ -30,9 +32,9 @@ def planted(folder, robot, change):
     """Derive once (the entry is written), then rewrite the entry with ``change(data)``."""
     honest = derive(robot)
     path = entry_path(folder, robot)
-    data = json.loads(path.read_text())
+    data = entry_data(path)
     change(data)
-    path.write_text(json.dumps(data))
+    seal_entry(path, data)
     return honest, path
 
 
@@ -89,9 +91,9 @@ def test_a_table_of_too_many_nodes_is_refused(private_cache):
     robot = armdyn.load(None)
     honest = derive(robot)
     path = entry_path(private_cache, robot)
-    text, head = path.read_text(), '"nodes": ['
+    text, head = json.dumps(entry_data(path)), '"nodes": ['
     assert head in text, "the entry's node table"
-    path.write_text(text.replace(head, head + '["pi"], ' * (exprdata.MAX_NODES + 1), 1))
+    seal_entry(path, text.replace(head, head + '["pi"], ' * (exprdata.MAX_NODES + 1), 1))
     assert loaded(cache.key(robot, True)) is None, "more than MAX_NODES nodes: refused"
     assert derive(robot).G == honest.G, "derived again, the same G"
 
@@ -117,7 +119,7 @@ def test_a_cache_root_others_can_write_is_refused_with_one_line(tmp_path, monkey
     root.mkdir()
     root.chmod(0o777)
     monkeypatch.setenv("ARMDYN_CACHE_DIR", str(root))
-    monkeypatch.setattr(cache, "_WARNED", set())
+    monkeypatch.setattr(cachefile, "_WARNED", set())
     d = derive(armdyn.load(None))
     assert d.n == 3, "derived without the cache"
     assert os.listdir(root) == [], "nothing written to a shared folder"
@@ -146,9 +148,9 @@ def test_a_cache_entry_that_fails_the_build_check_is_made_again(private_cache, t
     robot = armdyn.load(None)
     honest = derive(robot)
     path = entry_path(private_cache, robot)
-    data = json.loads(path.read_text())
+    data = entry_data(path)
     data["parameters"] = [[name, 2.0 * value] for name, value in data["parameters"]]
-    path.write_text(json.dumps(data))
+    seal_entry(path, data)
     q = np.array([0.3, -0.2, 0.5])
     engine = compile_closed_form(armdyn.load(None))
     ref = armdyn.explicit_form(robot, q, engine="pinocchio")
@@ -204,3 +206,85 @@ def test_entries_costly_or_not_this_robots_are_refused(case, private_cache):
     assert loaded(cache.key(robot, True)) is None, f"{case}: refused"
     assert time.perf_counter() - start < 30, f"{case}: refused without long work"
     assert derive(robot).G == honest.G, f"{case}: derived again, the same G"
+
+
+def _swap_parameters(path):
+    """Double every parameter value of the entry, keeping its old MAC line."""
+    head, _, body = path.read_text().partition("\n")
+    data = json.loads(body)
+    data["parameters"] = [[name, 2.0 * value] for name, value in data["parameters"]]
+    path.write_text(f"{head}\n{json.dumps(data)}")
+
+
+def test_an_entry_changed_without_the_key_is_ignored_by_derive(private_cache):
+    """Other numbers in an honest-looking entry (L1 = 2 for 1, say) fail its MAC: derive
+    prints the robot's own entries and rewrites the entry."""
+    robot = armdyn.load(None)
+    honest = derive(robot)
+    path = entry_path(private_cache, robot)
+    _swap_parameters(path)
+    assert loaded(cache.key(robot, True)) is None, "a changed entry: refused"
+    again = derive(robot)
+    assert again.parameters == honest.parameters, "derived again with the robot's values"
+    assert entry_data(path)["parameters"] == [[s.name, v] for s, v in honest.parameters.items()]
+    assert loaded(cache.key(robot, True)) is not None, "the rewritten entry is read"
+
+
+@pytest.mark.parametrize("case", ["no MAC line", "a MAC of other text", "a truncated MAC"])
+def test_an_entry_without_its_mac_is_refused(case, private_cache):
+    robot = armdyn.load(None)
+    derive(robot)
+    path = entry_path(private_cache, robot)
+    head, _, body = path.read_text().partition("\n")
+    text = {
+        "no MAC line": body,
+        "a MAC of other text": f"{head}\n{body} ",
+        "a truncated MAC": f"{head[:-1]}\n{body}",
+    }[case]
+    path.write_text(text)
+    assert loaded(cache.key(robot, True)) is None, f"{case}: refused"
+
+
+def test_an_entry_under_another_name_or_from_another_cache_is_refused(tmp_path, monkeypatch):
+    one, two = armdyn.load(None), armdyn.load(random_arm(3, seed=5))
+    first, second = tmp_path / "first", tmp_path / "second"
+    for folder in (first, second):
+        monkeypatch.setenv("ARMDYN_CACHE_DIR", str(folder))
+        derive(one), derive(two)
+    assert (first / "key").read_text() != (second / "key").read_text(), "a key per folder"
+    monkeypatch.setenv("ARMDYN_CACHE_DIR", str(second))
+    entry_path(first, one).replace(entry_path(second, one))  # another folder's entry
+    assert loaded(cache.key(one, True), one) is None, "an entry of another cache: refused"
+    entry_path(second, two).replace(entry_path(second, one))  # the other arm's, renamed
+    assert loaded(cache.key(one, True), one) is None, "another entry under this name: refused"
+    assert derive(one).G == derive(armdyn.load(None)).G, "derived again"
+    assert loaded(cache.key(one, True), one) is not None, "and sealed again"
+
+
+@pytest.mark.parametrize("mode", [0o640, 0o604])
+def test_a_key_others_can_read_disables_the_cache_with_one_line(
+    mode, private_cache, monkeypatch, capsys
+):
+    robot = armdyn.load(None)
+    derive(robot)
+    key = private_cache / "key"
+    key.chmod(mode)
+    monkeypatch.setattr(cachefile, "_WARNED", set())
+    capsys.readouterr()
+    assert loaded(cache.key(robot, True)) is None, f"key mode {mode:o}: the cache unused"
+    before = entry_path(private_cache, robot).read_text()
+    derive(armdyn.load(random_arm(2, seed=1)))
+    assert entry_path(private_cache, robot).read_text() == before, "nothing rewritten"
+    assert len(list(private_cache.glob("*.json"))) == 1, "nothing new written"
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("armdyn: warning: cache key"), err
+
+
+def test_a_lost_key_makes_every_entry_stale(private_cache):
+    robot = armdyn.load(None)
+    honest = derive(robot)
+    (private_cache / "key").unlink()
+    assert loaded(cache.key(robot, True)) is None, "entries of the lost key: refused"
+    assert derive(robot).G == honest.G, "derived again"
+    assert (private_cache / "key").stat().st_mode & 0o777 == 0o600, "a new private key"
+    assert loaded(cache.key(robot, True)) is not None, "sealed under the new key"

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 import sympy as sp
+from conftest import entry_data, seal_entry
 
 from armdyn.engine.loader import load_closed_form
 from armdyn.errors import ModelError
@@ -289,7 +290,7 @@ def test_a_tampered_code_cache_is_ignored(private_cache, tamper):
     d = derive(armdyn.load(random_arm(2, seed=4)))
     fresh = module_source(d)
     path = next(private_cache.glob(f"{cache.fingerprint(d)}-code*.json"))
-    data = json.loads(path.read_text())
+    data = entry_data(path)
     if tamper == "name":
         data["names"][0] = "__import__('os').system('true')"
     elif tamper == "keyword":
@@ -306,8 +307,7 @@ def test_a_tampered_code_cache_is_ignored(private_cache, tamper):
     elif tamper == "node":
         data["table"]["nodes"].append(["eval", 0])
         data["table"]["roots"][0] = len(data["table"]["nodes"]) - 1
-    text = "{not json" if tamper == "garbage" else json.dumps(data)
-    path.write_text(text)
+    seal_entry(path, "{not json" if tamper == "garbage" else json.dumps(data))
     parts = cache.load_parts(path.stem, codegen.TEMP_NAME, {s.name: s for s in d.q})
     assert parts is None or not codegen._well_formed(*parts, d, d.q), f"{tamper}: refused"
     got = module_source(d)

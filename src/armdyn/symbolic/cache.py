@@ -1,18 +1,14 @@
 """On-disk cache of derivations and generated code's parts, as data only.
 
-Folder: ``$ARMDYN_CACHE_DIR``, else ``$XDG_CACHE_HOME/armdyn``, else ``~/.cache/armdyn``.
+The files are :mod:`armdyn.symbolic.cachefile`'s: private, bounded and authenticated.
 A derivation's key is a SHA-256 of the robot's URDF text (an arm's parameters), its
 gravity, whether symbolic, armdyn's version and :data:`FORMAT`; the eliminated code of a
 derivation (:func:`armdyn.symbolic.codegen.reduced`, the explorer's JavaScript parts) is
 keyed by the :func:`fingerprint` of the derivation's entries, so it is never taken for
 other entries. Expressions are :mod:`armdyn.symbolic.exprdata` node tables, rebuilt by
-its reader of hostile data: nothing is ever evaluated.
-
-A file is read only when it is a regular file owned by this user, opened without
-following a symlink, in folders owned by this user that no one else can write, and of
-at most :data:`MAX_BYTES`; a cache root that others can write is refused (one line on
-stderr, then no cache). An unreadable, refused or stale entry is ignored and derived
-again (and overwritten); a cache folder that cannot be written is skipped silently.
+its reader of hostile data: nothing is ever evaluated, even in an entry that carries its
+MAC. An unreadable, refused or stale entry is ignored and derived again (and
+overwritten); a cache folder that cannot be written is skipped silently.
 """
 
 from __future__ import annotations
@@ -20,10 +16,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import re
-import stat
-import sys
 import weakref
 from collections.abc import Callable
 from typing import Any
@@ -31,10 +24,9 @@ from typing import Any
 import sympy as sp
 
 from armdyn.symbolic import exprdata
-from armdyn.util import cache_dir
+from armdyn.symbolic.cachefile import read, write
 
-FORMAT = 3
-MAX_BYTES = 32 * 2**20  # [B], size of one file (a 9-joint robot's derivation: 3 MB)
+FORMAT = 4
 MAX_JOINTS = 64
 _ERRORS = (
     OSError,
@@ -46,9 +38,7 @@ _ERRORS = (
     ArithmeticError,
     RecursionError,
 )
-_FILE = re.compile(r"[0-9a-f]{64}(?:-[a-z]{1,8}[0-9]{0,3}(?:-[0-9a-z]{1,8})*)?")
 _FINGERPRINTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-_WARNED: set[str] = set()
 
 
 def key(robot: Any, symbolic: bool) -> str:
@@ -95,86 +85,6 @@ def fingerprint(derivation: Any) -> str:
     if found is None:
         found = _remember(derivation, exprdata.encode(_entries(derivation)))
     return found
-
-
-def _safe_folder(folder: Any) -> bool:
-    """Return whether ``folder`` is ours and writable by no one else (no symlink)."""
-    try:
-        info = os.lstat(folder)
-    except OSError:
-        return False
-    return (
-        stat.S_ISDIR(info.st_mode)
-        and not info.st_mode & 0o022
-        and (not hasattr(os, "getuid") or info.st_uid == os.getuid())
-    )
-
-
-def usable_root() -> Any:
-    """Return the cache root if it may be used, else None (a refused root says so once)."""
-    root = cache_dir()
-    if not os.path.lexists(root):
-        return root
-    if _safe_folder(root):
-        return root
-    if str(root) not in _WARNED:
-        _WARNED.add(str(root))
-        print(
-            f"armdyn: warning: cache folder {root} is not this user's own or others can "
-            "write it; working without the cache",
-            file=sys.stderr,
-        )
-    return None
-
-
-def _read(path: Any) -> str:
-    """Return a cache file's text: a regular file of ours, not written by others."""
-    flags = os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)
-    fd = os.open(path, flags)
-    try:
-        info = os.fstat(fd)
-        if (
-            not stat.S_ISREG(info.st_mode)
-            or info.st_mode & 0o022
-            or (hasattr(os, "getuid") and info.st_uid != os.getuid())
-        ):
-            raise ValueError("cache file refused")
-        chunks, size = [], 0
-        while size <= MAX_BYTES:
-            chunk = os.read(fd, 1 << 22)
-            if not chunk:
-                return b"".join(chunks).decode("utf-8")
-            chunks.append(chunk)
-            size += len(chunk)
-        raise ValueError("cache file too large")
-    finally:
-        os.close(fd)
-
-
-def read(name: str) -> Any:
-    """Return the JSON data of the cache entry ``name``, or None (missing or refused)."""
-    root = usable_root()
-    if root is None or not _safe_folder(root) or not _FILE.fullmatch(name):
-        return None
-    try:
-        return json.loads(_read(root / f"{name}.json"))
-    except _ERRORS:
-        return None
-
-
-def write(name: str, data: Any) -> None:
-    """Write ``data`` as the cache entry ``name`` (silently skipped when it cannot)."""
-    from armdyn.util import atomic_write_text
-
-    try:
-        folder = usable_root()
-        if folder is None or not _FILE.fullmatch(name):
-            return
-        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
-        if _safe_folder(folder):
-            atomic_write_text(folder / f"{name}.json", json.dumps(data))
-    except Exception:  # noqa: BLE001 - the cache is best effort, never an error
-        return
 
 
 def store(cache_key: str, d: Any) -> None:
