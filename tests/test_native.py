@@ -9,6 +9,7 @@ import stat
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import weakref
 
@@ -247,28 +248,61 @@ def test_a_single_call_holds_its_arrays():
 
 
 class Flaky:
-    """A stand-in kernel function that fails at one chunk, in whichever thread takes it."""
+    """A stand-in kernel function that fails at its ``bad``-th call, in whichever thread."""
 
-    def __init__(self, bad_start: int, error: BaseException) -> None:
-        self.bad_start, self.error, self.calls = bad_start, error, []
+    def __init__(self, bad: int, error: BaseException) -> None:
+        self.bad, self.error, self.calls = bad, error, []
+        self.lock = threading.Lock()
 
     def __call__(self, address, source, ld, start, stop):
-        self.calls.append(start)
-        if start == self.bad_start:
+        with self.lock:
+            self.calls.append((start, stop))
+            failing = len(self.calls) == self.bad
+        if failing:
             raise self.error
         time.sleep(0.001)
 
 
+def _guided(count, workers, least):
+    spans, start = [], 0
+    while start < count:
+        spans.append((start, start + native.guided_chunk(count - start, workers, least)))
+        start = spans[-1][1]
+    return spans
+
+
 @pytest.mark.parametrize("error", [RuntimeError("chunk failed"), KeyboardInterrupt()])
 def test_a_failing_chunk_fails_the_batch_after_every_thread_stops(error):
-    flaky = Flaky(3 * 100, error)
+    flaky = Flaky(4, error)
     kernel = native.NativeKernel(flaky, None, 0, 33, 3)
     with pytest.raises(type(error)):
         kernel.run(np.zeros((33, 10_000)), np.zeros((10_000, 3)), workers=3, chunk=100)
     taken = len(flaky.calls)
     time.sleep(0.05)
     assert len(flaky.calls) == taken, "no thread takes a chunk after the batch failed"
-    assert taken < 100, f"the threads stopped soon after the failure ({taken} of 100 chunks)"
+    total = len(_guided(10_000, 3, 100))
+    assert taken <= 4 + 2, f"the threads stopped after the failure ({taken} of {total} chunks)"
+
+
+@pytest.mark.parametrize("workers", [2, 3, 8])
+@pytest.mark.parametrize("count", [8193, 32_768, 10**6, 10**7 + 3])
+def test_guided_chunks_cover_the_batch_long_first(count, workers):
+    least = 8192
+    spans = _guided(count, workers, least)
+    sizes = [b - a for a, b in spans]
+    case = f"{count} columns, {workers} workers"
+    assert spans[0][0] == 0 and spans[-1][1] == count, f"{case}: the whole batch"
+    assert all(a[1] == b[0] for a, b in zip(spans, spans[1:])), f"{case}: no gap, no overlap"
+    assert sizes == sorted(sizes, reverse=True), f"{case}: long chunks first"
+    assert max(sizes) <= native.MOST_CHUNK, f"{case}: at most MOST_CHUNK columns"
+    assert min(sizes[:-1], default=least) >= least, f"{case}: at least {least} but the last"
+
+
+def test_threads_take_every_chunk_once():
+    flaky = Flaky(0, RuntimeError("never"))
+    kernel = native.NativeKernel(flaky, None, 0, 33, 3)
+    kernel.run(np.zeros((33, 50_000)), np.zeros((50_000, 3)), workers=3, chunk=1000)
+    assert sorted(flaky.calls) == _guided(50_000, 3, 1000), "each guided chunk, once"
 
 
 def test_vector_lanes_is_the_machines():

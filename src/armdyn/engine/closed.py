@@ -3,7 +3,7 @@
 :class:`ClosedFormEngine` wraps a :class:`~armdyn.engine.loader.ClosedFormModule` and,
 where one was compiled, its native kernel (:mod:`armdyn.engine.native`). With a kernel,
 one configuration is one kernel call on a per-thread block, and a batch one block filled
-by the kernel on threads (:data:`NATIVE_CHUNK` configurations at a time). Without, one
+by the kernel on threads (guided chunks of at least :data:`NATIVE_CHUNK`). Without, one
 configuration is one call of the generated ``single`` (plain floats with :mod:`math`);
 a batch is evaluated in chunks by the generated ``batch`` (numpy ufuncs writing into one
 workspace, at most about :data:`TEMP_BYTES`). Either way the result's arrays have the
@@ -35,7 +35,7 @@ if TYPE_CHECKING:  # the kernel's module (ctypes, subprocess) is imported when o
 
 TEMP_BYTES = 256 * 2**20  # [B], budget of a batch's workspace
 MIN_CHUNK, MAX_CHUNK = 256, 4096  # configurations per chunk of a numpy batch
-NATIVE_CHUNK = 8192  # configurations a thread takes at a time in a native batch
+NATIVE_CHUNK = 8192  # configurations a thread takes at a time at least in a native batch
 NATIVE_PARALLEL_N = 4 * NATIVE_CHUNK  # configurations from which a native batch is threaded
 FRESH_BYTES = 64 * 2**20  # [B], a native block from this size is zero-filled by the OS
 MARKER = 0x7FF4_0000_DEAD_BEEF  # the bits of a NaN that no arithmetic produces
@@ -219,8 +219,9 @@ class ClosedFormEngine(Engine):
             Q: Configurations (N, n).
             workers: Threads of the kernel (:data:`NATIVE_PARALLEL_N`), or processes of
                 the numpy code (:mod:`armdyn.engine.parallel`), sharing the chunks; None:
-                all available cores from that many rows, one below. The chunks do not
-                depend on it, so neither do the results.
+                all available cores from that many rows, one below. Every row is
+                computed by the same code whichever worker takes it, so the results do
+                not depend on it.
 
         Raises:
             WorkerError: A worker process failed (``workers=1`` shows the exception).

@@ -14,7 +14,6 @@ import contextlib
 import ctypes
 import functools
 import hashlib
-import itertools
 import os
 import platform
 import shutil
@@ -37,6 +36,7 @@ FLAGS = ("-O1", "-fPIC", "-shared", "-nostdlib", "-ffp-contract=off", "-fno-math
 COMPILE_SECONDS = 300  # [s], the compiler's time limit
 COMPILE_BYTES = 4 * 2**30  # [B], the compiler's address-space limit
 KEPT = 32  # kernels kept in memory, by source (:func:`build`)
+MOST_CHUNK = 2**18  # columns of a batch chunk at most: 2 MiB (a huge page) of each row
 
 
 _BUILT: dict[tuple[str, int, str, int], NativeKernel] = {}
@@ -113,12 +113,14 @@ class NativeKernel:
     def run(self, block: np.ndarray, q: np.ndarray, workers: int = 1, chunk: int = 8192) -> None:
         """Fill ``block`` (rows, count; C order) from ``q`` (count, n), on ``workers`` threads.
 
-        The caller takes chunks of ``chunk`` columns as the other threads do; each
-        column is computed by the same code whoever takes it, so the numbers do not
-        depend on ``workers``. An exception in a thread or the caller (Ctrl-C, even while
-        it waits for the others) stops the threads after the chunk in hand, and is raised
-        once every thread has left the kernel: no thread ever writes into a block its
-        caller has stopped waiting for.
+        The threads (the caller is one) take the columns left to right in guided chunks:
+        a share of what is left (:func:`guided_chunk`), so that early chunks are long and
+        two threads seldom write into one huge page of a row, and the last ones short, so
+        that they finish together. Each column is computed by the same code whoever takes
+        it, so the numbers do not depend on ``workers``. An exception in a thread or the
+        caller (Ctrl-C, even while it waits for the others) stops the threads after the
+        chunk in hand, and is raised once every thread has left the kernel: no thread
+        ever writes into a block its caller has stopped waiting for.
         """
         if block.ndim != 2:
             raise NativeError("a batch block has 2 dimensions", value=block.shape)
@@ -127,18 +129,22 @@ class NativeKernel:
         if workers <= 1 or count <= chunk:
             self.function(block.ctypes.data, q.ctypes.data, count, 0, count)
             return
-        starts = itertools.count(0, chunk)  # next() of a count is atomic under the GIL
+        taken, lock = [0], threading.Lock()
         stop = threading.Event()
         failures: list[BaseException] = []
 
+        def take() -> tuple[int, int] | None:
+            with lock:
+                start = taken[0]
+                if start >= count or stop.is_set():
+                    return None
+                taken[0] = end = start + guided_chunk(count - start, workers, chunk)
+                return start, end
+
         def work() -> None:
             try:
-                while not stop.is_set():
-                    start = next(starts)
-                    if start >= count:
-                        return
-                    end = min(count, start + chunk)  # the arrays are held by this closure
-                    self.function(block.ctypes.data, q.ctypes.data, count, start, end)
+                while (span := take()) is not None:  # the arrays are held by this closure
+                    self.function(block.ctypes.data, q.ctypes.data, count, *span)
             except BaseException as exc:  # noqa: BLE001 - handed to the caller below
                 failures.append(exc)
                 stop.set()
@@ -161,6 +167,15 @@ class NativeKernel:
                         failures.insert(0, exc)
         if failures:
             raise failures[0]
+
+
+def guided_chunk(left: int, workers: int, least: int) -> int:
+    """Return the columns of the next chunk: a ``2·workers``-th of the ``left`` ones.
+
+    At least ``least`` and at most :data:`MOST_CHUNK` (so that Ctrl-C waits for one
+    chunk only), never more than ``left``.
+    """
+    return min(left, max(least, min(MOST_CHUNK, -(-left // (2 * workers)))))
 
 
 @functools.lru_cache(maxsize=1)
