@@ -32,7 +32,9 @@ from armdyn.errors import NativeError
 COMPILERS = ("cc", "gcc", "clang")  # looked up on PATH, in this order
 # no libc headers or start files are needed: libm's functions are declared in the source
 # and resolved when the library is loaded into Python (which has libm loaded)
-FLAGS = ("-O1", "-fPIC", "-shared", "-nostdlib", "-ffp-contract=off", "-fno-math-errno", "-w")
+# -Og: gcc compiles a long straight-line loop body 1.5-3x faster than with -O1 (register
+# allocation dominates) into code as fast; the same IEEE operations either way
+FLAGS = ("-Og", "-fPIC", "-shared", "-nostdlib", "-ffp-contract=off", "-fno-math-errno", "-w")
 COMPILE_SECONDS = 300  # [s], the compiler's time limit
 COMPILE_BYTES = 4 * 2**30  # [B], the compiler's address-space limit
 KEPT = 32  # kernels kept in memory, by source (:func:`build`)
