@@ -209,7 +209,8 @@ def translate(tree: ast.Module, n: int, skip: frozenset[int] = frozenset(), lane
     if body and type(body[0]) is ast.Expr and type(body[0].value) is ast.Constant:
         body = body[1:]  # the docstring
     # ``if W is None: W = empty(…)`` and ``W[:n] = q.T``: the workspace, here C locals
-    body = [s for s in body if not (_is_workspace(s) or _is_q_copy(s, n))]
+    q_copy = ast.dump(ast.parse(f"W[:{n}] = q.T").body[0])
+    body = [s for s in body if not (_is_workspace(s) or _is_q_copy(s, q_copy))]
     t = _Translator(n, skip, lanes)
     t.naming(_rows_named(body))
     lines = [line for line in map(t.statement, body) if line is not None]
@@ -278,6 +279,8 @@ def _rows_named(body: list[ast.stmt]) -> int:
     return min(count, 10**6)
 
 
-def _is_q_copy(node: ast.stmt, n: int) -> bool:
-    """Return whether ``node`` is ``W[:n] = q.T`` (q goes into the first rows)."""
-    return ast.dump(node) == ast.dump(ast.parse(f"W[:{n}] = q.T").body[0])
+def _is_q_copy(node: ast.stmt, q_copy: str) -> bool:
+    """Return whether ``node`` is ``W[:n] = q.T`` (``q_copy``, dumped): q into the first rows."""
+    return (
+        type(node) is ast.Assign and type(node.value) is ast.Attribute and ast.dump(node) == q_copy
+    )
