@@ -44,3 +44,55 @@ def test_planar_arms_up_to_max_links() -> None:
     assert eligibility.why_not(big) == "7 links; closed forms are generated for at most 6", (
         "7 links: the reason is stated"
     )
+
+
+def _turned_joints(robot) -> list[str]:
+    """Return the URDF's joints whose <origin rpy> holds an angle off the multiples of π/2."""
+    import math
+
+    from lxml import etree
+
+    root = etree.fromstring(robot.urdf.encode(), etree.XMLParser(resolve_entities=False))
+    turned = []
+    for joint in root.iter("joint"):
+        origin = joint.find("origin")
+        angles = [
+            float(x)
+            for x in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()
+        ]
+        off = [abs(a / (math.pi / 2) - round(a / (math.pi / 2))) * math.pi / 2 for a in angles]
+        if joint.get("type") != "fixed" and max(off) > 1e-9:
+            turned.append(joint.get("name"))
+    return turned
+
+
+def test_xarm7s_frames_off_the_axes_keep_auto_on_pinocchio() -> None:
+    from armdyn.apps.engines import auto_engine
+
+    robot = armdyn.load("erd:xarm7")
+    tilted = eligibility.tilted_frames(robot)
+    assert tilted == _turned_joints(robot) and len(tilted) == 6, f"xarm7: rpy 1.5708, {tilted}"
+    assert eligibility.eligible(robot), "xarm7: its closed form can still be built on request"
+    assert eligibility.why_slow(robot) == (
+        "6 joint frames are turned off the coordinate axes ('joint2', …), more than 2: its "
+        "closed form would take minutes to build (armdyn.compile builds it on request)"
+    ), "xarm7: the reason is stated"
+    shape = (eligibility.TREE_BUILD_N, robot.n)
+    assert auto_engine(robot, shape) == "pinocchio", "xarm7: auto stays on Pinocchio"
+
+
+@pytest.mark.parametrize(
+    "name", ["erd:ur5", "erd:panda", "erd:kinova", "erd:z1", "urdf/puma560.toml", None]
+)
+def test_robots_quick_to_build_get_the_closed_form_under_auto(name) -> None:
+    from armdyn.apps.engines import auto_engine
+
+    robot = armdyn.load(name)
+    case = name or "default"
+    assert len(eligibility.tilted_frames(robot)) <= eligibility.MAX_TILTED_FRAMES, case
+    assert eligibility.why_slow(robot) is None, f"{case}: quick to build"
+    big = eligibility.TREE_BUILD_N
+    assert auto_engine(robot, (big, robot.n)) == "closed-form", f"{case}: {big} rows, auto"
+    assert auto_engine(robot, (big - 1, robot.n)) == (
+        "closed-form" if robot.arm is not None else "pinocchio"
+    ), f"{case}: {big - 1} rows"

@@ -10,7 +10,8 @@
 - ``"auto"`` (the default): ``"closed-form"`` for a batch of at least :data:`AUTO_BATCH_N`
   configurations of an arm from a parameters file, or
   :data:`~armdyn.engine.eligibility.TREE_BUILD_N` of another eligible robot (URDF, erd:,
-  DH), when sympy is installed;
+  DH) that is quick to build (:func:`armdyn.engine.eligibility.why_slow`), when sympy
+  is installed;
   ``"pinocchio"`` otherwise. The rule reads only the robot, the shape of q and what is
   installed, never call counts, timings or cache contents, so the same call gives the
   same engine (and the same numbers) whatever ran before.
@@ -68,6 +69,7 @@ def auto_engine(robot: Robot, shape: tuple[int, ...]) -> str:
         len(shape) == 2
         and shape[0] >= auto_batch_n(robot)
         and closed_form_possible(robot)
+        and eligibility.why_slow(robot) is None
         and importlib.util.find_spec("sympy") is not None
     ):
         return "closed-form"

@@ -131,6 +131,7 @@ def _engine(robot, engine: str) -> str:
         return "engine: closed form"
     reason = (
         eligibility.why_not(robot)
+        or eligibility.why_slow(robot)
         or f"its closed form is used from {auto_batch_n(robot):,} samples"
     )
     return f"engine: Pinocchio ({reason})"

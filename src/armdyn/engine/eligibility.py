@@ -6,6 +6,12 @@ all revolute or prismatic (one axis each), at most :data:`MAX_TREE_REVOLUTE` rev
 :data:`MAX_TREE_JOINTS` in all (erd:ur5, ur10, panda with its fingers, kinova, xarm7, z1,
 talos_arm; not baxter's 19 joints). Larger robots would take minutes to derive and their
 code would not beat Pinocchio. Others stay on Pinocchio, and :func:`why_not` says why.
+
+"auto" asks one thing more of a URDF robot (:func:`why_slow`): at most
+:data:`MAX_TILTED_FRAMES` joint frames turned off the coordinate axes. Each such frame
+multiplies the terms of the closed form: erd:xarm7's six frames (rpy 1.5708, not π/2)
+take minutes to derive and compile, where its Pinocchio loop over 100,000 configurations
+takes seconds. :func:`armdyn.compile` still builds such a robot's closed form on request.
 """
 
 from __future__ import annotations
@@ -16,6 +22,8 @@ MAX_LINKS = 6  # arms with more links stay on Pinocchio
 MAX_TREE_REVOLUTE = 7  # URDF robots with more revolute joints stay on Pinocchio
 MAX_TREE_JOINTS = 9  # … and with more joints in all
 TREE_BUILD_N = 100_000  # batch size from which a URDF robot gets its closed form built
+MAX_TILTED_FRAMES = 2  # URDF joint frames off the axes that "auto" still builds code for
+AXIS_TOL = 1e-9  # a frame is on the axes when its rotation's entries are this close to 0, ±1
 _ONE_AXIS = {"RX", "RY", "RZ", "PX", "PY", "PZ", "RevoluteUnaligned", "PrismaticUnaligned"}
 
 
@@ -52,3 +60,33 @@ def why_not(robot: Any) -> str | None:
             f"at most {MAX_TREE_JOINTS} joints, {MAX_TREE_REVOLUTE} of them revolute"
         )
     return None
+
+
+def tilted_frames(robot: Any) -> list[str]:
+    """Return the joints of a URDF robot whose frames are turned off the coordinate axes.
+
+    A joint's placement rotation is off the axes when an entry is farther than
+    :data:`AXIS_TOL` from 0, 1 and −1. Arms from planar or DH parameters: [] (their
+    derivations do not expand such products).
+    """
+    if robot.arm is not None or robot.dh is not None:
+        return []
+    names = list(robot.model.names)[1:]
+    tilted = []
+    for name, placement in zip(names, robot.model.jointPlacements[1:]):
+        entries = abs(placement.rotation)
+        if ((entries > AXIS_TOL) & (abs(entries - 1.0) > AXIS_TOL)).any():
+            tilted.append(name)
+    return tilted
+
+
+def why_slow(robot: Any) -> str | None:
+    """Return why "auto" keeps an eligible ``robot`` on Pinocchio (one sentence), or None."""
+    tilted = tilted_frames(robot)
+    if len(tilted) <= MAX_TILTED_FRAMES:
+        return None
+    return (
+        f"{len(tilted)} joint frames are turned off the coordinate axes ('{tilted[0]}', …), "
+        f"more than {MAX_TILTED_FRAMES}: its closed form would take minutes to build "
+        "(armdyn.compile builds it on request)"
+    )
