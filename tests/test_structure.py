@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from armdyn.engine.structure import structural_zero, zero_masks
+from armdyn.engine.structure import zero_masks
 from armdyn.form import entry_name
 
 
@@ -45,7 +45,29 @@ def test_the_seed_arms_zeros():
     names = {entry_name("B", i, c, 3) for i, c in zip(*np.nonzero(zero_masks(3)[0]))}
     names |= {entry_name("C", i, c, 3) for i, c in zip(*np.nonzero(zero_masks(3)[1]))}
     assert names == {"b_111", "b_222", "b_333", "2b_212", "2b_313", "2b_323"}, names
-    assert structural_zero(0, 0, 0) and not structural_zero(0, 1, 1), "b_111 vs b_122"
+    zero_b, zero_c = zero_masks(3)
+    assert zero_c[0, 0] and not zero_c[0, 1], "b_111 vanishes, b_122 does not"
+
+
+def _vanishes(i, j, k):
+    """b_ijk's terms ½D_ijk + ½D_ikj − ½D_jki summed per D (D_abc = 0 unless c > min(a, b))."""
+    weights = {}
+    for (a, b, c), w in (((i, j, k), 0.5), ((i, k, j), 0.5), ((j, k, i), -0.5)):
+        if c > min(a, b):
+            key = (min(a, b), max(a, b), c)
+            weights[key] = weights.get(key, 0.0) + w
+    return all(w == 0.0 for w in weights.values())
+
+
+@pytest.mark.parametrize("n", [6, 9, 13])
+def test_masks_of_longer_chains_follow_the_rule_term_by_term(n):
+    zero_b, zero_c = zero_masks(n)
+    pairs = [(j, k) for j in range(n) for k in range(j + 1, n)]
+    for i in range(n):
+        for col, (j, k) in enumerate(pairs):
+            assert zero_b[i, col] == _vanishes(i, j, k), f"n = {n}: {entry_name('B', i, col, n)}"
+        for j in range(n):
+            assert zero_c[i, j] == _vanishes(i, j, j), f"n = {n}: {entry_name('C', i, j, n)}"
 
 
 def test_masks_are_read_only():

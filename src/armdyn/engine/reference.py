@@ -30,16 +30,9 @@ def christoffel_tables(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     nn, zero = n * n, (n - 1) * n * n
     zero_b, zero_c = zero_masks(n)
-    idx_b = np.array(
-        [
-            [
-                zero if zero_b[i, col] else (k - 1) * nn + i * n + j
-                for col, (j, k) in enumerate(pairs(n))
-            ]
-            for i in range(n)
-        ],
-        dtype=np.intp,
-    ).reshape(n, len(pairs(n)))
+    jk = np.array(pairs(n), dtype=np.intp).reshape(-1, 2)
+    idx_b = (jk[:, 1] - 1) * nn + np.arange(n)[:, None] * n + jk[:, 0]
+    idx_b[zero_b] = zero
     idx_c = np.empty((n, n), dtype=np.intp)
     for i in range(n):
         idx_c[i, 0] = (i - 1) * nn if i >= 1 else zero  # b_i11 = −b_11i

@@ -18,19 +18,23 @@ import numpy as np
 from armdyn.form import pairs
 
 
-def _christoffel_terms(i: int, j: int, k: int) -> dict[tuple[int, int, int], float]:
-    """Return b_ijk as {(a, b, c): weight} over the structurally nonzero D_abc, a ≤ b."""
-    terms: dict[tuple[int, int, int], float] = {}
-    for (a, b, c), w in (((i, j, k), 0.5), ((i, k, j), 0.5), ((j, k, i), -0.5)):
-        a, b = min(a, b), max(a, b)
-        if c > a:  # D_abc can be nonzero only for c > min(a, b)
-            terms[(a, b, c)] = terms.get((a, b, c), 0.0) + w
-    return {key: w for key, w in terms.items() if w != 0.0}
+def _zero(i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """Return where b_ijk (0-based index arrays) vanishes for every such chain.
 
-
-def structural_zero(i: int, j: int, k: int) -> bool:
-    """Return whether b_ijk (0-based) vanishes for every chain with these joint numbers."""
-    return not _christoffel_terms(i, j, k)
+    b_ijk = ½ D_ijk + ½ D_ikj − ½ D_jki; D_abc stands for D_min(a,b),max(a,b),c and is
+    structurally nonzero only for c > min(a, b). The symbol vanishes when the weights of
+    its nonzero terms cancel on every D they name.
+    """
+    n = int(max(i.max(initial=0), j.max(initial=0), k.max(initial=0))) + 1
+    terms = []
+    for (a, b, c), weight in (((i, j, k), 0.5), ((i, k, j), 0.5), ((j, k, i), -0.5)):
+        low, high = np.minimum(a, b), np.maximum(a, b)
+        terms.append(((low * n + high) * n + c, np.where(c > low, weight, 0.0)))
+    zero = np.ones(np.broadcast_shapes(i.shape, j.shape, k.shape), dtype=bool)
+    for key, weight in terms:
+        net = sum(np.where(other == key, w, 0.0) for other, w in terms)
+        zero &= (weight == 0.0) | (net == 0.0)
+    return zero
 
 
 @lru_cache(maxsize=None)
@@ -39,12 +43,10 @@ def zero_masks(n: int) -> tuple[np.ndarray, np.ndarray]:
 
     The arrays are read-only and shared.
     """
-    b_mask = np.array(
-        [[structural_zero(i, j, k) for j, k in pairs(n)] for i in range(n)], dtype=bool
-    ).reshape(n, len(pairs(n)))
-    c_mask = np.array(
-        [[structural_zero(i, j, j) for j in range(n)] for i in range(n)], dtype=bool
-    ).reshape(n, n)
+    jk = np.array(pairs(n), dtype=np.intp).reshape(-1, 2)
+    i = np.arange(n)[:, None]
+    b_mask = _zero(i, jk[None, :, 0], jk[None, :, 1]).reshape(n, len(jk))
+    c_mask = _zero(i, i.T, i.T).reshape(n, n)
     b_mask.setflags(write=False)
     c_mask.setflags(write=False)
     return b_mask, c_mask
