@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import json
 import os
+import signal
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -195,6 +198,20 @@ SHARED = {
     "n as a float": lambda d: d.__setitem__("n", 3.0),
     "a huge gravity": lambda d: d.__setitem__("gravity", [0.0, 10**400, 0.0]),
     "a symbol that is no joint or parameter": lambda d: _point_g_at(d, ["S", "q7"]),
+    "a power of a product": lambda d: _point_g_at(
+        d, ["S", "q1"], ["S", "q2"], ["Mul", 0, 1], ["I", "2"], ["Pow", 2, 3]
+    ),
+    # sympy distributes (x1 ⋯ xK)^e over K factors: K·P objects from P small nodes
+    "powers of a long product": lambda d: _point_g_at(
+        d,
+        *[["S", f"L{k}"] for k in range(1, 3001)],
+        ["Mul", *range(3000)],
+        *[
+            node
+            for e in range(2, 40)
+            for node in (["I", str(e)], ["Pow", 3000, 3001 + 2 * (e - 2)])
+        ],
+    ),
 }
 
 
@@ -288,3 +305,62 @@ def test_a_lost_key_makes_every_entry_stale(private_cache):
     assert derive(robot).G == honest.G, "derived again"
     assert (private_cache / "key").stat().st_mode & 0o777 == 0o600, "a new private key"
     assert loaded(cache.key(robot, True)) is not None, "sealed under the new key"
+
+
+@pytest.mark.parametrize(
+    "head",
+    ["\ufeffarmdyn-hmac-sha256 ", "armdyn-hmac-sha256 é", "\u2028", "é no line break"],
+    ids=["BOM", "accent", "line separator", "no newline"],
+)
+def test_a_first_line_of_any_characters_is_refused_and_rebuilt(head, private_cache):
+    robot = armdyn.load(None)
+    honest = derive(robot)
+    path = entry_path(private_cache, robot)
+    body = path.read_text().partition("\n")[2]
+    path.write_text(head + ("" if "no line" in head else "\n" + body))
+    assert loaded(cache.key(robot, True)) is None, f"{head!r}: refused, no exception"
+    assert derive(robot).G == honest.G, f"{head!r}: derived again"
+    assert loaded(cache.key(robot, True)) is not None, f"{head!r}: sealed again"
+
+
+@pytest.mark.parametrize("content", ["", "not hex", "ab" * 31, "ab" * 33])
+def test_a_private_key_that_is_no_key_is_made_again(content, private_cache, capsys):
+    robot = armdyn.load(None)
+    derive(robot)
+    key = private_cache / "key"
+    key.write_text(content)
+    assert loaded(cache.key(robot, True)) is None, f"key {content!r}: nothing read with it"
+    honest = derive(robot)
+    fresh = key.read_text()
+    assert len(bytes.fromhex(fresh)) == 32 and fresh != content, f"key {content!r}: made again"
+    assert loaded(cache.key(robot, True)).G == honest.G, "entries sealed under the new key"
+    assert "warning" not in capsys.readouterr().err, f"key {content!r}: repaired silently"
+
+
+def test_a_key_with_a_line_break_is_read_as_it_is(private_cache):
+    robot = armdyn.load(None)
+    derive(robot)
+    key = private_cache / "key"
+    key.write_text(key.read_text() + "\n")
+    assert loaded(cache.key(robot, True)) is not None, "hex digits and a newline: the same key"
+
+
+def test_a_signal_while_the_key_is_made_leaves_no_temporary_file(tmp_path):
+    """SIGTERM sent from inside the key's creation (an audit hook on os.link): the
+    temporary key file is removed, then the process ends with status 143."""
+    folder = tmp_path / "cache"
+    folder.mkdir(mode=0o700)
+    script = (
+        "import os, signal, sys\n"
+        "def hook(event, args):\n"
+        "    if event == 'os.link':\n"
+        "        os.kill(os.getpid(), signal.SIGTERM)\n"
+        "sys.addaudithook(hook)\n"
+        "from armdyn.symbolic import cachefile\n"
+        f"cachefile._key(__import__('pathlib').Path({str(folder)!r}), create=True)\n"
+        "print('not reached')\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.returncode == 128 + signal.SIGTERM, f"SIGTERM: status {done.returncode}"
+    assert "not reached" not in done.stdout, "the signal ended the process"
+    assert [f for f in os.listdir(folder) if f != "key"] == [], f"left: {os.listdir(folder)}"

@@ -168,6 +168,24 @@ def _sigterm_unwinds() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+@contextlib.contextmanager
+def signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM for the block (a temporary file's creation to its removal).
+
+    The block's ``finally`` clauses run before either acts: Ctrl-C then raises
+    KeyboardInterrupt, and SIGTERM ends the process with status 143.
+    """
+    try:
+        with _sigterm_unwinds():
+            held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+            try:
+                yield
+            finally:
+                signal.pthread_sigmask(signal.SIG_SETMASK, held)
+    except _Terminated:
+        raise SystemExit(128 + signal.SIGTERM) from None
+
+
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (see :func:`atomic_write_text`).
 
@@ -180,10 +198,7 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     clean_stale_temps(folder)
     tmp = None
     try:
-        with _sigterm_unwinds():
-            # SIGINT/SIGTERM wait until the temporary file is renamed or removed (a signal
-            # between its creation and the cleanup would leave it behind).
-            held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        with signals_held():
             try:
                 fd, tmp = tempfile.mkstemp(
                     prefix=f".{path.name}{TEMP_MARK}", suffix=TEMP_SUFFIX, dir=folder
@@ -198,9 +213,6 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
                 if tmp is not None:
                     with contextlib.suppress(OSError):
                         os.unlink(tmp)
-                signal.pthread_sigmask(signal.SIG_SETMASK, held)
-    except _Terminated:
-        raise SystemExit(128 + signal.SIGTERM) from None
     except OSError as exc:
         raise InputFileError(f"{path}: cannot write ({exc.strerror})", value=str(path)) from None
     return path

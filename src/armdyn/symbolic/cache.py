@@ -7,8 +7,8 @@ derivation (:func:`armdyn.symbolic.codegen.reduced`, the explorer's JavaScript p
 keyed by the :func:`fingerprint` of the derivation's entries, so it is never taken for
 other entries. Expressions are :mod:`armdyn.symbolic.exprdata` node tables, rebuilt by
 its reader of hostile data: nothing is ever evaluated, even in an entry that carries its
-MAC. An unreadable, refused or stale entry is ignored and derived again (and
-overwritten); a cache folder that cannot be written is skipped silently.
+MAC. An unreadable, refused or stale entry is ignored and derived again (and, where it
+is a regular file, overwritten); a cache folder that cannot be written is skipped silently.
 """
 
 from __future__ import annotations

@@ -10,12 +10,13 @@ Every entry is sealed with an HMAC-SHA256 under the folder's own key (:data:`KEY
 32 random bytes made on first use, readable by this user only). An entry's first line is
 ``armdyn-hmac-sha256 <hex>``, the MAC of its name, a newline and the JSON text that
 follows; an entry without its MAC (copied from another cache, renamed, or with any byte
-changed) is ignored and made again. A key that is not this user's private file disables
-the cache (one line on stderr).
+changed) is ignored and made again. A key that is not this user's private regular file
+disables the cache (one line on stderr); one whose content is not a key is made again.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import hmac
 import json
@@ -27,13 +28,14 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from armdyn.util import atomic_write_text, cache_dir
+from armdyn.util import TEMP_MARK, TEMP_SUFFIX, atomic_write_text, cache_dir, signals_held
 
-MAX_BYTES = 32 * 2**20  # [B], size of one file (a 9-joint robot's derivation: 3 MB)
+MAX_BYTES = 16 * 2**20  # [B], size of one file (a 9-joint robot's derivation: 3 MB)
+KEY_LIMIT = 128  # [B], size of the key file (64 hex digits)
 KEY_FILE = "key"
 MAC_HEAD = "armdyn-hmac-sha256 "
 _FILE = re.compile(r"[0-9a-f]{64}(?:-[a-z]{1,8}[0-9]{0,3}(?:-[0-9a-z]{1,8})*)?")
-_ERRORS = (OSError, ValueError, UnicodeDecodeError, RecursionError)
+_ERRORS = (OSError, ValueError, TypeError, UnicodeError, RecursionError)
 _WARNED: set[str] = set()
 
 
@@ -89,31 +91,55 @@ def _read(path: Any, group_other: int = 0o022, limit: int = MAX_BYTES) -> str:
 
 
 def _key(root: Path, create: bool) -> bytes | None:
-    """Return the folder's key (made when missing and ``create``), or None if refused."""
+    """Return the folder's key, or None (missing, or refused: said once on stderr).
+
+    With ``create`` (a writer), a missing key is made, and one that is this user's
+    private file but not 64 hex digits is made again.
+    """
     path = root / KEY_FILE
-    for _ in range(2):
+    for _ in range(3):
         try:
-            key = bytes.fromhex(_read(path, group_other=0o077, limit=64).strip())
+            text = _read(path, group_other=0o077, limit=KEY_LIMIT)
         except FileNotFoundError:
             if not create:
                 return None
-            fd, temp = tempfile.mkstemp(dir=root, prefix=".key-")  # mode 0600
-            try:
-                with os.fdopen(fd, "w") as out:
-                    out.write(os.urandom(32).hex())
-                os.link(temp, path)  # whole or not at all; another process's key wins
-            except FileExistsError:
-                pass
-            finally:
-                os.unlink(temp)
+            _new_key(path, replace=False)
             continue
         except _ERRORS:
+            break
+        try:
+            key = bytes.fromhex(text.strip())
+        except ValueError:
             key = b""
         if len(key) == 32:
             return key
-        break
-    _warn_once(str(path), f"cache key {path} is not a private file of this user's")
+        if not create:
+            return None
+        _new_key(path, replace=True)
+    _warn_once(str(path), f"cache key {path} is not a private regular file of this user's")
     return None
+
+
+def _new_key(path: Path, replace: bool) -> None:
+    """Write a new random key at ``path`` whole (``replace``: over the one there)."""
+    with signals_held():  # no signal between the temporary file's creation and its removal
+        fd, temp = tempfile.mkstemp(
+            prefix=f".{path.name}{TEMP_MARK}", suffix=TEMP_SUFFIX, dir=path.parent
+        )
+        try:
+            with os.fdopen(fd, "w") as out:
+                out.write(os.urandom(32).hex())
+                out.flush()
+                os.fsync(out.fileno())
+            if replace:
+                os.replace(temp, path)
+            else:
+                os.link(temp, path)  # whole or not at all; another process's key wins
+        except FileExistsError:
+            pass
+        finally:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(temp)
 
 
 def _mac(key: bytes, name: str, body: str) -> str:
@@ -128,7 +154,8 @@ def read(name: str) -> Any:
     try:
         head, _, body = _read(root / f"{name}.json").partition("\n")
         key = _key(root, create=False)
-        if key is None or not hmac.compare_digest(head, MAC_HEAD + _mac(key, name, body)):
+        seal = (MAC_HEAD + _mac(key, name, body)).encode() if key is not None else b""
+        if not seal or not hmac.compare_digest(head.encode(), seal):
             return None
         return json.loads(body)
     except _ERRORS:

@@ -191,8 +191,10 @@ def _compound(kind: str, parts: list[sp.Expr]) -> sp.Expr:
         base, exp = parts
         if not _small_exponent(exp) or (base.is_Number and not exp.is_Integer and base < 0):
             raise ValueError("power out of range in an expression table")
+        if base.is_Mul and exp.is_Integer:  # sympy distributes it: never in a canonical table
+            raise ValueError("a power of a product in an expression table")
         power = sp.Pow(base, exp)
-        factors = sp.Mul.make_args(power)  # (x**16)**16 is x**256; (x*y**16)**16 too
+        factors = sp.Mul.make_args(power)  # (x**16)**16 is x**256
         if any(f.is_Pow and not _small_exponent(f.exp) for f in factors):
             raise ValueError("power out of range in an expression table")
         return power
