@@ -14,7 +14,7 @@ engine against direct Pinocchio calls and the robot's closed form against the Pi
 loop, sympy.lambdify of its derivation and the memory-write bound of its output.
 
 examples:
-  armdyn bench                    the full benchmark as a table (about ten minutes)
+  armdyn bench                    the full benchmark as a table (about eight minutes)
   armdyn bench urdf/scara.toml    the cases of one robot
   armdyn bench --quick --json     small sizes, one JSON list of {case, n, armdyn_us, ...}
 """
