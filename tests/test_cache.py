@@ -364,3 +364,23 @@ def test_a_signal_while_the_key_is_made_leaves_no_temporary_file(tmp_path):
     assert done.returncode == 128 + signal.SIGTERM, f"SIGTERM: status {done.returncode}"
     assert "not reached" not in done.stdout, "the signal ended the process"
     assert [f for f in os.listdir(folder) if f != "key"] == [], f"left: {os.listdir(folder)}"
+
+
+@pytest.mark.parametrize("kind", ["fifo", "symlink", "empty folder"])
+def test_an_entry_path_that_is_no_file_is_replaced_by_the_entry(kind, private_cache, tmp_path):
+    """Ignored when read, then the next derivation writes a sealed entry in its place; a
+    symlink loses its name only, its target is untouched."""
+    robot = armdyn.load(None)
+    honest = derive(robot)
+    path = entry_path(private_cache, robot)
+    path.unlink()
+    target = tmp_path / "target.json"
+    target.write_text("keep me")
+    {"fifo": lambda: os.mkfifo(path), "symlink": lambda: path.symlink_to(target)}.get(
+        kind, lambda: path.mkdir()
+    )()
+    assert loaded(cache.key(robot, True)) is None, f"{kind}: not read (and no blocking)"
+    assert derive(robot).G == honest.G, f"{kind}: derived again"
+    assert path.is_file() and not path.is_symlink(), f"{kind}: an entry file in its place"
+    assert loaded(cache.key(robot, True)) is not None, f"{kind}: the new entry is read"
+    assert target.read_text() == "keep me", f"{kind}: a link's target is never written"

@@ -162,6 +162,20 @@ def read(name: str) -> Any:
         return None
 
 
+def _clear(path: Path) -> None:
+    """Remove what is at ``path`` if it is no regular file, so that an entry fits there.
+
+    A symlink, FIFO, socket or device node loses its name only (a link's target stays);
+    a folder is removed when empty. ``path`` is in the cache root, this user's own.
+    """
+    with contextlib.suppress(OSError):
+        mode = os.lstat(path).st_mode
+        if stat.S_ISDIR(mode):
+            os.rmdir(path)
+        elif not stat.S_ISREG(mode):
+            os.unlink(path)
+
+
 def write(name: str, data: Any) -> None:
     """Write ``data`` as the sealed cache entry ``name`` (silently skipped when it cannot)."""
     try:
@@ -174,6 +188,8 @@ def write(name: str, data: Any) -> None:
         key = _key(folder, create=True)
         if key is not None:
             body = json.dumps(data)
-            atomic_write_text(folder / f"{name}.json", f"{MAC_HEAD}{_mac(key, name, body)}\n{body}")
+            path = folder / f"{name}.json"
+            _clear(path)
+            atomic_write_text(path, f"{MAC_HEAD}{_mac(key, name, body)}\n{body}")
     except Exception:  # noqa: BLE001 - the cache is best effort, never an error
         return
