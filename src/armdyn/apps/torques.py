@@ -104,7 +104,7 @@ def torques(
         ConfigurationError: Shapes that differ or are not (n,) / (N, n); values not finite.
     """
     from armdyn.apps.engines import explicit_form
-    from armdyn.form import pairs
+    from armdyn.form import pair_index
     from armdyn.model import Robot, load
 
     robot = robot if isinstance(robot, Robot) else load(robot)
@@ -118,8 +118,8 @@ def torques(
         )
     Q, QD, QDD = (np.atleast_2d(a) for a in (q, qd, qdd))
     form = explicit_form(robot, Q, workers=workers)
-    jk = np.array(pairs(n), dtype=np.intp).reshape(-1, 2)
-    products = QD[:, jk[:, 0]] * QD[:, jk[:, 1]]  # [q̇q̇], (N, n(n−1)/2)
+    j, k = pair_index(n)
+    products = QD[:, j] * QD[:, k]  # [q̇q̇], (N, n(n−1)/2)
     inertial = np.einsum("sij,sj->si", form.M, QDD)
     coriolis = np.einsum("sip,sp->si", form.B, products)
     centrifugal = np.einsum("sij,sj->si", form.C, QD * QD)

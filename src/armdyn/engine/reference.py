@@ -18,7 +18,7 @@ import pinocchio as pin
 
 from armdyn.engine.base import Engine
 from armdyn.engine.structure import zero_masks
-from armdyn.form import ExplicitForm, assemble, pairs
+from armdyn.form import ExplicitForm, assemble, pair_index, pairs
 from armdyn.model import Robot
 
 
@@ -30,8 +30,8 @@ def christoffel_tables(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     nn, zero = n * n, (n - 1) * n * n
     zero_b, zero_c = zero_masks(n)
-    jk = np.array(pairs(n), dtype=np.intp).reshape(-1, 2)
-    idx_b = (jk[:, 1] - 1) * nn + np.arange(n)[:, None] * n + jk[:, 0]
+    j, k = pair_index(n)
+    idx_b = (k - 1) * nn + np.arange(n)[:, None] * n + j
     idx_b[zero_b] = zero
     idx_c = np.empty((n, n), dtype=np.intp)
     for i in range(n):

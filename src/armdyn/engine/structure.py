@@ -15,17 +15,16 @@ from functools import lru_cache
 
 import numpy as np
 
-from armdyn.form import pairs
+from armdyn.form import pair_index
 
 
-def _zero(i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
-    """Return where b_ijk (0-based index arrays) vanishes for every such chain.
+def _zero(n: int, i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """Return where b_ijk (0-based index arrays below ``n``) vanishes for every chain.
 
     b_ijk = ½ D_ijk + ½ D_ikj − ½ D_jki; D_abc stands for D_min(a,b),max(a,b),c and is
     structurally nonzero only for c > min(a, b). The symbol vanishes when the weights of
     its nonzero terms cancel on every D they name.
     """
-    n = int(max(i.max(initial=0), j.max(initial=0), k.max(initial=0))) + 1
     terms = []
     for (a, b, c), weight in (((i, j, k), 0.5), ((i, k, j), 0.5), ((j, k, i), -0.5)):
         low, high = np.minimum(a, b), np.maximum(a, b)
@@ -43,10 +42,10 @@ def zero_masks(n: int) -> tuple[np.ndarray, np.ndarray]:
 
     The arrays are read-only and shared.
     """
-    jk = np.array(pairs(n), dtype=np.intp).reshape(-1, 2)
+    j, k = pair_index(n)
     i = np.arange(n)[:, None]
-    b_mask = _zero(i, jk[None, :, 0], jk[None, :, 1]).reshape(n, len(jk))
-    c_mask = _zero(i, i.T, i.T).reshape(n, n)
+    b_mask = _zero(n, i, j[None, :], k[None, :]).reshape(n, len(j))
+    c_mask = _zero(n, i, i.T, i.T).reshape(n, n)
     b_mask.setflags(write=False)
     c_mask.setflags(write=False)
     return b_mask, c_mask
