@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import json
 import os
+import select
+import socket
 import subprocess
 import sys
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 import pytest
@@ -18,21 +22,180 @@ os.environ.setdefault("ARMDYN_CACHE_DIR", tempfile.mkdtemp(prefix="armdyn-test-c
 REPO = Path(__file__).resolve().parents[1]
 
 
+ZYGOTE = REPO / "tests" / "armdyn_zygote.py"
+_zygote: dict = {}
+
+
+def fresh_interpreter_size() -> int:
+    """Return the address-space size of a fresh interpreter that imported armdyn.cli [bytes]."""
+    if "fresh_size" not in _zygote:
+        code = (
+            "import armdyn.cli\n"
+            "print(next(int(l.split()[1]) * 1024 for l in open('/proc/self/status')"
+            " if l.startswith('VmSize:')))"
+        )
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        _zygote["fresh_size"] = int(out.stdout)
+    return _zygote["fresh_size"]
+
+
+def _zygote_socket() -> socket.socket:
+    """Return the control socket of this test process's zygote (armdyn_zygote.py), started once."""
+    proc = _zygote.get("proc")
+    if proc is None or proc.poll() is not None:
+        mine, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        proc = subprocess.Popen(
+            [sys.executable, str(ZYGOTE), str(theirs.fileno())],
+            pass_fds=[theirs.fileno()],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            cwd=REPO,
+        )
+        theirs.close()
+        _zygote.update(proc=proc, socket=mine)
+    return _zygote["socket"]
+
+
+def stop_zygote() -> None:
+    """Stop this test process's zygote, if it runs (conftest's session fixture calls it)."""
+    proc = _zygote.pop("proc", None)
+    if proc is not None:
+        _zygote.pop("socket").close()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+class ArmdynPopen(subprocess.Popen):
+    """``python -m armdyn ARGS`` as a ``subprocess.Popen``, forked from the test's zygote.
+
+    The child is the zygote's, not ours: its pid, pipes, signals, session and exit status
+    work as for any Popen (the zygote reports the wait status on a socket of its own).
+    ``memory`` caps its address space [bytes] as RLIMIT_AS would a fresh interpreter's.
+    """
+
+    def __init__(self, args: Sequence[str], memory: int | None = None, **kwargs) -> None:  # noqa: D107
+        self._memory = memory
+        self._status = b""
+        super().__init__([sys.executable, "-m", "armdyn", *args], **kwargs)
+
+    def _execute_child(  # noqa: D102, PLR0913 - subprocess.Popen's own contract
+        self,
+        args,
+        executable,
+        preexec_fn,
+        close_fds,
+        pass_fds,
+        cwd,
+        env,
+        startupinfo,
+        creationflags,
+        shell,
+        p2cread,
+        p2cwrite,
+        c2pread,
+        c2pwrite,
+        errread,
+        errwrite,
+        restore_signals,
+        gid,
+        gids,
+        uid,
+        umask,
+        start_new_session,
+        process_group,
+    ):
+        if preexec_fn is not None or pass_fds or shell or executable:
+            raise ValueError("ArmdynPopen takes no preexec_fn, pass_fds, shell or executable")
+        mine, theirs = socket.socketpair()
+        request = {
+            "args": list(args[3:]),
+            "cwd": os.fspath(cwd if cwd is not None else os.getcwd()),
+            "env": dict(os.environ if env is None else env),
+            "session": bool(start_new_session),
+            "memory": self._memory,
+            "fresh_size": fresh_interpreter_size() if self._memory is not None else 0,
+        }
+        fds = [theirs.fileno()] + [
+            own if fd == -1 else fd for own, fd in enumerate((p2cread, c2pwrite, errwrite))
+        ]
+        socket.send_fds(_zygote_socket(), [json.dumps(request).encode()], fds)
+        theirs.close()
+        self._socket = mine
+        self.pid = int(self._line(block=True))
+        self._child_created = True
+        self._close_pipe_fds(p2cread, p2cwrite, c2pread, c2pwrite, errread, errwrite)
+
+    def _line(self, block: bool) -> bytes | None:
+        """Return the next line the zygote wrote for this child, None if none is ready."""
+        while b"\n" not in self._status:
+            if not block and not select.select([self._socket], [], [], 0)[0]:
+                return None
+            chunk = self._socket.recv(64)
+            if not chunk:
+                return b"65280"  # the zygote is gone: exit status 255
+            self._status += chunk
+        line, self._status = self._status.split(b"\n", 1)
+        return line
+
+    def _try_wait(self, wait_flags):
+        line = self._line(block=not wait_flags & os.WNOHANG)
+        if line is None:
+            return 0, 0
+        self._socket.close()
+        return self.pid, int(line)
+
+    def _internal_poll(self, _deadstate=None, **_unused):
+        if self.returncode is None and self._waitpid_lock.acquire(False):
+            try:
+                if self.returncode is None:
+                    pid, status = self._try_wait(os.WNOHANG)
+                    if pid == self.pid:
+                        self._handle_exitstatus(status)
+            finally:
+                self._waitpid_lock.release()
+        return self.returncode
+
+
 def run_armdyn(
     *args: str,
     cwd: str | os.PathLike[str] | None = None,
     timeout: float = 300,
-    preexec_fn=None,
+    memory: int | None = None,
+    input: str | None = None,
+    env: dict[str, str] | None = None,
 ) -> subprocess.CompletedProcess[str]:
-    """Run ``armdyn ARGS`` in a subprocess (the installed entry point's module)."""
-    return subprocess.run(
-        [sys.executable, "-m", "armdyn", *args],
-        capture_output=True,
-        text=True,
+    """Run ``python -m armdyn ARGS`` (forked from the zygote); return the completed process.
+
+    On a timeout the child is killed and ``subprocess.TimeoutExpired`` raised, as
+    ``subprocess.run`` does.
+    """
+    with ArmdynPopen(
+        args,
+        memory=memory,
         cwd=cwd or REPO,
-        timeout=timeout,
-        preexec_fn=preexec_fn,
-    )
+        env=env,
+        stdin=subprocess.PIPE if input is not None else subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    ) as proc:
+        try:
+            out, err = proc.communicate(input, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+            raise
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _zygote_stopped():
+    """Stop the zygote this test process started, at the end of the run."""
+    yield
+    stop_zygote()
 
 
 def toml_text(data: dict) -> str:
@@ -190,12 +353,7 @@ def run_bounded(
     For hostile-input tests: a regression then fails (MemoryError, timeout) instead of
     exhausting the machine.
     """
-    import resource
-
-    def limit() -> None:
-        resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
-
-    return run_armdyn(*args, cwd=cwd, timeout=timeout, preexec_fn=limit)
+    return run_armdyn(*args, cwd=cwd, timeout=timeout, memory=memory)
 
 
 def assert_refused(result: subprocess.CompletedProcess[str], *needles: str, case: str) -> None:
@@ -280,8 +438,8 @@ def start_armdyn(*args: str, path: str, stderr=subprocess.PIPE):
     """
     import re
 
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "armdyn", *args],
+    proc = ArmdynPopen(
+        args,
         stdout=subprocess.PIPE,
         stderr=stderr,
         text=True,

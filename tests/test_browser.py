@@ -15,12 +15,11 @@ import os
 import signal
 import socket
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import listening_addresses, start_armdyn, stop_server
+from conftest import listening_addresses, run_armdyn, start_armdyn, stop_server
 
 import armdyn
 from armdyn.apps.visualise import Scene, make_scene, write_html
@@ -114,23 +113,7 @@ def test_static_html_draws_each_link_colour(browser, tmp_path, case):
 
 def test_cli_animation_later_frame_changes_the_picture(browser, tmp_path):
     out = tmp_path / "fall.html"
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "armdyn",
-            "view",
-            "--html",
-            str(out),
-            "--animate",
-            "free-fall",
-            "--duration",
-            "3",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    res = run_armdyn("view", "--html", str(out), "--animate", "free-fall", "--duration", "3")
     assert res.returncode == 0, f"view --animate: {res.stderr}"
     first, later = screenshots(browser, file_url(out), 4, [0.0, 1.0])
     for name, img in (("t=0", first), ("t=1", later)):

@@ -4,11 +4,9 @@ the erd: error listing the arms, and `armdyn robots`."""
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 
 import pytest
-from conftest import REPO, run_armdyn
+from conftest import run_armdyn
 
 from armdyn.cli import main
 from armdyn.robots import erd_robots
@@ -51,15 +49,7 @@ def test_urdf_says_link_in_the_singular(tmp_path):
 
 
 def _debug_run(*args):
-    env = dict(os.environ, ARMDYN_DEBUG="1")
-    return subprocess.run(
-        [sys.executable, "-m", "armdyn", *args],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=120,
-        env=env,
-    )
+    return run_armdyn(*args, timeout=120, env=dict(os.environ, ARMDYN_DEBUG="1"))
 
 
 @pytest.mark.parametrize(

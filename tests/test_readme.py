@@ -7,11 +7,10 @@ import doctest
 import os
 import re
 import shlex
-import subprocess
 import sys
 
 import pytest
-from conftest import REPO
+from conftest import REPO, run_armdyn
 
 README = (REPO / "README.md").read_text()
 BLOCKS = re.findall(r"^```(\w+)\n(.*?)^```", README, flags=re.S | re.M)
@@ -63,13 +62,7 @@ def test_console_examples_print_what_the_readme_says(body, tmp_path):
     command, expected = lines[0], "\n".join(lines[1:])
     assert command.startswith("$ armdyn"), f"{command}: console blocks start with $ armdyn"
     args = shlex.split(command[2:])[1:]
-    result = subprocess.run(
-        [sys.executable, "-m", "armdyn", *args],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=600,
-    )
+    result = run_armdyn(*args, timeout=600)
     assert result.returncode == 0, f"{command}: exit {result.returncode}: {result.stderr}"
     assert same_output(result.stdout, expected), (
         f"{command}: README shows\n{expected}\nbut it prints\n{result.stdout}"
@@ -125,30 +118,10 @@ def test_file_writing_examples_run(tmp_path):
     assert len(wanted) == 2, f"the derive -o and view --html examples: {wanted}"
     for command in wanted:
         args = [a.replace("armdyn-out/", f"{tmp_path}/") for a in shlex.split(command)[1:]]
-        result = subprocess.run(
-            [sys.executable, "-m", "armdyn", *args],
-            capture_output=True,
-            text=True,
-            cwd=REPO,
-            timeout=600,
-        )
+        result = run_armdyn(*args, timeout=600)
         assert result.returncode == 0, f"{command}: {result.stderr}"
-    check = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "armdyn",
-            "check",
-            "urdf/three_link.toml",
-            "--solution",
-            str(tmp_path / "mine.toml"),
-            "--samples",
-            "5",
-        ],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=600,
+    check = run_armdyn(
+        "check", "urdf/three_link.toml", "--solution", str(tmp_path / "mine.toml"), "--samples", "5"
     )
     assert check.returncode == 0 and "verdict: ok" in check.stdout, (
         f"the derived solution file passes: {check.stdout}{check.stderr}"

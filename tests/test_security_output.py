@@ -10,11 +10,10 @@ import os
 import signal
 import stat
 import subprocess
-import sys
 import time
 
 import pytest
-from conftest import REPO, assert_refused, run_bounded
+from conftest import REPO, ArmdynPopen, assert_refused, run_bounded
 
 from armdyn.util import STALE_SECONDS
 
@@ -79,18 +78,8 @@ def test_a_signal_during_a_long_view_html_leaves_no_temp_file(tmp_path, sig, cod
     target = tmp_path / "ur5.html"
     caught = 0
     for _ in range(4):
-        proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "armdyn",
-                "view",
-                "erd:ur5",
-                "--html",
-                str(target),
-                "--animate",
-                "sweep",
-            ],
+        proc = ArmdynPopen(
+            ["view", "erd:ur5", "--html", str(target), "--animate", "sweep"],
             cwd=REPO,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,

@@ -9,21 +9,15 @@ from __future__ import annotations
 import base64
 import os
 import re
-import resource
 import signal
 import socket
 import subprocess
-import sys
 import time
 
 import pytest
-from conftest import REPO, assert_refused
+from conftest import REPO, ArmdynPopen, assert_refused, run_bounded
 
 LINK = "[[links]]\nL = 1.0\nr = 0.5\nm = 1.0\nIzz = 0.1\n"
-
-
-def _limit() -> None:
-    resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))
 
 
 @pytest.fixture(scope="module")
@@ -47,13 +41,13 @@ def _stop_what_was_started():
 
 
 def _spawn(arm: str, port: int):
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "armdyn", "view", arm, "--serve", "--port", str(port)],
+    proc = ArmdynPopen(
+        ["view", arm, "--serve", "--port", str(port)],
+        memory=1 << 30,
         cwd=REPO,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        preexec_fn=_limit,
     )
     _SPAWNED.append(proc)
     return proc
@@ -137,14 +131,7 @@ def test_the_last_port_busy_is_refused_not_65536(arm):
         pytest.skip("port 65535 is taken on this machine")
     busy.listen()
     try:
-        result = subprocess.run(
-            [sys.executable, "-m", "armdyn", "view", arm, "--serve", "--port", "65535"],
-            cwd=REPO,
-            capture_output=True,
-            text=True,
-            timeout=60,
-            preexec_fn=_limit,
-        )
+        result = run_bounded("view", arm, "--serve", "--port", "65535", timeout=60)
     finally:
         busy.close()
     assert "65536" not in result.stderr + result.stdout, f"65536 printed: {result.stderr}"

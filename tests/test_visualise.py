@@ -5,14 +5,13 @@ from __future__ import annotations
 import base64
 import math
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import psutil
 import pytest
 import umsgpack
+from conftest import run_armdyn
 
 import armdyn
 from armdyn.apps.framing import up_rotation
@@ -201,13 +200,7 @@ def test_notebook_view_is_an_iframe_with_the_scene():
 
 
 def armdyn_cli(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "armdyn", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=120,
-    )
+    return run_armdyn(*args, cwd=cwd, timeout=120)
 
 
 def test_view_writes_the_html(tmp_path):

@@ -129,7 +129,7 @@ def symbolic_entries(derivation: object) -> list[str]:
 
 def pack(data: bytes) -> str:
     """Return ``data`` gzipped and base64-encoded (the page unpacks it)."""
-    return base64.b64encode(gzip.compress(data, compresslevel=9, mtime=0)).decode("ascii")
+    return base64.b64encode(gzip.compress(data, compresslevel=6, mtime=0)).decode("ascii")
 
 
 def scene_commands(scene: object) -> list[str]:
