@@ -42,6 +42,24 @@ def shorthand_name(func: sp.Function, n: int) -> str | None:
     return ("c" if isinstance(func, sp.cos) else "s") + digits
 
 
+@lru_cache(maxsize=1 << 16)
+def factor_key(factor: sp.Expr, n: int) -> tuple:
+    """Return the sort key of a product's factor for an n-joint robot (printed once each).
+
+    Numbers first, then m, L, r, Izz, q, sin/cos (by their printed shorthand), g, the rest.
+    """
+    base = factor.base if factor.is_Pow else factor
+    if base.is_Number:
+        return (-1, 0, "", str(factor))
+    if base.is_Symbol:
+        kind = base.name.rstrip("0123456789")
+        rank = {"m": 0, "L": 1, "r": 2, "Izz": 3, "q": 4, "g": 6}.get(kind, 7)
+        return (rank, len(base.name), base.name, "")
+    if isinstance(base, (sp.sin, sp.cos)):
+        return (5, 0, SolutionPrinter(n).doprint(base), "")
+    return (8, 0, "", str(factor))
+
+
 class SolutionPrinter(StrPrinter):
     """Prints the solution syntax: shorthands, exact floats, ``**`` powers."""
 
@@ -90,16 +108,7 @@ class SolutionPrinter(StrPrinter):
 
     def _factor_key(self, factor: sp.Expr) -> tuple:
         """Return the sort key of a product's factor (its base is unique in the product)."""
-        base = factor.base if factor.is_Pow else factor
-        if base.is_Number:
-            return (-1, 0, "", str(factor))
-        if base.is_Symbol:
-            kind = base.name.rstrip("0123456789")
-            rank = {"m": 0, "L": 1, "r": 2, "Izz": 3, "q": 4, "g": 6}.get(kind, 7)
-            return (rank, len(base.name), base.name, "")
-        if isinstance(base, (sp.sin, sp.cos)):
-            return (5, 0, self._print(base), "")
-        return (8, 0, "", str(factor))
+        return factor_key(factor, self.n)
 
     def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
         if expr.exp.is_Rational and not expr.exp.is_Integer:  # no sqrt(): not in the syntax
