@@ -469,11 +469,14 @@ def stop_server(proc: subprocess.Popen, what: str) -> None:
 
 # Explorer pages in Chromium (test_explore_browser.py, test_explore_page.py).
 # The default arm, a URDF robot and a DH arm; the Panda (7 joints) for the timing and size
-# tests, whose page takes a minute to build: its tests share one xdist worker (loadgroup).
+# tests, whose page takes a minute to build. A robot's tests share one xdist worker
+# (loadgroup), where open_explorers loads its page once.
 EXPLORE_ROBOTS = [
-    pytest.param(None, id="default"),
-    pytest.param("erd:ur5", id="ur5"),
-    pytest.param("urdf/stanford.toml", id="dh-stanford"),
+    pytest.param(None, id="default", marks=pytest.mark.xdist_group("explore-default")),
+    pytest.param("erd:ur5", id="ur5", marks=pytest.mark.xdist_group("explore-ur5")),
+    pytest.param(
+        "urdf/stanford.toml", id="dh-stanford", marks=pytest.mark.xdist_group("explore-stanford")
+    ),
 ]
 EXPLORE_PANDA = "erd:panda"
 PANDA_GROUP = pytest.mark.xdist_group("explore-panda")
@@ -577,10 +580,33 @@ class ExplorerPage:
         png = self.page.locator("#meshcat-pane canvas").screenshot()
         return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float) / 255.0
 
-    def close(self, case: str) -> None:
-        self.page.close()
+    def assert_clean(self, case: str) -> None:
+        """Assert that the page has logged no console error and asked the network nothing."""
         assert self.errors == [], f"{case}: console errors {self.errors[:5]}"
         assert self.remote == [], f"{case}: the page asked the network for {self.remote}"
+
+    def close(self, case: str) -> None:
+        self.page.close()
+        self.assert_clean(case)
+
+
+@pytest.fixture(scope="session")
+def open_explorers(browser, explore_pages):
+    """Open each robot's explorer page once per test process; a getter by robot.
+
+    For tests that set every slider they read (cells, torques, link frames): they share
+    one loaded page (an explorer page takes seconds to load) and each checks it is clean.
+    """
+    pages: dict = {}
+
+    def page(robot: str | None) -> ExplorerPage:
+        if robot not in pages:
+            pages[robot] = ExplorerPage(browser, explore_pages(robot).as_uri())
+        return pages[robot]
+
+    yield page
+    for robot, explorer in pages.items():
+        explorer.close(robot or "default")
 
 
 def explicit_json(robot: str | None, q) -> dict:

@@ -39,7 +39,8 @@ def screenshots(
 ) -> list[np.ndarray]:
     """Open ``url`` offline, wait for ``meshes`` meshes; return an RGB screenshot per seek.
 
-    A seek is a time of the animation [s] (paused there) or None (the page as loaded).
+    A seek is a time of the animation [s] (paused there), None (the page as loaded) or a
+    meshcat command (a dict) that the viewer handles first.
     """
     from PIL import Image
 
@@ -58,7 +59,9 @@ def screenshots(
         page.goto(url)
         page.wait_for_function(f"() => ({MESHES})() >= {meshes}", timeout=30_000)
         for seek in seeks:
-            if seek is not None:
+            if isinstance(seek, dict):
+                page.evaluate("command => viewer.handle_command(command)", seek)
+            elif seek is not None:
                 page.evaluate(f"() => {{ viewer.animator.pause(); viewer.animator.seek({seek}); }}")
             page.evaluate(
                 "() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
@@ -200,7 +203,10 @@ def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
     traj = simulate(robot, motion, duration=4.0) if motion else None
     page = write_html(tmp_path / "robot.html", make_scene(robot, trajectory=traj))
     control = write_html(tmp_path / "control.html", make_scene(robot, trajectory=traj, arm=False))
-    empty = screenshot(browser, file_url(control), 0, size=FRAME)
+    hide_grid = {"type": "set_property", "path": "/Grid", "property": "visible", "value": False}
+    empty, *bare = screenshots(
+        browser, file_url(control), 0, [None] + [hide_grid] * (robot.arm is None), size=FRAME
+    )
     seeks = [0.0, 1.0, 2.0, 3.0, 4.0] if motion else [None]
     union = np.zeros(empty.shape[:2], dtype=bool)
     for img in screenshots(browser, file_url(page), robot.n, seeks, size=FRAME):
@@ -210,20 +216,8 @@ def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
         f"{name}: the robot spans {width:.0%} of the width and {height:.0%} of the height"
     )
     assert width < 0.98 and height < 0.98, f"{name}: the robot is cut off ({width}, {height})"
-    if robot.arm is None:
-        bare = screenshot(
-            browser,
-            file_url(write_html(tmp_path / "nogrid.html", _without_grid(robot))),
-            0,
-            size=FRAME,
-        )
-        assert np.mean(robot_pixels(empty, bare)) > 0.002, f"{name}: the grid is drawn"
-
-
-def _without_grid(robot):
-    scene = make_scene(robot, arm=False)
-    scene.viewer["/Grid"].set_property("visible", False)
-    return scene
+    if bare:
+        assert np.mean(robot_pixels(empty, bare[0])) > 0.002, f"{name}: the grid is drawn"
 
 
 def test_served_scene_is_framed_like_the_file(browser, tmp_path):

@@ -36,10 +36,10 @@ def configuration(robot, seed: int) -> np.ndarray:
 
 
 @pytest.mark.parametrize("name", EXPLORE_ROBOTS)
-def test_cells_and_torques_equal_explicit_json(browser, explore_pages, name):
+def test_cells_and_torques_equal_explicit_json(open_explorers, name):
     robot = armdyn.load(name)
     case = name or "default"
-    page = ExplorerPage(browser, explore_pages(name).as_uri())
+    page = open_explorers(name)
     status = page.page.evaluate("() => document.getElementById('selftest').dataset.status")
     assert status == "pass", f"{case}: the page's self-test says {status}"
     ranges = page.page.evaluate(
@@ -94,16 +94,16 @@ def test_cells_and_torques_equal_explicit_json(browser, explore_pages, name):
                 )
         page.set("data-rate", np.zeros(robot.n))
         page.set("data-accel", np.zeros(robot.n))
-    page.close(case)
+    page.assert_clean(case)
 
 
 @pytest.mark.parametrize("name", EXPLORE_ROBOTS)
-def test_link_frames_equal_pinocchio(browser, explore_pages, name):
+def test_link_frames_equal_pinocchio(open_explorers, name):
     from armdyn.apps.visualise import Scene
 
     robot = armdyn.load(name)
     scene = Scene(robot)
-    page = ExplorerPage(browser, explore_pages(name).as_uri())
+    page = open_explorers(name)
     for seed in (3, 4):
         q = configuration(robot, seed)
         got = page.page.evaluate("q => armdyn.kinematics(q)", q.tolist())
@@ -112,7 +112,7 @@ def test_link_frames_equal_pinocchio(browser, explore_pages, name):
         for node, T in want.items():
             err = np.max(np.abs(np.array(got[node]).reshape(4, 4, order="F") - T))
             assert err <= 1e-12, f"{name} seed {seed}: {node} placed {err:.2e} off Pinocchio"
-    page.close(name or "default")
+    page.assert_clean(name or "default")
 
 
 def test_canvas_changes_when_a_slider_moves(browser, explore_pages):
