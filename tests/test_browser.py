@@ -126,6 +126,7 @@ def test_cli_animation_later_frame_changes_the_picture(browser, tmp_path):
     assert changed > 0.002, f"free-fall: frame at 1 s differs from 0 s in {changed:.4%} px"
 
 
+@pytest.mark.slow
 def test_erd_meshes_are_drawn(browser, tmp_path):
     robot = armdyn.load("erd:ur5")
     scene = make_scene(robot, [0, -1.2, 1.2, 0, 0, 0])
@@ -220,6 +221,7 @@ def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
         assert np.mean(robot_pixels(empty, bare[0])) > 0.002, f"{name}: the grid is drawn"
 
 
+@pytest.mark.slow
 def test_served_scene_is_framed_like_the_file(browser, tmp_path):
     """--serve shows the same framing: the UR5 fills a third of the frame there too."""
     robot = armdyn.load("erd:ur5")

@@ -152,7 +152,6 @@ def test_stanford_physical_fix_moves_m_as_the_file_says():
     assert np.array_equal(ours.G, theirs.G), "link 5: G unchanged"
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", ["scara", "stanford"])
 def test_commands_work_on_shipped_arms(tmp_path, name):
     robot = armdyn.load(path_of(name))

@@ -197,7 +197,6 @@ def _arm_toml(arm) -> str:
     return "\n".join(lines) + "\n"
 
 
-@pytest.mark.slow
 def test_derived_solution_of_a_four_link_arm_broken(tmp_path):
     """A 4-link arm's `armdyn derive --format json`, with B's columns in the order (1,2),
     (1,3),(2,3),(1,4),(2,4),(3,4) and G negated: two diagnoses through the CLI."""

@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import json
 
-import pytest
 from conftest import REPO, run_armdyn
 
 SCARA = str(REPO / "urdf" / "scara.toml")
 
 
-@pytest.mark.slow
 def test_scara_solution_with_half_b_and_negated_g(tmp_path):
     derived = run_armdyn("derive", SCARA, "--format", "json", "--quiet")
     assert derived.returncode == 0, f"derive scara: {derived.stderr}"

@@ -35,6 +35,7 @@ def configuration(robot, seed: int) -> np.ndarray:
     return lo + (hi - lo) * np.random.default_rng(seed).uniform(0.05, 0.95, robot.n)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", EXPLORE_ROBOTS)
 def test_cells_and_torques_equal_explicit_json(open_explorers, name):
     robot = armdyn.load(name)

@@ -84,6 +84,7 @@ def _files(folder: Path) -> set[str]:
     }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
 def test_notebook_executes(name: str) -> None:
     nb = _read(name)

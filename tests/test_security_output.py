@@ -72,7 +72,6 @@ def _temps(folder):
     return [p.name for p in folder.iterdir() if p.name.endswith(".tmp")]
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_signal_during_a_long_view_html_leaves_no_temp_file(tmp_path, sig, code):
     target = tmp_path / "ur5.html"

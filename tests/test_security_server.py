@@ -159,7 +159,6 @@ def test_cross_origin_websockets_are_refused_and_bad_messages_logged_in_one_line
     assert proc.returncode == 0 and elapsed < 2.0, f"stop: {proc.returncode}, {elapsed:.1f} s"
 
 
-@pytest.mark.slow
 def test_the_first_signal_stops_the_server_every_time(arm):
     for batch in range(10):  # five servers start at a time: start-up dominates
         ports = [24000 + 35 * batch + 7 * k for k in range(5)]

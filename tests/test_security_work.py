@@ -53,7 +53,6 @@ def test_the_refusal_names_the_largest_samples_that_fit():
     assert_refused(result, f"--samples {room} or fewer fits", case="ur5 at MAX_SAMPLES")
 
 
-@pytest.mark.slow
 def test_a_check_just_inside_the_budget_finishes_in_time(tmp_path):
     n = 24
     room = MAX_CHECK_WORK // check_cost(n) - (3 + 2 * n)
