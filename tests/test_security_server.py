@@ -1,7 +1,7 @@
 """``armdyn view --serve``: the real port, hostile WebSocket clients, the first Ctrl-C.
 
-Every server is started as a subprocess (address space capped at 1 GB) of a one-link arm
-(start-up dominates), and stopped; nothing is left listening.
+Every server is a process of its own (``armdyn view`` of a one-link arm, forked from the
+test's zygote, address space capped at 1 GB), and stopped; nothing is left listening.
 """
 
 from __future__ import annotations
@@ -160,7 +160,7 @@ def test_cross_origin_websockets_are_refused_and_bad_messages_logged_in_one_line
 
 
 def test_the_first_signal_stops_the_server_every_time(arm):
-    for batch in range(10):  # five servers start at a time: start-up dominates
+    for batch in range(10):  # five servers run at a time
         ports = [24000 + 35 * batch + 7 * k for k in range(5)]
         spawned = [_spawn(arm, port) for port in ports]
         started = [_start(arm, port, proc) for port, proc in zip(ports, spawned)]
