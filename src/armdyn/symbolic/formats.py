@@ -60,6 +60,17 @@ def factor_key(factor: sp.Expr, n: int) -> tuple:
     return (8, 0, "", str(factor))
 
 
+@lru_cache(maxsize=1 << 14)
+def add_text(expr: sp.Add, n: int) -> str:
+    """Return a sum in the solution syntax for an n-joint robot, its terms in sympy's order.
+
+    Printed once each: a DH arm's entries hold the same parameter polynomials many times
+    (the Stanford arm's 168 entries: 4,262 sums, 374 of them different), and ordering a
+    sum's terms is the costly part of printing it.
+    """
+    return StrPrinter._print_Add(SolutionPrinter(n), expr)
+
+
 class SolutionPrinter(StrPrinter):
     """Prints the solution syntax: shorthands, exact floats, ``**`` powers."""
 
@@ -77,6 +88,11 @@ class SolutionPrinter(StrPrinter):
 
     _print_cos = _print_Function
     _print_sin = _print_Function
+
+    def _print_Add(self, expr: sp.Add, order: str | None = None) -> str:
+        if order is None and self._settings.get("order") is None:
+            return add_text(expr, self.n)
+        return super()._print_Add(expr, order)
 
     def _print_Mul(self, expr: sp.Mul) -> str:
         """Print factors in the seed's order: m, L, r, Izz, then sin/cos, then g (m3*L2*r3*s3)."""
