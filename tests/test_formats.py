@@ -8,6 +8,7 @@ import tomllib
 import numpy as np
 import pytest
 import sympy as sp
+from conftest import run_armdyn
 from sympy.parsing.sympy_parser import parse_expr
 
 import armdyn
@@ -146,6 +147,29 @@ def test_latex_fragments_balanced_and_compile(three_link, tmp_path):
             timeout=120,
         )
         assert run.returncode == 0, f"latex did not compile: {run.stdout[-500:]}"
+
+
+def test_latex_of_sines_without_a_shorthand(tmp_path):
+    """A DH arm's entries hold cos(2*q2 + …), which has no c/s shorthand: sympy's \\cos
+    prints it (it recursed into the shorthand printer, a RecursionError, for the
+    Stanford arm and this 2-joint arm)."""
+    from armdyn.dh import random_dh_arm
+
+    d = derive(armdyn.load(random_dh_arm(2, 0, "dh")))
+    plain = [
+        f
+        for e in (*d.M, *d.C, *d.G)
+        for f in sp.preorder_traversal(e)
+        if isinstance(f, (sp.sin, sp.cos)) and formats.shorthand_name(f, d.n) is None
+    ]
+    assert plain, "random DH arm (2, 0): an entry with a sine or cosine of no shorthand"
+    text = formats.to_latex(d)
+    assert r"\cos{\left(" in text or r"\sin{\left(" in text, "latex: sympy's \\cos or \\sin"
+    assert text.count("{") == text.count("}"), "latex: balanced braces"
+    run = run_armdyn(
+        "derive", "urdf/stanford.toml", "--format", "latex", "-o", str(tmp_path / "s.tex")
+    )
+    assert run.returncode == 0 and "latex, stanford" in run.stdout, f"stanford: {run.stderr}"
 
 
 def _import_module(source, path):

@@ -263,9 +263,6 @@ class _Latex(LatexPrinter):
         text = f"{name[0]}_{{{name[1:]}}}"
         return f"{text}^{{{exp}}}" if exp else text
 
-    _print_cos = _print_Function
-    _print_sin = _print_Function
-
     def _print_Float(self, expr: sp.Float) -> str:
         mantissa, _, exponent = repr(float(expr)).partition("e")
         return rf"{mantissa} \cdot 10^{{{int(exponent)}}}" if exponent else mantissa
