@@ -4,8 +4,8 @@ conftest.py starts one per test process (``python armdyn_zygote.py FD``, FD a Un
 SOCK_SEQPACKET socket) instead of a fresh interpreter for every command: a fresh one spends
 0.5–1.5 s importing numpy, Pinocchio, yourdfpy, sympy and meshcat before armdyn starts.
 
-A request is one message: JSON (``args``, ``cwd``, ``env``, ``session``, ``memory``,
-``fresh_size``) and the fds of a status socket, stdin, stdout and stderr. The zygote forks;
+A request is one message: JSON (``args``, ``cwd``, ``env``, ``session``, ``memory``) and
+the fds of a status socket, stdin, stdout and stderr. The zygote forks;
 the child takes those fds as 0, 1 and 2, the request's folder, environment and session, and
 runs ``python -m armdyn ARGS`` (``runpy``) to its end: exit status, uncaught exceptions,
 non-daemon threads, atexit handlers and stream flushing as in a fresh interpreter, whose
@@ -15,8 +15,8 @@ It never runs a command itself, so every child starts from the same state, and i
 when the test process closes its end of the socket.
 
 ``memory`` caps the child's address space (RLIMIT_AS) with the same headroom a fresh
-interpreter would have: the cap minus a fresh ``import armdyn.cli``'s size, above the size
-of this process with its preloaded libraries.
+interpreter would have: the cap minus this process's size once it had imported armdyn.cli
+alone (where a fresh ``python -m armdyn`` starts), above its size with every library.
 """
 
 from __future__ import annotations
@@ -30,8 +30,7 @@ import signal
 import socket
 import sys
 
-PRELOAD = ("numpy", "pinocchio", "armdyn.cli", "yourdfpy", "sympy", "meshcat")
-PRELOAD_FROM = (("pinocchio.visualize", "MeshcatVisualizer"),)
+PRELOAD = ("yourdfpy", "sympy", "meshcat", "pinocchio.visualize")  # after armdyn.cli
 
 
 def vm_size() -> int:
@@ -95,12 +94,15 @@ def serve(control: socket.socket) -> tuple[dict, list[int]]:
         children[pid] = status
 
 
-def become(request: dict, fds: list[int], base: int) -> None:
-    """Turn this child into ``python -m armdyn ARGS`` as the request describes it."""
+def become(request: dict, fds: list[int], preloaded: int) -> None:
+    """Turn this child into ``python -m armdyn ARGS`` as the request describes it.
+
+    ``preloaded``: the bytes of address space the libraries beyond armdyn.cli take here.
+    """
     if request["session"]:
         os.setsid()
     if request["memory"] is not None:
-        cap = request["memory"] - request["fresh_size"] + base
+        cap = request["memory"] + preloaded
         resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
     os.chdir(request["cwd"])
     os.environ.clear()
@@ -117,15 +119,15 @@ def main() -> None:
     """Preload, then serve; a child leaves ``serve`` and runs armdyn to the end."""
     import importlib
 
+    importlib.import_module("armdyn.cli")  # numpy and Pinocchio with it
+    fresh = vm_size()
     for name in PRELOAD:
         importlib.import_module(name)
-    for name, attr in PRELOAD_FROM:
-        getattr(importlib.import_module(name), attr)
     sys.stdout.flush()
     sys.stderr.flush()
-    base = vm_size()
+    preloaded = vm_size() - fresh
     request, fds = serve(socket.socket(fileno=int(sys.argv[1])))
-    become(request, fds, base)
+    become(request, fds, preloaded)
     os._exit(run_armdyn())
 
 

@@ -26,19 +26,6 @@ ZYGOTE = REPO / "tests" / "armdyn_zygote.py"
 _zygote: dict = {}
 
 
-def fresh_interpreter_size() -> int:
-    """Return the address-space size of a fresh interpreter that imported armdyn.cli [bytes]."""
-    if "fresh_size" not in _zygote:
-        code = (
-            "import armdyn.cli\n"
-            "print(next(int(l.split()[1]) * 1024 for l in open('/proc/self/status')"
-            " if l.startswith('VmSize:')))"
-        )
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-        _zygote["fresh_size"] = int(out.stdout)
-    return _zygote["fresh_size"]
-
-
 def _zygote_socket() -> socket.socket:
     """Return the control socket of this test process's zygote (armdyn_zygote.py), started once."""
     proc = _zygote.get("proc")
@@ -116,7 +103,6 @@ class ArmdynPopen(subprocess.Popen):
             "env": dict(os.environ if env is None else env),
             "session": bool(start_new_session),
             "memory": self._memory,
-            "fresh_size": fresh_interpreter_size() if self._memory is not None else 0,
         }
         fds = [theirs.fileno()] + [
             own if fd == -1 else fd for own, fd in enumerate((p2cread, c2pwrite, errwrite))
@@ -164,7 +150,6 @@ def run_armdyn(
     cwd: str | os.PathLike[str] | None = None,
     timeout: float = 300,
     memory: int | None = None,
-    input: str | None = None,
     env: dict[str, str] | None = None,
 ) -> subprocess.CompletedProcess[str]:
     """Run ``python -m armdyn ARGS`` (forked from the zygote); return the completed process.
@@ -177,13 +162,13 @@ def run_armdyn(
         memory=memory,
         cwd=cwd or REPO,
         env=env,
-        stdin=subprocess.PIPE if input is not None else subprocess.DEVNULL,
+        stdin=subprocess.DEVNULL,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     ) as proc:
         try:
-            out, err = proc.communicate(input, timeout=timeout)
+            out, err = proc.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.communicate()
@@ -654,8 +639,6 @@ def private_cache(tmp_path, monkeypatch):
 
 def entry_data(path):
     """Return the JSON data of a cache entry file (after its MAC line)."""
-    import json
-
     head, _, body = path.read_text().partition("\n")
     assert head.startswith("armdyn-hmac-sha256 "), f"{path.name}: sealed"
     return json.loads(body)
@@ -666,7 +649,6 @@ def seal_entry(path, data):
     who could read the key would; the readers must still refuse what is hostile in it."""
     import hashlib
     import hmac
-    import json
 
     key = bytes.fromhex((path.parent / "key").read_text())
     body = data if isinstance(data, str) else json.dumps(data)

@@ -13,7 +13,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import REPO, ArmdynPopen, fresh_interpreter_size, run_armdyn, run_bounded
+from conftest import REPO, ArmdynPopen, run_armdyn, run_bounded
 
 
 def fresh(*args: str, cwd=REPO, env=None) -> subprocess.CompletedProcess[str]:
@@ -94,6 +94,16 @@ def test_a_kill_is_reported_as_the_signal():
         assert proc.wait(timeout=20) == -signal.SIGKILL, f"SIGKILL: exit {proc.returncode}"
     finally:
         proc.stdout.close()
+
+
+def fresh_interpreter_size() -> int:
+    """Return the address-space size of a new interpreter that imported armdyn.cli [bytes]."""
+    code = (
+        "import armdyn.cli\n"
+        "print(next(int(l.split()[1]) * 1024 for l in open('/proc/self/status')"
+        " if l.startswith('VmSize:')))"
+    )
+    return int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout)
 
 
 def test_the_memory_cap_is_applied():
