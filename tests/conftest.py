@@ -241,6 +241,15 @@ def dh_potential(arm, q, gravity):
     return total
 
 
+def _cross(a, b):
+    """Return the cross product of two 3-vectors (numpy's np.cross is slow on one pair)."""
+    import numpy as np
+
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
 def _eye4():
     import numpy as np
 
@@ -280,7 +289,7 @@ def dh_reference(arm, q, gravity):
     def jv(point, upto):
         cols = np.zeros((3, n))
         for j in range(upto + 1):
-            cols[:, j] = np.cross(axes[j], point - points[j]) if revolute[j] else axes[j]
+            cols[:, j] = _cross(axes[j], point - points[j]) if revolute[j] else axes[j]
         return cols
 
     def jw(upto):
@@ -298,7 +307,13 @@ def dh_reference(arm, q, gravity):
         M = M + link.m * jvk.T @ jvk + jwk.T @ ik @ jwk
         G -= link.m * jvk.T @ np.asarray(gravity, dtype=float)
 
+    pjvs = [jv(points[j], j - 1) if j > 0 else np.zeros((3, n)) for j in range(n)]
+
     def h(qd):
+        # per joint j: the rate of its axis (it turns with the links before it) and of
+        # its origin; then each link's acceleration and angular acceleration at q̈ = 0
+        udots = [_cross(jws[j - 1] @ qd, axes[j]) if j > 0 else np.zeros(3) for j in range(n)]
+        pdots = [pjv @ qd for pjv in pjvs]
         out = np.zeros(n)
         for k, (link, c) in enumerate(zip(arm.links, coms)):
             omega = jws[k] @ qd
@@ -306,16 +321,15 @@ def dh_reference(arm, q, gravity):
             acc = np.zeros(3)
             alpha = np.zeros(3)
             for j in range(k + 1):
-                udot = jws[j - 1] @ qd if j > 0 else np.zeros(3)
-                udot = np.cross(udot, axes[j])  # the axis turns with the links before it
+                udot = udots[j]
                 if revolute[j]:
-                    pdot = jv(points[j], j - 1) @ qd if j > 0 else np.zeros(3)
-                    acc += (np.cross(udot, c - points[j]) + np.cross(axes[j], cdot - pdot)) * qd[j]
+                    arm_rate = _cross(udot, c - points[j]) + _cross(axes[j], cdot - pdots[j])
+                    acc += arm_rate * qd[j]
                     alpha += udot * qd[j]
                 else:
                     acc += udot * qd[j]
             out += link.m * jvs[k].T @ acc
-            out += jws[k].T @ (inertias[k] @ alpha + np.cross(omega, inertias[k] @ omega))
+            out += jws[k].T @ (inertias[k] @ alpha + _cross(omega, inertias[k] @ omega))
         return out
 
     eye = np.eye(n)

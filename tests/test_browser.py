@@ -3,8 +3,8 @@
 Link colours are found in screenshots by hue: a pixel counts for link i when it is
 saturated and bright enough and its hue is within HUE_TOL of link_color(i)'s, so the
 lighting's shading (which changes brightness and saturation, not hue) does not matter.
-The scene's background and grid are grey and its axes are hidden, so a control scene
-without the arm has none of those hues.
+The scene's background and grid are grey and its axes are hidden, so the control, the
+same page with the robot's node hidden (HIDE_ROBOT), has none of those hues.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import pytest
 from conftest import listening_addresses, run_armdyn, start_armdyn, stop_server
 
 import armdyn
-from armdyn.apps.visualise import Scene, make_scene, write_html
+from armdyn.apps.visualise import ROOT, make_scene, write_html
 from armdyn.params import random_arm
 from armdyn.urdf import link_color
 
@@ -32,6 +32,17 @@ MESHES = (
     "() => { let n = 0; if (!window.viewer) return -1; "
     "viewer.scene.traverse(o => { if (o.isMesh) n++; }); return n; }"
 )
+VISIBLE_MESHES = (
+    "() => { let n = 0; viewer.scene.traverseVisible(o => { if (o.isMesh) n++; }); return n; }"
+)
+# A seek that hides the robot: the scene as it stands without the arm, the control.
+HIDE_ROBOT = {
+    "type": "set_property",
+    "path": f"/meshcat/{ROOT}/robot",
+    "property": "visible",
+    "value": False,
+}
+HIDE_GRID = {"type": "set_property", "path": "/Grid", "property": "visible", "value": False}
 
 
 def screenshots(
@@ -40,7 +51,8 @@ def screenshots(
     """Open ``url`` offline, wait for ``meshes`` meshes; return an RGB screenshot per seek.
 
     A seek is a time of the animation [s] (paused there), None (the page as loaded) or a
-    meshcat command (a dict) that the viewer handles first.
+    meshcat command (a dict) that the viewer handles first; after HIDE_ROBOT no mesh may
+    remain drawn (a control that still shows the robot would pass a moving arm's test).
     """
     from PIL import Image
 
@@ -61,6 +73,8 @@ def screenshots(
         for seek in seeks:
             if isinstance(seek, dict):
                 page.evaluate("command => viewer.handle_command(command)", seek)
+                drawn = page.evaluate(VISIBLE_MESHES) if seek is HIDE_ROBOT else 0
+                assert drawn == 0, f"{url}: {drawn} meshes drawn with the robot hidden"
             elif seek is not None:
                 page.evaluate(f"() => {{ viewer.animator.pause(); viewer.animator.seek({seek}); }}")
             page.evaluate(
@@ -106,9 +120,8 @@ def test_static_html_draws_each_link_colour(browser, tmp_path, case):
     robot = armdyn.load(None if case == "default" else random_arm(6, seed=5))
     q = np.linspace(0.4, -0.3, robot.n)
     page = write_html(tmp_path / "arm.html", make_scene(robot, q))
-    control = write_html(tmp_path / "control.html", make_scene(robot, q, arm=False))
-    shown = hue_counts(screenshot(browser, file_url(page), robot.n + 1), robot.n)
-    empty = hue_counts(screenshot(browser, file_url(control), 0), robot.n)
+    images = screenshots(browser, file_url(page), robot.n + 1, [None, HIDE_ROBOT])
+    shown, empty = (hue_counts(img, robot.n) for img in images)
     for i in range(robot.n):
         assert shown[i] >= MIN_PIXELS, f"{case}: link {i + 1} not drawn ({shown[i]} px)"
         assert empty[i] <= 2, f"{case}: control shows link {i + 1}'s hue ({empty[i]} px)"
@@ -131,9 +144,7 @@ def test_erd_meshes_are_drawn(browser, tmp_path):
     robot = armdyn.load("erd:ur5")
     scene = make_scene(robot, [0, -1.2, 1.2, 0, 0, 0])
     page = write_html(tmp_path / "ur5.html", scene)
-    control = write_html(tmp_path / "control.html", Scene(robot, arm=False))
-    img = screenshot(browser, file_url(page), scene.gmodel.ngeoms)
-    empty = screenshot(browser, file_url(control), 0)
+    img, empty = screenshots(browser, file_url(page), scene.gmodel.ngeoms, [None, HIDE_ROBOT])
     drawn = np.mean(np.abs(img - empty).max(axis=2) > 0.1)
     assert drawn > 0.005, f"erd:ur5: meshes cover only {drawn:.3%} of the view"
 
@@ -203,14 +214,12 @@ def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
     robot = armdyn.load(None if source == "three_link" else source)
     traj = simulate(robot, motion, duration=4.0) if motion else None
     page = write_html(tmp_path / "robot.html", make_scene(robot, trajectory=traj))
-    control = write_html(tmp_path / "control.html", make_scene(robot, trajectory=traj, arm=False))
-    hide_grid = {"type": "set_property", "path": "/Grid", "property": "visible", "value": False}
-    empty, *bare = screenshots(
-        browser, file_url(control), 0, [None] + [hide_grid] * (robot.arm is None), size=FRAME
-    )
     seeks = [0.0, 1.0, 2.0, 3.0, 4.0] if motion else [None]
+    controls = [HIDE_ROBOT] + [HIDE_GRID] * (robot.arm is None)
+    images = screenshots(browser, file_url(page), robot.n, seeks + controls, size=FRAME)
+    (empty, *bare), shown = images[len(seeks) :], images[: len(seeks)]
     union = np.zeros(empty.shape[:2], dtype=bool)
-    for img in screenshots(browser, file_url(page), robot.n, seeks, size=FRAME):
+    for img in shown:
         union |= robot_pixels(img, empty)
     width, height = robot_extent(union)
     assert max(width, height) >= FILL, (
@@ -224,13 +233,10 @@ def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
 @pytest.mark.slow
 def test_served_scene_is_framed_like_the_file(browser, tmp_path):
     """--serve shows the same framing: the UR5 fills a third of the frame there too."""
-    robot = armdyn.load("erd:ur5")
-    control = write_html(tmp_path / "control.html", make_scene(robot, arm=False))
-    empty = screenshot(browser, file_url(control), 0, size=FRAME)
     proc, line, match = start_armdyn("view", "erd:ur5", "--serve", "--port", "7460", path="static/")
     try:
         assert match, f"--serve printed {line!r}"
-        img = screenshot(browser, match.group(0), 7, size=FRAME)
+        img, empty = screenshots(browser, match.group(0), 7, [None, HIDE_ROBOT], size=FRAME)
         width, height = robot_extent(robot_pixels(img, empty))
         assert max(width, height) >= FILL, (
             f"--serve ur5: spans {width:.0%} of the width and {height:.0%} of the height"

@@ -144,21 +144,49 @@ def test_planted_python_files_in_the_cache_never_run(private_cache, tmp_path, mo
 
 
 def test_a_cache_entry_that_fails_the_build_check_is_made_again(private_cache, tmp_path):
-    """Numbers changed in a valid entry pass the reader; the closed form made from them
-    disagrees with Pinocchio, so it is made again without the cache, which is rewritten."""
+    """A valid entry with a wrong m11 (m12's expression) passes the reader; the closed form
+    made from it disagrees with Pinocchio, so it is made again without the cache, which is
+    rewritten."""
     from armdyn.apps.engines import compile_closed_form
 
     robot = armdyn.load(None)
     honest = derive(robot)
     path = entry_path(private_cache, robot)
     data = entry_data(path)
-    data["parameters"] = [[name, 2.0 * value] for name, value in data["parameters"]]
+    data["table"]["roots"][0] = data["table"]["roots"][1]
     seal_entry(path, data)
+    assert loaded(cache.key(robot, True)).M[0, 0] == honest.M[0, 1], "the wrong m11 is read"
     q = np.array([0.3, -0.2, 0.5])
     engine = compile_closed_form(armdyn.load(None))
     ref = armdyn.explicit_form(robot, q, engine="pinocchio")
-    assert np.allclose(engine.single(q).M, ref.M, rtol=1e-12, atol=0), "the honest numbers"
-    assert loaded(cache.key(robot, True)).parameters == honest.parameters, "entry rewritten"
+    assert np.allclose(engine.single(q).M, ref.M, rtol=1e-12, atol=0), "the honest entries"
+    assert loaded(cache.key(robot, True)).M == honest.M, "entry rewritten"
+
+
+@pytest.mark.parametrize("n", [1, 3, 4])
+def test_planar_arms_of_n_links_share_one_entry_with_their_own_values(private_cache, n):
+    """The entries of a symbolic planar arm depend on n and gravity only: a second arm of n
+    links reads the first one's, with its own parameter values (and never the first's)."""
+    from armdyn.symbolic.derivation import numeric
+
+    first, second = (armdyn.load(random_arm(n, seed=seed)) for seed in (11, 12))
+    derive(first)
+    steps = []
+    got = derive(second, progress=steps.append)
+    assert steps == [f"read the derivation of 'random_{n}_12' from the cache"], (
+        f"n={n}: the second arm's derivation is read from the cache: {steps}"
+    )
+    assert len(list(private_cache.glob("*.json"))) == 1, f"n={n}: one entry for both arms"
+    fresh = derive(second, use_cache=False)
+    assert got.parameters == fresh.parameters, f"n={n}: the second arm's own values"
+    for term in "MBCG":
+        assert getattr(got, term) == getattr(fresh, term), f"n={n}: {term} as derived afresh"
+    q = np.linspace(0.3, -0.7, n)
+    ref = armdyn.explicit_form(second, q, engine="pinocchio")
+    for term, value in zip("MBCG", numeric(got)(q)):
+        want = getattr(ref, term)
+        scale = max(np.abs(want).max(initial=0.0), 1e-300)
+        assert np.abs(value - want).max(initial=0.0) <= 1e-12 * scale, f"n={n}: {term} of arm 2"
 
 
 SHARED = {

@@ -343,7 +343,7 @@ def test_ctrl_c_while_waiting_for_the_threads_waits_for_them(tmp_path):
         "        signal.pthread_kill(main, signal.SIGINT)\n"
         "pesterer = threading.Thread(target=pester, daemon=True)\n"
         "pesterer.start()\n"
-        "caught, deadline = 0, time.monotonic() + 4\n"
+        "caught, deadline = 0, time.monotonic() + 2\n"
         "while time.monotonic() < deadline:\n"
         "    try:\n"
         "        armed = True\n"

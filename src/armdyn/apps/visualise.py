@@ -113,10 +113,9 @@ class Scene:
         *,
         frames: bool = False,
         com: bool = False,
-        arm: bool = True,
         allow_outside_meshes: bool = False,
     ) -> None:
-        """Build the scene (``arm=False``: the same scene without the robot, a control)."""
+        """Build the scene: the robot at its neutral pose, the camera fitted to it."""
         meshcat = _meshcat()
         import meshcat.geometry as mg
         from pinocchio.visualize import MeshcatVisualizer
@@ -135,9 +134,6 @@ class Scene:
         self.frame([pin.neutral(robot.model)])
         self.joints = range(1, robot.model.njoints)
         self.bodies = [j for j in self.joints if robot.model.inertias[j].mass > 0]
-        self.arm = arm
-        if not arm:
-            return
         self.pv = MeshcatVisualizer(robot.model, None, self.gmodel)
         self.pv.initViewer(viewer=self.viewer)
         self.pv.loadViewerModel(rootNodeName=f"{ROOT}/robot")
@@ -157,8 +153,6 @@ class Scene:
         """Return the 4×4 placement of every drawn node at ``q`` (in the ROOT frame)."""
         from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform
 
-        if not self.arm:
-            return {}
         model, data = self.robot.model, self.data
         pin.forwardKinematics(model, data, np.asarray(q, float))
         pin.updateGeometryPlacements(model, data, self.gmodel, self.gdata)

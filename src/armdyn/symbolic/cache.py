@@ -1,12 +1,13 @@
 """On-disk cache of derivations and generated code's parts, as data only.
 
 The files are :mod:`armdyn.symbolic.cachefile`'s: private, bounded and authenticated.
-A derivation's key is a SHA-256 of the robot's URDF text (an arm's parameters), its
-gravity, whether symbolic, armdyn's version and :data:`FORMAT`; the eliminated code of a
-derivation (:func:`armdyn.symbolic.codegen.reduced`, the explorer's JavaScript parts) is
-keyed by the :func:`fingerprint` of the derivation's entries, so it is never taken for
-other entries. Expressions are :mod:`armdyn.symbolic.exprdata` node tables, rebuilt by
-its reader of hostile data: nothing is ever evaluated, even in an entry that carries its
+A derivation's key is a SHA-256 of the robot's URDF text (an arm's parameters; a
+symbolic planar arm's number of links only), its gravity, whether symbolic, armdyn's
+version and :data:`FORMAT`; the eliminated code of a derivation
+(:func:`armdyn.symbolic.codegen.reduced`, the explorer's JavaScript parts) is keyed by
+the :func:`fingerprint` of the derivation's entries, so it is never taken for other
+entries. Expressions are :mod:`armdyn.symbolic.exprdata` node tables, rebuilt by its
+reader of hostile data: nothing is ever evaluated, even in an entry that carries its
 MAC. An unreadable, refused or stale entry is ignored and derived again (and, where it
 is a regular file, overwritten); a cache folder that cannot be written is skipped silently.
 """
@@ -45,9 +46,14 @@ def key(robot: Any, symbolic: bool) -> str:
     """Return the cache key of a robot's derivation."""
     from armdyn import __version__
 
-    # An arm's parameters fix its URDF; hashing them avoids generating the URDF text.
+    # A symbolic planar arm's entries depend only on its number of links (and gravity):
+    # every arm of n links shares them, each with its own values. Otherwise an arm's
+    # parameters fix its URDF; hashing them avoids generating the URDF text.
     params = robot.arm if robot.arm is not None else robot.dh
-    what = repr(params) if params is not None else robot.urdf
+    if robot.arm is not None and symbolic:
+        what = f"planar arm of {robot.n} links"
+    else:
+        what = repr(params) if params is not None else robot.urdf
     text = json.dumps(
         {
             "robot": what,

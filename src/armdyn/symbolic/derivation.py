@@ -13,6 +13,7 @@ sums (the seed's c23 …). URDF and erd: robots keep the URDF's numbers
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from itertools import accumulate
 
@@ -105,19 +106,24 @@ def christoffel(M: sp.Matrix, q: tuple[sp.Symbol, ...], tidy: Callable[[sp.Expr]
     return B, C
 
 
+def _arm_values(robot: Robot) -> dict[sp.Symbol, float]:
+    """Return {symbol: value} of a planar arm's L, r, m, Izz (and g along y)."""
+    ps = parameter_symbols(robot.n)
+    values = {}
+    for kind in ("L", "r", "m", "Izz"):
+        values.update({s: float(getattr(link, kind)) for s, link in zip(ps[kind], robot.arm.links)})
+    if gravity_along_y(robot.gravity):
+        values[symbol("g")] = float(robot.gravity[1])
+    return values
+
+
 def _derive_arm(robot: Robot) -> Derivation:
-    arm = robot.arm
-    n = arm.n
+    n = robot.arm.n
     gravity = tuple(float(x) for x in robot.gravity)
     M, G = _planar(n, gravity)
     masses = parameter_symbols(n)["m"]
     B, C = christoffel(M, q_symbols(n), lambda e: _group_by_mass(e, masses))
-    ps = parameter_symbols(n)
-    values = {}
-    for kind, attr in (("L", "L"), ("r", "r"), ("m", "m"), ("Izz", "Izz")):
-        values.update({s: float(getattr(link, attr)) for s, link in zip(ps[kind], arm.links)})
-    if gravity_along_y(gravity):
-        values[symbol("g")] = gravity[1]
+    values = _arm_values(robot)
     return Derivation(
         n=n,
         q=q_symbols(n),
@@ -225,6 +231,12 @@ def derive(
         if use_cache
         else None
     )
+    if cached is not None and symbolic and robot.arm is not None:
+        # A symbolic planar arm's entries depend on its number of links and its gravity
+        # only (the key): the values are this arm's.
+        values = _arm_values(robot)
+        same = set(cached.parameters) == set(values)
+        cached = dataclasses.replace(cached, parameters=values) if same else None
     if cached is not None:
         if progress is not None:
             progress(f"read the derivation of {shown(robot.name)} from the cache")
