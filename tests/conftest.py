@@ -380,9 +380,30 @@ CHROMIUM_ARGS = [
 ]
 
 
+class Pages:
+    """New pages of one headless Chromium, all in one browser context.
+
+    A blank page stays open for the session, so the context's renderer process lives on
+    and each later page reuses the scripts it has compiled (meshcat's 850 kB): a page
+    loads with about half the CPU a page of its own context takes. Each page is still a
+    new document with its own JavaScript state.
+    """
+
+    def __init__(self, chromium) -> None:  # noqa: D107
+        self.context = chromium.new_context()
+        self.anchor = self.context.new_page()
+
+    def new_page(self, viewport: dict[str, int]):
+        """Return a new page of ``viewport`` ({"width": …, "height": …} [px])."""
+        page = self.context.new_page()
+        page.set_viewport_size(viewport)
+        return page
+
+
 @pytest.fixture(scope="session")
 def browser():
-    """Headless Chromium, one per test process; missing: fail under ARMDYN_CI=1, else skip."""
+    """Headless Chromium's :class:`Pages`, one per test process; missing: fail under
+    ARMDYN_CI=1, else skip."""
     why = None
     try:
         from playwright.sync_api import sync_playwright
@@ -401,7 +422,7 @@ def browser():
         if os.environ.get("ARMDYN_CI") == "1":
             pytest.fail(f"browser tests need Chromium under ARMDYN_CI=1: {why}")
         pytest.skip(why)
-    yield chromium
+    yield Pages(chromium)
     chromium.close()
     pw.stop()
 
@@ -470,8 +491,9 @@ def stop_server(proc: subprocess.Popen, what: str) -> None:
 # The default arm, a URDF robot and a DH arm; the Panda (7 joints) for the timing and size
 # tests, whose page takes a minute to build. A robot's tests share one xdist worker
 # (loadgroup), where open_explorers loads its page once.
+DEFAULT_GROUP = pytest.mark.xdist_group("explore-default")
 EXPLORE_ROBOTS = [
-    pytest.param(None, id="default", marks=pytest.mark.xdist_group("explore-default")),
+    pytest.param(None, id="default", marks=DEFAULT_GROUP),
     pytest.param("erd:ur5", id="ur5", marks=pytest.mark.xdist_group("explore-ur5")),
     pytest.param(
         "urdf/stanford.toml", id="dh-stanford", marks=pytest.mark.xdist_group("explore-stanford")
@@ -593,8 +615,10 @@ class ExplorerPage:
 def open_explorers(browser, explore_pages):
     """Open each robot's explorer page once per test process; a getter by robot.
 
-    For tests that set every slider they read (cells, torques, link frames): they share
-    one loaded page (an explorer page takes seconds to load) and each checks it is clean.
+    For tests that set every slider they read (cells, torques, link frames, symbolic
+    entries, the README screenshot) and leave the page as they found it otherwise: they
+    share one loaded page (an explorer page takes seconds to load) and each checks it is
+    clean. A robot's tests carry its xdist_group (DEFAULT_GROUP, EXPLORE_ROBOTS' marks).
     """
     pages: dict = {}
 

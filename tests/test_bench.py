@@ -22,7 +22,7 @@ CASES = {
     "panda-single",
     "panda-batch",
     "derive-3link",
-    "derive-6link",
+    "derive-4link",  # derive-6link but with --quick
     "main-job",
     "dpend-closed",
     "dpend-lambdify",

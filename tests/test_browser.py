@@ -139,16 +139,6 @@ def test_cli_animation_later_frame_changes_the_picture(browser, tmp_path):
     assert changed > 0.002, f"free-fall: frame at 1 s differs from 0 s in {changed:.4%} px"
 
 
-@pytest.mark.slow
-def test_erd_meshes_are_drawn(browser, tmp_path):
-    robot = armdyn.load("erd:ur5")
-    scene = make_scene(robot, [0, -1.2, 1.2, 0, 0, 0])
-    page = write_html(tmp_path / "ur5.html", scene)
-    img, empty = screenshots(browser, file_url(page), scene.gmodel.ngeoms, [None, HIDE_ROBOT])
-    drawn = np.mean(np.abs(img - empty).max(axis=2) > 0.1)
-    assert drawn > 0.005, f"erd:ur5: meshes cover only {drawn:.3%} of the view"
-
-
 def test_live_server_binds_localhost_and_leaves_nothing(browser, tmp_path):
     busy = socket.socket()
     busy.bind(("127.0.0.1", 0))
@@ -206,18 +196,23 @@ def robot_extent(mask: np.ndarray) -> tuple[float, float]:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["three_link", "three_link free-fall", "erd:ur5", "erd:panda"])
 def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
-    """The camera fits the robot (over its motion): its coloured pixels span at least a
-    third of a 1000 × 700 frame's width or height."""
+    """The camera fits the robot (over its motion): once every visual is loaded (a URDF
+    robot's meshes too), its pixels span at least a third of a 1000 × 700 frame's width or
+    height and cover at least 0.5 % of it."""
     from armdyn.apps.simulate import simulate
 
     source, _, motion = name.partition(" ")
     robot = armdyn.load(None if source == "three_link" else source)
     traj = simulate(robot, motion, duration=4.0) if motion else None
-    page = write_html(tmp_path / "robot.html", make_scene(robot, trajectory=traj))
+    scene = make_scene(robot, trajectory=traj)
+    page = write_html(tmp_path / "robot.html", scene)
     seeks = [0.0, 1.0, 2.0, 3.0, 4.0] if motion else [None]
     controls = [HIDE_ROBOT] + [HIDE_GRID] * (robot.arm is None)
-    images = screenshots(browser, file_url(page), robot.n, seeks + controls, size=FRAME)
+    geoms = scene.gmodel.ngeoms  # each visual is at least one mesh in the page
+    images = screenshots(browser, file_url(page), geoms, seeks + controls, size=FRAME)
     (empty, *bare), shown = images[len(seeks) :], images[: len(seeks)]
+    covered = np.mean(robot_pixels(shown[0], empty))
+    assert covered > 0.005, f"{name}: the robot covers only {covered:.3%} of the frame"
     union = np.zeros(empty.shape[:2], dtype=bool)
     for img in shown:
         union |= robot_pixels(img, empty)

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import (
+    DEFAULT_GROUP,
     EXPLORE_PANDA,
     EXPLORE_ROBOTS,
     PANDA_GROUP,
@@ -46,33 +47,37 @@ def test_page_holds_no_external_url_and_fits_its_size(explore_pages, name):
 
 
 def test_self_test_shows_a_red_banner_when_values_disagree(browser, explore_pages, tmp_path):
+    """A value of the page's data changed by 1e-12 (relative) passes the self-test the page
+    runs as it loads; changed by 1e-7 it fails the self-test run again, and the banner shows."""
     from armdyn.apps.explore import script_json
 
     text = explore_pages(None).read_text(encoding="utf-8")
     data = json.loads(DATA.search(text).group(1))
+    data["selfTest"][1]["values"][0] *= 1 + 1e-12
+    tampered = tmp_path / "tampered.html"
+    tampered.write_text(
+        DATA.sub(lambda m: m.group(0).replace(m.group(1), script_json(data)), text),
+        encoding="utf-8",
+    )
+    page = ExplorerPage(browser, tampered.as_uri())
+    status = "() => document.getElementById('selftest').dataset.status"
     banner = "() => !document.getElementById('banner').hidden"
-    for change, fails in ((1 + 1e-12, False), (1 + 1e-7, True)):
-        data["selfTest"][1]["values"][0] *= change
-        tampered = tmp_path / f"tampered{fails}.html"
-        tampered.write_text(
-            DATA.sub(lambda m: m.group(0).replace(m.group(1), script_json(data)), text),
-            encoding="utf-8",
-        )
-        page = ExplorerPage(browser, tampered.as_uri())
-        status = page.page.evaluate("() => document.getElementById('selftest').dataset.status")
-        assert status == ("fail" if fails else "pass"), f"m11 × {change}: status {status}"
-        assert page.page.evaluate(banner) == fails, f"m11 × {change}: banner shown {not fails}"
-        page.page.close()
-        data["selfTest"][1]["values"][0] /= change
+    assert page.page.evaluate(status) == "pass", "m11 × (1 + 1e-12): the self-test passes"
+    assert page.page.evaluate(banner) is False, "m11 × (1 + 1e-12): no banner"
+    page.page.evaluate("() => { D.selfTest[1].values[0] *= 1 + 1e-7; selfTest(); }")
+    assert page.page.evaluate(status) == "fail", "m11 × (1 + 1e-7): the self-test fails"
+    assert page.page.evaluate(banner) is True, "m11 × (1 + 1e-7): the banner shows"
+    page.close("tampered self-test")
 
 
-def test_symbolic_entries_evaluate_to_the_cells(browser, explore_pages):
+@DEFAULT_GROUP
+def test_symbolic_entries_evaluate_to_the_cells(open_explorers):
     from armdyn.apps.solution import parse_expression
     from armdyn.symbolic.derivation import derive
 
     robot = armdyn.load(None)
     values = {s.name: v for s, v in derive(robot).parameters.items()}
-    page = ExplorerPage(browser, explore_pages(None).as_uri())
+    page = open_explorers(None)
     q = [0.4, -0.9, 1.3]
     page.set("data-joint", q)
     page.page.click("#show-symbolic")
@@ -93,7 +98,12 @@ def test_symbolic_entries_evaluate_to_the_cells(browser, explore_pages):
         )
     assert "c23" in texts["m11"][0], f"default: m11 is {texts['m11'][0]}, no shorthand c23"
     assert "c123" in texts["G1"][0], f"default: G1 is {texts['G1'][0]}, no shorthand c123"
-    page.close("default symbolic")
+    page.page.click("#show-symbolic")
+    hidden = page.page.evaluate(
+        "() => getComputedStyle(document.querySelector('[data-symbolic]')).display"
+    )
+    assert hidden == "none", "default: the symbolic entries hide when toggled off"
+    page.assert_clean("default symbolic")
 
 
 def test_notebook_iframe_runs_the_page(browser):
@@ -151,13 +161,17 @@ def test_serve_binds_localhost_shows_the_page_and_stops_on_sigterm(browser):
         proc.stdout.close()
 
 
-def test_screenshot_for_the_readme(browser, explore_pages, tmp_path):
+@DEFAULT_GROUP
+def test_screenshot_for_the_readme(open_explorers, tmp_path):
     """Screenshot the default page; ARMDYN_DOCS_SCREENSHOT=PATH also writes it there."""
     import os
 
-    page = ExplorerPage(browser, explore_pages(None).as_uri(), viewport=(1280, 720))
+    page = open_explorers(None)
+    size = page.page.viewport_size
+    page.page.set_viewport_size({"width": 1280, "height": 720})
     page.set("data-joint", [0.5, -0.9, 1.2])
     page.set("data-rate", [0.8, -0.5, 1.0])
+    page.set("data-accel", [0.0, 0.0, 0.0])
     before = page.canvas()
     target = Path(os.environ.get("ARMDYN_DOCS_SCREENSHOT", tmp_path / "explore.png"))
     page.page.screenshot(path=str(target))
@@ -165,4 +179,6 @@ def test_screenshot_for_the_readme(browser, explore_pages, tmp_path):
     assert np.mean(before.max(axis=2) - before.min(axis=2) > 0.35) > 0.001, (
         "screenshot: no coloured link in the view"
     )
-    page.close("default screenshot")
+    page.set("data-rate", [0.0, 0.0, 0.0])
+    page.page.set_viewport_size(size)
+    page.assert_clean("default screenshot")

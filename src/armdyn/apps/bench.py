@@ -234,7 +234,7 @@ def reference_cases(robot, tag: str, quick: bool = False) -> list[Result]:
 
 
 def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) -> list[Result]:
-    """Run every case; ``quick``: smaller N and fewer repetitions (for tests)."""
+    """Run every case; ``quick``: smaller N, fewer repetitions, derive-4link for -6link."""
     from armdyn.apps.engines import compile_closed_form
     from armdyn.model import load
     from armdyn.params import planar_arm
@@ -260,7 +260,7 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     for name in ("ur5", "panda"):
         say(f"{name}-single")
         results += reference_cases(load(f"erd:{name}"), name, quick)
-    for n in (3, 6):
+    for n in (3, 4) if quick else (3, 6):
         say(f"derive-{n}link")
         results.append(_derive(f"derive-{n}link", n, 1 if quick else 3))
     say("main-job")
