@@ -289,12 +289,17 @@ def _to_sympy(ch: _Chain, p) -> sp.Expr:
     other_idx = [k for k, g in enumerate(ch.ring.symbols) if g not in ch.trig_gens]
     basis: dict[tuple, dict[tuple, object]] = {}
     domain = ch.ring.domain
+    zero = domain.zero
+    ratios: dict[tuple[int, int], object] = {}  # num/den in the domain, made once each
     for monom, coeff in p.terms():
         key = tuple((monom[c], monom[s]) for c, s in slots)
         rest = tuple(monom[k] for k in other_idx)
         for num, den, kind, k in product_to_sum(key):
+            ratio = ratios.get((num, den))
+            if ratio is None:
+                ratio = ratios[(num, den)] = domain(num) / domain(den)
             slot = basis.setdefault((kind, k), {})
-            slot[rest] = slot.get(rest, domain.zero) + domain(num) / domain(den) * coeff
+            slot[rest] = slot.get(rest, zero) + ratio * coeff
     scale = max((abs(float(c)) for slot in basis.values() for c in slot.values()), default=0.0)
     terms = []
     for (kind, k), slot in basis.items():
