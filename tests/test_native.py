@@ -117,6 +117,21 @@ def _fake_compiler(folder, script: str) -> str:
     return str(path)
 
 
+@pytest.mark.parametrize(("name", "own"), [("gcc-12", True), ("clang-16", False), ("cc", False)])
+def test_gcc_alone_gets_its_own_flags(tmp_path, name, own):
+    """The compiler's command line: FLAGS always, GCC_FLAGS only for a gcc (by its file)."""
+    args = tmp_path / "args"
+    cc = tmp_path / name
+    cc.write_text(f'#!/bin/sh\nprintf "%s\\n" "$@" > {args}\nexit 1\n')
+    cc.chmod(cc.stat().st_mode | stat.S_IXUSR)
+    with pytest.raises(NativeError, match="failed"):
+        native.build("void armdyn_batch(void) {}", 1, str(cc))
+    argv = args.read_text().splitlines()
+    assert argv[: len(native.FLAGS)] == list(native.FLAGS), f"{name}: FLAGS first, {argv}"
+    assert all(f in argv for f in native.GCC_FLAGS) == own, f"{name}: gcc's flags {argv}"
+    assert native.is_gcc(str(cc)) == own, f"{name}: is_gcc"
+
+
 def test_a_failing_compiler_leaves_the_numpy_closed_form(tmp_path, monkeypatch):
     _fake_compiler(tmp_path, "echo 'kernel.c: broken toolchain' >&2; exit 3")
     monkeypatch.setenv("PATH", str(tmp_path))

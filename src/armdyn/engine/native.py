@@ -35,6 +35,10 @@ COMPILERS = ("cc", "gcc", "clang")  # looked up on PATH, in this order
 # -Og: gcc compiles a long straight-line loop body 1.5-3x faster than with -O1 (register
 # allocation dominates) into code as fast; the same IEEE operations either way
 FLAGS = ("-Og", "-fPIC", "-shared", "-nostdlib", "-ffp-contract=off", "-fno-math-errno", "-w")
+# gcc only: one register-allocation region for the whole function, a third less compile
+# time on 6-9 joints (the Panda's kernel: 3.3 → 2.2 s), the same instructions' results
+# (bit-identical batches) and as fast
+GCC_FLAGS = ("-fira-region=one",)
 COMPILE_SECONDS = 300  # [s], the compiler's time limit
 COMPILE_BYTES = 4 * 2**30  # [B], the compiler's address-space limit
 KEPT = 32  # kernels kept in memory, by source (:func:`build`)
@@ -210,6 +214,11 @@ def compiler() -> str | None:
     return None
 
 
+def is_gcc(cc: str) -> bool:
+    """Return whether the compiler ``cc`` is gcc (its resolved file's name says so)."""
+    return "gcc" in os.path.basename(os.path.realpath(cc))
+
+
 def _limits() -> None:  # pragma: no cover - runs in the compiler's child process
     import resource
 
@@ -257,7 +266,9 @@ def _compile(source: str, n: int, cc: str, extra: tuple[str, ...]) -> NativeKern
         c_file, library = os.path.join(folder, "kernel.c"), os.path.join(folder, "kernel.so")
         with open(c_file, "x", encoding="ascii") as handle:
             handle.write(source)
-        returncode, stderr = _run_compiler([cc, *FLAGS, *extra, "-o", library, c_file], folder)
+        own = GCC_FLAGS if is_gcc(cc) else ()
+        argv = [cc, *FLAGS, *own, *extra, "-o", library, c_file]
+        returncode, stderr = _run_compiler(argv, folder)
         if returncode != 0 or not os.path.isfile(library):
             tail = stderr.decode("utf-8", "replace").strip().splitlines()[-1:] or ["-"]
             raise NativeError(
