@@ -148,23 +148,30 @@ def lagrangian(arm: DHArm):
 
 
 def zero(expr) -> bool:
-    """Whether expr is 0 as a polynomial in cos q_i, sin q_i modulo cos² + sin² = 1."""
-    expr = sp.expand(expr)
-    # cos/sin of sums and multiples as products of each angle's (one atom at a time)
+    """Whether expr is 0 as a polynomial in cos q_i, sin q_i modulo cos² + sin² = 1.
+
+    cos/sin of sums and multiples become products of each angle's; then, with c_i, s_i
+    for cos q_i, sin q_i, each s_i² is rewritten 1 − c_i² (the remainder of a division
+    by s_i² + c_i² − 1 in s_i, monic there): what is left, of degree ≤ 1 in every s_i, is
+    zero exactly when the function is (c^a, c^a s are independent functions).
+    """
     trig = {f: sp.expand_trig(f) for f in expr.atoms(sp.sin, sp.cos) if not f.args[0].is_Symbol}
-    if trig:
-        expr = sp.expand(expr.xreplace(trig))
-    if expr == 0:
-        return True
+    expr = expr.xreplace(trig)
     angles = sorted({f.args[0] for f in expr.atoms(sp.sin, sp.cos)}, key=str)
     cs = [(sp.Dummy(), sp.Dummy()) for _ in angles]
-    poly = expr.xreplace(
-        {f(x): v for x, (c, s) in zip(angles, cs) for f, v in ((sp.cos, c), (sp.sin, s))}
-    )
-    relations = [c**2 + s**2 - 1 for c, s in cs]
     gens = [v for pair in cs for v in pair]
-    _, rest = sp.reduced(sp.expand(poly), relations, *gens)
-    return sp.expand(rest) == 0
+    if not gens:
+        return sp.expand(expr) == 0
+    poly = sp.Poly(
+        expr.xreplace(
+            {f(x): v for x, (c, s) in zip(angles, cs) for f, v in ((sp.cos, c), (sp.sin, s))}
+        ),
+        *gens,
+    )
+    for c, s in cs:
+        order = [s, *(g for g in gens if g != s)]
+        poly = poly.reorder(*order).rem(sp.Poly(s**2 + c**2 - 1, *order))
+    return poly.is_zero
 
 
 @pytest.mark.parametrize(

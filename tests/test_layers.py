@@ -8,6 +8,7 @@ anything, and nothing imports it except for ``__version__``.
 from __future__ import annotations
 
 import ast
+import functools
 
 import pytest
 from conftest import REPO
@@ -55,7 +56,12 @@ def imports_of(path):
 
 
 MODULES = {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
-GRAPH = {name: imports_of(path) for name, path in MODULES.items()}
+
+
+@functools.cache
+def graph() -> dict:
+    """Return {module: imports_of(its file)} for every module (parsed once, when first used)."""
+    return {name: imports_of(path) for name, path in MODULES.items()}
 
 
 ENTRY_POINTS = ("armdyn", "armdyn.__main__")  # the facade and ``python -m armdyn``
@@ -63,7 +69,7 @@ ENTRY_POINTS = ("armdyn", "armdyn.__main__")  # the facade and ``python -m armdy
 
 @pytest.mark.parametrize("name", [n for n in MODULES if n not in ENTRY_POINTS])
 def test_imports_point_down(name):
-    for target, names in GRAPH[name].items():
+    for target, names in graph()[name].items():
         if target == "armdyn":
             assert names == ["__version__"], f"{name} imports the facade for {names}"
             continue
@@ -79,7 +85,7 @@ def test_imports_point_down(name):
 def test_no_import_cycles():
     edges = {
         name: {t for t in targets if t in MODULES and t != "armdyn" and t != name}
-        for name, targets in GRAPH.items()
+        for name, targets in graph().items()
         if name not in ENTRY_POINTS
     }
     state, stack = {}, []
