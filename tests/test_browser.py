@@ -193,8 +193,15 @@ def robot_extent(mask: np.ndarray) -> tuple[float, float]:
     return (xs.max() - xs.min() + 1) / mask.shape[1], (ys.max() - ys.min() + 1) / mask.shape[0]
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", ["three_link", "three_link free-fall", "erd:ur5", "erd:panda"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "three_link",
+        "three_link free-fall",
+        pytest.param("erd:ur5", marks=pytest.mark.slow),
+        pytest.param("erd:panda", marks=pytest.mark.slow),
+    ],
+)
 def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
     """The camera fits the robot (over its motion): once every visual is loaded (a URDF
     robot's meshes too), its pixels span at least a third of a 1000 × 700 frame's width or

@@ -46,9 +46,7 @@ def test_default_arm_equals_pinocchio(gravity):
     assert_agrees(engine, configurations(engine.robot, 40, 4), f"default arm, g {gravity}")
 
 
-@pytest.mark.parametrize(
-    "n", [*range(1, 5), *(pytest.param(n, marks=pytest.mark.slow) for n in (5, 6))]
-)
+@pytest.mark.parametrize("n", [*range(1, 6), pytest.param(6, marks=pytest.mark.slow)])
 def test_random_arms_equal_pinocchio(n):
     gravity = tuple(float(x) for x in np.random.default_rng(n).uniform(-12, 12, 3))
     engine = armdyn.compile(armdyn.load(random_arm(n, seed=300 + n), gravity=gravity))

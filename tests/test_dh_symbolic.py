@@ -179,7 +179,7 @@ def zero(expr) -> bool:
     [
         "rp_arm",
         pytest.param("elbow", marks=pytest.mark.slow),
-        pytest.param("elbow_mdh", marks=pytest.mark.slow),
+        "elbow_mdh",
     ],
 )
 def test_derivation_equals_a_lagrangian_derived_from_scratch(case):

@@ -331,7 +331,6 @@ def test_vector_lanes_is_the_machines():
         assert lanes == (4 if avx2 else 2), "4 lanes with AVX2, else 2"
 
 
-@pytest.mark.slow
 def test_ctrl_c_while_waiting_for_the_threads_waits_for_them(tmp_path):
     """SIGINTs every 3 ms reach the caller, also while it joins: the threads leave first.
 

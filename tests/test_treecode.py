@@ -136,8 +136,10 @@ def _reference(model: pin.Model, q: np.ndarray) -> tuple[np.ndarray, ...]:
 
 
 def _robots() -> list:
-    slow = ["erd:ur10", "erd:kinova", "erd:z1", "erd:panda"]  # erd:xarm7: a 2-minute build
-    return ["erd:ur5", "tilted"] + [pytest.param(r, marks=pytest.mark.slow) for r in slow]
+    slow = ["erd:kinova", "erd:z1", "erd:panda"]  # erd:xarm7: a 2-minute build
+    return ["erd:ur5", "erd:ur10", "tilted"] + [
+        pytest.param(r, marks=pytest.mark.slow) for r in slow
+    ]
 
 
 @pytest.fixture(scope="module")
