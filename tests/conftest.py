@@ -386,7 +386,8 @@ class Pages:
     A blank page stays open for the session, so the context's renderer process lives on
     and each later page reuses the scripts it has compiled (meshcat's 850 kB): a page
     loads with about half the CPU a page of its own context takes. Each page is still a
-    new document with its own JavaScript state.
+    new document with its own JavaScript state, and the pages that route requests (every
+    test's offline handler) bypass the shared HTTP cache: Playwright's routing disables it.
     """
 
     def __init__(self, chromium) -> None:  # noqa: D107
@@ -402,8 +403,11 @@ class Pages:
 
 @pytest.fixture(scope="session")
 def browser():
-    """Headless Chromium's :class:`Pages`, one per test process; missing: fail under
-    ARMDYN_CI=1, else skip."""
+    """Return headless Chromium's :class:`Pages`, one Chromium per test process.
+
+    Without Chromium or playwright the browser tests fail under ARMDYN_CI=1 and are
+    skipped otherwise.
+    """
     why = None
     try:
         from playwright.sync_api import sync_playwright

@@ -291,7 +291,8 @@ def test_an_entry_without_its_mac_is_refused(case, private_cache):
 
 
 def test_an_entry_under_another_name_or_from_another_cache_is_refused(tmp_path, monkeypatch):
-    one, two = armdyn.load(None), armdyn.load(random_arm(3, seed=5))
+    one, two = armdyn.load(None), armdyn.load(random_arm(4, seed=5))
+    assert cache.key(one, True) != cache.key(two, True), "two entries, under two names"
     first, second = tmp_path / "first", tmp_path / "second"
     for folder in (first, second):
         monkeypatch.setenv("ARMDYN_CACHE_DIR", str(folder))

@@ -47,13 +47,15 @@ def test_page_holds_no_external_url_and_fits_its_size(explore_pages, name):
 
 
 def test_self_test_shows_a_red_banner_when_values_disagree(browser, explore_pages, tmp_path):
-    """A value of the page's data changed by 1e-12 (relative) passes the self-test the page
-    runs as it loads; changed by 1e-7 it fails the self-test run again, and the banner shows."""
+    """A page whose data has a value changed by 1e-7 (relative) fails the self-test it runs
+    as it loads and shows the banner; changed by 1e-12 instead, the self-test run again
+    passes (within the tolerance)."""
     from armdyn.apps.explore import script_json
 
     text = explore_pages(None).read_text(encoding="utf-8")
     data = json.loads(DATA.search(text).group(1))
-    data["selfTest"][1]["values"][0] *= 1 + 1e-12
+    value = data["selfTest"][1]["values"][0]
+    data["selfTest"][1]["values"][0] = value * (1 + 1e-7)
     tampered = tmp_path / "tampered.html"
     tampered.write_text(
         DATA.sub(lambda m: m.group(0).replace(m.group(1), script_json(data)), text),
@@ -62,11 +64,10 @@ def test_self_test_shows_a_red_banner_when_values_disagree(browser, explore_page
     page = ExplorerPage(browser, tampered.as_uri())
     status = "() => document.getElementById('selftest').dataset.status"
     banner = "() => !document.getElementById('banner').hidden"
-    assert page.page.evaluate(status) == "pass", "m11 × (1 + 1e-12): the self-test passes"
-    assert page.page.evaluate(banner) is False, "m11 × (1 + 1e-12): no banner"
-    page.page.evaluate("() => { D.selfTest[1].values[0] *= 1 + 1e-7; selfTest(); }")
-    assert page.page.evaluate(status) == "fail", "m11 × (1 + 1e-7): the self-test fails"
+    assert page.page.evaluate(status) == "fail", "m11 × (1 + 1e-7): the self-test fails at load"
     assert page.page.evaluate(banner) is True, "m11 × (1 + 1e-7): the banner shows"
+    page.page.evaluate("v => { D.selfTest[1].values[0] = v; selfTest(); }", value * (1 + 1e-12))
+    assert page.page.evaluate(status) == "pass", "m11 × (1 + 1e-12): the self-test passes"
     page.close("tampered self-test")
 
 

@@ -117,19 +117,42 @@ def _fake_compiler(folder, script: str) -> str:
     return str(path)
 
 
-@pytest.mark.parametrize(("name", "own"), [("gcc-12", True), ("clang-16", False), ("cc", False)])
-def test_gcc_alone_gets_its_own_flags(tmp_path, name, own):
-    """The compiler's command line: FLAGS always, GCC_FLAGS only for a gcc (by its file)."""
+GCC_MACROS = "#define __GNUC__ 12\n#define __x86_64__ 1"
+CLANG_MACROS = "#define __GNUC__ 4\n#define __clang__ 1"
+
+
+@pytest.mark.parametrize(
+    ("name", "macros", "own"),
+    [("cc", GCC_MACROS, True), ("gcc", CLANG_MACROS, False), ("ccache", "", False)],
+    ids=["a gcc named cc", "a clang named gcc", "no macros"],
+)
+def test_gcc_alone_gets_its_own_flags(tmp_path, name, macros, own):
+    """The compiler's command line: FLAGS always, GCC_FLAGS only for a compiler that says
+    it is gcc (__GNUC__ without __clang__), whatever its file is called."""
     args = tmp_path / "args"
     cc = tmp_path / name
-    cc.write_text(f'#!/bin/sh\nprintf "%s\\n" "$@" > {args}\nexit 1\n')
+    cc.write_text(
+        f'#!/bin/sh\nif [ "$1" = -dM ]; then printf "{macros}\\n" > "$7"; exit 0; fi\n'
+        f'printf "%s\\n" "$@" > {args}\nexit 1\n'
+    )
     cc.chmod(cc.stat().st_mode | stat.S_IXUSR)
+    assert native.is_gcc(str(cc)) == own, f"{name}: is_gcc"
     with pytest.raises(NativeError, match="failed"):
         native.build("void armdyn_batch(void) {}", 1, str(cc))
     argv = args.read_text().splitlines()
     assert argv[: len(native.FLAGS)] == list(native.FLAGS), f"{name}: FLAGS first, {argv}"
     assert all(f in argv for f in native.GCC_FLAGS) == own, f"{name}: gcc's flags {argv}"
-    assert native.is_gcc(str(cc)) == own, f"{name}: is_gcc"
+
+
+def test_this_machines_compiler_is_told_right():
+    """The compiler found on PATH: gcc (Debian's cc, README's test command installs gcc) is
+    gcc; the answer is what its own macros say."""
+    cc = native.compiler()
+    macros = subprocess.run(
+        [cc, "-dM", "-E", "-x", "c", os.devnull], capture_output=True, text=True, check=True
+    ).stdout
+    want = "__GNUC__" in macros and "__clang__" not in macros
+    assert native.is_gcc(cc) == want, f"{cc}: is_gcc {native.is_gcc(cc)}, macros say {want}"
 
 
 def test_a_failing_compiler_leaves_the_numpy_closed_form(tmp_path, monkeypatch):
@@ -331,6 +354,7 @@ def test_vector_lanes_is_the_machines():
         assert lanes == (4 if avx2 else 2), "4 lanes with AVX2, else 2"
 
 
+@pytest.mark.slow
 def test_ctrl_c_while_waiting_for_the_threads_waits_for_them(tmp_path):
     """SIGINTs every 3 ms reach the caller, also while it joins: the threads leave first.
 
@@ -357,7 +381,7 @@ def test_ctrl_c_while_waiting_for_the_threads_waits_for_them(tmp_path):
         "        signal.pthread_kill(main, signal.SIGINT)\n"
         "pesterer = threading.Thread(target=pester, daemon=True)\n"
         "pesterer.start()\n"
-        "caught, deadline = 0, time.monotonic() + 2\n"
+        "caught, deadline = 0, time.monotonic() + 4\n"
         "while time.monotonic() < deadline:\n"
         "    try:\n"
         "        armed = True\n"

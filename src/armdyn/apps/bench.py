@@ -234,7 +234,7 @@ def reference_cases(robot, tag: str, quick: bool = False) -> list[Result]:
 
 
 def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) -> list[Result]:
-    """Run every case; ``quick``: smaller N, fewer repetitions, derive-4link for -6link."""
+    """Run every case; ``quick``: smaller N, fewer repetitions, derive-4link (not -6link)."""
     from armdyn.apps.engines import compile_closed_form
     from armdyn.model import load
     from armdyn.params import planar_arm

@@ -39,7 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="print a Markdown table with the machine line (for README.md)",
     )
     parser.add_argument(
-        "--quick", action="store_true", help="smaller batches and fewer repetitions (for tests)"
+        "--quick",
+        action="store_true",
+        help="smaller batches, fewer repetitions, a 4-link derivation (for tests)",
     )
 
 

@@ -35,9 +35,9 @@ COMPILERS = ("cc", "gcc", "clang")  # looked up on PATH, in this order
 # -Og: gcc compiles a long straight-line loop body 1.5-3x faster than with -O1 (register
 # allocation dominates) into code as fast; the same IEEE operations either way
 FLAGS = ("-Og", "-fPIC", "-shared", "-nostdlib", "-ffp-contract=off", "-fno-math-errno", "-w")
-# gcc only: one register-allocation region for the whole function, a third less compile
-# time on 6-9 joints (the Panda's kernel: 3.3 → 2.2 s), the same instructions' results
-# (bit-identical batches) and as fast
+# gcc only (clang has no such option): one register-allocation region for the whole
+# function, about a third less compile time on 6-9 joints; on x86-64 the same
+# instructions' results (batches bit for bit the same) and as fast
 GCC_FLAGS = ("-fira-region=one",)
 COMPILE_SECONDS = 300  # [s], the compiler's time limit
 COMPILE_BYTES = 4 * 2**30  # [B], the compiler's address-space limit
@@ -214,9 +214,27 @@ def compiler() -> str | None:
     return None
 
 
+@functools.lru_cache(maxsize=8)
 def is_gcc(cc: str) -> bool:
-    """Return whether the compiler ``cc`` is gcc (its resolved file's name says so)."""
-    return "gcc" in os.path.basename(os.path.realpath(cc))
+    """Return whether the compiler ``cc`` is gcc: it defines __GNUC__ and not __clang__.
+
+    Asked once per compiler path (its predefined macros, ``cc -dM -E``, run as a compile
+    is), so a clang installed as ``gcc`` or a gcc behind ccache or a wrapper is told
+    right; a compiler that fails to list them counts as not gcc.
+
+    Raises:
+        NativeError: The compiler could not start, or ran over :data:`COMPILE_SECONDS`.
+    """
+    with tempfile.TemporaryDirectory(prefix="armdyn-native-") as folder:
+        macros = os.path.join(folder, "macros.h")
+        argv = [cc, "-dM", "-E", "-x", "c", os.devnull, "-o", macros]
+        returncode, _ = _run_compiler(argv, folder)
+        if returncode != 0 or not os.path.isfile(macros):
+            return False
+        with open(macros, encoding="ascii", errors="replace") as handle:
+            lines = [line.split() for line in handle]
+    names = {words[1] for words in lines if len(words) >= 2 and words[0] == "#define"}
+    return "__GNUC__" in names and "__clang__" not in names
 
 
 def _limits() -> None:  # pragma: no cover - runs in the compiler's child process
