@@ -166,19 +166,23 @@ def test_a_cache_entry_that_fails_the_build_check_is_made_again(private_cache, t
 @pytest.mark.parametrize("n", [1, 3, 4])
 def test_planar_arms_of_n_links_share_one_entry_with_their_own_values(private_cache, n):
     """The entries of a symbolic planar arm depend on n and gravity only: a second arm of n
-    links reads the first one's, with its own parameter values (and never the first's)."""
+    links reads the first one's, with its own parameter values (and never the first's),
+    and its own fingerprint (never the first one's eliminated code, numbers included)."""
     from armdyn.symbolic.derivation import numeric
 
     first, second = (armdyn.load(random_arm(n, seed=seed)) for seed in (11, 12))
-    derive(first)
+    numeric(derive(first))  # the first arm's eliminated code is cached too
     steps = []
     got = derive(second, progress=steps.append)
     assert steps == [f"read the derivation of 'random_{n}_12' from the cache"], (
         f"n={n}: the second arm's derivation is read from the cache: {steps}"
     )
-    assert len(list(private_cache.glob("*.json"))) == 1, f"n={n}: one entry for both arms"
+    entries = [f.name for f in private_cache.glob("*.json") if "-code" not in f.name]
+    assert entries == [f"{cache.key(first, True)}.json"], f"n={n}: one entry for both arms"
     fresh = derive(second, use_cache=False)
     assert got.parameters == fresh.parameters, f"n={n}: the second arm's own values"
+    assert cache.fingerprint(got) == cache.fingerprint(fresh), f"n={n}: its own fingerprint"
+    assert cache.fingerprint(got) != cache.fingerprint(derive(first)), f"n={n}: not arm 1's"
     for term in "MBCG":
         assert getattr(got, term) == getattr(fresh, term), f"n={n}: {term} as derived afresh"
     q = np.linspace(0.3, -0.7, n)

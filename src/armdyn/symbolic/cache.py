@@ -127,14 +127,18 @@ def load(
     cache_key: str,
     build: Callable[..., Any],
     expect: dict[str, Any] | None = None,
+    parameters: dict | None = None,
     **fields: Any,
 ) -> Any:
     """Return ``build(**entries, **fields)`` of the cached derivation ``cache_key``, or None.
 
     ``build`` is the derivation type (:class:`armdyn.symbolic.derived.Derivation`);
     ``expect`` the robot's ``n``, ``gravity`` and ``symbolic`` (the entry must hold
-    them); ``fields`` the ones not cached (robot_name, source). Parameter values must be
-    finite and the entries may hold only the joint and parameter symbols.
+    them); ``parameters`` the robot's own {symbol: value}, used instead of the entry's
+    values (a symbolic planar arm's entries serve every arm of its size), the entry
+    naming the same symbols; ``fields`` the ones not cached (robot_name, source).
+    Parameter values must be finite and the entries may hold only the joint and
+    parameter symbols.
     """
     from armdyn.form import pairs
     from armdyn.symbolic.notation import q_symbols, symbol
@@ -149,8 +153,12 @@ def load(
         if not (isinstance(gravity, list) and len(gravity) == 3):
             return None
         gravity = tuple(float(x) for x in gravity)
-        parameters = {symbol(name): float(value) for name, value in data["parameters"]}
-        if not all(math.isfinite(x) for x in (*gravity, *parameters.values())):
+        stored = {symbol(name): float(value) for name, value in data["parameters"]}
+        if parameters is None:
+            parameters = stored
+        elif set(parameters) != set(stored):
+            return None
+        if not all(math.isfinite(x) for x in (*gravity, *stored.values(), *parameters.values())):
             return None
         wanted = expect or {}
         if any(

@@ -13,7 +13,6 @@ sums (the seed's c23 …). URDF and erd: robots keep the URDF's numbers
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from itertools import accumulate
 
@@ -226,17 +225,14 @@ def derive(
         )
     key = derive_cache.key(robot, symbolic)
     expect = {"n": robot.n, "gravity": tuple(float(x) for x in robot.gravity), "symbolic": symbolic}
+    # A symbolic planar arm's entries depend on its number of links and its gravity only
+    # (its key): the values are this arm's.
+    own = _arm_values(robot) if symbolic and robot.arm is not None else None
     cached = (
-        derive_cache.load(key, Derivation, expect, robot_name=robot.name, source=robot.source)
+        derive_cache.load(key, Derivation, expect, own, robot_name=robot.name, source=robot.source)
         if use_cache
         else None
     )
-    if cached is not None and symbolic and robot.arm is not None:
-        # A symbolic planar arm's entries depend on its number of links and its gravity
-        # only (the key): the values are this arm's.
-        values = _arm_values(robot)
-        same = set(cached.parameters) == set(values)
-        cached = dataclasses.replace(cached, parameters=values) if same else None
     if cached is not None:
         if progress is not None:
             progress(f"read the derivation of {shown(robot.name)} from the cache")
