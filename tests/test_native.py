@@ -110,8 +110,8 @@ def test_every_block_row_is_written_once_by_q_the_kernel_or_zero(name):
         assert np.all(form.C[:, zero_c] == 0.0), f"{robot.name}, {attempt}: C's zeros"
 
 
-def _fake_compiler(folder, script: str) -> str:
-    path = folder / "cc"
+def _fake_compiler(folder, script: str, name: str = "cc") -> str:
+    path = folder / name
     path.write_text("#!/bin/sh\n" + script + "\n")
     path.chmod(path.stat().st_mode | stat.S_IXUSR)
     return str(path)
@@ -130,15 +130,14 @@ def test_gcc_alone_gets_its_own_flags(tmp_path, name, macros, own):
     """The compiler's command line: FLAGS always, GCC_FLAGS only for a compiler that says
     it is gcc (__GNUC__ without __clang__), whatever its file is called."""
     args = tmp_path / "args"
-    cc = tmp_path / name
-    cc.write_text(
-        f'#!/bin/sh\nif [ "$1" = -dM ]; then printf "{macros}\\n" > "$7"; exit 0; fi\n'
-        f'printf "%s\\n" "$@" > {args}\nexit 1\n'
+    script = (
+        f'if [ "$1" = -dM ]; then printf "{macros}\\n" > "$7"; exit 0; fi\n'
+        f'printf "%s\\n" "$@" > {args}\nexit 1'
     )
-    cc.chmod(cc.stat().st_mode | stat.S_IXUSR)
-    assert native.is_gcc(str(cc)) == own, f"{name}: is_gcc"
+    cc = _fake_compiler(tmp_path, script, name)
+    assert native.is_gcc(cc) == own, f"{name}: is_gcc"
     with pytest.raises(NativeError, match="failed"):
-        native.build("void armdyn_batch(void) {}", 1, str(cc))
+        native.build("void armdyn_batch(void) {}", 1, cc)
     argv = args.read_text().splitlines()
     assert argv[: len(native.FLAGS)] == list(native.FLAGS), f"{name}: FLAGS first, {argv}"
     assert all(f in argv for f in native.GCC_FLAGS) == own, f"{name}: gcc's flags {argv}"
