@@ -45,7 +45,7 @@ def quick_json(shared_dir):
     return json.loads(built_once(shared_dir, "bench-quick.json", make).read_text())
 
 
-@pytest.mark.slow  # the first of them runs bench --quick (about 8 s)
+@pytest.mark.slow  # the first of them runs bench --quick (about 5 s)
 def test_every_case_is_present_with_its_baselines(quick_json):
     cases = [r["case"] for r in quick_json]
     want = set(CASES)
@@ -61,7 +61,7 @@ def test_every_case_is_present_with_its_baselines(quick_json):
     assert (sizes["ur5-single"], sizes["panda-single"], sizes["single-3link"]) == (6, 9, 3), "n"
 
 
-@pytest.mark.slow  # the first of them runs bench --quick (about 8 s)
+@pytest.mark.slow  # the first of them runs bench --quick (about 5 s)
 def test_each_object_has_the_fields_and_ratio_is_armdyn_over_baseline(quick_json):
     for r in quick_json:
         case = r.get("case")
@@ -73,7 +73,7 @@ def test_each_object_has_the_fields_and_ratio_is_armdyn_over_baseline(quick_json
         )
 
 
-@pytest.mark.slow  # the first of them runs bench --quick (about 8 s)
+@pytest.mark.slow  # the first of them runs bench --quick (about 5 s)
 def test_table_lists_every_result_and_machine_names_the_versions(quick_json):
     results = [Result(**r) for r in quick_json]
     text = table(results)
@@ -86,7 +86,7 @@ def test_table_lists_every_result_and_machine_names_the_versions(quick_json):
         assert needle in info, f"machine line names {needle}: {info}"
 
 
-@pytest.mark.slow  # the first of them runs bench --quick (about 8 s)
+@pytest.mark.slow  # the first of them runs bench --quick (about 5 s)
 def test_markdown_table_for_the_readme(quick_json):
     results = [Result(**r) for r in quick_json]
     lines = markdown(results).splitlines()

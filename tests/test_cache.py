@@ -72,6 +72,10 @@ HOSTILE = {
         d, ["S", "q1"], *[["Add" if k % 2 else "Mul", 0, k - 1] for k in range(1, 2001)]
     ),
     "too many joints": lambda d: d.__setitem__("n", 100000),
+    "parameters of other names": lambda d: d.__setitem__(
+        "parameters", [[f"Lx{k}", v] for k, (_, v) in enumerate(d["parameters"])]
+    ),
+    "a parameter that is not a number": lambda d: d["parameters"][0].__setitem__(1, float("nan")),
     "roots of the wrong count": lambda d: d["table"]["roots"].pop(),
 }
 
