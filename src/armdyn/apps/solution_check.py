@@ -1,11 +1,12 @@
 """Checking a solution file against Pinocchio: every entry of M, B, C, G at the samples.
 
-Each entry of a parsed :class:`armdyn.apps.solution.Solution` is evaluated numerically at the
-configurations of :func:`armdyn.apps.crosscheck.sample_configurations` with the robot's
-parameter values (L, r, m, Izz of each link and g, the y-component of gravity) and
-compared with :class:`~armdyn.engine.reference.PinocchioEngine`, relative to the largest magnitude
-of its term. Wrong entries of parameter arms also get ``yours − expected`` simplified
-from the symbolic derivation, in the solution-file syntax.
+Each entry of a parsed :class:`armdyn.apps.solution.Solution` is evaluated numerically by
+:mod:`armdyn.symbolic.evaluate` (no code generated) at the configurations of
+:func:`armdyn.apps.crosscheck.sample_configurations`, with the robot's parameter values
+(L, r, m, Izz of each link and g, the y-component of gravity), and compared with
+:class:`~armdyn.engine.reference.PinocchioEngine`, relative to the largest magnitude of
+its term. Wrong entries of parameter arms also get ``yours − expected`` simplified from
+the symbolic derivation, in the solution-file syntax.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from armdyn.limits import (
     SYMBOLIC_MAX_DOF,
 )
 from armdyn.model import Robot
+from armdyn.symbolic.evaluate import compile_program
 from armdyn.symbolic.notation import q_symbols, symbol
 
 SOLUTION_TOL = 1e-9  # relative to the largest |entry| of the term over the samples
@@ -118,21 +120,9 @@ def _solution_values(robot: Robot, solution: Solution, q: np.ndarray) -> np.ndar
                 value=extra[0],
                 allowed=f"q1…q{robot.n}",
             )
-    params = list(values)
-    f = sp.lambdify([*qs, *params], [e.expr for e in solution.entries], modules="numpy")
-    with np.errstate(all="ignore"):
-        out = f(*q.T, *[values[p] for p in params])
-        return np.array([np.broadcast_to(_real(v), (q.shape[0],)) for v in out]).reshape(
-            len(solution.entries), q.shape[0]
-        )
-
-
-def _real(value: Any) -> np.ndarray:
-    """Return values as floats; complex ones (a root of a negative number) become NaN."""
-    arr = np.asarray(value)
-    if np.iscomplexobj(arr):
-        arr = np.where(arr.imag == 0, arr.real, np.nan)
-    return arr.astype(float)
+    program = compile_program([e.expr for e in solution.entries], [*qs, *values])
+    out = program(*q.T, *values.values())
+    return np.array(out, dtype=float).reshape(len(solution.entries), q.shape[0])
 
 
 def _difference(

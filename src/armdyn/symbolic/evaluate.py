@@ -1,0 +1,172 @@
+"""Numbers from sympy expressions by walking their trees with numpy; no code is generated.
+
+The solution checker evaluates a user's entries this way, and the cross-check's symbolic
+solver the derivation's entries: nothing is printed, compiled or executed, so an entry
+costs time and memory in proportion to its (bounded) number of distinct nodes, and the
+cross-check shares no code generator with the closed-form engine it checks. A subtree
+that occurs several times is evaluated once, and each intermediate array is dropped after
+its last use.
+
+Supported nodes: symbols (the inputs), numbers, π and e, ``+``, ``*``, powers with a
+numeric exponent, sin and cos. A negative number to a fractional power is NaN (numpy's
+real power), as is anything that overflows to ``inf - inf``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from armdyn.errors import ArmdynError
+
+_CONST, _INPUT, _ADD, _MUL, _POW, _SIN, _COS = range(7)
+_FUNCTIONS = {sp.sin: _SIN, sp.cos: _COS}
+
+
+class EvaluationError(ArmdynError):
+    """An expression holds a node the evaluator does not know, or a symbol with no value."""
+
+
+@dataclass(frozen=True)
+class Program:
+    """Expressions flattened into steps, each step's arguments earlier steps.
+
+    Attributes:
+        inputs: The symbols, in the order :meth:`__call__` takes their values.
+        steps: (kind, payload, argument steps) per distinct node, arguments first.
+        outputs: The step of each expression.
+        last_use: Per step, the last step that reads it (after which it is dropped).
+    """
+
+    inputs: tuple[sp.Symbol, ...]
+    steps: tuple[tuple[int, object, tuple[int, ...]], ...]
+    outputs: tuple[int, ...]
+    last_use: tuple[int, ...]
+
+    def __call__(self, *values: object) -> list[np.ndarray]:
+        """Return each expression's value at ``values`` (one array or number per input).
+
+        The inputs broadcast with one another as numpy arrays do; each result has their
+        broadcast shape.
+        """
+        if len(values) != len(self.inputs):
+            names = ", ".join(str(s) for s in self.inputs)
+            raise EvaluationError(
+                f"{len(values)} values for {len(self.inputs)} inputs; one each for {names}",
+                value=len(values),
+                allowed=[str(s) for s in self.inputs],
+            )
+        arrays = [np.asarray(v, dtype=float) for v in values]
+        shape = np.broadcast_shapes(*(a.shape for a in arrays)) if arrays else ()
+        kept = set(self.outputs)
+        slots: list[object] = [None] * len(self.steps)
+        drop: dict[int, list[int]] = {}
+        for k, last in enumerate(self.last_use):
+            if k not in kept:
+                drop.setdefault(last, []).append(k)
+        with np.errstate(all="ignore"):
+            for k, (kind, payload, args) in enumerate(self.steps):
+                slots[k] = _step(kind, payload, [slots[a] for a in args], arrays)
+                for done in drop.get(k, ()):
+                    slots[done] = None
+        return [np.broadcast_to(np.asarray(slots[k], dtype=float), shape) for k in self.outputs]
+
+
+def _step(kind: int, payload: object, args: list, inputs: list[np.ndarray]) -> object:
+    if kind == _CONST:
+        return payload
+    if kind == _INPUT:
+        return inputs[payload]
+    if kind == _ADD:
+        total = args[0] + args[1]
+        for a in args[2:]:
+            total = total + a
+        return total
+    if kind == _MUL:
+        product = args[0] * args[1]
+        for a in args[2:]:
+            product = product * a
+        return product
+    if kind == _POW:
+        base = args[0]
+        if payload == 2:
+            return base * base
+        if payload == -1:
+            return 1.0 / base
+        return np.power(base, payload)
+    return np.sin(args[0]) if kind == _SIN else np.cos(args[0])
+
+
+def compile_program(exprs: Sequence[sp.Expr], inputs: Sequence[sp.Symbol]) -> Program:
+    """Return the :class:`Program` evaluating ``exprs`` at values of ``inputs``.
+
+    Raises:
+        EvaluationError: A node other than the supported ones, a non-numeric exponent,
+            or a symbol that is not among ``inputs``.
+    """
+    index: dict[sp.Basic, int] = {}
+    steps: list[tuple[int, object, tuple[int, ...]]] = []
+    for k, s in enumerate(inputs):
+        index[s] = len(steps)
+        steps.append((_INPUT, k, ()))
+    outputs = []
+    for expr in exprs:
+        stack: list[tuple[sp.Basic, bool]] = [(sp.sympify(expr), False)]
+        while stack:
+            node, ready = stack.pop()
+            if node in index:
+                continue
+            children = _children(node)
+            if ready or not children:
+                index[node] = len(steps)
+                steps.append(_node_step(node, [index[c] for c in children]))
+            else:
+                stack.append((node, True))
+                stack.extend((c, False) for c in children if c not in index)
+        outputs.append(index[sp.sympify(expr)])
+    last_use = list(range(len(steps)))
+    for k, (_, _, args) in enumerate(steps):
+        for a in args:
+            last_use[a] = k
+    return Program(tuple(inputs), tuple(steps), tuple(outputs), tuple(last_use))
+
+
+def _children(node: sp.Basic) -> tuple[sp.Basic, ...]:
+    if node.is_Pow:
+        return (node.base,)
+    if node.is_Add or node.is_Mul or node.func in _FUNCTIONS:
+        return node.args
+    return ()
+
+
+def _node_step(node: sp.Basic, args: list[int]) -> tuple[int, object, tuple[int, ...]]:
+    if node.is_Number or node.is_NumberSymbol:
+        value = float(node)
+        return (_CONST, value, ())
+    if node.is_Add:
+        return (_ADD, None, tuple(args))
+    if node.is_Mul:
+        return (_MUL, None, tuple(args))
+    if node.is_Pow:
+        if not (node.exp.is_number and node.exp.is_real):
+            raise EvaluationError(
+                f"power {node} has the exponent {node.exp}, not a real number; allowed: "
+                "numeric exponents",
+                value=str(node.exp),
+                allowed="numeric exponents",
+            )
+        exponent = float(node.exp)
+        return (_POW, int(exponent) if exponent in (2.0, -1.0) else exponent, tuple(args))
+    if node.func in _FUNCTIONS:
+        return (_FUNCTIONS[node.func], None, tuple(args))
+    if node.is_Symbol:
+        raise EvaluationError(f"symbol '{node}' has no value; allowed: the inputs", value=str(node))
+    allowed = ["symbols", "numbers", "pi", "E", "+", "*", "**", "sin", "cos"]
+    raise EvaluationError(
+        f"cannot evaluate {type(node).__name__} nodes; allowed: {', '.join(allowed)}",
+        value=type(node).__name__,
+        allowed=allowed,
+    )

@@ -1,0 +1,120 @@
+"""The tree-walking evaluator against sympy's own arbitrary-precision evaluation."""
+
+from __future__ import annotations
+
+import tracemalloc
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import armdyn
+from armdyn.params import random_arm
+from armdyn.symbolic.derivation import derive
+from armdyn.symbolic.evaluate import EvaluationError, compile_program
+
+x, y, z = sp.symbols("x y z")
+POINTS = np.random.default_rng(5).uniform(-2.0, 2.0, (7, 3))  # rows of (x, y, z)
+
+CASES = {
+    "sum and product": 3 * x * y - sp.Rational(1, 3) * z + 2,
+    "powers": x**2 * y**3 - z**-1 + (x * y) ** -2 + x**4,
+    "trigonometry": sp.sin(x + y) * sp.cos(z) ** 2 - sp.cos(2 * x - sp.pi / 3),
+    "pi, e and floats": sp.pi * x - sp.E * y**2 + sp.Float(9.81) * z,
+    "fractional powers": sp.sqrt(x**2 + 1) + (y**2 + 2) ** sp.Rational(-3, 2) + (z**2) ** 0.25,
+    "shared subtrees": (sp.sin(x) * y + 1) ** 2 + sp.cos(sp.sin(x) * y + 1) * (sp.sin(x) * y),
+    "constant": sp.Integer(7),
+    "input alone": y,
+}
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_values_equal_sympy_at_high_precision(name):
+    expr = CASES[name]
+    got = compile_program([expr], [x, y, z])(*POINTS.T)[0]
+    assert got.shape == (len(POINTS),), f"{name}: shape {got.shape}"
+    for row, value in zip(POINTS, got):
+        exact = float(expr.evalf(30, subs=dict(zip((x, y, z), map(sp.Float, row)))))
+        assert abs(value - exact) <= 1e-13 * max(1.0, abs(exact)), (
+            f"{name} at {row}: {value!r} != {exact!r}"
+        )
+
+
+def test_several_expressions_share_their_steps_and_inputs_broadcast():
+    common = sp.sin(x) * sp.cos(y)
+    program = compile_program([common + z, common * z, common], [x, y, z])
+    distinct = {common, sp.sin(x), sp.cos(y), common + z, common * z}
+    assert len(program.steps) == 3 + len(distinct), f"steps: {program.steps}"
+    a, b, c = program(np.array([0.1, 0.2]), 0.5, 3.0)
+    want = np.sin([0.1, 0.2]) * np.cos(0.5)
+    assert np.allclose(c, want, rtol=1e-15, atol=0), "sin(x)cos(y)"
+    assert np.allclose(a, want + 3.0, rtol=1e-15, atol=0), "sin(x)cos(y) + z"
+    assert np.allclose(b, want * 3.0, rtol=1e-15, atol=0), "sin(x)cos(y)·z"
+
+
+def test_a_negative_number_to_a_fractional_power_is_nan_and_infinities_stay():
+    f = compile_program([x**0.5, 1 / x, x - x**2], [x])
+    root, inverse, finite = f(np.array([-4.0, 0.0, 4.0]))
+    assert np.isnan(root[0]) and root[2] == 2.0, f"sqrt: {root}"
+    assert np.isposinf(inverse[1]) and inverse[2] == 0.25, f"1/x: {inverse}"
+    assert np.array_equal(finite, [-20.0, 0.0, -12.0]), f"x - x²: {finite}"
+
+
+@pytest.mark.parametrize(
+    ("expr", "inputs", "message"),
+    [
+        (sp.tan(x), [x], "cannot evaluate tan nodes; allowed: symbols, numbers"),
+        (sp.Abs(x) + 1, [x], "cannot evaluate Abs nodes"),
+        (x**y, [x, y], "power x**y has the exponent y, not a real number"),
+        (x + z, [x], "symbol 'z' has no value"),
+    ],
+    ids=["tan", "Abs", "symbolic exponent", "unknown symbol"],
+)
+def test_what_it_cannot_evaluate_is_refused(expr, inputs, message):
+    with pytest.raises(EvaluationError) as info:
+        compile_program([expr], inputs)
+    assert message in str(info.value), f"{expr}: {info.value}"
+
+
+def test_wrong_number_of_values_is_refused():
+    with pytest.raises(EvaluationError, match="1 values for 2 inputs; one each for x, y"):
+        compile_program([x + y], [x, y])(1.0)
+
+
+def test_intermediates_are_dropped_after_their_last_use():
+    """A chain of 400 steps on arrays of 100,000 numbers (800 kB each) peaks at a few of
+    them, not at the 320 MB that keeping every step would take."""
+    expr = x  # built unevaluated: sympy's own checks recurse through deep trees
+    for k in range(400):
+        expr = sp.Add(sp.sin(expr, evaluate=False), k, evaluate=False)
+    program = compile_program([expr], [x])
+    values = np.linspace(0.0, 1.0, 100_000)
+    tracemalloc.start()
+    try:
+        (got,) = program(values)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    want = values.copy()
+    for k in range(400):
+        want = np.sin(want) + k
+    assert np.array_equal(got, want), "the chain's value"
+    assert peak < 10 * values.nbytes, f"peak {peak / 1e6:.1f} MB for 0.8 MB arrays"
+
+
+@pytest.mark.parametrize("n", [2, 4])
+def test_a_derivation_evaluates_like_its_generated_code(n):
+    """The same entries through the code generator's module (numeric) agree to 1e-12."""
+    from armdyn.symbolic.derivation import numeric
+
+    d = derive(armdyn.load(random_arm(n, seed=60 + n)))
+    q = np.random.default_rng(n).uniform(-3.0, 3.0, (5, n))
+    terms = (d.M, d.B, d.C, d.G)
+    program = compile_program([e for t in terms for e in t], [*d.q, *d.parameters])
+    values = program(*q.T, *d.parameters.values())
+    start = 0
+    for name, t, ref in zip("MBCG", terms, numeric(d)(q)):
+        got = np.stack(values[start : start + t.rows * t.cols], axis=-1).reshape(ref.shape)
+        start += t.rows * t.cols
+        scale = max(float(np.abs(ref).max()), 1.0)
+        assert np.abs(got - ref).max() <= 1e-12 * scale, f"random_arm({n}) {name}"
