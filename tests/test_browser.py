@@ -193,19 +193,30 @@ def robot_extent(mask: np.ndarray) -> tuple[float, float]:
     return (xs.max() - xs.min() + 1) / mask.shape[1], (ys.max() - ys.min() + 1) / mask.shape[0]
 
 
+def assert_framed(name: str, shown: list[np.ndarray], empty: np.ndarray) -> None:
+    """Assert the framing rule: the robot covers over 0.5 % of the frame, and its pixels
+    over all of ``shown`` span at least FILL of the width or height and not all of either."""
+    covered = np.mean(robot_pixels(shown[0], empty))
+    assert covered > 0.005, f"{name}: the robot covers only {covered:.3%} of the frame"
+    union = np.zeros(empty.shape[:2], dtype=bool)
+    for img in shown:
+        union |= robot_pixels(img, empty)
+    width, height = robot_extent(union)
+    assert max(width, height) >= FILL, (
+        f"{name}: the robot spans {width:.0%} of the width and {height:.0%} of the height"
+    )
+    assert width < 0.98 and height < 0.98, f"{name}: the robot is cut off ({width}, {height})"
+
+
 @pytest.mark.parametrize(
     "name",
-    [
-        "three_link",
-        "three_link free-fall",
-        pytest.param("erd:ur5", marks=pytest.mark.slow),
-        pytest.param("erd:panda", marks=pytest.mark.slow),
-    ],
+    ["three_link", "three_link free-fall", pytest.param("erd:panda", marks=pytest.mark.slow)],
 )
 def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
     """The camera fits the robot (over its motion): once every visual is loaded (a URDF
     robot's meshes too), its pixels span at least a third of a 1000 × 700 frame's width or
-    height and cover at least 0.5 % of it."""
+    height and cover at least 0.5 % of it. (The UR5's framing is tested on its served
+    page, which draws the same scene.)"""
     from armdyn.apps.simulate import simulate
 
     source, _, motion = name.partition(" ")
@@ -218,31 +229,23 @@ def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
     geoms = scene.gmodel.ngeoms  # each visual is at least one mesh in the page
     images = screenshots(browser, file_url(page), geoms, seeks + controls, size=FRAME)
     (empty, *bare), shown = images[len(seeks) :], images[: len(seeks)]
-    covered = np.mean(robot_pixels(shown[0], empty))
-    assert covered > 0.005, f"{name}: the robot covers only {covered:.3%} of the frame"
-    union = np.zeros(empty.shape[:2], dtype=bool)
-    for img in shown:
-        union |= robot_pixels(img, empty)
-    width, height = robot_extent(union)
-    assert max(width, height) >= FILL, (
-        f"{name}: the robot spans {width:.0%} of the width and {height:.0%} of the height"
-    )
-    assert width < 0.98 and height < 0.98, f"{name}: the robot is cut off ({width}, {height})"
+    assert_framed(name, shown, empty)
     if bare:
         assert np.mean(robot_pixels(empty, bare[0])) > 0.002, f"{name}: the grid is drawn"
 
 
 @pytest.mark.slow
 def test_served_scene_is_framed_like_the_file(browser, tmp_path):
-    """--serve shows the same framing: the UR5 fills a third of the frame there too."""
+    """--serve shows the same framing: the UR5, all its meshes loaded, is framed by the
+    rule of the file pages."""
+    from armdyn.apps.visualise import visual_model
+
+    geoms = visual_model(armdyn.load("erd:ur5")).ngeoms
     proc, line, match = start_armdyn("view", "erd:ur5", "--serve", "--port", "7460", path="static/")
     try:
         assert match, f"--serve printed {line!r}"
-        img, empty = screenshots(browser, match.group(0), 7, [None, HIDE_ROBOT], size=FRAME)
-        width, height = robot_extent(robot_pixels(img, empty))
-        assert max(width, height) >= FILL, (
-            f"--serve ur5: spans {width:.0%} of the width and {height:.0%} of the height"
-        )
+        img, empty = screenshots(browser, match.group(0), geoms, [None, HIDE_ROBOT], size=FRAME)
+        assert_framed("--serve erd:ur5", [img], empty)
     finally:
         if proc.poll() is None:
             proc.send_signal(signal.SIGTERM)
