@@ -357,8 +357,8 @@ def test_ctrl_c_while_waiting_for_the_threads_waits_for_them(tmp_path):
     """SIGINTs every 3 ms reach the caller, also while it joins: the threads leave first.
 
     A batch of 105 MB (memory the OS unmaps when the block is freed) in a loop that
-    survives Ctrl-C, until 100 batches were interrupted; a thread still in the kernel after its caller gave up would write
-    into unmapped memory.
+    survives Ctrl-C, until 100 batches were interrupted; a thread still in the kernel
+    after its caller gave up would write into unmapped memory.
     """
     script = tmp_path / "interrupt.py"
     script.write_text(

@@ -12,10 +12,31 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import sympy as sp
-from sympy.core.add import _addsort
-from sympy.core.mul import _mulsort
+from sympy.core.basic import Basic, ordering_of_classes
 
 Monomial = tuple[int, ...]
+_RANK = {name: i for i, name in enumerate(ordering_of_classes)}
+_UNKNOWN = len(ordering_of_classes) + 1
+
+
+def compare_key(expr: Basic, memo: dict) -> tuple:
+    """Return a sort key that orders expressions as sympy's ``Basic.compare`` does.
+
+    ``compare`` ranks the class (by ``ordering_of_classes``, else by name), then the
+    length of the hashable content, then its items in turn; the key is that triple as a
+    tuple, so one key per argument replaces the comparisons of ``_addsort`` and
+    ``_mulsort`` (the canonical order of a sum's terms and of a product's factors).
+    ``memo`` keeps the keys of subexpressions (shared factors).
+    """
+    key = memo.get(expr)
+    if key is None:
+        name = type(expr).__name__
+        rank = _RANK.get(name, _UNKNOWN)
+        content = expr._hashable_content()
+        items = tuple(compare_key(x, memo) if isinstance(x, Basic) else x for x in content)
+        key = ((rank, name if rank == _UNKNOWN else ""), len(content), items)
+        memo[expr] = key
+    return key
 
 
 class Space:
@@ -37,6 +58,7 @@ class Space:
         self.sin_slots = tuple(s[1] for s in self.slots if len(s) == 2)
         self.zero_mono: Monomial = (0,) * size
         self.factor_cache: dict[Monomial, list] = {}  # monomial -> sorted sympy factors
+        self.factor_keys: dict[sp.Basic, tuple] = {}  # factor -> compare_key
 
     def const(self, value: float) -> TrigPoly:
         """Return the constant polynomial ``value``."""
@@ -160,7 +182,7 @@ class TrigPoly:
                 continue
             if mono not in cache:
                 args = [f if mono[s] == 1 else sp.Pow(f, mono[s]) for s, f in factors if mono[s]]
-                _mulsort(args)
+                args.sort(key=lambda f: compare_key(f, self.space.factor_keys))
                 cache[mono] = args
             args = list(cache[mono])
             coef = float(coef)
@@ -170,7 +192,8 @@ class TrigPoly:
             terms.append(args[0] if len(args) == 1 else sp.Mul._from_args(args))
         if not terms:
             return sp.Integer(0)
-        _addsort(terms)
+        memo: dict[sp.Basic, tuple] = {}
+        terms.sort(key=lambda t: compare_key(t, memo))
         return terms[0] if len(terms) == 1 else sp.Add._from_args(terms)
 
 
