@@ -615,25 +615,63 @@ class ExplorerPage:
         self.assert_clean(case)
 
 
+_SHARED_EXPLORERS: dict = {}  # robot -> its ExplorerPage, open while its group's tests run
+
+
+def _close_shared_explorers() -> None:
+    while _SHARED_EXPLORERS:
+        robot, explorer = _SHARED_EXPLORERS.popitem()
+        explorer.close(robot or "default")
+
+
+def _group(item: pytest.Item | None) -> str | None:
+    mark = item.get_closest_marker("xdist_group") if item is not None else None
+    return (mark.args[0] if mark.args else mark.kwargs.get("name")) if mark else None
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Run each xdist_group's tests one after another, where its first test stands.
+
+    xdist's loadgroup does so on its worker; without xdist this order keeps a group's
+    shared page open for all its tests too.
+    """
+    first: dict[str, int] = {}
+    place = []
+    for k, item in enumerate(items):
+        group = _group(item)
+        place.append(k if group is None else first.setdefault(group, k))
+    order = sorted(range(len(items)), key=place.__getitem__)
+    items[:] = [items[k] for k in order]
+
+
+def pytest_runtest_teardown(item: pytest.Item, nextitem: pytest.Item | None) -> None:
+    """Close the shared explorer pages when the next test is of another xdist_group.
+
+    An open meshcat page costs a tenth of a core while idle (its animation loop asks for
+    every frame); a page needed again later is loaded again.
+    """
+    if _SHARED_EXPLORERS and _group(nextitem) != _group(item):
+        _close_shared_explorers()
+
+
 @pytest.fixture(scope="session")
 def open_explorers(browser, explore_pages):
-    """Open each robot's explorer page once per test process; a getter by robot.
+    """Open each robot's explorer page once per run of its tests; a getter by robot.
 
     For tests that set every slider they read (cells, torques, link frames, symbolic
     entries, the README screenshot) and leave the page as they found it otherwise: they
     share one loaded page (an explorer page takes seconds to load) and each checks it is
-    clean. A robot's tests carry its xdist_group (DEFAULT_GROUP, EXPLORE_ROBOTS' marks).
+    clean. A robot's tests carry its xdist_group (DEFAULT_GROUP, EXPLORE_ROBOTS' marks),
+    which runs them one after another on one worker; the page is closed after the last.
     """
-    pages: dict = {}
 
     def page(robot: str | None) -> ExplorerPage:
-        if robot not in pages:
-            pages[robot] = ExplorerPage(browser, explore_pages(robot).as_uri())
-        return pages[robot]
+        if robot not in _SHARED_EXPLORERS:
+            _SHARED_EXPLORERS[robot] = ExplorerPage(browser, explore_pages(robot).as_uri())
+        return _SHARED_EXPLORERS[robot]
 
     yield page
-    for robot, explorer in pages.items():
-        explorer.close(robot or "default")
+    _close_shared_explorers()
 
 
 def explicit_json(robot: str | None, q) -> dict:
