@@ -17,7 +17,8 @@ from armdyn.apps.solution import parse_expression
 from armdyn.cli import main
 from armdyn.dh import DHArm, DHLink, random_dh_arm
 from armdyn.params import JointLimits
-from armdyn.symbolic.derivation import derive, numeric
+from armdyn.symbolic.derivation import derive
+from armdyn.symbolic.evaluate import evaluate_derivation
 from armdyn.symbolic.formats import to_solution_syntax
 from armdyn.symbolic.notation import symbol
 
@@ -217,7 +218,7 @@ def agree_with_pinocchio(robot, seed: int = 0):
     lo = np.array([max(link.limits.lower, -3.0) for link in arm.links])
     hi = np.array([min(link.limits.upper, 3.0) for link in arm.links])
     q = lo + (hi - lo) * rng.random((20, arm.n))
-    got = numeric(d)(q)
+    got = evaluate_derivation(d, q)
     ref = armdyn.explicit_form(robot, q)
     for name, value in zip("MBCG", got):
         expected = getattr(ref, name)

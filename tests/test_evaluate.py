@@ -11,7 +11,7 @@ import sympy as sp
 import armdyn
 from armdyn.params import random_arm
 from armdyn.symbolic.derivation import derive
-from armdyn.symbolic.evaluate import EvaluationError, compile_program
+from armdyn.symbolic.evaluate import EvaluationError, compile_program, evaluate_derivation
 
 x, y, z = sp.symbols("x y z")
 POINTS = np.random.default_rng(5).uniform(-2.0, 2.0, (7, 3))  # rows of (x, y, z)
@@ -102,19 +102,18 @@ def test_intermediates_are_dropped_after_their_last_use():
     assert peak < 10 * values.nbytes, f"peak {peak / 1e6:.1f} MB for 0.8 MB arrays"
 
 
-@pytest.mark.parametrize("n", [2, 4])
+@pytest.mark.parametrize("n", [1, 2, 4])
 def test_a_derivation_evaluates_like_its_generated_code(n):
-    """The same entries through the code generator's module (numeric) agree to 1e-12."""
+    """evaluate_derivation and the code generator's module (numeric) agree to 1e-12, in
+    the same shapes for one configuration and for a batch."""
     from armdyn.symbolic.derivation import numeric
 
     d = derive(armdyn.load(random_arm(n, seed=60 + n)))
     q = np.random.default_rng(n).uniform(-3.0, 3.0, (5, n))
-    terms = (d.M, d.B, d.C, d.G)
-    program = compile_program([e for t in terms for e in t], [*d.q, *d.parameters])
-    values = program(*q.T, *d.parameters.values())
-    start = 0
-    for name, t, ref in zip("MBCG", terms, numeric(d)(q)):
-        got = np.stack(values[start : start + t.rows * t.cols], axis=-1).reshape(ref.shape)
-        start += t.rows * t.cols
-        scale = max(float(np.abs(ref).max()), 1.0)
-        assert np.abs(got - ref).max() <= 1e-12 * scale, f"random_arm({n}) {name}"
+    for case, at in (("batch", q), ("single", q[0])):
+        got, ref = evaluate_derivation(d, at), numeric(d)(at)
+        for name, a, b in zip("MBCG", got, ref):
+            assert a.shape == np.shape(b), f"random_arm({n}) {case} {name}: shape {a.shape}"
+            scale = max(float(np.abs(b).max(initial=0.0)), 1.0)
+            err = np.abs(a - b).max(initial=0.0)
+            assert err <= 1e-12 * scale, f"random_arm({n}) {case} {name}: {err:.2e}"

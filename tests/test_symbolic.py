@@ -10,6 +10,7 @@ from armdyn.params import random_arm
 from armdyn.symbolic import cache as derive_cache
 from armdyn.symbolic import exprdata
 from armdyn.symbolic.derivation import derive, numeric
+from armdyn.symbolic.evaluate import evaluate_derivation
 from armdyn.symbolic.notation import symbol
 
 
@@ -18,9 +19,10 @@ def _configurations(n, count=12, seed=7):
 
 
 def assert_matches_pinocchio(robot, d, case, q=None):
+    """The derivation's entries (walked as trees) equal Pinocchio's to 1e-10 at q."""
     q = _configurations(robot.n) if q is None else q
     ref = armdyn.explicit_form(robot, q)
-    got = numeric(d)(q)
+    got = evaluate_derivation(d, q)
     for name, a, b in zip("MBCG", got, (ref.M, ref.B, ref.C, ref.G)):
         assert a.shape == b.shape, f"{case}: {name} shape {a.shape} != {b.shape}"
         scale = max(np.abs(b).max(initial=0.0), 1e-300)

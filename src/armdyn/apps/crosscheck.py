@@ -145,19 +145,9 @@ def _seed_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, ...] | None:
 def _symbolic_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, ...]:
     """The derivation's entries at the samples, by walking their trees (no code generated)."""
     from armdyn.symbolic.derivation import derive
-    from armdyn.symbolic.evaluate import compile_program
+    from armdyn.symbolic.evaluate import evaluate_derivation
 
-    d = derive(robot)
-    terms = (d.M, d.B, d.C, d.G)
-    program = compile_program([e for t in terms for e in t], [*d.q, *d.parameters])
-    values = program(*q.T, *d.parameters.values())
-    out, start = [], 0
-    for t in terms:
-        size = t.rows * t.cols
-        block = np.stack(values[start : start + size], axis=-1) if size else np.empty((len(q), 0))
-        out.append(block.reshape(len(q), t.rows, t.cols))
-        start += size
-    return (out[0], out[1], out[2], out[3].reshape(len(q), robot.n))
+    return evaluate_derivation(derive(robot), q)
 
 
 def _crba(robot: Robot, q: np.ndarray) -> np.ndarray:

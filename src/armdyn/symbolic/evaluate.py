@@ -170,3 +170,27 @@ def _node_step(node: sp.Basic, args: list[int]) -> tuple[int, object, tuple[int,
         value=type(node).__name__,
         allowed=allowed,
     )
+
+
+def evaluate_derivation(derivation: object, q: object) -> tuple[np.ndarray, ...]:
+    """Return (M, B, C, G) of a derivation at q (n,) or (N, n), at its parameter values.
+
+    The shapes are those of :func:`armdyn.symbolic.derivation.numeric` (a leading N axis
+    for a batch); the entries are evaluated by walking their trees.
+    """
+    d = derivation
+    q = np.asarray(q, dtype=float)
+    batch = q.reshape(-1, d.n)
+    terms = (d.M, d.B, d.C, d.G)
+    program = compile_program([e for t in terms for e in t], [*d.q, *d.parameters])
+    values = program(*batch.T, *d.parameters.values())
+    out, start = [], 0
+    for t in terms:
+        size = t.rows * t.cols
+        block = (
+            np.stack(values[start : start + size], axis=-1) if size else np.empty((len(batch), 0))
+        )
+        out.append(block.reshape(len(batch), t.rows, t.cols))
+        start += size
+    out[3] = out[3].reshape(len(batch), d.n)
+    return tuple(a if q.ndim == 2 else a[0] for a in out)
