@@ -18,6 +18,12 @@ import pytest
 # the controller (so a robot derived by one worker is read by the other), as do the CLI
 # subprocesses. Tests that need an empty cache use the ``private_cache`` fixture.
 os.environ.setdefault("ARMDYN_CACHE_DIR", tempfile.mkdtemp(prefix="armdyn-test-cache-"))
+# Bytecode is kept even where the environment says not to (PYTHONDONTWRITEBYTECODE): the
+# test modules pytest rewrites and armdyn's own modules are then compiled once, not in
+# every worker and every armdyn subprocess. The files go to the __pycache__ folders git
+# ignores.
+sys.dont_write_bytecode = False
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -421,3 +421,39 @@ def test_an_entry_path_that_is_no_file_is_replaced_by_the_entry(kind, private_ca
     assert path.is_file() and not path.is_symlink(), f"{kind}: an entry file in its place"
     assert loaded(cache.key(robot, True)) is not None, f"{kind}: the new entry is read"
     assert target.read_text() == "keep me", f"{kind}: a link's target is never written"
+
+
+def test_a_table_read_again_is_decoded_once_and_given_in_new_containers(private_cache):
+    """The memory of decoded tables is keyed by their content: the same entry read again
+    gives equal, separate matrices; a re-sealed entry with other content is decoded anew."""
+    robot = armdyn.load(random_arm(2, seed=8))
+    first = derive(robot)
+    calls = []
+    real = exprdata.decode
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    cache._DECODED.clear()
+    try:
+        exprdata.decode = counted
+        again, third = derive(robot), derive(robot)
+        assert len(calls) == 1, f"random_arm(2, 8): decoded {len(calls)} times, not once"
+        assert again.M == first.M and third.M == again.M, "random_arm(2, 8): the same entries"
+        again.M[0, 0] = 0
+        assert third.M[0, 0] != 0, "random_arm(2, 8): each derivation has its own matrices"
+        path = entry_path(private_cache, robot)
+        data = entry_data(path)
+        data["table"]["roots"][-1] = data["table"]["roots"][0]  # G2 := m11
+        seal_entry(path, data)
+        changed = derive(robot)
+        assert len(calls) == 2, "random_arm(2, 8): an entry of other content is decoded"
+        assert changed.G[1] == first.M[0, 0], "random_arm(2, 8): the changed entry is read"
+        for k in range(cache.DECODED_KEEP + 2):
+            other = armdyn.load(random_arm(2, seed=20 + k))
+            derive(other, symbolic=False)  # derived and written
+            derive(other, symbolic=False)  # read and decoded
+        assert len(cache._DECODED) == cache.DECODED_KEEP, "at most DECODED_KEEP kept"
+    finally:
+        exprdata.decode = real

@@ -19,6 +19,7 @@ import json
 import math
 import re
 import weakref
+from collections import OrderedDict
 from collections.abc import Callable
 from typing import Any
 
@@ -40,6 +41,33 @@ _ERRORS = (
     RecursionError,
 )
 _FINGERPRINTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+DECODED_KEEP = 4  # node tables kept decoded in memory (the Panda's derivation: ~16 MB)
+_DECODED: OrderedDict = OrderedDict()
+
+
+def _decode(table: Any, symbols: dict | None = None) -> tuple[list, set]:
+    """Return ``exprdata.decode(table, symbols)`` and the symbols found in the table.
+
+    The result is a function of the table's content (and ``symbols``) alone, so the last
+    DECODED_KEEP tables are remembered by a SHA-256 of their JSON: a robot derived again
+    in the same process (an explorer page, then its closed form) is not rebuilt node by
+    node. Each call returns new containers.
+    """
+    text = json.dumps(table, separators=(",", ":"))
+    named = sorted(
+        (name, s.name, sorted(s.assumptions0.items())) for name, s in (symbols or {}).items()
+    )
+    digest = hashlib.sha256(json.dumps([text, named]).encode("utf-8")).digest()
+    hit = _DECODED.get(digest)
+    if hit is None:
+        found: set = set()
+        hit = (tuple(exprdata.decode(table, symbols, found=found)), frozenset(found))
+        _DECODED[digest] = hit
+        while len(_DECODED) > DECODED_KEEP:
+            _DECODED.popitem(last=False)
+    else:
+        _DECODED.move_to_end(digest)
+    return list(hit[0]), set(hit[1])
 
 
 def key(robot: Any, symbolic: bool) -> str:
@@ -167,8 +195,7 @@ def load(
         ):
             return None
         counts = (n * n, n * len(pairs(n)), n * n, n)
-        found: set = set()
-        values = exprdata.decode(data["table"], found=found)
+        values, found = _decode(data["table"])
         q = q_symbols(n)
         if len(values) != sum(counts) or not found <= set(q) | set(parameters):
             return None
@@ -215,7 +242,7 @@ def load_parts(
         names = list(data["names"])
         if not all(isinstance(s, str) and symbol_name.fullmatch(s) for s in names):
             return None
-        values = exprdata.decode(data["table"], symbols)
+        values, _ = _decode(data["table"], symbols)
         if len(values) < len(names):
             return None
     except _ERRORS:
