@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -18,6 +19,24 @@ from armdyn.params import random_arm
 from armdyn.symbolic import cache, cachefile, exprdata
 from armdyn.symbolic.derivation import derive
 from armdyn.symbolic.derived import Derivation
+
+
+@pytest.fixture(scope="module")
+def default_arm_entry(tmp_path_factory):
+    """A cache folder holding the default arm's entry and the folder's key, derived once."""
+    folder = tmp_path_factory.mktemp("primed") / "cache"
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("ARMDYN_CACHE_DIR", str(folder))
+        derive(armdyn.load(None))
+    return folder
+
+
+@pytest.fixture
+def primed_cache(private_cache, default_arm_entry):
+    """A private cache already holding the default arm's entry (a copy, key included), as
+    an honest derivation leaves it; returns its path."""
+    shutil.copytree(default_arm_entry, private_cache)
+    return private_cache
 
 
 def entry_path(folder, robot):
@@ -81,10 +100,10 @@ HOSTILE = {
 
 
 @pytest.mark.parametrize("case", list(HOSTILE))
-def test_hostile_entries_are_refused_and_rebuilt(case, private_cache, tmp_path, monkeypatch):
+def test_hostile_entries_are_refused_and_rebuilt(case, primed_cache, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     robot = armdyn.load(None)
-    honest, path = planted(private_cache, robot, HOSTILE[case])
+    honest, path = planted(primed_cache, robot, HOSTILE[case])
     start = time.perf_counter()
     assert loaded(cache.key(robot, True)) is None, f"{case}: refused"
     assert time.perf_counter() - start < 30, f"{case}: refused without long work"
@@ -94,10 +113,10 @@ def test_hostile_entries_are_refused_and_rebuilt(case, private_cache, tmp_path, 
     assert not (tmp_path / "PWNED").exists(), f"{case}: nothing ran"
 
 
-def test_a_table_of_too_many_nodes_is_refused(private_cache):
+def test_a_table_of_too_many_nodes_is_refused(primed_cache):
     robot = armdyn.load(None)
     honest = derive(robot)
-    path = entry_path(private_cache, robot)
+    path = entry_path(primed_cache, robot)
     text, head = json.dumps(entry_data(path)), '"nodes": ['
     assert head in text, "the entry's node table"
     seal_entry(path, text.replace(head, head + '["pi"], ' * (exprdata.MAX_NODES + 1), 1))
@@ -105,10 +124,10 @@ def test_a_table_of_too_many_nodes_is_refused(private_cache):
     assert derive(robot).G == honest.G, "derived again, the same G"
 
 
-def test_a_symlink_or_a_file_others_can_write_is_not_read(private_cache, tmp_path):
+def test_a_symlink_or_a_file_others_can_write_is_not_read(primed_cache, tmp_path):
     robot = armdyn.load(None)
     derive(robot)
-    path = entry_path(private_cache, robot)
+    path = entry_path(primed_cache, robot)
     key = cache.key(robot, True)
     assert loaded(key) is not None, "an honest entry is read"
     path.chmod(0o666)
@@ -134,20 +153,20 @@ def test_a_cache_root_others_can_write_is_refused_with_one_line(tmp_path, monkey
     assert len(err) == 1 and err[0].startswith("armdyn: warning: cache folder"), err
 
 
-def test_planted_python_files_in_the_cache_never_run(private_cache, tmp_path, monkeypatch):
+def test_planted_python_files_in_the_cache_never_run(primed_cache, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     robot = armdyn.load(None)
     derive(robot)
-    pycache = private_cache / "__pycache__"
+    pycache = primed_cache / "__pycache__"
     pycache.mkdir()
     for name in ("fast.py", "__pycache__/fast.cpython-311.pyc"):
-        (private_cache / name).write_text("open('PWNED', 'w').close()\n")
+        (primed_cache / name).write_text("open('PWNED', 'w').close()\n")
     form = armdyn.explicit_form(robot, [[0.1, 0.2, 0.3]] * 2, engine="closed-form")
     assert form.engine == "closed-form", "the closed form is built in memory"
     assert not (tmp_path / "PWNED").exists(), "no file from the cache folder ran"
 
 
-def test_a_cache_entry_that_fails_the_build_check_is_made_again(private_cache, tmp_path):
+def test_a_cache_entry_that_fails_the_build_check_is_made_again(primed_cache, tmp_path):
     """A valid entry with a wrong m11 (m12's expression) passes the reader; the closed form
     made from it disagrees with Pinocchio, so it is made again without the cache, which is
     rewritten."""
@@ -155,7 +174,7 @@ def test_a_cache_entry_that_fails_the_build_check_is_made_again(private_cache, t
 
     robot = armdyn.load(None)
     honest = derive(robot)
-    path = entry_path(private_cache, robot)
+    path = entry_path(primed_cache, robot)
     data = entry_data(path)
     data["table"]["roots"][0] = data["table"]["roots"][1]
     seal_entry(path, data)
@@ -252,9 +271,9 @@ SHARED = {
 
 
 @pytest.mark.parametrize("case", list(SHARED))
-def test_entries_costly_or_not_this_robots_are_refused(case, private_cache):
+def test_entries_costly_or_not_this_robots_are_refused(case, primed_cache):
     robot = armdyn.load(None)
-    honest, path = planted(private_cache, robot, SHARED[case])
+    honest, path = planted(primed_cache, robot, SHARED[case])
     start = time.perf_counter()
     assert loaded(cache.key(robot, True)) is None, f"{case}: refused"
     assert time.perf_counter() - start < 30, f"{case}: refused without long work"
@@ -269,12 +288,12 @@ def _swap_parameters(path):
     path.write_text(f"{head}\n{json.dumps(data)}")
 
 
-def test_an_entry_changed_without_the_key_is_ignored_by_derive(private_cache):
+def test_an_entry_changed_without_the_key_is_ignored_by_derive(primed_cache):
     """Other numbers in an honest-looking entry (L1 = 2 for 1, say) fail its MAC: derive
     prints the robot's own entries and rewrites the entry."""
     robot = armdyn.load(None)
     honest = derive(robot)
-    path = entry_path(private_cache, robot)
+    path = entry_path(primed_cache, robot)
     _swap_parameters(path)
     assert loaded(cache.key(robot, True)) is None, "a changed entry: refused"
     again = derive(robot)
@@ -284,10 +303,10 @@ def test_an_entry_changed_without_the_key_is_ignored_by_derive(private_cache):
 
 
 @pytest.mark.parametrize("case", ["no MAC line", "a MAC of other text", "a truncated MAC"])
-def test_an_entry_without_its_mac_is_refused(case, private_cache):
+def test_an_entry_without_its_mac_is_refused(case, primed_cache):
     robot = armdyn.load(None)
     derive(robot)
-    path = entry_path(private_cache, robot)
+    path = entry_path(primed_cache, robot)
     head, _, body = path.read_text().partition("\n")
     text = {
         "no MAC line": body,
@@ -317,30 +336,30 @@ def test_an_entry_under_another_name_or_from_another_cache_is_refused(tmp_path, 
 
 @pytest.mark.parametrize("mode", [0o640, 0o604])
 def test_a_key_others_can_read_disables_the_cache_with_one_line(
-    mode, private_cache, monkeypatch, capsys
+    mode, primed_cache, monkeypatch, capsys
 ):
     robot = armdyn.load(None)
     derive(robot)
-    key = private_cache / "key"
+    key = primed_cache / "key"
     key.chmod(mode)
     monkeypatch.setattr(cachefile, "_WARNED", set())
     capsys.readouterr()
     assert loaded(cache.key(robot, True)) is None, f"key mode {mode:o}: the cache unused"
-    before = entry_path(private_cache, robot).read_text()
+    before = entry_path(primed_cache, robot).read_text()
     derive(armdyn.load(random_arm(2, seed=1)))
-    assert entry_path(private_cache, robot).read_text() == before, "nothing rewritten"
-    assert len(list(private_cache.glob("*.json"))) == 1, "nothing new written"
+    assert entry_path(primed_cache, robot).read_text() == before, "nothing rewritten"
+    assert len(list(primed_cache.glob("*.json"))) == 1, "nothing new written"
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("armdyn: warning: cache key"), err
 
 
-def test_a_lost_key_makes_every_entry_stale(private_cache):
+def test_a_lost_key_makes_every_entry_stale(primed_cache):
     robot = armdyn.load(None)
     honest = derive(robot)
-    (private_cache / "key").unlink()
+    (primed_cache / "key").unlink()
     assert loaded(cache.key(robot, True)) is None, "entries of the lost key: refused"
     assert derive(robot).G == honest.G, "derived again"
-    assert (private_cache / "key").stat().st_mode & 0o777 == 0o600, "a new private key"
+    assert (primed_cache / "key").stat().st_mode & 0o777 == 0o600, "a new private key"
     assert loaded(cache.key(robot, True)) is not None, "sealed under the new key"
 
 
@@ -349,10 +368,10 @@ def test_a_lost_key_makes_every_entry_stale(private_cache):
     ["\ufeffarmdyn-hmac-sha256 ", "armdyn-hmac-sha256 é", "\u2028", "é no line break"],
     ids=["BOM", "accent", "line separator", "no newline"],
 )
-def test_a_first_line_of_any_characters_is_refused_and_rebuilt(head, private_cache):
+def test_a_first_line_of_any_characters_is_refused_and_rebuilt(head, primed_cache):
     robot = armdyn.load(None)
     honest = derive(robot)
-    path = entry_path(private_cache, robot)
+    path = entry_path(primed_cache, robot)
     body = path.read_text().partition("\n")[2]
     path.write_text(head + ("" if "no line" in head else "\n" + body))
     assert loaded(cache.key(robot, True)) is None, f"{head!r}: refused, no exception"
@@ -361,10 +380,10 @@ def test_a_first_line_of_any_characters_is_refused_and_rebuilt(head, private_cac
 
 
 @pytest.mark.parametrize("content", ["", "not hex", "ab" * 31, "ab" * 33])
-def test_a_private_key_that_is_no_key_is_made_again(content, private_cache, capsys):
+def test_a_private_key_that_is_no_key_is_made_again(content, primed_cache, capsys):
     robot = armdyn.load(None)
     derive(robot)
-    key = private_cache / "key"
+    key = primed_cache / "key"
     key.write_text(content)
     assert loaded(cache.key(robot, True)) is None, f"key {content!r}: nothing read with it"
     honest = derive(robot)
@@ -374,10 +393,10 @@ def test_a_private_key_that_is_no_key_is_made_again(content, private_cache, caps
     assert "warning" not in capsys.readouterr().err, f"key {content!r}: repaired silently"
 
 
-def test_a_key_with_a_line_break_is_read_as_it_is(private_cache):
+def test_a_key_with_a_line_break_is_read_as_it_is(primed_cache):
     robot = armdyn.load(None)
     derive(robot)
-    key = private_cache / "key"
+    key = primed_cache / "key"
     key.write_text(key.read_text() + "\n")
     assert loaded(cache.key(robot, True)) is not None, "hex digits and a newline: the same key"
 
@@ -404,12 +423,12 @@ def test_a_signal_while_the_key_is_made_leaves_no_temporary_file(tmp_path):
 
 
 @pytest.mark.parametrize("kind", ["fifo", "symlink", "empty folder"])
-def test_an_entry_path_that_is_no_file_is_replaced_by_the_entry(kind, private_cache, tmp_path):
+def test_an_entry_path_that_is_no_file_is_replaced_by_the_entry(kind, primed_cache, tmp_path):
     """Ignored when read, then the next derivation writes a sealed entry in its place; a
     symlink loses its name only, its target is untouched."""
     robot = armdyn.load(None)
     honest = derive(robot)
-    path = entry_path(private_cache, robot)
+    path = entry_path(primed_cache, robot)
     path.unlink()
     target = tmp_path / "target.json"
     target.write_text("keep me")
