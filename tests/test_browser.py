@@ -15,6 +15,7 @@ import os
 import signal
 import socket
 import subprocess
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -46,13 +47,19 @@ HIDE_GRID = {"type": "set_property", "path": "/Grid", "property": "visible", "va
 
 
 def screenshots(
-    browser, url: str, meshes: int, seeks: list, size: tuple[int, int] = (640, 480)
+    browser,
+    url: str,
+    meshes: int,
+    seeks: list,
+    size: tuple[int, int] = (640, 480),
+    on_load: Callable | None = None,
 ) -> list[np.ndarray]:
     """Open ``url`` offline, wait for ``meshes`` meshes; return an RGB screenshot per seek.
 
     A seek is a time of the animation [s] (paused there), None (the page as loaded) or a
     meshcat command (a dict) that the viewer handles first; after HIDE_ROBOT no mesh may
     remain drawn (a control that still shows the robot would pass a moving arm's test).
+    ``on_load(page)``, when given, runs once the meshes are there (a test's own checks).
     """
     from PIL import Image
 
@@ -70,6 +77,8 @@ def screenshots(
     try:
         page.goto(url)
         page.wait_for_function(f"() => ({MESHES})() >= {meshes}", timeout=30_000)
+        if on_load is not None:
+            on_load(page)
         for seek in seeks:
             if isinstance(seek, dict):
                 page.evaluate("command => viewer.handle_command(command)", seek)
@@ -120,7 +129,14 @@ def test_static_html_draws_each_link_colour(browser, tmp_path, case):
     robot = armdyn.load(None if case == "default" else random_arm(6, seed=5))
     q = np.linspace(0.4, -0.3, robot.n)
     page = write_html(tmp_path / "arm.html", make_scene(robot, q))
-    images = screenshots(browser, file_url(page), robot.n + 1, [None, HIDE_ROBOT])
+
+    def controls_closed(page) -> None:
+        closed = page.evaluate("() => viewer.gui.closed")
+        assert closed is True, f"{case}: meshcat's controls start closed, not {closed}"
+
+    images = screenshots(
+        browser, file_url(page), robot.n + 1, [None, HIDE_ROBOT], on_load=controls_closed
+    )
     shown, empty = (hue_counts(img, robot.n) for img in images)
     for i in range(robot.n):
         assert shown[i] >= MIN_PIXELS, f"{case}: link {i + 1} not drawn ({shown[i]} px)"
@@ -256,14 +272,3 @@ def test_served_scene_is_framed_like_the_file(browser, tmp_path):
                 proc.wait()
         proc.stdout.close()
         proc.stderr.close()
-
-
-def test_controls_start_closed(browser, tmp_path):
-    page_file = write_html(tmp_path / "arm.html", make_scene(armdyn.load(None)))
-    page = browser.new_page(viewport={"width": FRAME[0], "height": FRAME[1]})
-    try:
-        page.goto(file_url(page_file))
-        page.wait_for_function("() => window.viewer && viewer.gui", timeout=30_000)
-        assert page.evaluate("() => viewer.gui.closed") is True, "meshcat's controls closed"
-    finally:
-        page.close()
