@@ -35,8 +35,11 @@ Monomial = tuple[int, ...]
 Terms = dict[Monomial, float]
 
 
-def polynomial(expr: sp.Expr, q: Sequence[sp.Symbol]) -> Terms:
+def polynomial(expr: sp.Expr, q: Sequence[sp.Symbol], memo: dict | None = None) -> Terms:
     """Return ``expr`` as {exponents: coefficient}, exponents (c_j, s_j, q_j) per joint.
+
+    ``memo`` ({product of factors: exponents}) may be shared by the calls of one ``q``:
+    a robot's entries hold the same products of cos, sin and q many times.
 
     Raises:
         NotImplementedError: A term that is not a number times powers of cos q_j, sin q_j
@@ -45,20 +48,23 @@ def polynomial(expr: sp.Expr, q: Sequence[sp.Symbol]) -> Terms:
     slot = {}
     for j, s in enumerate(q):
         slot[sp.cos(s)], slot[sp.sin(s)], slot[s] = 3 * j, 3 * j + 1, 3 * j + 2
+    memo = {} if memo is None else memo
     out: Terms = {}
     for term in sp.Add.make_args(sp.sympify(expr)):
         coef, rest = term.as_coeff_Mul()
         if coef == 0:
             continue
-        mono = [0] * (3 * len(q))
-        for factor in sp.Mul.make_args(rest):
-            base, exp = factor.as_base_exp()
-            if base not in slot or not exp.is_Integer or int(exp) < 1:
-                if factor == 1:
-                    continue
-                raise NotImplementedError(f"not a polynomial in cos, sin and q: {factor}")
-            mono[slot[base]] += int(exp)
-        key = tuple(mono)
+        key = memo.get(rest)
+        if key is None:
+            mono = [0] * (3 * len(q))
+            for factor in sp.Mul.make_args(rest):
+                base, exp = factor.as_base_exp()
+                if base not in slot or not exp.is_Integer or int(exp) < 1:
+                    if factor == 1:
+                        continue
+                    raise NotImplementedError(f"not a polynomial in cos, sin and q: {factor}")
+                mono[slot[base]] += int(exp)
+            key = memo[rest] = tuple(mono)
         out[key] = out.get(key, 0.0) + float(coef)
     return {m: c for m, c in out.items() if c != 0.0}
 
@@ -187,7 +193,8 @@ def nested(entries: Sequence[sp.Expr], q: Sequence[sp.Symbol]) -> tuple[list, li
 
 def _nested(entries: Sequence[sp.Expr], q: Sequence[sp.Symbol]) -> tuple[list, list]:
     n = len(q)
-    polys = [polynomial(e, q) for e in entries]
+    memo: dict = {}
+    polys = [polynomial(e, q, memo) for e in entries]
     for i in range(n):
         for j in range(i):
             polys[i * n + j] = polys[j * n + i]
