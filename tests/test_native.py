@@ -43,25 +43,39 @@ def both_engines(robot):
     return compiled, ClosedFormEngine(robot, compiled.module)
 
 
-ARMS = [
-    pytest.param(lambda: armdyn.load(None), id="3-link"),
-    *(
-        pytest.param(lambda n=n: armdyn.load(random_arm(n, seed=40 + n)), id=f"random{n}")
-        for n in (1, 2, 4)
-    ),
-    pytest.param(lambda: armdyn.load("erd:ur5"), id="ur5", marks=pytest.mark.slow),
-    pytest.param(lambda: armdyn.load("urdf/puma560.toml"), id="puma560", marks=pytest.mark.slow),
-]
+ARMS = {
+    "3-link": lambda: armdyn.load(None),
+    **{f"random{n}": (lambda n=n: armdyn.load(random_arm(n, seed=40 + n))) for n in (1, 2, 4)},
+    "ur5": lambda: armdyn.load("erd:ur5"),
+    "puma560": lambda: armdyn.load("urdf/puma560.toml"),
+}
+SLOW_ARMS = ("ur5", "puma560")
+
+
+@pytest.fixture(scope="module")
+def compiled_arms():
+    """Return a getter of (robot, compiled engine, numpy engine) by ARMS name, each arm
+    compiled once a module (its tests differ in the lanes of a kernel built on top)."""
+    built: dict = {}
+
+    def get(name: str) -> tuple:
+        if name not in built:
+            robot = ARMS[name]()
+            built[name] = (robot, *both_engines(robot))
+        return built[name]
+
+    return get
 
 
 LANES = sorted({1, 2, native.vector_lanes()} if native.vector_lanes() > 1 else {1})
 
 
 @pytest.mark.parametrize("lanes", LANES, ids=lambda k: f"{k}-lanes")
-@pytest.mark.parametrize("make", ARMS)
-def test_the_kernel_gives_the_numpy_programs_numbers(make, lanes):
-    robot = make()
-    compiled, plain = both_engines(robot)
+@pytest.mark.parametrize(
+    "arm", [pytest.param(k, marks=[pytest.mark.slow] if k in SLOW_ARMS else []) for k in ARMS]
+)
+def test_the_kernel_gives_the_numpy_programs_numbers(compiled_arms, arm, lanes):
+    robot, compiled, plain = compiled_arms(arm)
     source = translate(compiled.module.tree, robot.n, zero_rows(robot.n), lanes)
     fast = ClosedFormEngine(robot, compiled.module, native.build(source, robot.n, lanes=lanes))
     Q = np.vstack([np.zeros(robot.n), configurations(robot, 300, robot.n + 1)])
