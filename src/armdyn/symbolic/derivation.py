@@ -14,6 +14,7 @@ sums (the seed's c23 …). URDF and erd: robots keep the URDF's numbers
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import lru_cache
 from itertools import accumulate
 
 import numpy as np
@@ -116,12 +117,23 @@ def _arm_values(robot: Robot) -> dict[sp.Symbol, float]:
     return values
 
 
-def _derive_arm(robot: Robot) -> Derivation:
-    n = robot.arm.n
-    gravity = tuple(float(x) for x in robot.gravity)
+@lru_cache(maxsize=8)
+def _planar_terms(n: int, gravity: tuple[float, float, float]) -> tuple[sp.ImmutableMatrix, ...]:
+    """Return (M, B, C, G) of the symbolic planar arm of n links under ``gravity``.
+
+    They depend on n and gravity alone (every arm of n links shares them, with its own
+    values), so the last 8 asked for are kept, immutable; each derivation copies them.
+    """
     M, G = _planar(n, gravity)
     masses = parameter_symbols(n)["m"]
     B, C = christoffel(M, q_symbols(n), lambda e: _group_by_mass(e, masses))
+    return tuple(sp.ImmutableMatrix(t) for t in (M, B, C, G))
+
+
+def _derive_arm(robot: Robot) -> Derivation:
+    n = robot.arm.n
+    gravity = tuple(float(x) for x in robot.gravity)
+    M, B, C, G = (sp.Matrix(t) for t in _planar_terms(n, gravity))
     values = _arm_values(robot)
     return Derivation(
         n=n,
