@@ -650,11 +650,13 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     items[:] = [items[k] for k in order]
 
 
+@pytest.hookimpl(trylast=True)
 def pytest_runtest_teardown(item: pytest.Item, nextitem: pytest.Item | None) -> None:
     """Close the shared explorer pages when the next test is of another xdist_group.
 
     An open meshcat page costs a tenth of a core while idle (its animation loop asks for
-    every frame); a page needed again later is loaded again.
+    every frame); a page needed again later is loaded again. It runs after pytest's own
+    teardown, so a page that fails its close check fails this test only.
     """
     if _SHARED_EXPLORERS and _group(nextitem) != _group(item):
         _close_shared_explorers()

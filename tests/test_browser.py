@@ -253,15 +253,17 @@ def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
 @pytest.mark.slow
 def test_served_scene_is_framed_like_the_file(browser, tmp_path):
     """--serve shows the same framing: the UR5, all its meshes loaded, is framed by the
-    rule of the file pages."""
+    rule of the file pages, over its grid."""
     from armdyn.apps.visualise import visual_model
 
     geoms = visual_model(armdyn.load("erd:ur5")).ngeoms
     proc, line, match = start_armdyn("view", "erd:ur5", "--serve", "--port", "7460", path="static/")
     try:
         assert match, f"--serve printed {line!r}"
-        img, empty = screenshots(browser, match.group(0), geoms, [None, HIDE_ROBOT], size=FRAME)
+        seeks = [None, HIDE_ROBOT, HIDE_GRID]
+        img, empty, bare = screenshots(browser, match.group(0), geoms, seeks, size=FRAME)
         assert_framed("--serve erd:ur5", [img], empty)
+        assert np.mean(robot_pixels(empty, bare)) > 0.002, "--serve erd:ur5: the grid is drawn"
     finally:
         if proc.poll() is None:
             proc.send_signal(signal.SIGTERM)

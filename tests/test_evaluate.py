@@ -23,6 +23,7 @@ CASES = {
     "pi, e and floats": sp.pi * x - sp.E * y**2 + sp.Float(9.81) * z,
     "fractional powers": sp.sqrt(x**2 + 1) + (y**2 + 2) ** sp.Rational(-3, 2) + (z**2) ** 0.25,
     "shared subtrees": (sp.sin(x) * y + 1) ** 2 + sp.cos(sp.sin(x) * y + 1) * (sp.sin(x) * y),
+    "what sympy makes of roots and imaginary angles": sp.Abs(x) ** 3 + sp.cosh(y) * sp.sinh(z),
     "constant": sp.Integer(7),
     "input alone": y,
 }
@@ -53,22 +54,74 @@ def test_several_expressions_share_their_steps_and_inputs_broadcast():
 
 
 def test_a_negative_number_to_a_fractional_power_is_nan_and_infinities_stay():
-    f = compile_program([x**0.5, 1 / x, x - x**2], [x])
-    root, inverse, finite = f(np.array([-4.0, 0.0, 4.0]))
+    tiny = sp.Add(sp.pi, -3.141592653589793, evaluate=False)  # 0.0 in floating point
+    f = compile_program([x**0.5, 1 / x, x - x**2, 1 / tiny], [x])
+    root, inverse, finite, constant = f(np.array([-4.0, 0.0, 4.0]))
     assert np.isnan(root[0]) and root[2] == 2.0, f"sqrt: {root}"
     assert np.isposinf(inverse[1]) and inverse[2] == 0.25, f"1/x: {inverse}"
     assert np.array_equal(finite, [-20.0, 0.0, -12.0]), f"x - x²: {finite}"
+    assert np.all(np.isposinf(constant)), f"1/(pi - 3.141592653589793): {constant}"
+
+
+def test_whatever_the_solution_parser_accepts_evaluates_as_lambdify_does():
+    """Random entries in the solution syntax (numbers, names, shorthands, + - * / ** and
+    powers of powers, sin, cos): each parses, and evaluates as sympy.lambdify of it."""
+    from armdyn.apps.solution import parse_expression
+    from armdyn.errors import SolutionError
+    from armdyn.symbolic.notation import q_symbols, symbol
+
+    rng = np.random.default_rng(11)
+    leaves = ["q1", "q2", "q3", "c12", "s3", "c123", "L2", "r3", "m1", "Izz2", "g", "pi", "2"]
+    leaves += ["0.5", "3", "(-1)"]
+
+    def text(depth: int) -> str:
+        if depth == 0 or rng.random() < 0.3:
+            return str(rng.choice(leaves))
+        kind = rng.integers(0, 5)
+        if kind == 0:
+            return f"{text(depth - 1)} + {text(depth - 1)}"
+        if kind == 1:
+            return f"{text(depth - 1)}*{text(depth - 1)}"
+        if kind == 2:
+            return f"({text(depth - 1)})/({text(depth - 1)})"
+        if kind == 3:
+            return f"({text(depth - 1)})**{rng.choice(['2', '3', '0.5', '(1/2)', '(-1)', '1.5'])}"
+        return f"{rng.choice(['sin', 'cos'])}({text(depth - 1)})"
+
+    q = q_symbols(3)
+    names = ("L2", "r3", "m1", "Izz2", "g")
+    values = {symbol(k): v for k, v in zip(names, (0.7, 0.3, 2.0, 0.1, -9.8))}
+    Q = np.random.default_rng(3).uniform(-2.0, 2.0, (6, 3))
+    compared, kinds = 0, set()
+    for _ in range(600):
+        source = text(4)
+        try:
+            expr = parse_expression(source, 3)
+        except SolutionError:
+            continue
+        inputs = [*q, *values]
+        got = compile_program([expr], inputs)(*Q.T, *values.values())[0]
+        with np.errstate(all="ignore"):
+            want = sp.lambdify(inputs, expr, "numpy")(*Q.T, *values.values())
+        want = np.broadcast_to(np.asarray(want, dtype=complex), got.shape)
+        want = np.where(want.imag == 0, want.real, np.nan)
+        same = np.isclose(got, want, rtol=1e-9, atol=1e-12, equal_nan=True)
+        assert same.all(), f"{source!r} parsed as {expr}: {got} != lambdify {want}"
+        compared += 1
+        kinds |= {type(a).__name__ for a in sp.preorder_traversal(expr)}
+    assert compared > 400, f"only {compared} of 600 random entries parsed"
+    assert "Abs" in kinds, f"no entry became an Abs (kinds seen: {sorted(kinds)})"
 
 
 @pytest.mark.parametrize(
     ("expr", "inputs", "message"),
     [
         (sp.tan(x), [x], "cannot evaluate tan nodes; allowed: symbols, numbers"),
-        (sp.Abs(x) + 1, [x], "cannot evaluate Abs nodes"),
+        (sp.exp(x) + 1, [x], "cannot evaluate exp nodes"),
         (x**y, [x, y], "power x**y has the exponent y, not a real number"),
         (x + z, [x], "symbol 'z' has no value"),
     ],
-    ids=["tan", "Abs", "symbolic exponent", "unknown symbol"],
+    ids=["tan", "exp", "symbolic exponent", "unknown symbol"],
 )
 def test_what_it_cannot_evaluate_is_refused(expr, inputs, message):
     with pytest.raises(EvaluationError) as info:

@@ -367,11 +367,12 @@ def test_vector_lanes_is_the_machines():
         assert lanes == (4 if avx2 else 2), "4 lanes with AVX2, else 2"
 
 
+@pytest.mark.slow
 def test_ctrl_c_while_waiting_for_the_threads_waits_for_them(tmp_path):
     """SIGINTs every 3 ms reach the caller, also while it joins: the threads leave first.
 
     A batch of 105 MB (memory the OS unmaps when the block is freed) in a loop that
-    survives Ctrl-C, until 100 batches were interrupted; a thread still in the kernel
+    survives Ctrl-C, until 250 batches were interrupted; a thread still in the kernel
     after its caller gave up would write into unmapped memory.
     """
     script = tmp_path / "interrupt.py"
@@ -394,7 +395,7 @@ def test_ctrl_c_while_waiting_for_the_threads_waits_for_them(tmp_path):
         "pesterer = threading.Thread(target=pester, daemon=True)\n"
         "pesterer.start()\n"
         "caught, deadline = 0, time.monotonic() + 60\n"
-        "while caught < 100 and time.monotonic() < deadline:\n"
+        "while caught < 250 and time.monotonic() < deadline:\n"
         "    try:\n"
         "        armed = True\n"
         "        engine.batch(Q, workers=2)\n"
@@ -412,7 +413,7 @@ def test_ctrl_c_while_waiting_for_the_threads_waits_for_them(tmp_path):
     assert done.returncode == 0 and "survived" in done.stdout, (
         f"interrupted batches never crash the process: exit {done.returncode}, {done.stderr[-300:]}"
     )
-    assert int(done.stdout.split()[-1]) == 100, "100 batches were interrupted within 60 s"
+    assert int(done.stdout.split()[-1]) == 250, "250 batches were interrupted within 60 s"
 
 
 def test_a_compiler_over_its_time_leaves_no_process_behind(tmp_path, monkeypatch):

@@ -30,6 +30,24 @@ def test_seed_solution_passes():
     assert len(result.entries) == 30, f"seed solution: {len(result.entries)} entries"
 
 
+@pytest.mark.parametrize(
+    ("term", "pos", "text"),
+    [
+        ("M", (3, 3), "m3*r3*(r3^2)^0.5 + Izz3"),  # sympy: m3*r3*Abs(r3)**1.0 + Izz3
+        # cos(i q2)² + sin(i q2)² = cosh² q2 − sinh² q2 = 1
+        ("G", (3,), "-m3*r3*c123*g*(cos(q2*(-1)^(1/2))^2 + sin(q2*(-1)^(1/2))^2)"),
+    ],
+    ids=["root of a square", "cosine of an imaginary angle"],
+)
+def test_right_entries_in_forms_sympy_rewrites_pass(term, pos, text):
+    """Entries that sympy turns into Abs or cosh while parsing still evaluate and agree."""
+    data = seed_data()
+    _set(data, term, pos, text)
+    robot = armdyn.load(REPO / "urdf" / "three_link.toml")
+    result = check_solution(robot, solution_from_dict(data, 3), samples=10)
+    assert result.ok, f"{text!r}: wrong {[e.entry for e in result.wrong]}"
+
+
 def _set(data, term, pos, text):
     if term == "G":
         data["G"][pos[0] - 1] = text

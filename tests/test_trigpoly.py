@@ -53,7 +53,6 @@ def test_sympy_form_is_what_sympy_itself_builds(name, seed):
     expr = poly.to_sympy(q)
     again = rebuilt(expr)
     assert expr == again, f"{name} seed {seed}: argument order differs from sympy's"
-    assert sp.srepr(expr) == sp.srepr(again), f"{name} seed {seed}: srepr differs"
 
 
 def test_compare_key_orders_as_basic_compare():

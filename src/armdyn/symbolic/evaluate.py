@@ -8,8 +8,9 @@ that occurs several times is evaluated once, and each intermediate array is drop
 its last use.
 
 Supported nodes: symbols (the inputs), numbers, π and e, ``+``, ``*``, powers with a
-numeric exponent, sin and cos. A negative number to a fractional power is NaN (numpy's
-real power), as is anything that overflows to ``inf - inf``.
+numeric exponent, sin and cos, and Abs, cosh and sinh (which sympy makes of some allowed
+solution text). A negative number to a fractional power is NaN (numpy's real power), a
+division by zero ±inf, anything that overflows to ``inf - inf`` NaN.
 """
 
 from __future__ import annotations
@@ -22,8 +23,10 @@ import sympy as sp
 
 from armdyn.errors import ArmdynError
 
-_CONST, _INPUT, _ADD, _MUL, _POW, _SIN, _COS = range(7)
-_FUNCTIONS = {sp.sin: _SIN, sp.cos: _COS}
+_CONST, _INPUT, _ADD, _MUL, _POW, _FUNCTION = range(6)
+# sin and cos, and what sympy makes of allowed text: (x**2)**(1/2) is Abs(x) for a real
+# x, cos(x*(-1)**(1/2)) is cosh(x)
+_FUNCTIONS = {sp.sin: np.sin, sp.cos: np.cos, sp.Abs: np.abs, sp.cosh: np.cosh, sp.sinh: np.sinh}
 
 
 class EvaluationError(ArmdynError):
@@ -97,7 +100,7 @@ def _step(kind: int, payload: object, args: list, inputs: list[np.ndarray]) -> o
         if payload == -1:
             return 1.0 / base
         return np.power(base, payload)
-    return np.sin(args[0]) if kind == _SIN else np.cos(args[0])
+    return payload(args[0])
 
 
 def compile_program(exprs: Sequence[sp.Expr], inputs: Sequence[sp.Symbol]) -> Program:
@@ -143,9 +146,8 @@ def _children(node: sp.Basic) -> tuple[sp.Basic, ...]:
 
 
 def _node_step(node: sp.Basic, args: list[int]) -> tuple[int, object, tuple[int, ...]]:
-    if node.is_Number or node.is_NumberSymbol:
-        value = float(node)
-        return (_CONST, value, ())
+    if node.is_Number or node.is_NumberSymbol:  # numpy scalars: 1/0 is inf, as for arrays
+        return (_CONST, np.float64(float(node)), ())
     if node.is_Add:
         return (_ADD, None, tuple(args))
     if node.is_Mul:
@@ -161,10 +163,10 @@ def _node_step(node: sp.Basic, args: list[int]) -> tuple[int, object, tuple[int,
         exponent = float(node.exp)
         return (_POW, int(exponent) if exponent in (2.0, -1.0) else exponent, tuple(args))
     if node.func in _FUNCTIONS:
-        return (_FUNCTIONS[node.func], None, tuple(args))
+        return (_FUNCTION, _FUNCTIONS[node.func], tuple(args))
     if node.is_Symbol:
         raise EvaluationError(f"symbol '{node}' has no value; allowed: the inputs", value=str(node))
-    allowed = ["symbols", "numbers", "pi", "E", "+", "*", "**", "sin", "cos"]
+    allowed = ["symbols", "numbers", "pi", "E", "+", "*", "**", "sin", "cos", "Abs", "cosh", "sinh"]
     raise EvaluationError(
         f"cannot evaluate {type(node).__name__} nodes; allowed: {', '.join(allowed)}",
         value=type(node).__name__,
