@@ -130,11 +130,11 @@ def _planar_terms(n: int, gravity: tuple[float, float, float]) -> tuple[sp.Immut
     return tuple(sp.ImmutableMatrix(t) for t in (M, B, C, G))
 
 
-def _derive_arm(robot: Robot) -> Derivation:
+def _derive_arm(robot: Robot, values: dict[sp.Symbol, float]) -> Derivation:
+    """Return the symbolic planar arm's derivation with ``values`` (:func:`_arm_values`)."""
     n = robot.arm.n
     gravity = tuple(float(x) for x in robot.gravity)
     M, B, C, G = (sp.Matrix(t) for t in _planar_terms(n, gravity))
-    values = _arm_values(robot)
     return Derivation(
         n=n,
         q=q_symbols(n),
@@ -258,7 +258,7 @@ def derive(
             derive_dh(robot) if symbolic else with_armature(_derive_urdf(robot, progress), robot.dh)
         )
     else:
-        result = _derive_arm(robot) if symbolic else _derive_urdf(robot, progress)
+        result = _derive_arm(robot, own) if symbolic else _derive_urdf(robot, progress)
     derive_cache.store(key, result)
     return result
 

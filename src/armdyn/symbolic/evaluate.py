@@ -41,13 +41,14 @@ class Program:
         inputs: The symbols, in the order :meth:`__call__` takes their values.
         steps: (kind, payload, argument steps) per distinct node, arguments first.
         outputs: The step of each expression.
-        last_use: Per step, the last step that reads it (after which it is dropped).
+        drops: Per step, the earlier steps it is the last to read (not outputs): their
+            values are dropped once it has run.
     """
 
     inputs: tuple[sp.Symbol, ...]
     steps: tuple[tuple[int, object, tuple[int, ...]], ...]
     outputs: tuple[int, ...]
-    last_use: tuple[int, ...]
+    drops: tuple[tuple[int, ...], ...]
 
     def __call__(self, *values: object) -> list[np.ndarray]:
         """Return each expression's value at ``values`` (one array or number per input).
@@ -64,16 +65,11 @@ class Program:
             )
         arrays = [np.asarray(v, dtype=float) for v in values]
         shape = np.broadcast_shapes(*(a.shape for a in arrays)) if arrays else ()
-        kept = set(self.outputs)
         slots: list[object] = [None] * len(self.steps)
-        drop: dict[int, list[int]] = {}
-        for k, last in enumerate(self.last_use):
-            if k not in kept:
-                drop.setdefault(last, []).append(k)
         with np.errstate(all="ignore"):
             for k, (kind, payload, args) in enumerate(self.steps):
                 slots[k] = _step(kind, payload, [slots[a] for a in args], arrays)
-                for done in drop.get(k, ()):
+                for done in self.drops[k]:
                     slots[done] = None
         return [np.broadcast_to(np.asarray(slots[k], dtype=float), shape) for k in self.outputs]
 
@@ -116,8 +112,8 @@ def compile_program(exprs: Sequence[sp.Expr], inputs: Sequence[sp.Symbol]) -> Pr
         index[s] = len(steps)
         steps.append((_INPUT, k, ()))
     outputs = []
-    for expr in exprs:
-        stack: list[tuple[sp.Basic, bool]] = [(sp.sympify(expr), False)]
+    for expr in map(sp.sympify, exprs):
+        stack: list[tuple[sp.Basic, bool]] = [(expr, False)]
         while stack:
             node, ready = stack.pop()
             if node in index:
@@ -129,12 +125,17 @@ def compile_program(exprs: Sequence[sp.Expr], inputs: Sequence[sp.Symbol]) -> Pr
             else:
                 stack.append((node, True))
                 stack.extend((c, False) for c in children if c not in index)
-        outputs.append(index[sp.sympify(expr)])
+        outputs.append(index[expr])
     last_use = list(range(len(steps)))
     for k, (_, _, args) in enumerate(steps):
         for a in args:
             last_use[a] = k
-    return Program(tuple(inputs), tuple(steps), tuple(outputs), tuple(last_use))
+    drops: list[list[int]] = [[] for _ in steps]
+    kept = set(outputs)
+    for k, last in enumerate(last_use):
+        if k not in kept:
+            drops[last].append(k)
+    return Program(tuple(inputs), tuple(steps), tuple(outputs), tuple(map(tuple, drops)))
 
 
 def _children(node: sp.Basic) -> tuple[sp.Basic, ...]:
