@@ -6,7 +6,7 @@ it with the engine asked for ("auto", "pinocchio" or "closed-form");
 :func:`compile` builds a robot's closed-form engine.
 """
 
-from armdyn.apps.engines import compile_closed_form as compile  # noqa: A004
+from armdyn.apps.engines import build_closed_form
 from armdyn.apps.engines import explicit_form
 from armdyn.apps.torques import Torques, torques
 from armdyn.engine.base import Engine
@@ -31,7 +31,7 @@ __all__ = [
     "Robot",
     "Torques",
     "__version__",
-    "compile",
+    "build_closed_form",
     "explicit_form",
     "load",
     "read_params",

@@ -235,7 +235,7 @@ def reference_cases(robot, tag: str, quick: bool = False) -> list[Result]:
 
 def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) -> list[Result]:
     """Run every case; ``quick``: smaller N, fewer repetitions, derive-4link (not -6link)."""
-    from armdyn.apps.engines import compile_closed_form
+    from armdyn.apps.engines import build_closed_form
     from armdyn.model import load
     from armdyn.params import planar_arm
 
@@ -243,7 +243,7 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     big_n, breps = (2000, 3) if quick else (100_000, 5)
     say = progress or (lambda _msg: None)
     three = load(None)
-    compile_closed_form(three)  # built before timing
+    build_closed_form(three)  # built before timing
 
     results = []
     say("single-3link")
@@ -310,7 +310,7 @@ def machine() -> str:
                     break
     except OSError:
         pass
-    from armdyn.engine.native import compiler
+    from armdyn.codegen.runtime import compiler
 
     cc = compiler()
     return (

@@ -42,9 +42,9 @@ def short(name: str) -> str:
 
 def _closed(robot):
     """Return the closed-form engine of ``robot`` (built if needed)."""
-    from armdyn.apps.engines import compile_closed_form
+    from armdyn.apps.engines import build_closed_form
 
-    return compile_closed_form(robot)
+    return build_closed_form(robot)
 
 
 def _lambdified(robot) -> Callable[[np.ndarray], list]:
@@ -137,7 +137,7 @@ def write_case(tag: str, robot, N: int, reps: int, Q: np.ndarray | None = None) 
 
 def workers_case(name: str, robot, N: int, reps: int) -> Result:
     """Return all available cores against ``workers=1`` on N configurations."""
-    from armdyn.engine.parallel import available_workers
+    from armdyn.engine.closed import available_workers
 
     engine = _closed(robot)
     Q = np.random.default_rng(5).uniform(-np.pi, np.pi, (N, robot.n))
@@ -152,17 +152,17 @@ def workers_case(name: str, robot, N: int, reps: int) -> Result:
 
 def build_case(name: str, reps: int) -> Result:
     """Return the cold build of a closed form (empty cache) against a warm cache load [µs]."""
-    from armdyn.apps.engines import compile_closed_form
+    from armdyn.apps.engines import build_closed_form
     from armdyn.model import load
 
     cold, warm = [], []
     for _ in range(reps):
         with empty_cache():
             t = time.perf_counter()
-            compile_closed_form(load(name))
+            build_closed_form(load(name))
             cold.append((time.perf_counter() - t) * 1e6)
             t = time.perf_counter()
-            compile_closed_form(load(name))  # a new robot: the derivation from the cache
+            build_closed_form(load(name))  # a new robot: the derivation from the cache
             warm.append((time.perf_counter() - t) * 1e6)
     robot = load(name)
     return make_result(

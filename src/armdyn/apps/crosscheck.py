@@ -143,11 +143,34 @@ def _seed_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, ...] | None:
 
 
 def _symbolic_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, ...]:
-    """The derivation's entries at the samples, by walking their trees (no code generated)."""
+    """The derivation's entries at the samples, evaluated as a graph (no code generated)."""
     from armdyn.symbolic.derivation import derive
-    from armdyn.symbolic.evaluate import evaluate_derivation
 
     return evaluate_derivation(derive(robot), q)
+
+
+def evaluate_derivation(derivation: object, q: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Return (M, B, C, G) of a derivation at q (n,) or (N, n), at its parameter values.
+
+    Its entries are one graph (:func:`armdyn.codegen.sympy_.from_sympy`) evaluated with
+    numpy (:func:`armdyn.codegen.evaluate.evaluate`); a batch has a leading N axis.
+    """
+    from armdyn.codegen.evaluate import evaluate
+    from armdyn.codegen.sympy_ import from_sympy
+
+    d, q = derivation, np.asarray(q, dtype=float)
+    batch = q.reshape(-1, d.n)
+    terms = (d.M, d.B, d.C, d.G)
+    graph = from_sympy([e for t in terms for e in t], [*d.q, *d.parameters])
+    inputs = [*batch.T, *(float(v) for v in d.parameters.values())]
+    values = evaluate(graph, inputs, (len(batch),))
+    out, start = [], 0
+    for t in terms:
+        size = t.rows * t.cols
+        out.append(values[start : start + size].T.reshape(len(batch), t.rows, t.cols))
+        start += size
+    out[3] = out[3].reshape(len(batch), d.n)
+    return tuple(a if q.ndim == 2 else a[0] for a in out)
 
 
 def _crba(robot: Robot, q: np.ndarray) -> np.ndarray:

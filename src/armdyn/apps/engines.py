@@ -1,49 +1,44 @@
-"""Choosing and building engines: :func:`explicit_form`, :func:`compile_closed_form`.
+"""Choosing and building engines: :func:`explicit_form`, :func:`build_closed_form`.
 
 ``engine`` is one of :data:`ENGINES`:
 
 - ``"pinocchio"``: :class:`~armdyn.engine.reference.PinocchioEngine`, the reference;
-- ``"closed-form"``: :class:`~armdyn.engine.closed.ClosedFormEngine` of the robot's
-  derivation (:func:`compile_closed_form`: derived, generated and compiled on first use,
-  then kept in memory with the robot; robots that
-  :func:`armdyn.engine.eligibility.eligible` admits by their joint count and types);
-- ``"auto"`` (the default): ``"closed-form"`` for a batch of at least :data:`AUTO_BATCH_N`
-  configurations of an arm from a parameters file, or
-  :data:`~armdyn.engine.eligibility.TREE_BUILD_N` of another eligible robot (URDF, erd:,
-  DH) that is quick to build (:func:`armdyn.engine.eligibility.why_slow`), when sympy
-  is installed;
-  ``"pinocchio"`` otherwise. The rule reads only the robot, the shape of q and what is
-  installed, never call counts, timings or cache contents, so the same call gives the
+- ``"closed-form"``: :class:`~armdyn.engine.closed.ClosedFormEngine`, the robot's kernel
+  (:func:`build_closed_form`: built on first use, or loaded from the kernel cache, then
+  kept in memory with the robot; robots that :func:`armdyn.engine.eligibility.eligible`
+  admits by their joint count and types);
+- ``"auto"`` (the default): ``"closed-form"`` for an eligible robot that is quick to build
+  (:func:`armdyn.engine.eligibility.why_slow`), for one configuration when a C compiler
+  is installed and for every batch of at least :data:`AUTO_BATCH_N` configurations
+  (compiled, or evaluated with numpy without a compiler); ``"pinocchio"`` otherwise
+  (:func:`auto_reason` says why). The rule reads only the robot, the shape of q and what
+  is installed, never call counts, timings or cache contents, so the same call gives the
   same engine (and the same numbers) whatever ran before.
-
-A closed form is built by :func:`armdyn.apps.closedbuild.build` (compiled to C where a C
-compiler is installed, which is part of what "installed" means above; checked against
-Pinocchio before use).
 """
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import threading
 import weakref
 
 import numpy as np
 
-from armdyn.apps.closedbuild import build
+from armdyn.codegen.runtime import compiler
 from armdyn.engine import eligibility
 from armdyn.engine.base import Engine
-from armdyn.engine.closed import ClosedFormEngine
-from armdyn.engine.parallel import workers_for
+from armdyn.engine.closed import ClosedFormEngine, build, workers_for
 from armdyn.engine.reference import PinocchioEngine
 from armdyn.errors import ArmdynError
 from armdyn.form import ExplicitForm, as_configuration
 from armdyn.model import Robot, load
 
 ENGINES = ("auto", "pinocchio", "closed-form")
-AUTO_BATCH_N = 20_000  # batches from this size get the closed form under "auto"
+AUTO_BATCH_N = 1_000  # batches from this size get the closed form under "auto"
 
 _CLOSED: weakref.WeakKeyDictionary[Robot, ClosedFormEngine] = weakref.WeakKeyDictionary()
+_SINGLE: weakref.WeakKeyDictionary[Robot, tuple] = weakref.WeakKeyDictionary()
+_REFUSED: weakref.WeakKeyDictionary[Robot, str | None] = weakref.WeakKeyDictionary()
 _LOCK = threading.Lock()
 _LOCAL = threading.local()
 _F64 = np.dtype(np.float64)
@@ -58,22 +53,30 @@ def closed_form_possible(robot: Robot) -> bool:
     return eligibility.eligible(robot)
 
 
-def auto_batch_n(robot: Robot) -> int:
-    """Return the batch size from which "auto" uses the closed form of ``robot``."""
-    return AUTO_BATCH_N if robot.arm is not None else eligibility.TREE_BUILD_N
+def auto_reason(robot: Robot, shape: tuple[int, ...]) -> tuple[str, str]:
+    """Return (engine, why) of "auto" for ``robot`` and q of ``shape`` (module docstring)."""
+    why = _REFUSED.get(robot, False)
+    if why is False:
+        why = _REFUSED[robot] = eligibility.why_not(robot) or eligibility.why_slow(robot)
+    if why is not None:
+        return "pinocchio", why
+    if compiler() is not None:
+        return "closed-form", "the robot's closed form, compiled to C"
+    if len(shape) == 2 and shape[0] >= AUTO_BATCH_N:
+        return "closed-form", (
+            f"a batch of {AUTO_BATCH_N:,} or more; no C compiler, so the closed form runs on numpy"
+        )
+    return "pinocchio", f"no C compiler on PATH, and fewer than {AUTO_BATCH_N:,} configurations"
 
 
 def auto_engine(robot: Robot, shape: tuple[int, ...]) -> str:
     """Return the engine "auto" picks for ``robot`` and q of ``shape`` (see module doc)."""
-    if (
-        len(shape) == 2
-        and shape[0] >= auto_batch_n(robot)
-        and closed_form_possible(robot)
-        and eligibility.why_slow(robot) is None
-        and importlib.util.find_spec("sympy") is not None
-    ):
-        return "closed-form"
-    return "pinocchio"
+    return auto_reason(robot, shape)[0]
+
+
+def _thread_of(engine: Engine) -> object:
+    """Return the thread an engine is private to (Pinocchio's), or None (shared)."""
+    return threading.current_thread() if isinstance(engine, PinocchioEngine) else None
 
 
 def pinocchio_engine(robot: Robot) -> PinocchioEngine:
@@ -87,7 +90,7 @@ def pinocchio_engine(robot: Robot) -> PinocchioEngine:
     return engine
 
 
-def compile_closed_form(robot: object) -> ClosedFormEngine:
+def build_closed_form(robot: object) -> ClosedFormEngine:
     """Return the robot's :class:`ClosedFormEngine`, built and checked on first use.
 
     Args:
@@ -112,13 +115,7 @@ def compile_closed_form(robot: object) -> ClosedFormEngine:
                 value=robot.name,
                 allowed="pinocchio",
             )
-        try:
-            engine = build(robot, use_cache=True)
-        except (ArmdynError, ArithmeticError, NotImplementedError, TypeError, ValueError):
-            # Made from cached data that armdyn did not write: made again from scratch
-            # (the cache is overwritten); a failure then is the code's own.
-            engine = build(robot, use_cache=False)
-        _CLOSED[robot] = engine
+        engine = _CLOSED[robot] = build(robot)
         return engine
 
 
@@ -129,13 +126,24 @@ def install_closed_form(robot: Robot, engine: ClosedFormEngine) -> None:
 
 
 def engine_for(robot: Robot, engine: str, shape: tuple[int, ...]) -> Engine:
-    """Return the engine named ``engine`` ("auto" resolved for q of ``shape``)."""
+    """Return the engine named ``engine`` ("auto" resolved for q of ``shape``).
+
+    "auto"'s engine of one configuration is kept with the robot (per thread for
+    Pinocchio's): a function of the robot and what is installed.
+    """
     if engine == "auto":
+        if len(shape) == 1:
+            kept = _SINGLE.get(robot)
+            if kept is not None and kept[0] is _thread_of(kept[1]):
+                return kept[1]
+            chosen = engine_for(robot, auto_engine(robot, shape), shape)
+            _SINGLE[robot] = (_thread_of(chosen), chosen)
+            return chosen
         engine = auto_engine(robot, shape)
     if engine == "pinocchio":
         return pinocchio_engine(robot)
     if engine == "closed-form":
-        return compile_closed_form(robot)
+        return build_closed_form(robot)
     raise EngineError(
         f"engine {engine!r} does not exist; allowed: {', '.join(ENGINES)}",
         value=engine,
@@ -152,9 +160,9 @@ def explicit_form(
         robot: A :class:`~armdyn.model.Robot` or anything :func:`armdyn.load` takes.
         q: Joint configuration(s) [rad for revolute, m for prismatic joints].
         engine: "auto", "pinocchio" or "closed-form" (see the module docstring).
-        workers: Threads (compiled) or processes (numpy) of a closed-form batch (None: all
-            available cores from :data:`armdyn.engine.closed.NATIVE_PARALLEL_N` or
-            :data:`armdyn.engine.parallel.PARALLEL_N` rows); the results do not depend on it.
+        workers: Threads of a compiled closed-form batch (None: all available cores from
+            :data:`armdyn.engine.closed.NATIVE_PARALLEL_N` rows); the results do not
+            depend on it.
 
     Raises:
         ConfigurationError: q is not of shape (n,) or (N, n), or not finite numbers.
@@ -174,5 +182,5 @@ def explicit_form(
         return chosen.single(q)
     if isinstance(chosen, ClosedFormEngine):
         return chosen.batch(q, workers)
-    workers_for(q.shape[0], 1, workers)  # a bad value is refused on every engine
+    workers_for(q.shape[0], workers)  # a bad value is refused on every engine
     return chosen.batch(q)

@@ -1,7 +1,7 @@
 """Checking a solution file against Pinocchio: every entry of M, B, C, G at the samples.
 
 Each entry of a parsed :class:`armdyn.apps.solution.Solution` is evaluated numerically by
-:mod:`armdyn.symbolic.evaluate` (no code generated) at the configurations of
+:mod:`armdyn.codegen.evaluate` as one graph (no code generated) at the configurations of
 :func:`armdyn.apps.crosscheck.sample_configurations`, with the robot's parameter values
 (L, r, m, Izz of each link and g, the y-component of gravity), and compared with
 :class:`~armdyn.engine.reference.PinocchioEngine`, relative to the largest magnitude of
@@ -21,6 +21,8 @@ import sympy as sp
 from armdyn.apps.crosscheck import Samples, sample_configurations
 from armdyn.apps.diagnose import Diagnosis, Difference, diagnose
 from armdyn.apps.solution import Solution, SolutionEntry
+from armdyn.codegen.evaluate import evaluate
+from armdyn.codegen.sympy_ import from_sympy
 from armdyn.engine.reference import PinocchioEngine
 from armdyn.errors import SolutionError
 from armdyn.limits import (
@@ -30,7 +32,6 @@ from armdyn.limits import (
     SYMBOLIC_MAX_DOF,
 )
 from armdyn.model import Robot
-from armdyn.symbolic.evaluate import compile_program
 from armdyn.symbolic.notation import q_symbols, symbol
 
 SOLUTION_TOL = 1e-9  # relative to the largest |entry| of the term over the samples
@@ -120,9 +121,8 @@ def _solution_values(robot: Robot, solution: Solution, q: np.ndarray) -> np.ndar
                 value=extra[0],
                 allowed=f"q1…q{robot.n}",
             )
-    program = compile_program([e.expr for e in solution.entries], [*qs, *values])
-    out = program(*q.T, *values.values())
-    return np.array(out, dtype=float).reshape(len(solution.entries), q.shape[0])
+    graph = from_sympy([e.expr for e in solution.entries], [*qs, *values])
+    return evaluate(graph, [*q.T, *(float(v) for v in values.values())], (q.shape[0],))
 
 
 def _difference(

@@ -124,16 +124,11 @@ def _plot(result, path: Path, robot_name: str) -> None:
 
 def _engine(robot, engine: str) -> str:
     """Return which engine computed the batch, and why not the closed form if it is not."""
-    from armdyn.apps.engines import auto_batch_n
-    from armdyn.engine import eligibility
+    from armdyn.apps.engines import AUTO_BATCH_N, auto_reason
 
     if engine == "closed-form":
         return "engine: closed form"
-    reason = (
-        eligibility.why_not(robot)
-        or eligibility.why_slow(robot)
-        or f"its closed form is used from {auto_batch_n(robot):,} samples"
-    )
+    reason = auto_reason(robot, (AUTO_BATCH_N, robot.n))[1]
     return f"engine: Pinocchio ({reason})"
 
 

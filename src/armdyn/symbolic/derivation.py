@@ -13,15 +13,17 @@ sums (the seed's c23 …). URDF and erd: robots keep the URDF's numbers
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
+from dataclasses import replace
 from functools import lru_cache
 from itertools import accumulate
 
-import numpy as np
 import sympy as sp
 from sympy.simplify.fu import TR8
 
 from armdyn.errors import ModelError
+from armdyn.digest import model_digest
 from armdyn.form import pairs
 from armdyn.limits import shown
 from armdyn.model import Robot, load
@@ -30,6 +32,9 @@ from armdyn.symbolic.notation import parameter_symbols, q_symbols, symbol
 
 Progress = Callable[[str], None] | None
 DH_SYMBOLIC_MAX = 6  # DH tables with more joints derive with their numbers by default
+KEPT = 16  # derivations kept in memory
+_DERIVED: dict[tuple[str, bool], Derivation] = {}
+_LOCK = threading.Lock()
 
 
 def gravity_along_y(gravity: object) -> bool:
@@ -209,7 +214,10 @@ def derive(
     progress: Progress = None,
     use_cache: bool = True,
 ) -> Derivation:
-    """Derive the closed form of ``robot`` (cached on disk, see :mod:`armdyn.symbolic.cache`).
+    """Derive the closed form of ``robot``; the last :data:`KEPT` are kept in memory.
+
+    Kept by the robot's model digest (:func:`armdyn.digest.model_digest`) and
+    ``symbolic``; each call gets matrices of its own, named for its robot.
 
     Args:
         robot: A Robot or anything :func:`armdyn.load` takes.
@@ -217,13 +225,11 @@ def derive(
             only for arms from parameters files; ``None``: symbolic for planar arms and DH
             tables of up to DH_SYMBOLIC_MAX joints, the URDF's numbers otherwise.
         progress: Called with a message at each step of a long derivation.
-        use_cache: Read the cache (False: derive again; the result is written either way).
+        use_cache: Reuse a kept derivation (False: derive again; it is kept either way).
 
     Raises:
         ModelError: ``symbolic=True`` for a robot without parameters, or an unsupported joint.
     """
-    from armdyn.symbolic import cache as derive_cache
-
     robot = robot if isinstance(robot, Robot) else load(robot)
     has_params = robot.arm is not None or robot.dh is not None
     if symbolic is None:
@@ -235,43 +241,44 @@ def derive(
             value=robot.source,
             allowed="a parameters file (.toml/.yaml/.json)",
         )
-    key = derive_cache.key(robot, symbolic)
-    expect = {"n": robot.n, "gravity": tuple(float(x) for x in robot.gravity), "symbolic": symbolic}
-    # A symbolic planar arm's entries depend on its number of links and its gravity only
-    # (its key): the values are this arm's.
-    own = _arm_values(robot) if symbolic and robot.arm is not None else None
-    cached = (
-        derive_cache.load(key, Derivation, expect, own, robot_name=robot.name, source=robot.source)
-        if use_cache
-        else None
-    )
-    if cached is not None:
+    key = (model_digest(robot), symbolic)
+    kept = _DERIVED.get(key) if use_cache else None
+    if kept is None:
         if progress is not None:
-            progress(f"read the derivation of {shown(robot.name)} from the cache")
-        return cached
-    if progress is not None:
-        progress(f"deriving the closed form of {shown(robot.name)} (n = {robot.n})")
+            progress(f"deriving the closed form of {shown(robot.name)} (n = {robot.n})")
+        kept = _derived(robot, symbolic, progress)
+        with _LOCK:
+            _DERIVED[key] = kept
+            while len(_DERIVED) > KEPT:
+                _DERIVED.pop(next(iter(_DERIVED)))
+    return replace(
+        kept,
+        M=sp.Matrix(kept.M),
+        B=sp.Matrix(kept.B),
+        C=sp.Matrix(kept.C),
+        G=sp.Matrix(kept.G),
+        parameters=dict(kept.parameters),
+        robot_name=robot.name,
+        source=robot.source,
+    )
+
+
+def _derived(robot: Robot, symbolic: bool, progress: Progress) -> Derivation:
+    """Return the derivation of ``robot`` (its matrices kept immutable)."""
     if robot.dh is not None:
         from armdyn.symbolic.dh import derive_dh, with_armature
 
         result = (
             derive_dh(robot) if symbolic else with_armature(_derive_urdf(robot, progress), robot.dh)
         )
+    elif symbolic:
+        result = _derive_arm(robot, _arm_values(robot))
     else:
-        result = _derive_arm(robot, own) if symbolic else _derive_urdf(robot, progress)
-    derive_cache.store(key, result)
-    return result
-
-
-def numeric(derivation: Derivation) -> Callable[[np.ndarray], tuple[np.ndarray, ...]]:
-    """Return f(q) -> (M, B, C, G) evaluating the derivation with numpy at its parameters.
-
-    q of shape (n,) gives (n, n), (n, npairs), (n, n), (n,); q of shape (N, n) a leading N
-    axis on each. The code is the module of :func:`armdyn.symbolic.codegen.module_source`
-    (the derivation's entries as they are, parameters as numbers), compiled in memory by
-    :func:`armdyn.engine.loader.load_closed_form`.
-    """
-    from armdyn.engine.loader import load_closed_form
-    from armdyn.symbolic.codegen import module_source
-
-    return load_closed_form(module_source(derivation, numbers=True)).namespace["explicit_form"]
+        result = _derive_urdf(robot, progress)
+    return replace(
+        result,
+        M=sp.ImmutableMatrix(result.M),
+        B=sp.ImmutableMatrix(result.B),
+        C=sp.ImmutableMatrix(result.C),
+        G=sp.ImmutableMatrix(result.G),
+    )
