@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from armdyn.symbolic.trigpoly import Space, TrigPoly, compare_key
+from armdyn.symbolic.trigpoly import Space, TrigPoly
+from armdyn.symbolic.trigsympy import compare_key, to_sympy
 
 SPACES = {
     "revolute 3": (True, True, True),
@@ -50,7 +51,7 @@ def test_sympy_form_is_what_sympy_itself_builds(name, seed):
     space = Space(SPACES[name])
     q = sp.symbols(f"q1:{len(SPACES[name]) + 1}")
     poly = random_poly(space, np.random.default_rng(seed), terms=40)
-    expr = poly.to_sympy(q)
+    expr = to_sympy(poly, q)
     again = rebuilt(expr)
     assert expr == again, f"{name} seed {seed}: argument order differs from sympy's"
 
@@ -88,6 +89,25 @@ def test_sines_above_the_first_power_are_rewritten():
     space = Space((True,))
     c, s = space.var(0), space.var(1)
     q = sp.symbols("q1")
-    got = (s * s * s + c * c * s).to_sympy([q])
+    got = to_sympy((s * s * s + c * c * s), [q])
     assert got == sp.sin(q), f"s³ + c²s = s, got {got}"
-    assert (s * s + c * c).to_sympy([q]) == 1, "s² + c² = 1"
+    assert to_sympy((s * s + c * c), [q]) == 1, "s² + c² = 1"
+
+
+@pytest.mark.parametrize("name", SPACES)
+def test_products_and_derivatives_evaluate_as_sympy_does(name):
+    """a·b, a − b and ∂a/∂q_j of packed polynomials equal sympy's at random angles."""
+    revolute = SPACES[name]
+    space = Space(revolute)
+    q = sp.symbols(f"q1:{len(revolute) + 1}")
+    rng = np.random.default_rng(7)
+    a, b = random_poly(space, rng, 12), random_poly(space, rng, 12)
+    ea, eb = to_sympy(a, q), to_sympy(b, q)
+    point = dict(zip(q, rng.uniform(-3, 3, len(q))))
+    for label, got, want in [
+        ("product", a * b, ea * eb),
+        ("difference", a - b, ea - eb),
+        *((f"d/dq{j + 1}", a.diff(j), sp.diff(ea, q[j])) for j in range(len(q))),
+    ]:
+        x, y = float(to_sympy(got, q).subs(point)), float(want.subs(point))
+        assert abs(x - y) <= 1e-9 * max(1.0, abs(y)), f"{name} {label}: {x} != {y}"

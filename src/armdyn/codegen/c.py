@@ -115,8 +115,7 @@ def export_sources(graph: Graph, name: str, comment: str) -> tuple[str, str]:
     big = name.upper()
     guard = f"{big}_H"
     proto = (
-        f"void {name}_explicit(const double q[], double M[], double B[], double C[], "
-        "double G[]);",
+        f"void {name}_explicit(const double q[], double M[], double B[], double C[], double G[]);",
         f"void {name}_explicit_batch(long count, const double *q, double *M, double *B,\n"
         "                         double *C, double *G);",
         f"void {name}_torques(const double q[], const double qd[], const double qdd[],\n"

@@ -23,8 +23,8 @@ import stat
 import tempfile
 from pathlib import Path
 
-from armdyn.digest import model_digest
 from armdyn.codegen.runtime import Kernel, block_rows, load_library
+from armdyn.digest import model_digest
 from armdyn.errors import NativeError
 from armdyn.model import Robot
 from armdyn.util import cache_dir, clean_stale_temps
@@ -64,7 +64,9 @@ def model_key(robot: Robot, lanes: int, compiler: tuple[str, ...]) -> str:
     """Return the hex SHA-256 of what a robot's kernel is made from (module docstring)."""
     from armdyn import __version__
 
-    return model_digest(robot, f"armdyn {__version__}", f"kernel {FORMAT}", f"lanes {lanes}", *compiler)
+    return model_digest(
+        robot, f"armdyn {__version__}", f"kernel {FORMAT}", f"lanes {lanes}", *compiler
+    )
 
 
 def _sha256(path: Path) -> str:
@@ -77,9 +79,7 @@ def _owned_file(path: Path) -> bool:
         info = os.lstat(path)
     except OSError:
         return False
-    return (
-        stat.S_ISREG(info.st_mode) and info.st_uid == os.getuid() and not info.st_mode & 0o022
-    )
+    return stat.S_ISREG(info.st_mode) and info.st_uid == os.getuid() and not info.st_mode & 0o022
 
 
 def _unwritten(value: object, n: int) -> tuple[int, ...] | None:

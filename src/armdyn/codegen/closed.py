@@ -1,10 +1,8 @@
 """A robot's closed form M, B, C, G as one shared, nested expression graph.
 
-:func:`armdyn.symbolic.treeform.tree_form` gives m_ij and G_i as polynomials in
-c_j = cos q_j, s_j = sin q_j (revolute joints) and q_j (prismatic joints) with the
-model's numbers as coefficients; B and C are their Christoffel symbols
-(B[i,(j,k)] = 2 b_ijk, C[i,j] = b_ijj, b_ijk = ½(∂m_ij/∂q_k + ∂m_ik/∂q_j − ∂m_jk/∂q_i)),
-differentiated exactly on the polynomials. Each polynomial is then written in nested
+:func:`armdyn.symbolic.treeform.explicit_polynomials` gives every entry of M, B, C and
+G as a polynomial in c_j = cos q_j, s_j = sin q_j (revolute joints) and q_j (prismatic
+joints) with the model's numbers as coefficients. Each polynomial is written in nested
 (Horner-like) form over the joints, one joint at a time,
 
     p = Σ_a  k_a · P_a(joint j) · p_a(the remaining joints),
@@ -24,51 +22,10 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from armdyn.codegen.graph import ZERO, Graph, GraphBuilder
-from armdyn.engine.structure import zero_masks
-from armdyn.form import pairs
 from armdyn.model import Robot
+from armdyn.symbolic.treeform import explicit_polynomials
 
 TIP_FIRST_MAX = 6  # joints up to which the tip-first order is tried too
-CHOP = 1e-14  # relative round-off chopped from the derived polynomials
-
-
-def polynomials(robot: Robot, progress: Callable[[str], None] | None = None):
-    """Return (space, entries): the flat M, B, C, G of ``robot`` as TrigPoly (None: zero)."""
-    from armdyn.symbolic.treeform import tree_form
-
-    n, model = robot.n, robot.model
-    space, mpoly, gpoly, _ = tree_form(robot, progress)
-    for i in range(n):
-        if model.armature[i]:
-            mpoly[(i, i)] = mpoly.get((i, i), space.const(0.0)) + space.const(model.armature[i])
-    scale = max((p.max_coef() for p in mpoly.values()), default=0.0)
-    tol_m = CHOP * scale
-    tol_g = CHOP * max((p.max_coef() for p in gpoly), default=0.0)
-    if progress is not None:
-        progress("differentiating M (Christoffel symbols)")
-    dm = {}
-    for k in range(n):
-        for (i, j), p in mpoly.items():
-            dm[(k, i, j)] = dm[(k, j, i)] = p.diff(k)
-    zero = space.const(0.0)
-
-    def b(i: int, j: int, k: int):
-        d = dm.get((k, i, j), zero) + dm.get((j, i, k), zero) - dm.get((i, j, k), zero)
-        return d.scale(0.5).chop(tol_m)
-
-    zero_b, zero_c = zero_masks(n)
-    entries: list = []
-    for i in range(n):
-        for j in range(n):
-            entries.append(mpoly.get((min(i, j), max(i, j)), zero).chop(tol_m))
-    for i in range(n):
-        for p, (j, k) in enumerate(pairs(n)):
-            entries.append(None if zero_b[i, p] else b(i, j, k).scale(2.0))
-    for i in range(n):
-        for j in range(n):
-            entries.append(None if zero_c[i, j] else b(i, j, j))
-    entries += [p.chop(tol_g) for p in gpoly]
-    return space, [None if e is None or not e.terms else e for e in entries]
 
 
 class _Nester:
@@ -80,24 +37,39 @@ class _Nester:
         self.uses: dict[tuple, int] = {}
         self.nodes: dict[tuple, int] = {}
         self.powers: dict[tuple, int] = {}
+        self.none = [(0,) * len(slots) for slots in space.slots]
+        self.split: dict[tuple, tuple] = {}  # a monomial: its exponents per joint
 
-    def key(self, terms: dict, depth: int = 0) -> tuple[tuple | None, float]:
-        """Return (key, k): the polynomial is k times the node ``key`` (None: the constant k)."""
-        slots = self.space.slots
-        if len(terms) == 1:
-            ((mono, coef),) = terms.items()
-            if not any(mono):
-                return None, coef
-        while not any(m[s] for m in terms for s in slots[self.order[depth]]):
+    def terms(self, poly) -> list[tuple[tuple, float]]:
+        """Return the terms of ``poly`` as (exponents per joint, coefficient)."""
+        out = []
+        for mono, coef in poly.terms.items():
+            exps = self.split.get(mono)
+            if exps is None:
+                flat = self.space.exponents(mono)
+                exps = self.split[mono] = tuple(
+                    tuple(flat[s] for s in slots) for slots in self.space.slots
+                )
+            out.append((exps, coef))
+        return out
+
+    def key(self, terms: list, depth: int = 0) -> tuple[tuple | None, float]:
+        """Return (key, k): the terms are k times the node ``key`` (None: the constant k).
+
+        ``terms`` are (exponents per joint, coefficient); the joints before ``depth`` (in
+        the nesting order) are already split off.
+        """
+        order, none = self.order, self.none
+        while True:
+            if depth == len(order):
+                return None, sum(c for _, c in terms)
+            j = order[depth]
+            groups: dict[tuple, list] = {}
+            for term in terms:
+                groups.setdefault(term[0][j], []).append(term)
+            if len(groups) > 1 or none[j] not in groups:
+                break
             depth += 1
-        j = self.order[depth]
-        mine = slots[j]
-        groups: dict[tuple, dict] = {}
-        for mono, coef in terms.items():
-            rest = list(mono)
-            for s in mine:
-                rest[s] = 0
-            groups.setdefault(tuple(mono[s] for s in mine), {})[tuple(rest)] = coef
         parts = [(exps, *self.key(g, depth + 1)) for exps, g in sorted(groups.items())]
         lead = max((k for _, _, k in parts), key=abs)
         return (j, *((exps, child, k / lead) for exps, child, k in parts)), lead
@@ -156,7 +128,7 @@ def nested_graph(space, entries: list, n: int) -> Graph:
     best = None
     for order in orders:
         nester = _Nester(space, n, order)
-        roots = [None if p is None else nester.key(p.terms) for p in entries]
+        roots = [None if p is None else nester.key(nester.terms(p)) for p in entries]
         for root in roots:
             if root is not None:
                 nester.count(root[0])
@@ -169,7 +141,7 @@ def nested_graph(space, entries: list, n: int) -> Graph:
 
 def closed_form_graph(robot: Robot, progress: Callable[[str], None] | None = None) -> Graph:
     """Return the closed-form graph of ``robot``: inputs q1…qn, outputs M, B, C, G flat."""
-    space, entries = polynomials(robot, progress)
+    space, entries = explicit_polynomials(robot, progress)
     if progress is not None:
         progress("nesting the polynomials")
     return nested_graph(space, entries, robot.n)

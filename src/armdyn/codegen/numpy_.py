@@ -23,8 +23,13 @@ _SAFE = re.compile(r"[^A-Za-z0-9 _.,:;()+\-=/\[\]]")
 
 
 def comment_safe(text: object, most: int = 120) -> str:
-    """Return ``text`` with every character outside a plain set replaced by '?'."""
-    return _SAFE.sub("?", str(text))[:most]
+    """Return ``text`` with every character outside a plain set replaced by '?'.
+
+    The set holds no quote, backslash, ``*``, ``#`` or newline, so the result cannot end
+    a C comment (``*/``) or a Python docstring; a run of replaced characters is one '?',
+    so no C trigraph (``??/``) can form either.
+    """
+    return re.sub(r"\?+", "?", _SAFE.sub("?", str(text)))[:most]
 
 
 class ArrayPrinter(TextPrinter):
@@ -56,6 +61,7 @@ def module_source(
     parameters: dict[str, float] | None = None,
     module: str = "np",
     imports: tuple[str, ...] = ("import numpy as np",),
+    notes: tuple[str, ...] = (),
 ) -> str:
     """Return the module's text (module docstring).
 
@@ -68,10 +74,15 @@ def module_source(
         parameters: {name: value} of the inputs after the joints (names identifiers).
         module: The array library's name in the text.
         imports: The module's import lines.
+        notes: Lines of armdyn's own text appended to the docstring as they are (no
+            triple quote, backslash or newline).
 
     Raises:
-        ValueError: A parameter name that is not an identifier.
+        ValueError: A parameter name that is not an identifier, or a note that could end
+            the docstring.
     """
+    if any('"""' in note or "\\" in note or "\n" in note for note in notes):
+        raise ValueError("a note holds a triple quote, a backslash or a newline")
     parameters = dict(parameters or {})
     for name in parameters:
         if not IDENTIFIER.match(name):
@@ -90,6 +101,7 @@ def module_source(
         "",
         "explicit(q) -> (M, B, C, G), q of shape (N_JOINTS,) or (count, N_JOINTS);",
         "torques(q, qd, qdd) -> tau = M qdd + B [qd_j qd_k] + C [qd^2] + G.",
+        *notes,
         '"""',
         "",
         *imports,
@@ -128,12 +140,12 @@ def module_source(
         '    """Return tau = M qdd + B [qd_j qd_k] + C [qd^2] + G at q (same shapes as q)."""',
         "    M, B, C, G = explicit(q, **overrides)",
         f"    qd, qdd = {module}.asarray(qd), {module}.asarray(qdd)",
-        f"    j = {module}.array([a - 1 for a, _ in PAIRS], dtype=int)",
-        f"    k = {module}.array([b - 1 for _, b in PAIRS], dtype=int)",
         f"    tau = {module}.einsum('...ij,...j->...i', M, qdd) + G",
         f"    tau = tau + {module}.einsum('...ij,...j->...i', C, qd * qd)",
         "    if PAIRS:",
-        f"        tau = tau + {module}.einsum('...ip,...p->...i', B, qd[..., j] * qd[..., k])",
+        "        qq = [qd[..., j - 1] * qd[..., k - 1] for j, k in PAIRS]",
+        f"        qq = {module}.stack(qq, axis=-1)",
+        f"        tau = tau + {module}.einsum('...ip,...p->...i', B, qq)",
         "    return tau",
         "",
     ]

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from armdyn.codegen.c import SYMBOL, VECTOR_MATH
+from armdyn.codegen.c import SYMBOL
 from armdyn.codegen.evaluate import evaluate
 from armdyn.codegen.graph import ZERO, Graph
 from armdyn.errors import NativeError
@@ -311,8 +311,6 @@ def numpy_kernel(graph: Graph) -> Kernel:
 def warn_numpy(reason: str) -> None:
     """Warn that the closed form runs on numpy because of ``reason``."""
     warnings.warn(f"{reason}; the closed form runs on numpy", RuntimeWarning, stacklevel=4)
-
-
 
 
 def kernel_for_graph(graph: Graph, library: str, cc: str, lanes: int) -> tuple[Kernel, str]:

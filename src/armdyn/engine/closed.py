@@ -260,8 +260,7 @@ def build(robot: Robot, use_cache: bool = True) -> ClosedFormEngine:
     if engine.kernel.graph is None:  # from the cache: made again from the model
         return build(robot, use_cache=False)
     raise ModelError(
-        f"the closed form of {shown(robot.name)} disagrees with Pinocchio; "
-        "use engine='pinocchio'",
+        f"the closed form of {shown(robot.name)} disagrees with Pinocchio; use engine='pinocchio'",
         value=robot.name,
         allowed="pinocchio",
     )

@@ -22,8 +22,8 @@ from itertools import accumulate
 import sympy as sp
 from sympy.simplify.fu import TR8
 
-from armdyn.errors import ModelError
 from armdyn.digest import model_digest
+from armdyn.errors import ModelError
 from armdyn.form import pairs
 from armdyn.limits import shown
 from armdyn.model import Robot, load
@@ -156,42 +156,21 @@ def _derive_arm(robot: Robot, values: dict[sp.Symbol, float]) -> Derivation:
 
 
 def _derive_urdf(robot: Robot, progress: Progress) -> Derivation:
-    from armdyn.symbolic.treeform import tree_form
+    """Return the derivation of ``robot`` with its model's numbers (armature included)."""
+    from armdyn.symbolic.treeform import explicit_polynomials
+    from armdyn.symbolic.trigsympy import to_sympy
 
-    n = robot.n
+    n, p = robot.n, len(pairs(robot.n))
     q = q_symbols(n)
-    _, mpoly, gpoly, _ = tree_form(robot, progress)
-    zero = None
-    for p in list(mpoly.values()) + gpoly:
-        zero = p.space.const(0.0)
-        break
-    scale = max((p.max_coef() for p in mpoly.values()), default=0.0)
-    tol_m, tol_g = 1e-14 * scale, 1e-14 * max(p.max_coef() for p in gpoly)
-
-    def m_of(i: int, j: int):
-        return mpoly.get((min(i, j), max(i, j)), zero)
-
-    if progress is not None:
-        progress("differentiating M (Christoffel symbols)")
-    dm = {}
-    for k in range(n):
-        for (i, j), p in mpoly.items():
-            dm[(k, i, j)] = dm[(k, j, i)] = p.diff(k)
-
-    def b(i: int, j: int, k: int):
-        z = zero
-        return (
-            (dm.get((k, i, j), z) + dm.get((j, i, k), z) - dm.get((i, j, k), z))
-            .scale(0.5)
-            .chop(tol_m)
-        )
-
+    _, entries = explicit_polynomials(robot, progress)
     if progress is not None:
         progress("converting to sympy")
-    M = sp.Matrix(n, n, lambda i, j: m_of(i, j).chop(tol_m).to_sympy(q))
-    B = sp.Matrix(n, len(pairs(n)), lambda i, p: b(i, *pairs(n)[p]).scale(2.0).to_sympy(q))
-    C = sp.Matrix(n, n, lambda i, j: b(i, j, j).to_sympy(q))
-    G = sp.Matrix([p.chop(tol_g).to_sympy(q) for p in gpoly])
+    flat = [sp.Integer(0) if e is None else to_sympy(e, q) for e in entries]
+    cuts = (n * n, n * n + n * p, 2 * n * n + n * p)
+    M = sp.Matrix(n, n, flat[: cuts[0]])
+    B = sp.Matrix(n, p, flat[cuts[0] : cuts[1]])
+    C = sp.Matrix(n, n, flat[cuts[1] : cuts[2]])
+    G = sp.Matrix(flat[cuts[2] :])
     return Derivation(
         n=n,
         q=q,
@@ -266,11 +245,9 @@ def derive(
 def _derived(robot: Robot, symbolic: bool, progress: Progress) -> Derivation:
     """Return the derivation of ``robot`` (its matrices kept immutable)."""
     if robot.dh is not None:
-        from armdyn.symbolic.dh import derive_dh, with_armature
+        from armdyn.symbolic.dh import derive_dh
 
-        result = (
-            derive_dh(robot) if symbolic else with_armature(_derive_urdf(robot, progress), robot.dh)
-        )
+        result = derive_dh(robot) if symbolic else _derive_urdf(robot, progress)
     elif symbolic:
         result = _derive_arm(robot, _arm_values(robot))
     else:

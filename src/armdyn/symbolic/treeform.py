@@ -23,7 +23,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from armdyn.engine.structure import zero_masks
 from armdyn.errors import ModelError
+from armdyn.form import pairs
 from armdyn.model import Robot
 from armdyn.symbolic.trigpoly import (
     Space,
@@ -38,6 +40,7 @@ from armdyn.symbolic.trigpoly import (
 
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 ROUND_OFF = 1e-15  # absolute chop of kinematic intermediates (entries ≲ 1, lengths in m)
+CHOP = 1e-14  # relative round-off chopped from the explicit form's polynomials
 
 
 def joint_axes(robot: Robot) -> tuple[list[bool], list[np.ndarray]]:
@@ -185,3 +188,49 @@ def tree_form(robot: Robot, progress: Callable[[str], None] | None = None):
         h = [sum((first[k][c] for k in subtree[i][1:]), first[i][c]) for c in range(3)]
         G.append((dot(cross(a, h), g_i) if revolute[i] else dot(a, g_i).scale(mc)).scale(-1))
     return space, M, G, parents
+
+
+def explicit_polynomials(robot: Robot, progress: Callable[[str], None] | None = None):
+    """Return (space, entries): the flat M, B, C, G of ``robot`` as TrigPoly (None: zero).
+
+    M row-major (its lower triangle the upper's polynomials; the armature on its
+    diagonal), then B, C and G; B and C from the Christoffel symbols
+    b_ijk = ½(∂m_ij/∂q_k + ∂m_ik/∂q_j − ∂m_jk/∂q_i) differentiated exactly on the
+    polynomials, B[i,(j,k)] = 2 b_ijk and C[i,j] = b_ijj. Entries that vanish by the
+    chain's structure (:mod:`armdyn.engine.structure`) and round-off below
+    :data:`CHOP` of each term's largest coefficient are None.
+    """
+    n, model = robot.n, robot.model
+    space, mpoly, gpoly, _ = tree_form(robot, progress)
+    for i in range(n):
+        if model.armature[i]:
+            mpoly[(i, i)] = mpoly.get((i, i), space.const(0.0)) + space.const(model.armature[i])
+    scale = max((p.max_coef() for p in mpoly.values()), default=0.0)
+    tol_m = CHOP * scale
+    tol_g = CHOP * max((p.max_coef() for p in gpoly), default=0.0)
+    if progress is not None:
+        progress("differentiating M (Christoffel symbols)")
+    dm = {}
+    for k in range(n):
+        for (i, j), p in mpoly.items():
+            if k > i:  # m_ij (i ≤ j) depends only on the joints after i
+                dm[(k, i, j)] = dm[(k, j, i)] = p.diff(k)
+    zero = space.const(0.0)
+
+    def b(i: int, j: int, k: int):
+        d = dm.get((k, i, j), zero) + dm.get((j, i, k), zero) - dm.get((i, j, k), zero)
+        return d.scale(0.5).chop(tol_m)
+
+    zero_b, zero_c = zero_masks(n)
+    entries: list = []
+    for i in range(n):
+        for j in range(n):
+            entries.append(mpoly.get((min(i, j), max(i, j)), zero).chop(tol_m))
+    for i in range(n):
+        for p, (j, k) in enumerate(pairs(n)):
+            entries.append(None if zero_b[i, p] else b(i, j, k).scale(2.0))
+    for i in range(n):
+        for j in range(n):
+            entries.append(None if zero_c[i, j] else b(i, j, j))
+    entries += [p.chop(tol_g) for p in gpoly]
+    return space, [None if e is None or not e.terms else e for e in entries]

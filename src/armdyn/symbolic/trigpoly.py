@@ -4,43 +4,26 @@ The closed form of a URDF robot has float coefficients (the URDF's numbers) and 
 polynomial in c_i = cos q_i, s_i = sin q_i and prismatic q_i. Sympy's expand/simplify on
 such expressions is slow; this module keeps them as dicts {monomial: coefficient} in a
 canonical form (sin q_i appears at most to the first power: s_i² = 1 − c_i²), so exact
-cancellations happen as they are computed and float round-off is chopped.
+cancellations happen as they are computed and float round-off is chopped. A monomial is
+one integer (its exponents packed), so products of monomials are sums of integers.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
-import sympy as sp
-from sympy.core.basic import Basic, ordering_of_classes
-
-Monomial = tuple[int, ...]
-_RANK = {name: i for i, name in enumerate(ordering_of_classes)}
-_UNKNOWN = len(ordering_of_classes) + 1
+Monomial = int  # packed exponents (Space)
 
 
-def compare_key(expr: Basic, memo: dict) -> tuple:
-    """Return a sort key that orders expressions as sympy's ``Basic.compare`` does.
-
-    ``compare`` ranks the class (by ``ordering_of_classes``, else by name), then the
-    length of the hashable content, then its items in turn; the key is that triple as a
-    tuple, so one key per argument replaces the comparisons of ``_addsort`` and
-    ``_mulsort`` (the canonical order of a sum's terms and of a product's factors).
-    ``memo`` keeps the keys of subexpressions (shared factors).
-    """
-    key = memo.get(expr)
-    if key is None:
-        name = type(expr).__name__
-        rank = _RANK.get(name, _UNKNOWN)
-        content = expr._hashable_content()
-        items = tuple(compare_key(x, memo) if isinstance(x, Basic) else x for x in content)
-        key = ((rank, name if rank == _UNKNOWN else ""), len(content), items)
-        memo[expr] = key
-    return key
+BITS = 8  # bits of one variable's exponent in a packed monomial
+_MASK = (1 << BITS) - 1
 
 
 class Space:
     """The variables of one robot: slots of c_i, s_i (revolute) or q_i (prismatic).
+
+    A monomial is packed into one integer, :data:`BITS` bits per slot (slot k's exponent
+    is ``(m >> (BITS·k)) & 255``), so a product of monomials is the sum of their keys.
 
     Args:
         revolute: For each joint (0-based), whether it is revolute (else prismatic).
@@ -56,33 +39,40 @@ class Space:
             size += 2 if rev else 1
         self.size = size
         self.sin_slots = tuple(s[1] for s in self.slots if len(s) == 2)
-        self.zero_mono: Monomial = (0,) * size
+        # one bit per sin slot, set where its exponent is 2 or more (canonical ones are ≤ 1)
+        self.sin_high = sum(2 << (BITS * s) for s in self.sin_slots)
+        self.zero_mono: Monomial = 0
         self.factor_cache: dict[Monomial, list] = {}  # monomial -> sorted sympy factors
-        self.factor_keys: dict[sp.Basic, tuple] = {}  # factor -> compare_key
+        self.factor_keys: dict = {}  # sympy factor -> compare_key
+
+    def unit(self, slot: int) -> int:
+        """Return the packed monomial of the one variable of ``slot``."""
+        return 1 << (BITS * slot)
+
+    def exponents(self, mono: Monomial) -> tuple[int, ...]:
+        """Return the exponent of every slot of the packed ``mono``."""
+        return tuple((mono >> (BITS * k)) & _MASK for k in range(self.size))
 
     def const(self, value: float) -> TrigPoly:
         """Return the constant polynomial ``value``."""
         value = float(value)
-        return TrigPoly(self, {self.zero_mono: value} if value else {})
+        return TrigPoly(self, {0: value} if value else {})
 
     def var(self, slot: int) -> TrigPoly:
         """Return the polynomial of one variable slot."""
-        mono = [0] * self.size
-        mono[slot] = 1
-        return TrigPoly(self, {tuple(mono): 1.0})
+        return TrigPoly(self, {self.unit(slot): 1.0})
 
-
-def _add_reduced(space: Space, mono: list[int], coef: float, out: dict) -> None:
-    """Add coef·mono to ``out`` with every sin power ≥ 2 rewritten by s² = 1 − c²."""
-    for s in space.sin_slots:
-        if mono[s] >= 2:
-            mono[s] -= 2
-            _add_reduced(space, mono.copy(), coef, out)
-            mono[s - 1] += 2
-            _add_reduced(space, mono, -coef, out)
+    def reduce_into(self, mono: int, coef: float, out: dict) -> None:
+        """Add coef·mono to ``out`` with every s² rewritten as 1 − c² (exponents ≤ 3)."""
+        if not mono & self.sin_high:
+            out[mono] = out.get(mono, 0.0) + coef
             return
-    key = tuple(mono)
-    out[key] = out.get(key, 0.0) + coef
+        for s in self.sin_slots:
+            if (mono >> (BITS * s)) & _MASK >= 2:
+                less = mono - (2 << (BITS * s))
+                self.reduce_into(less, coef, out)
+                self.reduce_into(less + (2 << (BITS * (s - 1))), -coef, out)
+                return
 
 
 class TrigPoly:
@@ -98,13 +88,18 @@ class TrigPoly:
     def __add__(self, other: TrigPoly) -> TrigPoly:
         """Return self + other."""
         out = dict(self.terms)
+        get = out.get
         for mono, coef in other.terms.items():
-            out[mono] = out.get(mono, 0.0) + coef
+            out[mono] = get(mono, 0.0) + coef
         return TrigPoly(self.space, out)
 
     def __sub__(self, other: TrigPoly) -> TrigPoly:
         """Return self − other."""
-        return self + other.scale(-1.0)
+        out = dict(self.terms)
+        get = out.get
+        for mono, coef in other.terms.items():
+            out[mono] = get(mono, 0.0) - coef
+        return TrigPoly(self.space, out)
 
     def scale(self, factor: float) -> TrigPoly:
         """Return factor · self."""
@@ -116,16 +111,17 @@ class TrigPoly:
     def __mul__(self, other: TrigPoly) -> TrigPoly:
         """Return self · other, reduced to canonical form."""
         space = self.space
+        high, reduce_into = space.sin_high, space.reduce_into
         out: dict[Monomial, float] = {}
-        sin_slots = space.sin_slots
+        get = out.get
+        right = list(other.terms.items())
         for m1, c1 in self.terms.items():
-            for m2, c2 in other.terms.items():
-                mono = [a + b for a, b in zip(m1, m2)]
-                if any(mono[s] >= 2 for s in sin_slots):
-                    _add_reduced(space, mono, c1 * c2, out)
+            for m2, c2 in right:
+                mono = m1 + m2
+                if mono & high:
+                    reduce_into(mono, c1 * c2, out)
                 else:
-                    key = tuple(mono)
-                    out[key] = out.get(key, 0.0) + c1 * c2
+                    out[mono] = get(mono, 0.0) + c1 * c2
         return TrigPoly(space, out)
 
     def chop(self, tol: float) -> TrigPoly:
@@ -141,60 +137,22 @@ class TrigPoly:
         space = self.space
         slots = space.slots[joint]
         out: dict[Monomial, float] = {}
-        for mono, coef in self.terms.items():
-            if len(slots) == 1:
-                e = mono[slots[0]]
+        reduce_into = space.reduce_into
+        shift = BITS * slots[0]
+        if len(slots) == 1:
+            for mono, coef in self.terms.items():
+                e = (mono >> shift) & _MASK
                 if e:
-                    m = list(mono)
-                    m[slots[0]] -= 1
-                    _add_reduced(space, m, coef * e, out)
-                continue
-            ci, si = slots
-            a, b = mono[ci], mono[si]
-            if a:
-                m = list(mono)
-                m[ci] -= 1
-                m[si] += 1
-                _add_reduced(space, m, -coef * a, out)
-            if b:
-                m = list(mono)
-                m[si] -= 1
-                m[ci] += 1
-                _add_reduced(space, m, coef * b, out)
-        return TrigPoly(space, out)
-
-    def to_sympy(self, q: Sequence[sp.Symbol]) -> sp.Expr:
-        """Return the sympy expression in cos(q_i), sin(q_i) and q_i.
-
-        Built directly in sympy's canonical form (the argument order sympy itself would
-        choose), which is many times faster than evaluating Add and Mul on large sums.
-        """
-        factors = []
-        for j, slots in enumerate(self.space.slots):
-            if len(slots) == 2:
-                factors += [(slots[0], sp.cos(q[j])), (slots[1], sp.sin(q[j]))]
-            else:
-                factors.append((slots[0], q[j]))
-        terms = []
-        cache = self.space.factor_cache
+                    reduce_into(mono - (1 << shift), coef * e, out)
+            return TrigPoly(space, out)
+        c_unit, s_unit = 1 << shift, 1 << (shift + BITS)
         for mono, coef in self.terms.items():
-            if coef == 0.0:
-                continue
-            if mono not in cache:
-                args = [f if mono[s] == 1 else sp.Pow(f, mono[s]) for s, f in factors if mono[s]]
-                args.sort(key=lambda f: compare_key(f, self.space.factor_keys))
-                cache[mono] = args
-            args = list(cache[mono])
-            coef = float(coef)
-            number = sp.Integer(int(coef)) if float(coef).is_integer() else sp.Float(coef)
-            if number != 1 or not args:
-                args.insert(0, number)
-            terms.append(args[0] if len(args) == 1 else sp.Mul._from_args(args))
-        if not terms:
-            return sp.Integer(0)
-        memo: dict[sp.Basic, tuple] = {}
-        terms.sort(key=lambda t: compare_key(t, memo))
-        return terms[0] if len(terms) == 1 else sp.Add._from_args(terms)
+            a, b = (mono >> shift) & _MASK, (mono >> (shift + BITS)) & _MASK
+            if a:
+                reduce_into(mono - c_unit + s_unit, -coef * a, out)
+            if b:
+                reduce_into(mono - s_unit + c_unit, coef * b, out)
+        return TrigPoly(space, out)
 
 
 # 3-vectors and 3×3 matrices of TrigPoly: lists (rows).
