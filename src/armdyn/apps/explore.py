@@ -1,15 +1,17 @@
 """The explorer: one page with the arm in meshcat beside live M, B, C, G and the torques.
 
-The numbers come from armdyn's closed form printed as JavaScript
-(:mod:`armdyn.symbolic.jscode`); the link frames from the model's joint placements and
-axes, composed in the page. Everything the page knows about the robot is JSON data in a
-``<script type="application/json">`` element (escaped: ``<``, ``>``, ``&``, U+2028/9), so
-no text of a robot file reaches the script. The meshcat scene (built by
-:class:`armdyn.apps.visualise.Scene`) is embedded as its meshcat commands, each gzipped and
-base64-encoded and unpacked in the page with ``DecompressionStream``; the symbolic entries
-(solution syntax) likewise. At load the page evaluates :data:`SELF_TEST` configurations and
-compares them with values computed here by :func:`armdyn.explicit_form`, showing a red
-banner beyond :data:`TOLERANCE` (relative to the largest magnitude of each term).
+The numbers come from armdyn's closed-form graph
+(:func:`armdyn.codegen.closed.closed_form_graph`, the one every engine evaluates)
+printed as JavaScript (:mod:`armdyn.codegen.js`); the link frames from the model's joint
+placements and axes, composed in the page. Everything the page knows about the robot is
+JSON data in a ``<script type="application/json">`` element (escaped: ``<``, ``>``,
+``&``, U+2028/9), so no text of a robot file reaches the script. The meshcat scene
+(built by :class:`armdyn.apps.visualise.Scene`) is embedded as its meshcat commands,
+each gzipped and base64-encoded and unpacked in the page with ``DecompressionStream``;
+the symbolic entries (solution syntax) likewise. At load the page evaluates
+:data:`SELF_TEST` configurations and compares them with values computed here by
+:func:`armdyn.explicit_form`, showing a red banner beyond :data:`TOLERANCE` (relative to
+the largest magnitude of each term).
 """
 
 from __future__ import annotations
@@ -84,7 +86,7 @@ def geometry_nodes(scene: object) -> list[dict]:
 
 
 def flat_form(form: object) -> list[float]:
-    """Return M (row-major), B, C, G of one explicit form as one list (jscode's ``out``)."""
+    """Return M (row-major), B, C, G of one explicit form as one list (the page's ``out``)."""
     return [
         float(x)
         for x in np.concatenate(
@@ -120,7 +122,7 @@ def entry_names(n: int) -> dict[str, list]:
 
 
 def symbolic_entries(derivation: object) -> list[str]:
-    """Return every entry in solution syntax, in jscode's ``out`` order."""
+    """Return every entry in solution syntax, in the page's ``out`` order."""
     from armdyn.symbolic.formats import to_solution_syntax
 
     exprs = list(derivation.M) + list(derivation.B) + list(derivation.C) + list(derivation.G)
@@ -208,8 +210,9 @@ class Explorer:
     Attributes:
         robot: The robot explored.
         scene: Its meshcat scene at the default pose.
-        derivation: Its closed form (:func:`armdyn.symbolic.derivation.derive`).
-        code: The closed form as JavaScript.
+        derivation: Its symbolic closed form (:func:`armdyn.symbolic.derivation.derive`),
+            shown as text on the page.
+        code: Its closed-form graph printed as JavaScript (:mod:`armdyn.codegen.js`).
     """
 
     def __init__(
@@ -225,16 +228,16 @@ class Explorer:
         """
         from armdyn.apps.simulate import default_pose
         from armdyn.apps.visualise import make_scene
+        from armdyn.codegen.js import closed_form_js
         from armdyn.model import load
         from armdyn.symbolic.derivation import derive
-        from armdyn.symbolic.jscode import closed_form_js
 
         self.robot = robot if isinstance(robot, Robot) else load(robot)
         joint_motions(self.robot)  # refuses other joints before the long work
         self.derivation = derive(self.robot, progress=progress)
         if progress is not None:
             progress("printing the closed form as JavaScript")
-        self.code = closed_form_js(self.derivation)
+        self.code = closed_form_js(self.robot, progress)
         self.scene = make_scene(
             self.robot, default_pose(self.robot), allow_outside_meshes=allow_outside_meshes
         )

@@ -51,8 +51,30 @@ class CPrinter(TextPrinter):
         return f"const {self.kind} {name} = {expression};"
 
 
-def kernel_source(graph: Graph, lanes: int = 1) -> str:
-    """Return the C source of the runtime kernel of ``graph`` (module docstring).
+SPLIT_OPS = 4000  # graphs from this many operations are compiled as two halves at once
+
+
+class _KernelPrinter(CPrinter):
+    """C statements that also record which node each statement binds."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        """Start as :class:`CPrinter` does."""
+        super().__init__(*args, **kwargs)
+        self.bound: list[int] = []
+
+    def bind(self, k: int, value: str) -> str:
+        """Emit ``t<k> = value``, noting node ``k``."""
+        self.bound.append(k)
+        return super().bind(k, value)
+
+
+def kernel_sources(graph: Graph, lanes: int = 1) -> list[str]:
+    """Return the C source(s) of the runtime kernel of ``graph`` (module docstring).
+
+    A graph of :data:`SPLIT_OPS` operations or more is printed as two translation units
+    (so that two compilers can run at once): ``armdyn_part1`` computes the second half of
+    the operations from the values of the first that it reads, which the kernel loop
+    passes in a small array ``s``; the first source holds the loop and the first half.
 
     Raises:
         ValueError: ``lanes`` is not 1 or one of :data:`VECTOR_MATH`, or the graph holds a
@@ -62,11 +84,12 @@ def kernel_source(graph: Graph, lanes: int = 1) -> str:
         raise ValueError(f"lanes={lanes!r}; allowed: 1, {', '.join(map(str, VECTOR_MATH))}")
     if any(op[0] == "pow" for op in graph.ops):
         raise ValueError("the kernel takes no powers; the closed form has none")
-    n = len(graph.inputs)
-    vector = lanes > 1
+    n, vector = len(graph.inputs), lanes > 1
+    kind = "vd" if vector else "double"
     functions = dict(zip(("cos", "sin"), VECTOR_MATH[lanes])) if vector else {}
-    printer = CPrinter("x{k}", "vd" if vector else "double", functions)
+    printer = _KernelPrinter("x{k}", kind, functions)
     outputs = walk(graph, printer)
+    cut = len(graph.ops) // 2 if len(graph.ops) >= SPLIT_OPS else len(graph.ops)
     head = ["double cos(double), sin(double), sqrt(double), fabs(double);"]
     if vector:
         head += [
@@ -75,33 +98,59 @@ def kernel_source(graph: Graph, lanes: int = 1) -> str:
             f"vd {functions['cos']}(vd), {functions['sin']}(vd);",
         ]
     store = "*(vdu *)&b[{row} * ld + r] = {value};" if vector else "b[{row} * ld + r] = {value};"
-    body = []
+    inputs = []
     for k in range(n):
         if vector:
             lanes_of = ", ".join(f"q[(r + {i}) * {n} + {k}]" for i in range(lanes))
-            body.append(f"const vd x{k} = {{{lanes_of}}};")
+            inputs.append(f"const vd x{k} = {{{lanes_of}}};")
         else:
-            body.append(f"const double x{k} = q[r * {n} + {k}];")
-        body.append(store.format(row=k, value=f"x{k}"))
-    body += printer.lines
+            inputs.append(f"const double x{k} = q[r * {n} + {k}];")
+    parts: list[list[str]] = [[], []]
+    for k, line in zip(printer.bound, printer.lines):
+        parts[k >= cut].append(line)
+    parts[0][:0] = [
+        line for k in range(n) for line in (inputs[k], store.format(row=k, value=f"x{k}"))
+    ]
+    parts[1][:0] = inputs
     for row, (node, value) in enumerate(zip(graph.outputs, outputs)):
         if value is not None:
             if vector and graph.ops[node][0] == "num":
                 value = f"(vd){{0}} + {value}"  # a number broadcast to every lane
-            body.append(store.format(row=n + row, value=value))
-    return "\n".join(
-        [
-            *head,
-            f"void {SYMBOL}(double *restrict b, const double *restrict q, long ld, long start,"
-            " long stop)",
-            "{",
-            f"  for (long r = start; r < stop; r += {lanes}) {{",
-            *("    " + line for line in body),
-            "  }",
-            "}",
-            "",
-        ]
+            parts[node >= cut and graph.ops[node][0] not in ("in", "num")].append(
+                store.format(row=n + row, value=value)
+            )
+    spilled = sorted(
+        {a for op in graph.ops[cut:] if op[0] not in ("in", "num") for a in op[1:] if a < cut}
+        - {k for k, op in enumerate(graph.ops) if op[0] in ("in", "num")}
     )
+    spilled = [a for a in spilled if a in set(printer.bound)]
+    parts[0] += [f"s[{i}] = t{a};" for i, a in enumerate(spilled)]
+    parts[1][:0] = [f"const {kind} t{a} = s[{i}];" for i, a in enumerate(spilled)]
+    signature = "(double *restrict b, const double *restrict q, long ld, long r, {} *restrict s)"
+    first, second = (f"static void armdyn_part0{signature.format(kind)}", "void armdyn_part1")
+    loop = [
+        f"void {SYMBOL}(double *restrict b, const double *restrict q, long ld, long start,"
+        " long stop)",
+        "{",
+        f"  {kind} s[{max(len(spilled), 1)}];",
+        f"  for (long r = start; r < stop; r += {lanes}) {{",
+        "    armdyn_part0(b, q, ld, r, s);",
+        *(["    armdyn_part1(b, q, ld, r, s);"] if cut < len(graph.ops) else []),
+        "  }",
+        "}",
+        "",
+    ]
+    one = [*head, first, "{", *("  " + x for x in parts[0]), "}", ""]
+    if cut == len(graph.ops):
+        return ["\n".join(one + loop)]
+    declare = f"void armdyn_part1{signature.format(kind)};"
+    two = [*head, f"{second}{signature.format(kind)}", "{", *("  " + x for x in parts[1]), "}", ""]
+    return ["\n".join([*one[:-1], declare, *one[-1:], *loop]), "\n".join(two)]
+
+
+def kernel_source(graph: Graph, lanes: int = 1) -> str:
+    """Return :func:`kernel_sources` as one translation unit."""
+    return "\n".join(kernel_sources(graph, lanes))
 
 
 def export_sources(graph: Graph, name: str, comment: str) -> tuple[str, str]:

@@ -262,23 +262,55 @@ def run_compiler(argv: list[str], folder: str) -> tuple[int, bytes]:
     return proc.returncode, stderr
 
 
-def compile_library(source: str, cc: str, flags: tuple[str, ...], library: str) -> None:
-    """Compile the C ``source`` into the shared library ``library`` with ``cc`` and ``flags``.
+def compile_library(sources: list[str], cc: str, flags: tuple[str, ...], library: str) -> None:
+    """Compile the C ``sources`` into the shared library ``library`` with ``cc`` and ``flags``.
+
+    Several sources are compiled at once, one compiler each, then linked.
 
     Raises:
-        NativeError: The compiler failed or wrote no library.
+        NativeError: A compiler failed or wrote no library.
     """
     folder = os.path.dirname(library)
-    c_file = library + ".c"
-    with open(c_file, "x", encoding="ascii") as handle:
-        handle.write(source)
+    files = [f"{library}.{k}.c" for k in range(len(sources))]
+    objects = [f"{library}.{k}.o" for k in range(len(sources))]
+    results: list = [None] * len(sources)
+
+    def one(k: int) -> None:
+        try:
+            argv = [cc, *flags, "-c", "-o", objects[k], files[k]]
+            results[k] = run_compiler(argv, folder)
+        except BaseException as exc:  # noqa: BLE001 - raised by the caller
+            results[k] = exc
+
     try:
-        code, stderr = run_compiler([cc, *flags, "-o", library, c_file], folder)
+        for path, source in zip(files, sources):
+            with open(path, "x", encoding="ascii") as handle:
+                handle.write(source)
+        if len(sources) == 1:
+            steps = [run_compiler([cc, *flags, "-o", library, files[0]], folder)]
+        else:
+            threads = [threading.Thread(target=one, args=(k,)) for k in range(1, len(sources))]
+            for thread in threads:
+                thread.start()
+            one(0)
+            for thread in threads:
+                thread.join()
+            for result in results:
+                if isinstance(result, BaseException):
+                    raise result
+            steps = [*results, run_compiler([cc, *flags, "-o", library, *objects], folder)]
     finally:
-        os.unlink(c_file)
-    if code != 0 or not os.path.isfile(library):
-        tail = stderr.decode("utf-8", "replace").strip().splitlines()[-1:] or ["-"]
-        raise NativeError(f"the C compiler {cc} failed (exit {code}): {tail[0][:200]}", value=cc)
+        for path in files + objects:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)
+    for code, stderr in steps:
+        if code != 0:
+            tail = stderr.decode("utf-8", "replace").strip().splitlines()[-1:] or ["-"]
+            raise NativeError(
+                f"the C compiler {cc} failed (exit {code}): {tail[0][:200]}", value=cc
+            )
+    if not os.path.isfile(library):
+        raise NativeError(f"the C compiler {cc} wrote no library", value=cc)
 
 
 def load_library(path: str) -> tuple[object, object]:
@@ -321,9 +353,10 @@ def kernel_for_graph(graph: Graph, library: str, cc: str, lanes: int) -> tuple[K
     Raises:
         NativeError: The compiler failed.
     """
-    from armdyn.codegen.c import kernel_source
+    from armdyn.codegen.c import kernel_sources
 
-    source = kernel_source(graph, lanes)
-    compile_library(source, cc, compile_flags(cc, lanes), library)
+    sources = kernel_sources(graph, lanes)
+    compile_library(sources, cc, compile_flags(cc, lanes), library)
+    source = "\n".join(sources)
     function, loaded = load_library(library)
     return Kernel(graph, len(graph.inputs), lanes, unwritten_rows(graph), function, loaded), source

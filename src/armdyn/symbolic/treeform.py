@@ -19,10 +19,12 @@ frame i. These are M = Σ m J_vᵀ J_v + J_ωᵀ R I Rᵀ J_ω and G = −Σ m J
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 
 import numpy as np
 
+from armdyn.digest import model_digest
 from armdyn.engine.structure import zero_masks
 from armdyn.errors import ModelError
 from armdyn.form import pairs
@@ -41,6 +43,9 @@ from armdyn.symbolic.trigpoly import (
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 ROUND_OFF = 1e-15  # absolute chop of kinematic intermediates (entries ≲ 1, lengths in m)
 CHOP = 1e-14  # relative round-off chopped from the explicit form's polynomials
+KEPT = 4  # robots whose explicit-form polynomials are kept in memory (by model digest)
+_KEPT: dict[str, tuple] = {}
+_LOCK = threading.Lock()
 
 
 def joint_axes(robot: Robot) -> tuple[list[bool], list[np.ndarray]]:
@@ -198,8 +203,24 @@ def explicit_polynomials(robot: Robot, progress: Callable[[str], None] | None = 
     b_ijk = ½(∂m_ij/∂q_k + ∂m_ik/∂q_j − ∂m_jk/∂q_i) differentiated exactly on the
     polynomials, B[i,(j,k)] = 2 b_ijk and C[i,j] = b_ijj. Entries that vanish by the
     chain's structure (:mod:`armdyn.engine.structure`) and round-off below
-    :data:`CHOP` of each term's largest coefficient are None.
+    :data:`CHOP` of each term's largest coefficient are None. The last :data:`KEPT`
+    robots' polynomials are kept by model digest (the closed form and the derivation of
+    one robot share them); the polynomials are not to be changed.
     """
+    key = model_digest(robot)
+    with _LOCK:
+        kept = _KEPT.get(key)
+    if kept is None:
+        kept = _explicit_polynomials(robot, progress)
+        with _LOCK:
+            _KEPT[key] = kept
+            while len(_KEPT) > KEPT:
+                _KEPT.pop(next(iter(_KEPT)))
+    return kept[0], list(kept[1])
+
+
+def _explicit_polynomials(robot: Robot, progress: Callable[[str], None] | None):
+    """Return (space, entries) of :func:`explicit_polynomials`, derived."""
     n, model = robot.n, robot.model
     space, mpoly, gpoly, _ = tree_form(robot, progress)
     for i in range(n):
