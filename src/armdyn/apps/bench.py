@@ -5,7 +5,7 @@ load), several repetitions each, and reports the medians per configuration [µs]
 their ratio armdyn / baseline. Baselines: the Pinocchio calls that give the same
 information, called directly (one configuration, or a Python loop over a batch), the
 seed's closed form written by hand in vectorised numpy, robotics-toolbox-python (when it
-is importable; never a dependency), a warm-cache derivation, and a bare ``import armdyn``.
+is importable; never a dependency), a derivation kept in memory, and a bare ``import armdyn``.
 """
 
 from __future__ import annotations
@@ -152,23 +152,23 @@ def empty_cache() -> Iterator[None]:
 
 
 def _derive(case: str, n: int, reps: int) -> Result:
-    """Cold-cache symbolic derivation (a fresh cache folder each time) vs a warm one."""
+    """A symbolic derivation from nothing kept against one kept in memory."""
     from armdyn.model import load
     from armdyn.params import planar_arm
-    from armdyn.symbolic.derivation import derive
+    from armdyn.symbolic.derivation import derive, forget
 
     cold, warm = [], []
     for _ in range(reps):
-        with empty_cache():
-            robot = load(planar_arm(n))
-            t = time.perf_counter()
-            derive(robot)
-            cold.append((time.perf_counter() - t) * 1e6)
-            t = time.perf_counter()
-            derive(robot)
-            warm.append((time.perf_counter() - t) * 1e6)
+        forget()
+        robot = load(planar_arm(n))
+        t = time.perf_counter()
+        derive(robot)
+        cold.append((time.perf_counter() - t) * 1e6)
+        t = time.perf_counter()
+        derive(robot)
+        warm.append((time.perf_counter() - t) * 1e6)
     return make_result(
-        case, n, statistics.median(cold), "derive, warm cache", statistics.median(warm)
+        case, n, statistics.median(cold), "derive, kept in memory", statistics.median(warm)
     )
 
 
@@ -219,7 +219,7 @@ def _rtb(robot, count: int, reps: int) -> Result | None:
 
 
 def reference_cases(robot, tag: str, quick: bool = False) -> list[Result]:
-    """Return ``TAG-single`` and ``TAG-batch``: the Pinocchio engine against direct calls.
+    """Return ``TAG-single-pin`` and ``TAG-batch-pin``: the Pinocchio engine against direct calls.
 
     One configuration against CRBA, the Coriolis matrix at each unit velocity and the
     gravity called directly; a batch (2,000 configurations, 100 with ``quick``) against
@@ -228,8 +228,8 @@ def reference_cases(robot, tag: str, quick: bool = False) -> list[Result]:
     count, reps = (20, 3) if quick else (50, 101)
     n, breps = (100, 3) if quick else (2000, 5)
     return [
-        _single(f"{tag}-single", robot, True, count, reps),
-        *_batch(f"{tag}-batch", robot, True, n, breps),
+        _single(f"{tag}-single-pin", robot, True, count, reps),
+        *_batch(f"{tag}-batch-pin", robot, True, n, breps),
     ]
 
 
@@ -247,11 +247,11 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
 
     results = []
     say("single-3link")
-    results.append(_single("single-3link", three, False, count, reps, "closed-form"))
+    results.append(_single("single-3link", three, False, count, reps, "auto"))
     say("single-3link-pin")
     results.append(_single("single-3link-pin", three, False, count, reps))
     say("batch-3link")
-    results += _batch("batch-3link", three, False, big_n, breps, "closed-form")
+    results += _batch("batch-3link", three, False, big_n, breps, "auto")
     for n in (6, 12, 24):
         say(f"planar-{n}")
         results.append(

@@ -7,16 +7,22 @@ form (:func:`armdyn.compile`) against
 - ``closed``: a batch of N configurations against the Pinocchio calls giving the same
   information (CRBA, the Coriolis matrix at each unit velocity, the gravity) in a Python
   loop over N/20 of them;
-- ``lambdify``: the batch against ``sympy.lambdify`` (numpy) of armdyn's own derivation
-  of the robot, the naive peer (same entries, evaluated term by term), on N/20 rows;
+- ``lambdify``: the batch on one thread against ``sympy.lambdify(..., cse=True)`` (numpy)
+  of armdyn's own derivation of the robot (the same entries), on N/20 rows;
+- ``symengine``: the batch on one thread against symengine's ``Lambdify`` of the same
+  entries compiled by LLVM with common subexpressions eliminated (``backend="llvm"``,
+  ``cse=True``), its peer at its best (when symengine is importable; never a
+  dependency);
 - ``write``: the batch against the memory-write bound of its output: ``np.empty`` and
   ``fill`` of arrays of the sizes of M, B, C, G for N configurations;
-- ``single-closed``: one configuration against the same Pinocchio calls, direct.
+- ``single``: one configuration with the default engine against the same Pinocchio
+  calls, direct.
 
 Also ``3link-write`` (the 3-link arm's batch against its write bound), ``workers``:
 N = 10⁶ (10⁴ with ``quick``) on all available cores against ``workers=1`` (3-link arm
 and erd:ur5; the pendulum with ``quick``), and ``build``: the first build of a robot's
-closed form in an empty cache against loading it from the cache (cold vs warm).
+closed form in an empty cache (the graph derived, printed and compiled) against loading
+its kernel from the cache in a new process's way (cold vs warm), for erd:ur5 and erd:panda.
 """
 
 from __future__ import annotations
@@ -47,16 +53,36 @@ def _closed(robot):
     return build_closed_form(robot)
 
 
-def _lambdified(robot) -> Callable[[np.ndarray], list]:
-    """Return f(Q) evaluating every entry of armdyn's derivation with sympy.lambdify."""
+def _entries(robot) -> tuple[list, list]:
+    """Return (q symbols, every entry of armdyn's derivation of ``robot`` with its numbers)."""
     import sympy as sp
 
     from armdyn.symbolic.derivation import derive
 
     d = derive(robot, symbolic=False)
-    entries = [sp.sympify(e) for e in list(d.M) + list(d.B) + list(d.C) + list(d.G)]
-    f = sp.lambdify(list(d.q), entries, "numpy")
+    return list(d.q), [sp.sympify(e) for e in list(d.M) + list(d.B) + list(d.C) + list(d.G)]
+
+
+def _lambdified(robot) -> Callable[[np.ndarray], list]:
+    """Return f(Q) evaluating every entry of armdyn's derivation with sympy.lambdify."""
+    import sympy as sp
+
+    q, entries = _entries(robot)
+    f = sp.lambdify(q, entries, "numpy", cse=True)
     return lambda Q: f(*Q.T)
+
+
+def _symengine(robot) -> Callable[[np.ndarray], np.ndarray] | None:
+    """Return f(Q) of symengine's LLVM Lambdify (cse on) of the entries, or None."""
+    try:
+        import symengine as se
+    except Exception:  # noqa: BLE001 - optional: any import failure skips the case
+        return None
+    q, entries = _entries(robot)
+    f = se.Lambdify(
+        [se.sympify(s) for s in q], [se.sympify(e) for e in entries], backend="llvm", cse=True
+    )
+    return lambda Q: f(Q)
 
 
 def _write_bound(N: int, n: int) -> Callable[[], None]:
@@ -85,7 +111,8 @@ def robot_cases(robot: object, N: int, reps: int, count: int = 200) -> list[Resu
     engine = _closed(robot)
     n, tag = robot.n, short(robot.name)
     Q = np.random.default_rng(4).uniform(-np.pi, np.pi, (N, n))
-    batch = lambda: engine.batch(Q)  # noqa: E731
+    batch = lambda: explicit_form(robot, Q)  # noqa: E731
+    one = lambda: engine.batch(Q, workers=1)  # noqa: E731
     base = direct_calls(robot, True)
     rows = Q[: max(1, N // 20)]
 
@@ -104,19 +131,33 @@ def robot_cases(robot: object, N: int, reps: int, count: int = 200) -> list[Resu
             loop_us / len(rows),
         )
     ]
-    us, lam_us = median_us(batch, 1, reps, lambda: lam(rows), 1)
+    us, lam_us = median_us(one, 1, reps, lambda: lam(rows), 1)
     results.append(
         make_result(
-            f"{tag}-lambdify", n, us / N, "sympy.lambdify of the derivation", lam_us / len(rows)
+            f"{tag}-lambdify",
+            n,
+            us / N,
+            "sympy.lambdify(cse=True) of the derivation, numpy",
+            lam_us / len(rows),
         )
     )
+    peer = _symengine(robot)
+    if peer is not None:
+        us, se_us = median_us(one, 1, reps, lambda: peer(Q), 1)
+        results.append(
+            make_result(
+                f"{tag}-symengine",
+                n,
+                us / N,
+                "symengine Lambdify(llvm, cse=True), 1 thread",
+                se_us / N,
+            )
+        )
     results.append(write_case(tag, robot, N, reps, Q))
     q = Q[0].copy()
-    us, base_us = median_us(
-        lambda: explicit_form(robot, q, "closed-form"), count, reps, lambda: base(q), count
-    )
+    us, base_us = median_us(lambda: explicit_form(robot, q), count, reps, lambda: base(q), count)
     results.append(
-        make_result(f"{tag}-single-closed", n, us, "crba + coriolis×n + gravity (direct)", base_us)
+        make_result(f"{tag}-single", n, us, "crba + coriolis×n + gravity (direct)", base_us)
     )
     return results
 
@@ -126,10 +167,12 @@ def write_case(tag: str, robot, N: int, reps: int, Q: np.ndarray | None = None) 
 
     The bound: ``np.empty`` + ``fill`` of arrays of the sizes of M, B, C, G for N rows.
     """
-    engine = _closed(robot)
+    from armdyn.apps.engines import explicit_form
+
+    _closed(robot)
     if Q is None:
         Q = np.random.default_rng(4).uniform(-np.pi, np.pi, (N, robot.n))
-    us, write_us = median_us(lambda: engine.batch(Q), 1, reps, _write_bound(N, robot.n), 1)
+    us, write_us = median_us(lambda: explicit_form(robot, Q), 1, reps, _write_bound(N, robot.n), 1)
     return make_result(
         f"{tag}-write", robot.n, us / N, "np.empty + fill of M, B, C, G", write_us / N
     )
@@ -151,25 +194,31 @@ def workers_case(name: str, robot, N: int, reps: int) -> Result:
 
 
 def build_case(name: str, reps: int) -> Result:
-    """Return the cold build of a closed form (empty cache) against a warm cache load [µs]."""
-    from armdyn.apps.engines import build_closed_form
+    """Return the cold build of a closed form (empty cache) against a warm cache load [µs].
+
+    Each build is of a fresh copy of the robot with every in-process memo cleared, so the
+    cold one derives, prints and compiles, and the warm one loads the cached kernel.
+    """
+    from armdyn.engine.closed import build
     from armdyn.model import load
+    from armdyn.symbolic import treeform
 
     cold, warm = [], []
     for _ in range(reps):
         with empty_cache():
+            treeform.forget()
             t = time.perf_counter()
-            build_closed_form(load(name))
+            build(load(name))
             cold.append((time.perf_counter() - t) * 1e6)
             t = time.perf_counter()
-            build_closed_form(load(name))  # a new robot: the derivation from the cache
+            build(load(name))
             warm.append((time.perf_counter() - t) * 1e6)
     robot = load(name)
     return make_result(
         f"build-{short(name)}",
         robot.n,
         statistics.median(cold),
-        "closed form from a cached derivation (warm)",
+        "its kernel loaded from the cache (warm)",
         statistics.median(warm),
     )
 
@@ -208,7 +257,7 @@ def run(
         tag = short(name)
         say(f"{tag}-workers")
         results.append(workers_case(tag, load(None if name == "3link" else name), big, reps))
-    build = "erd:double_pendulum" if quick else "erd:ur5"
-    say(f"build-{short(build)}")
-    results.append(build_case(build, 1 if quick else 3))
+    for build in ("erd:double_pendulum",) if quick else ("erd:ur5", "erd:panda"):
+        say(f"build-{short(build)}")
+        results.append(build_case(build, 1 if quick else 3))
     return results

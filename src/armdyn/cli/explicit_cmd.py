@@ -31,21 +31,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--engine",
         choices=ENGINES,
         default="auto",
-        help="engine: auto (Pinocchio for one configuration), pinocchio, "
-        "closed-form (generated from the derivation; arms from parameters)",
+        help="engine: auto (the closed form where the robot has one and a C compiler is "
+        "installed, else Pinocchio), pinocchio, closed-form (the robot's compiled closed form)",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def run(args: argparse.Namespace) -> int:
     """Print the explicit form; return 0."""
-    from armdyn.apps.engines import explicit_form
+    from armdyn.apps.engines import auto_reason, explicit_form
     from armdyn.apps.report import explicit_json, explicit_text
 
     robot = load_robot(args)
-    form = explicit_form(robot, q_of(args, robot.n), engine=args.engine)
+    q = q_of(args, robot.n)
+    form = explicit_form(robot, q, engine=args.engine)
+    why = auto_reason(robot, (robot.n,))[1] if args.engine == "auto" else "asked for"
     if args.json:
-        print(json.dumps(explicit_json(form, robot=robot.name, joints=robot.joint_names)))
+        data = explicit_json(form, robot=robot.name, joints=robot.joint_names)
+        data["engine_reason"] = why
+        print(json.dumps(data))
     else:
-        print(explicit_text(form, robot=robot.name, source=robot.source, joints=robot.joint_names))
+        text = explicit_text(form, robot=robot.name, source=robot.source, joints=robot.joint_names)
+        print(text.replace(f"engine: {form.engine}", f"engine: {form.engine} ({why})", 1))
     return 0

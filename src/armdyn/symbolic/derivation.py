@@ -242,6 +242,13 @@ def derive(
     )
 
 
+def forget() -> None:
+    """Drop every kept derivation (for timing a cold one)."""
+    with _LOCK:
+        _DERIVED.clear()
+    _planar_terms.cache_clear()
+
+
 def _derived(robot: Robot, symbolic: bool, progress: Progress) -> Derivation:
     """Return the derivation of ``robot`` (its matrices kept immutable)."""
     if robot.dh is not None:

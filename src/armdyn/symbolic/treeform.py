@@ -219,6 +219,12 @@ def explicit_polynomials(robot: Robot, progress: Callable[[str], None] | None = 
     return kept[0], list(kept[1])
 
 
+def forget() -> None:
+    """Drop the kept polynomials (for timing a cold build)."""
+    with _LOCK:
+        _KEPT.clear()
+
+
 def _explicit_polynomials(robot: Robot, progress: Callable[[str], None] | None):
     """Return (space, entries) of :func:`explicit_polynomials`, derived."""
     n, model = robot.n, robot.model
