@@ -17,17 +17,17 @@ CASES = {
     "planar-6",
     "planar-12",
     "planar-24",
-    "ur5-single",
-    "ur5-batch",
-    "panda-single",
-    "panda-batch",
+    "ur5-single-pin",
+    "ur5-batch-pin",
+    "panda-single-pin",
+    "panda-batch-pin",
     "derive-3link",
     "derive-4link",  # derive-6link but with --quick
     "main-job",
     "dpend-closed",
     "dpend-lambdify",
     "dpend-write",
-    "dpend-single-closed",
+    "dpend-single",
     "3link-write",
     "dpend-workers",
     "build-dpend",
@@ -51,6 +51,8 @@ def test_every_case_is_present_with_its_baselines(quick_json):
     want = set(CASES)
     if importlib.util.find_spec("roboticstoolbox") is not None:
         want.add("rtb-3link")
+    if importlib.util.find_spec("symengine") is not None:
+        want.add("dpend-symengine")
     assert set(cases) == want, f"cases: {sorted(set(cases) ^ want)} differ"
     batch3 = {r["baseline"] for r in quick_json if r["case"] == "batch-3link"}
     assert len(batch3) == 2 and any("seed" in b for b in batch3), (
@@ -58,7 +60,7 @@ def test_every_case_is_present_with_its_baselines(quick_json):
     )
     sizes = {r["case"]: r["n"] for r in quick_json}
     assert (sizes["planar-6"], sizes["planar-12"], sizes["planar-24"]) == (6, 12, 24), "n"
-    assert (sizes["ur5-single"], sizes["panda-single"], sizes["single-3link"]) == (6, 9, 3), "n"
+    assert (sizes["ur5-single-pin"], sizes["panda-single-pin"], sizes["single-3link"]) == (6, 9, 3), "n"
 
 
 @pytest.mark.slow  # the first of them runs bench --quick (about 5 s)
@@ -102,7 +104,9 @@ def test_bench_takes_robots_and_runs_their_cases(tmp_path):
     result = run_armdyn("bench", "urdf/rp_arm.toml", "--quick", "--json")
     assert result.returncode == 0, f"bench urdf/rp_arm.toml: {result.stderr}"
     cases = [r["case"] for r in json.loads(result.stdout)]
-    want = ["single", "batch", "closed", "lambdify", "write", "single-closed"]
+    want = ["single-pin", "batch-pin", "closed", "lambdify", "write", "single"]
+    if importlib.util.find_spec("symengine") is not None:
+        want.insert(4, "symengine")
     assert cases == [f"rp_arm-{c}" for c in want], f"cases of one robot: {cases}"
 
 

@@ -12,6 +12,7 @@ from conftest import run_armdyn
 from sympy.parsing.sympy_parser import parse_expr
 
 import armdyn
+from armdyn.codegen.numpy_ import derivation_module
 from armdyn.params import random_arm
 from armdyn.symbolic import formats
 from armdyn.symbolic.derivation import derive
@@ -183,7 +184,7 @@ def _import_module(source, path):
 @pytest.mark.parametrize("robot", ["urdf/three_link.toml", "random5", "erd:ur5"])
 def test_python_module_matches_pinocchio(robot, tmp_path):
     rob = armdyn.load(random_arm(5, seed=11) if robot == "random5" else robot)
-    source = formats.to_python(derive(rob))
+    source = derivation_module(derive(rob))
     assert "import armdyn" not in source and "sympy" not in source, f"{robot}: imports"
     mod = _import_module(source, tmp_path / "generated_form.py")
     q = np.random.default_rng(4).uniform(-np.pi, np.pi, (20, rob.n))
@@ -199,7 +200,7 @@ def test_python_module_matches_pinocchio(robot, tmp_path):
 
 def test_python_module_overrides(tmp_path):
     arm = random_arm(3, seed=8)
-    mod = _import_module(formats.to_python(derive(arm)), tmp_path / "arm3.py")
+    mod = _import_module(derivation_module(derive(arm)), tmp_path / "arm3.py")
     assert set(mod.PARAMETERS) >= {"L1", "r2", "m3", "Izz1", "g"}, "PARAMETERS names"
     heavier = armdyn.params.Arm(
         links=(

@@ -1,8 +1,10 @@
 """Imports point down the layers only, and no module imports itself back (ast, lazy too).
 
 Layers, bottom up (docs/DESIGN.md, "Architecture"): core ``armdyn/*.py`` → ``engine/`` →
-``symbolic/`` → ``apps/`` → ``cli/``; the facade ``armdyn/__init__.py`` may import
-anything, and nothing imports it except for ``__version__``.
+``symbolic/`` → ``codegen/`` → ``apps/`` → ``cli/``; the facade ``armdyn/__init__.py`` may import
+anything, and nothing imports it except for ``__version__``. The one exception: the verb
+methods of ``Robot`` (``robot.export(…)`` = ``armdyn.export(robot, …)``) import their verb
+inside the method, a thin call up to the layer that defines it.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import pytest
 from conftest import REPO
 
 PACKAGE = REPO / "src" / "armdyn"
-LAYERS = ("core", "engine", "symbolic", "apps", "cli")
+LAYERS = ("core", "engine", "symbolic", "codegen", "apps", "cli")
 
 
 def module_name(path):
@@ -29,11 +31,25 @@ def layer(name):
     return 0
 
 
+def verb_methods(tree):
+    """Return the nodes inside the methods of a class named Robot (its verb methods)."""
+    inside = set()
+    for cls in ast.walk(tree):
+        if isinstance(cls, ast.ClassDef) and cls.name == "Robot":
+            for method in cls.body:
+                if isinstance(method, ast.FunctionDef):
+                    inside.update(map(id, ast.walk(method)))
+    return inside
+
+
 def imports_of(path):
     """Return {imported armdyn module: [names]} of every import in the file, lazy ones too."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
+    exempt = verb_methods(tree)
     found = {}
     for node in ast.walk(tree):
+        if id(node) in exempt:
+            continue
         if isinstance(node, ast.Import):
             for alias in node.names:
                 if alias.name.startswith("armdyn"):

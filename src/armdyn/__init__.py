@@ -6,9 +6,9 @@ it with the engine asked for ("auto", "pinocchio" or "closed-form");
 :func:`compile` builds a robot's closed-form engine.
 """
 
-from armdyn.apps.engines import build_closed_form
-from armdyn.apps.engines import explicit_form
+from armdyn.apps.engines import build_closed_form, explicit_form
 from armdyn.apps.torques import Torques, torques
+from armdyn.codegen.export import export
 from armdyn.engine.base import Engine
 from armdyn.engine.closed import ClosedFormEngine
 from armdyn.engine.reference import PinocchioEngine
@@ -33,6 +33,7 @@ __all__ = [
     "__version__",
     "build_closed_form",
     "explicit_form",
+    "export",
     "load",
     "read_params",
     "torques",

@@ -91,6 +91,14 @@ class Robot:
         """Return the gravity as ``(gx, gy, gz) m/s²`` for outputs."""
         return "(" + ", ".join(f"{g:g}" for g in self.gravity) + ") m/s²"
 
+    def export(
+        self, format: str, directory: str | os.PathLike[str], name: str | None = None
+    ) -> list[Path]:
+        """Write the robot's closed form as code; equals ``armdyn.export(self, …)``."""
+        from armdyn.codegen.export import export  # the verb's layer is above this one
+
+        return export(self, format, directory, name)
+
 
 def robot_from_urdf(
     text: str | bytes,

@@ -2,7 +2,7 @@
 
 For each robot (:data:`ROBOTS`: erd:ur5, erd:panda and the PUMA 560 in standard DH; the
 robots named on the command line; a 2-joint robot with ``quick``), the robot's closed
-form (:func:`armdyn.compile`) against
+form (:func:`armdyn.build_closed_form`) against
 
 - ``closed``: a batch of N configurations against the Pinocchio calls giving the same
   information (CRBA, the Coriolis matrix at each unit velocity, the gravity) in a Python

@@ -37,7 +37,8 @@ ENGINES = ("auto", "pinocchio", "closed-form")
 AUTO_BATCH_N = 1_000  # batches from this size get the closed form under "auto"
 
 _CLOSED: weakref.WeakKeyDictionary[Robot, ClosedFormEngine] = weakref.WeakKeyDictionary()
-_SINGLE: weakref.WeakKeyDictionary[Robot, tuple] = weakref.WeakKeyDictionary()
+# id(robot): (weak reference to it, the thread of a Pinocchio engine or None, the engine)
+_SINGLE: dict[int, tuple] = {}
 _REFUSED: weakref.WeakKeyDictionary[Robot, str | None] = weakref.WeakKeyDictionary()
 _LOCK = threading.Lock()
 _LOCAL = threading.local()
@@ -133,11 +134,17 @@ def engine_for(robot: Robot, engine: str, shape: tuple[int, ...]) -> Engine:
     """
     if engine == "auto":
         if len(shape) == 1:
-            kept = _SINGLE.get(robot)
-            if kept is not None and kept[0] is _thread_of(kept[1]):
-                return kept[1]
+            kept = _SINGLE.get(id(robot))
+            if kept is not None and kept[0]() is robot:
+                if kept[1] is None or kept[1] is threading.current_thread():
+                    return kept[2]
             chosen = engine_for(robot, auto_engine(robot, shape), shape)
-            _SINGLE[robot] = (_thread_of(chosen), chosen)
+            key = id(robot)
+            _SINGLE[key] = (
+                weakref.ref(robot, lambda _: _SINGLE.pop(key, None)),
+                _thread_of(chosen),
+                chosen,
+            )
             return chosen
         engine = auto_engine(robot, shape)
     if engine == "pinocchio":

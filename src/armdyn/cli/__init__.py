@@ -17,7 +17,18 @@ from typing import Any
 
 from armdyn.errors import ArmdynError, near_names
 
-COMMANDS = ("urdf", "explicit", "derive", "check", "view", "explore", "torques", "bench", "robots")
+COMMANDS = (
+    "urdf",
+    "explicit",
+    "derive",
+    "check",
+    "view",
+    "explore",
+    "torques",
+    "export",
+    "bench",
+    "robots",
+)
 _MODULES = {
     "urdf": "urdf_cmd",
     "explicit": "explicit_cmd",
@@ -26,6 +37,7 @@ _MODULES = {
     "view": "view_cmd",
     "explore": "explore_cmd",
     "torques": "torques_cmd",
+    "export": "export_cmd",
     "bench": "bench_cmd",
     "robots": "robots_cmd",
 }
@@ -42,6 +54,7 @@ examples:
   armdyn explicit arm.toml --q 0,1.57 --gravity 0,0,-9.81
   armdyn explicit erd:panda --q 0,0,0,-1,0,1,0 --lock panda_finger_joint1 \
       --lock panda_finger_joint2=0.02
+  armdyn export erd:ur5 --format c -o out  out/ur5.h, out/ur5.c (also numpy, jax, casadi)
   armdyn robots                           the erd: robots with their joint counts
 
 ARMDYN_DEBUG=1 adds the traceback to every error.

@@ -56,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
     check_derive_size(robot.n, args.force)
     if args.output is not None:
         check_target(args.output)  # fail before a long derivation, not after; '' refused
+    from armdyn.codegen.numpy_ import derivation_module
     from armdyn.symbolic import formats  # sympy: ~1 s, once the input is valid
     from armdyn.symbolic.derivation import derive
 
@@ -69,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         render = {
             "markdown": formats.to_markdown,
             "latex": formats.to_latex,
-            "python": formats.to_python,
+            "python": derivation_module,
             "toml": formats.to_toml,
         }[args.format]
         text = render(d)

@@ -10,8 +10,8 @@ code would not beat Pinocchio. Others stay on Pinocchio, and :func:`why_not` say
 "auto" asks one thing more of a URDF robot (:func:`why_slow`): at most
 :data:`MAX_TILTED_FRAMES` joint frames turned off the coordinate axes. Each such frame
 multiplies the terms of the closed form: erd:xarm7's six frames (rpy 1.5708, not π/2)
-take minutes to derive and compile, where its Pinocchio loop over 100,000 configurations
-takes seconds. :func:`armdyn.compile` still builds such a robot's closed form on request.
+give 129,000 terms and a graph of 151,000 operations (the Panda: 9,200), which takes
+minutes to compile. :func:`armdyn.build_closed_form` still builds it on request.
 """
 
 from __future__ import annotations
@@ -21,7 +21,6 @@ from typing import Any
 MAX_LINKS = 6  # arms with more links stay on Pinocchio
 MAX_TREE_REVOLUTE = 7  # URDF robots with more revolute joints stay on Pinocchio
 MAX_TREE_JOINTS = 9  # … and with more joints in all
-TREE_BUILD_N = 100_000  # batch size from which a URDF robot gets its closed form built
 MAX_TILTED_FRAMES = 2  # URDF joint frames off the axes that "auto" still builds code for
 AXIS_TOL = 1e-9  # a frame is on the axes when its rotation's entries are this close to 0, ±1
 _ONE_AXIS = {"RX", "RY", "RZ", "PX", "PY", "PZ", "RevoluteUnaligned", "PrismaticUnaligned"}
@@ -88,5 +87,5 @@ def why_slow(robot: Any) -> str | None:
     return (
         f"{len(tilted)} joint frames are turned off the coordinate axes ('{tilted[0]}', …), "
         f"more than {MAX_TILTED_FRAMES}: its closed form would take minutes to build "
-        "(armdyn.compile builds it on request)"
+        "(armdyn.build_closed_form builds it on request)"
     )
