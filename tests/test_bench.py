@@ -60,7 +60,11 @@ def test_every_case_is_present_with_its_baselines(quick_json):
     )
     sizes = {r["case"]: r["n"] for r in quick_json}
     assert (sizes["planar-6"], sizes["planar-12"], sizes["planar-24"]) == (6, 12, 24), "n"
-    assert (sizes["ur5-single-pin"], sizes["panda-single-pin"], sizes["single-3link"]) == (6, 9, 3), "n"
+    assert (sizes["ur5-single-pin"], sizes["panda-single-pin"], sizes["single-3link"]) == (
+        6,
+        9,
+        3,
+    ), "n"
 
 
 @pytest.mark.slow  # the first of them runs bench --quick (about 5 s)
