@@ -1,21 +1,27 @@
-"""Shared test set-up: one derivation cache for the whole run, and common helpers."""
+"""Shared test set-up: one kernel cache for the whole run, and common helpers."""
 
 from __future__ import annotations
 
+import fcntl
+import io
 import json
 import os
+import re
 import select
+import signal
 import socket
 import subprocess
 import sys
 import tempfile
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-# One fresh derivation cache for the run, never ~/.cache: xdist's workers inherit it from
-# the controller (so a robot derived by one worker is read by the other), as do the CLI
+# One fresh kernel cache for the run, never ~/.cache: xdist's workers inherit it from the
+# controller (so a kernel compiled by one worker is loaded by the other), as do the CLI
 # subprocesses. Tests that need an empty cache use the ``private_cache`` fixture.
 os.environ.setdefault("ARMDYN_CACHE_DIR", tempfile.mkdtemp(prefix="armdyn-test-cache-"))
 # Bytecode is kept even where the environment says not to (PYTHONDONTWRITEBYTECODE): the
@@ -201,22 +207,16 @@ def toml_text(data: dict) -> str:
 
 
 def _rx(a: float):
-    import numpy as np
-
     c, s = np.cos(a), np.sin(a)
     return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
 
 
 def _rz(a: float):
-    import numpy as np
-
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
 
 
 def _tr(x: float, z: float):
-    import numpy as np
-
     t = np.eye(4)
     t[0, 3], t[2, 3] = x, z
     return t
@@ -225,7 +225,7 @@ def _tr(x: float, z: float):
 def dh_frames(arm, q):
     """Return frames 1…n of a DH arm at q (4 × 4, base frame), straight from the table."""
     frames = []
-    t = _eye4()
+    t = np.eye(4)
     for link, qi in zip(arm.links, q):
         theta = link.theta + (0.0 if link.joint == "prismatic" else qi)
         d = link.d + (qi if link.joint == "prismatic" else 0.0)
@@ -239,8 +239,6 @@ def dh_frames(arm, q):
 
 def dh_potential(arm, q, gravity):
     """Return the potential energy −Σ m gᵀ p_c of a DH arm at q [J]."""
-    import numpy as np
-
     total = 0.0
     for f, link in zip(dh_frames(arm, q), arm.links):
         total -= link.m * float(np.dot(gravity, f[:3, :3] @ np.array(link.com) + f[:3, 3]))
@@ -249,17 +247,9 @@ def dh_potential(arm, q, gravity):
 
 def _cross(a, b):
     """Return the cross product of two 3-vectors (numpy's np.cross is slow on one pair)."""
-    import numpy as np
-
     return np.array(
         [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
     )
-
-
-def _eye4():
-    import numpy as np
-
-    return np.eye(4)
 
 
 def dh_reference(arm, q, gravity):
@@ -270,24 +260,11 @@ def dh_reference(arm, q, gravity):
     Σ m Jvᵀ J̇v q̇ + Jωᵀ (I α + ω × I ω) evaluated at q̇ = e_j and e_j + e_k give
     C[:, j] = h(e_j) and B[:, (j,k)] = h(e_j + e_k) − h(e_j) − h(e_k).
     """
-    import numpy as np
-
     n = arm.n
     q = np.asarray(q, dtype=float)
-    frames, axes, points = [], [], []
-    t = np.eye(4)
-    for link, qi in zip(arm.links, q):
-        theta = link.theta + (0.0 if link.joint == "prismatic" else qi)
-        d = link.d + (qi if link.joint == "prismatic" else 0.0)
-        if arm.convention == "dh":
-            axes.append(t[:3, 2].copy())
-            points.append(t[:3, 3].copy())
-            t = t @ _rz(theta) @ _tr(0.0, d) @ _tr(link.a, 0.0) @ _rx(link.alpha)
-        else:
-            t = t @ _rx(link.alpha) @ _tr(link.a, 0.0) @ _rz(theta) @ _tr(0.0, d)
-            axes.append(t[:3, 2].copy())
-            points.append(t[:3, 3].copy())
-        frames.append(t)
+    frames = dh_frames(arm, q)  # joint i's axis: z of frame i − 1 (dh) or of frame i (mdh)
+    joints = frames if arm.convention == "mdh" else [np.eye(4), *frames[:-1]]
+    axes, points = [f[:3, 2] for f in joints], [f[:3, 3] for f in joints]
     revolute = [link.joint == "revolute" for link in arm.links]
     coms = [f[:3, :3] @ np.array(link.com) + f[:3, 3] for f, link in zip(frames, arm.links)]
     inertias = [f[:3, :3] @ link.inertia @ f[:3, :3].T for f, link in zip(frames, arm.links)]
@@ -466,8 +443,6 @@ def start_armdyn(*args: str, path: str, stderr=subprocess.PIPE):
     ``line`` is the first line it printed and ``match`` that of its URL
     ``http://127.0.0.1:PORT/PATH`` in it (None if there is none).
     """
-    import re
-
     proc = ArmdynPopen(
         args,
         stdout=subprocess.PIPE,
@@ -481,9 +456,6 @@ def start_armdyn(*args: str, path: str, stderr=subprocess.PIPE):
 
 def stop_server(proc: subprocess.Popen, what: str) -> None:
     """Send SIGTERM; assert exit status 0 and that no process of its tree is left."""
-    import signal
-    import time
-
     import psutil
 
     pids = [p.pid for p in tree_of(proc.pid)]
@@ -528,8 +500,6 @@ def built_once(folder: Path, name: str, make) -> Path:
     A file lock serialises the processes that need it: the first makes it, the others
     wait and reuse it (expensive outputs such as explorer pages are built once a run).
     """
-    import fcntl
-
     path = folder / name
     with open(folder / f"{name}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
@@ -582,8 +552,6 @@ class ExplorerPage:
 
     def values(self, attr: str):
         """Return the values of the sliders ``[attr]`` (clamped to their ranges), an array."""
-        import numpy as np
-
         return np.array(
             self.page.evaluate(
                 f"() => [...document.querySelectorAll('input[{attr}]')].map(s => s.valueAsNumber)"
@@ -600,9 +568,7 @@ class ExplorerPage:
 
     def canvas(self):
         """Return the scene's canvas as an RGB array in [0, 1]."""
-        import io
 
-        import numpy as np
         from PIL import Image
 
         self.page.evaluate(
@@ -684,8 +650,6 @@ def open_explorers(browser, explore_pages):
 
 def explicit_json(robot: str | None, q) -> dict:
     """Return ``armdyn explicit ROBOT --q … --json`` (a separate process)."""
-    import json
-
     res = run_armdyn(
         "explicit",
         *([robot] if robot else []),
@@ -699,8 +663,6 @@ def explicit_json(robot: str | None, q) -> dict:
 
 def entries_by_name(robot, ref: dict) -> dict:
     """Return {entry name: (term, value, scale of its term)} of ``explicit --json``."""
-    import numpy as np
-
     from armdyn.form import entry_name
 
     n, out = robot.n, {}
@@ -714,34 +676,69 @@ def entries_by_name(robot, ref: dict) -> dict:
 
 
 # -- engines and arrays (shared by the engine, codegen and check tests) -------------------
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-
-
 @pytest.fixture
 def private_cache(tmp_path, monkeypatch):
-    """A fresh derivation cache folder for one test; returns its path."""
+    """A fresh, empty ``ARMDYN_CACHE_DIR`` (the kernel cache) for one test; returns its path."""
     monkeypatch.setenv("ARMDYN_CACHE_DIR", str(tmp_path / "cache"))
     return tmp_path / "cache"
 
 
-def entry_data(path):
-    """Return the JSON data of a cache entry file (after its MAC line)."""
-    head, _, body = path.read_text().partition("\n")
-    assert head.startswith("armdyn-hmac-sha256 "), f"{path.name}: sealed"
-    return json.loads(body)
+# planar arms of random parameters and gravity, DH arms with prismatic joints and armature
+SAMPLE_ROBOTS = [*(f"planar{n}" for n in range(1, 8)), "urdf/rp_arm.toml", "urdf/stanford.toml"]
+SAMPLE_ROBOTS += ["mdh-random4", "erd:ur5", "erd:panda"]
 
 
-def seal_entry(path, data):
-    """Write ``data`` as the entry ``path`` sealed with its folder's key, as an attacker
-    who could read the key would; the readers must still refuse what is hostile in it."""
-    import hashlib
-    import hmac
+def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
+    """Run a test that takes ``sample_robot`` on every robot of SAMPLE_ROBOTS."""
+    if "sample_robot" in metafunc.fixturenames:
+        metafunc.parametrize("sample_robot", SAMPLE_ROBOTS, indirect=True, scope="session")
 
-    key = bytes.fromhex((path.parent / "key").read_text())
-    body = data if isinstance(data, str) else json.dumps(data)
-    mac = hmac.new(key, f"{path.stem}\n{body}".encode(), hashlib.sha256).hexdigest()
-    path.write_text(f"armdyn-hmac-sha256 {mac}\n{body}")
+
+@pytest.fixture(scope="session")
+def sample_robot(request):
+    """The robot of SAMPLE_ROBOTS named by the test's parameter, loaded once a session."""
+    import armdyn
+    from armdyn.dh import random_dh_arm
+    from armdyn.params import random_arm
+
+    name = request.param
+    if name.startswith("planar"):
+        n = int(name[6:])
+        gravity = tuple(np.random.default_rng(n).uniform(-12.0, 12.0, 3))
+        return armdyn.load(random_arm(n, seed=300 + n), gravity=gravity)
+    return armdyn.load(random_dh_arm(4, 2, "mdh") if name == "mdh-random4" else name)
+
+
+@pytest.fixture(scope="session")
+def assert_pinocchio():
+    """Assert M, B, C, G at Q ((N, n) or (n,)) equal Pinocchio's to ``rtol`` of each term's
+    largest magnitude (at least 1e-4 of all terms': a term of round-off), structural zeros
+    exactly 0.0. Pinocchio is called here: crba, G, C[:, j] = rnea(q, e_j, 0) − G and
+    B[:, (j,k)] = rnea(q, e_j + e_k, 0) − G − C[:, j] − C[:, k]."""
+    import pinocchio as pin
+
+    from armdyn.engine.structure import zero_masks
+    from armdyn.form import pairs
+
+    def check(robot, Q, got, case: str, rtol: float = 1e-10) -> None:
+        model, data, n = robot.model, robot.model.createData(), robot.n
+        Q, eye, p = np.reshape(Q, (-1, n)), np.eye(n), len(pairs(n))
+        want = np.zeros((len(Q), n, 2 * n + p + 1))  # M | B | C | G
+        for s, q in enumerate(Q):
+            g = pin.computeGeneralizedGravity(model, data, q).copy()
+            velocities = [*eye, *(eye[j] + eye[k] for j, k in pairs(n))]
+            h = [pin.rnea(model, data, q, v, 0 * v) - g for v in velocities]
+            b = [h[n + c] - h[j] - h[k] for c, (j, k) in enumerate(pairs(n))]
+            M = pin.crba(model, data, q)
+            want[s] = np.column_stack([np.triu(M) + np.triu(M, 1).T, *b, *h[:n], g])
+        cuts = np.split(want, np.cumsum([n, p, n]), axis=2)
+        floor = max(1e-4 * float(np.abs(want).max(initial=0.0)), 1e-300)  # terms of round-off
+        for term, a, b, zero in zip("MBCG", got, cuts, (None, *zero_masks(n), None)):
+            a = np.reshape(a, b.shape)
+            close(a, b, f"{case}: {term}", rtol, max(float(np.abs(b).max(initial=0.0)), floor))
+            assert zero is None or np.all(a[:, zero] == 0.0), f"{case}: {term}'s structural zeros"
+
+    return check
 
 
 def configurations(robot, count, seed):
@@ -750,6 +747,12 @@ def configurations(robot, count, seed):
     lo = np.maximum(robot.model.lowerPositionLimit, -np.pi)
     hi = np.minimum(robot.model.upperPositionLimit, np.pi)
     return rng.uniform(lo, hi, (count, robot.n))
+
+
+@pytest.fixture(scope="session")
+def random_q():
+    """:func:`configurations`: (robot, count, seed) → configurations within the limits."""
+    return configurations
 
 
 def close(got, expected, case, rtol=1e-10, scale=None):
@@ -763,12 +766,6 @@ def close(got, expected, case, rtol=1e-10, scale=None):
         scale = max(np.abs(expected).max(initial=0.0), 1e-300)
     err = np.abs(got - expected).max(initial=0.0)
     assert err <= rtol * scale, f"{case}: error {err:.3e} > {rtol:g} × scale {scale:.3e}"
-
-
-def assert_form_close(form, expected, case, rtol=1e-10):
-    """Assert an ExplicitForm's M, B, C, G match ``expected`` (M, B, C, G) term by term."""
-    for name, exp in zip("MBCG", expected):
-        close(getattr(form, name), exp, f"{case}, {name}", rtol)
 
 
 def finite_difference_terms(robot, q, step=1e-6):

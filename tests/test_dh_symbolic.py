@@ -6,19 +6,19 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 import sympy as sp
-from conftest import REPO
 
 import armdyn
+from armdyn.apps.crosscheck import evaluate_derivation
 from armdyn.apps.solution import parse_expression
 from armdyn.cli import main
 from armdyn.dh import DHArm, DHLink, random_dh_arm
 from armdyn.params import JointLimits
 from armdyn.symbolic.derivation import derive
-from armdyn.symbolic.evaluate import evaluate_derivation
 from armdyn.symbolic.formats import to_solution_syntax
 from armdyn.symbolic.notation import symbol
 
@@ -63,6 +63,7 @@ SPATIAL = DHArm(
     convention="dh",
     name="elbow",
 )
+REPO = Path(__file__).resolve().parents[1]
 RP_STANDARD = REPO / "urdf" / "rp_arm.toml"
 
 
@@ -317,3 +318,14 @@ def test_check_solution_reports_a_wrong_dh_entry(tmp_path, capsys):
     assert len(lines) == 1, f"symbolic difference of m11:\n{out}"
     diff = parse_expression(lines[0].split(" = ", 1)[1], 2)
     assert sp.expand(diff - parse_expression("m2*q2**2", 2)) == 0, f"difference: {diff}"
+
+
+def test_a_planar_arm_of_the_same_numbers_lends_no_symbols():
+    """urdf/three_link.toml and three_link_dh.toml are one model (one digest): each one's
+    derivation has its own file's symbols, whichever was derived first."""
+    planar, dh = (
+        derive(armdyn.load(REPO / "urdf" / f"{n}.toml")) for n in ("three_link", "three_link_dh")
+    )
+    for case, d, own, other in (("planar", planar, "L1", "a1"), ("dh", dh, "a1", "L1")):
+        names = {s.name for s in d.M.free_symbols}
+        assert own in names and other not in names, f"three_link {case}: {sorted(names)}"

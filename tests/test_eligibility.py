@@ -5,6 +5,8 @@ from __future__ import annotations
 import pytest
 
 import armdyn
+from armdyn.apps.engines import AUTO_BATCH_N, auto_engine
+from armdyn.codegen.runtime import compiler
 from armdyn.engine import eligibility
 from armdyn.params import planar_arm
 
@@ -67,32 +69,27 @@ def _turned_joints(robot) -> list[str]:
 
 
 def test_xarm7s_frames_off_the_axes_keep_auto_on_pinocchio() -> None:
-    from armdyn.apps.engines import auto_engine
-
     robot = armdyn.load("erd:xarm7")
     tilted = eligibility.tilted_frames(robot)
     assert tilted == _turned_joints(robot) and len(tilted) == 6, f"xarm7: rpy 1.5708, {tilted}"
     assert eligibility.eligible(robot), "xarm7: its closed form can still be built on request"
     assert eligibility.why_slow(robot) == (
         "6 joint frames are turned off the coordinate axes ('joint2', …), more than 2: its "
-        "closed form would take minutes to build (armdyn.compile builds it on request)"
+        "closed form would take minutes to build (armdyn.build_closed_form builds it on request)"
     ), "xarm7: the reason is stated"
-    shape = (eligibility.TREE_BUILD_N, robot.n)
-    assert auto_engine(robot, shape) == "pinocchio", "xarm7: auto stays on Pinocchio"
+    for shape in ((robot.n,), (AUTO_BATCH_N, robot.n)):
+        assert auto_engine(robot, shape) == "pinocchio", f"xarm7, q of {shape}: on Pinocchio"
 
 
 @pytest.mark.parametrize(
     "name", ["erd:ur5", "erd:panda", "erd:kinova", "erd:z1", "urdf/puma560.toml", None]
 )
 def test_robots_quick_to_build_get_the_closed_form_under_auto(name) -> None:
-    from armdyn.apps.engines import auto_engine
-
+    if compiler() is None:
+        pytest.skip("no C compiler on PATH: auto gives batches only the closed form")
     robot = armdyn.load(name)
     case = name or "default"
     assert len(eligibility.tilted_frames(robot)) <= eligibility.MAX_TILTED_FRAMES, case
     assert eligibility.why_slow(robot) is None, f"{case}: quick to build"
-    big = eligibility.TREE_BUILD_N
-    assert auto_engine(robot, (big, robot.n)) == "closed-form", f"{case}: {big} rows, auto"
-    assert auto_engine(robot, (big - 1, robot.n)) == (
-        "closed-form" if robot.arm is not None else "pinocchio"
-    ), f"{case}: {big - 1} rows"
+    for shape in ((robot.n,), (AUTO_BATCH_N - 1, robot.n), (AUTO_BATCH_N, robot.n)):
+        assert auto_engine(robot, shape) == "closed-form", f"{case}, q of {shape}: auto"

@@ -1,4 +1,5 @@
-"""The tree-walking evaluator against sympy's own arbitrary-precision evaluation."""
+"""Sympy expressions as graphs (codegen.sympy_), evaluated with numpy (codegen.evaluate),
+against sympy's own arbitrary-precision evaluation."""
 
 from __future__ import annotations
 
@@ -8,10 +9,15 @@ import numpy as np
 import pytest
 import sympy as sp
 
-import armdyn
-from armdyn.params import random_arm
-from armdyn.symbolic.derivation import derive
-from armdyn.symbolic.evaluate import EvaluationError, compile_program, evaluate_derivation
+from armdyn.codegen.evaluate import evaluate
+from armdyn.codegen.sympy_ import EvaluationError, from_sympy
+
+
+def run(exprs, inputs, *values):
+    """Return the values of ``exprs`` over the symbols ``inputs`` at ``values``."""
+    shape = np.broadcast_shapes(*(np.shape(v) for v in values))
+    return evaluate(from_sympy(exprs, inputs), values, shape)
+
 
 x, y, z = sp.symbols("x y z")
 POINTS = np.random.default_rng(5).uniform(-2.0, 2.0, (7, 3))  # rows of (x, y, z)
@@ -32,7 +38,7 @@ CASES = {
 @pytest.mark.parametrize("name", CASES)
 def test_values_equal_sympy_at_high_precision(name):
     expr = CASES[name]
-    got = compile_program([expr], [x, y, z])(*POINTS.T)[0]
+    got = run([expr], [x, y, z], *POINTS.T)[0]
     assert got.shape == (len(POINTS),), f"{name}: shape {got.shape}"
     for row, value in zip(POINTS, got):
         exact = float(expr.evalf(30, subs=dict(zip((x, y, z), map(sp.Float, row)))))
@@ -41,22 +47,23 @@ def test_values_equal_sympy_at_high_precision(name):
         )
 
 
-def test_several_expressions_share_their_steps_and_inputs_broadcast():
+def test_several_expressions_share_their_subtrees_and_inputs_broadcast():
     common = sp.sin(x) * sp.cos(y)
-    program = compile_program([common + z, common * z, common], [x, y, z])
-    distinct = {common, sp.sin(x), sp.cos(y), common + z, common * z}
-    assert len(program.steps) == 3 + len(distinct), f"steps: {program.steps}"
-    a, b, c = program(np.array([0.1, 0.2]), 0.5, 3.0)
+    graph = from_sympy([common + z, sp.cos(common), common], [x, y, z])
+    distinct = {sp.sin(x), sp.cos(y), common, common + z, sp.cos(common)}
+    assert len(graph.ops) == 3 + len(distinct), f"sin(x)cos(y) made once: {graph.ops}"
+    a, b, c = evaluate(graph, [np.array([0.1, 0.2]), 0.5, 3.0], (2,))
     want = np.sin([0.1, 0.2]) * np.cos(0.5)
-    assert np.allclose(c, want, rtol=1e-15, atol=0), "sin(x)cos(y)"
-    assert np.allclose(a, want + 3.0, rtol=1e-15, atol=0), "sin(x)cos(y) + z"
-    assert np.allclose(b, want * 3.0, rtol=1e-15, atol=0), "sin(x)cos(y)·z"
+    assert np.array_equal(c, want), f"sin(x)cos(y): {c} != {want}"
+    assert np.array_equal(a, want + 3.0), f"sin(x)cos(y) + z: {a}"
+    assert np.array_equal(b, np.cos(want)), f"cos(sin(x)cos(y)): {b}"
 
 
 def test_a_negative_number_to_a_fractional_power_is_nan_and_infinities_stay():
     tiny = sp.Add(sp.pi, -3.141592653589793, evaluate=False)  # 0.0 in floating point
-    f = compile_program([x**0.5, 1 / x, x - x**2, 1 / tiny], [x])
-    root, inverse, finite, constant = f(np.array([-4.0, 0.0, 4.0]))
+    root, inverse, finite, constant = run(
+        [x**0.5, 1 / x, x - x**2, 1 / tiny], [x], np.array([-4.0, 0.0, 4.0])
+    )
     assert np.isnan(root[0]) and root[2] == 2.0, f"sqrt: {root}"
     assert np.isposinf(inverse[1]) and inverse[2] == 0.25, f"1/x: {inverse}"
     assert np.array_equal(finite, [-20.0, 0.0, -12.0]), f"x - x²: {finite}"
@@ -100,7 +107,7 @@ def test_whatever_the_solution_parser_accepts_evaluates_as_lambdify_does():
         except SolutionError:
             continue
         inputs = [*q, *values]
-        got = compile_program([expr], inputs)(*Q.T, *values.values())[0]
+        got = run([expr], inputs, *Q.T, *values.values())[0]
         with np.errstate(all="ignore"):
             want = sp.lambdify(inputs, expr, "numpy")(*Q.T, *values.values())
         want = np.broadcast_to(np.asarray(want, dtype=complex), got.shape)
@@ -125,13 +132,13 @@ def test_whatever_the_solution_parser_accepts_evaluates_as_lambdify_does():
 )
 def test_what_it_cannot_evaluate_is_refused(expr, inputs, message):
     with pytest.raises(EvaluationError) as info:
-        compile_program([expr], inputs)
+        from_sympy([expr], inputs)
     assert message in str(info.value), f"{expr}: {info.value}"
 
 
 def test_wrong_number_of_values_is_refused():
-    with pytest.raises(EvaluationError, match="1 values for 2 inputs; one each for x, y"):
-        compile_program([x + y], [x, y])(1.0)
+    with pytest.raises(ValueError, match="1 inputs given; the graph takes 2"):
+        evaluate(from_sympy([x + y], [x, y]), [1.0])
 
 
 def test_intermediates_are_dropped_after_their_last_use():
@@ -140,11 +147,11 @@ def test_intermediates_are_dropped_after_their_last_use():
     expr = x  # built unevaluated: sympy's own checks recurse through deep trees
     for k in range(400):
         expr = sp.Add(sp.sin(expr, evaluate=False), k, evaluate=False)
-    program = compile_program([expr], [x])
+    graph = from_sympy([expr], [x])
     values = np.linspace(0.0, 1.0, 100_000)
     tracemalloc.start()
     try:
-        (got,) = program(values)
+        (got,) = evaluate(graph, [values], values.shape)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
@@ -153,20 +160,3 @@ def test_intermediates_are_dropped_after_their_last_use():
         want = np.sin(want) + k
     assert np.array_equal(got, want), "the chain's value"
     assert peak < 10 * values.nbytes, f"peak {peak / 1e6:.1f} MB for 0.8 MB arrays"
-
-
-@pytest.mark.parametrize("n", [1, 2, 4])
-def test_a_derivation_evaluates_like_its_generated_code(n):
-    """evaluate_derivation and the code generator's module (numeric) agree to 1e-12, in
-    the same shapes for one configuration and for a batch."""
-    from armdyn.symbolic.derivation import numeric
-
-    d = derive(armdyn.load(random_arm(n, seed=60 + n)))
-    q = np.random.default_rng(n).uniform(-3.0, 3.0, (5, n))
-    for case, at in (("batch", q), ("single", q[0])):
-        got, ref = evaluate_derivation(d, at), numeric(d)(at)
-        for name, a, b in zip("MBCG", got, ref):
-            assert a.shape == np.shape(b), f"random_arm({n}) {case} {name}: shape {a.shape}"
-            scale = max(float(np.abs(b).max(initial=0.0)), 1.0)
-            err = np.abs(a - b).max(initial=0.0)
-            assert err <= 1e-12 * scale, f"random_arm({n}) {case} {name}: {err:.2e}"

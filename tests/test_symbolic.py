@@ -1,16 +1,16 @@
-"""The symbolic derivation against Pinocchio (an independent engine), cache and errors."""
+"""The symbolic derivation against Pinocchio (an independent engine), memory and errors."""
+
+import dataclasses
 
 import numpy as np
 import pytest
 import sympy as sp
 
 import armdyn
+from armdyn.apps.crosscheck import evaluate_derivation
 from armdyn.errors import ModelError
 from armdyn.params import random_arm
-from armdyn.symbolic import cache as derive_cache
-from armdyn.symbolic import exprdata
-from armdyn.symbolic.derivation import derive, numeric
-from armdyn.symbolic.evaluate import evaluate_derivation
+from armdyn.symbolic.derivation import derive
 from armdyn.symbolic.notation import symbol
 
 
@@ -73,11 +73,14 @@ def test_erd_robot_matches_pinocchio(name, request):
     assert_matches_pinocchio(robot, d, name, q)
 
 
-def test_single_configuration_shapes():
+def test_one_configuration_is_a_batch_row():
     robot = armdyn.load(random_arm(3, seed=1))
-    M, B, C, G = numeric(derive(robot))(np.zeros(3))
-    shapes = (M.shape, B.shape, C.shape, G.shape)
-    assert shapes == ((3, 3), (3, 3), (3, 3), (3,)), f"single q: shapes {shapes}"
+    q = _configurations(3, count=4)
+    one, many = evaluate_derivation(derive(robot), q[2]), evaluate_derivation(derive(robot), q)
+    shapes = [a.shape for a in one]
+    assert shapes == [(3, 3), (3, 3), (3, 3), (3,)], f"one configuration: shapes {shapes}"
+    for name, a, b in zip("MBCG", one, many):
+        assert np.array_equal(a, b[2]), f"{name} of one configuration is the batch's row"
 
 
 def test_gravity_off_y_axis_is_numeric(tmp_path):
@@ -88,39 +91,19 @@ def test_gravity_off_y_axis_is_numeric(tmp_path):
     assert_matches_pinocchio(robot, d, "gravity (2, -9, 1)")
 
 
-def test_cache_round_trip_and_corrupt_file(private_cache):
+def test_a_derivation_is_kept_in_memory_in_containers_of_its_own():
     robot = armdyn.load(random_arm(2, seed=42))
-    messages = []
-    first = derive(robot, progress=messages.append)
-    assert not any("cache" in m for m in messages), f"cold derive read a cache: {messages}"
+    first, messages = derive(robot), []
+    again = derive(robot, progress=messages.append)
+    assert messages == [], f"the kept derivation, no step taken: {messages}"
+    assert again.M == first.M and again.G == first.G, "the kept derivation: the same entries"
+    again.M[0, 0] = sp.Integer(0)
+    assert derive(robot).M == first.M != again.M, "each derivation has its own matrices"
+    renamed = derive(armdyn.load(dataclasses.replace(random_arm(2, seed=42), name="other")))
+    assert renamed.robot_name == "other" and renamed.M == first.M, "same numbers, own name"
     messages.clear()
-    second = derive(robot, progress=messages.append)
-    assert any("from the cache" in m for m in messages), f"warm derive: {messages}"
-    for name in "MBCG":
-        diff = (getattr(first, name) - getattr(second, name)).applyfunc(sp.simplify)
-        assert diff == sp.zeros(*diff.shape), f"cache round trip: {name} changed"
-    path = private_cache / f"{derive_cache.key(robot, True)}.json"
-    assert path.is_file(), f"cache file {path} missing"
-    path.write_text('["Add", ["__import__", "os"]]')
-    messages.clear()
-    third = derive(robot, progress=messages.append)
-    assert not any("cache" in m for m in messages), f"corrupt cache was used: {messages}"
-    assert (third.M - first.M).applyfunc(sp.simplify) == sp.zeros(2, 2), "corrupt cache: M"
-
-
-def test_decode_refuses_unknown_nodes_and_round_trips():
-    with pytest.raises(ValueError, match="unknown expression node 'eval'"):
-        exprdata.decode({"nodes": [["S", "x"], ["eval", 0]], "roots": [1]})
-    exprs = [
-        sp.cos(symbol("q1") + symbol("q2")) * symbol("L1") ** 2 / 3 + sp.Float(0.1),
-        sp.sin(symbol("q2")) ** 2 * sp.cos(symbol("q2") + symbol("q1")),
-        sp.Rational(-7, 3) * symbol("m2") ** sp.Rational(1, 2) + sp.pi,
-    ]
-    table = exprdata.encode(exprs)
-    assert exprdata.decode(table) == exprs, "encode/decode round trip"
-    assert len(table["nodes"]) < sum(len(list(sp.preorder_traversal(e))) for e in exprs), (
-        "a shared subexpression (cos(q1 + q2), q1 + q2) is written once"
-    )
+    derive(robot, progress=messages.append, use_cache=False)
+    assert any("deriving" in m for m in messages), f"use_cache=False derives: {messages}"
 
 
 def test_symbolic_urdf_robot_is_refused():
