@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
 import pytest
 
@@ -34,8 +36,10 @@ def test_write_bound_fills_arrays_of_the_output_sizes(monkeypatch) -> None:
 
 def test_robot_cases_name_their_baselines() -> None:
     results = bench_batch.robot_cases("erd:double_pendulum", 500, 1)
-    want = ["dpend-closed", "dpend-lambdify", "dpend-write", "dpend-single-closed"]
-    assert [r.case for r in results] == want, "four cases per robot"
+    want = ["dpend-closed", "dpend-lambdify", "dpend-write", "dpend-single"]
+    if importlib.util.find_spec("symengine") is not None:
+        want.insert(2, "dpend-symengine")
+    assert [r.case for r in results] == want, "the cases of one robot"
     assert "direct" in results[-1].baseline, "one configuration against direct calls"
     for r in results:
         assert r.n == 2 and r.armdyn_us > 0 and r.baseline_us > 0, f"{r.case}: positive times"

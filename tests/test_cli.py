@@ -36,11 +36,11 @@ def test_explicit_json_equals_the_seed():
     result = run_armdyn("explicit", "urdf/three_link.toml", "--q", ",".join(map(str, q)), "--json")
     assert result.returncode == 0, result.stderr
     out = json.loads(result.stdout)
-    assert set(out) == {"robot", "joints", "q", "gravity", "engine", "pairs", "M", "B", "C", "G"}, (
-        "JSON keys"
-    )
+    keys = {"robot", "joints", "q", "gravity", "engine", "engine_reason", "pairs", "M", "B", "C"}
+    assert set(out) == keys | {"G"}, "JSON keys"
     assert out["joints"] == ["joint1", "joint2", "joint3"], "joints in q's order"
-    assert out["engine"] == "pinocchio", "one configuration: the Pinocchio engine"
+    assert out["engine"] == "closed-form", "one configuration, a C compiler: the closed form"
+    assert out["engine_reason"] == "the robot's closed form, compiled to C", "why, stated"
     assert out["pairs"] == [[1, 2], [1, 3], [2, 3]], "1-based pairs"
     assert out["gravity"] == [0.0, -9.81, 0.0] and out["q"] == q, "gravity and q stated"
     p = SeedParameters.from_arm(armdyn.read_params(REPO / "urdf" / "three_link.toml"))

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 import armdyn
+from armdyn.codegen import engine as closed
+from armdyn.codegen.engine import ClosedFormEngine
 from armdyn.dh import random_dh_arm
-from armdyn.engine import closed
-from armdyn.engine.closed import ClosedFormEngine
 from armdyn.errors import ModelError
 from armdyn.params import random_arm
 
@@ -88,12 +88,11 @@ def test_a_batch_is_views_of_one_block_batch_axis_last_and_ordinary_arrays():
 
 
 @pytest.mark.parametrize("name", [None, "erd:ur5"])
-def test_every_block_row_is_written_or_zero(name):
-    """A block made with np.empty, in memory that held NaN: the rows the kernel leaves
-    unwritten are zeroed, every other one written."""
+def test_every_block_row_is_written(name):
+    """A block made with np.empty, in memory that held NaN: every row is written, the
+    exactly-zero entries too."""
     engine = closed.build(armdyn.load(name))
     Q = np.random.default_rng(3).uniform(-3, 3, (20_000, engine.n))
-    assert 8 * engine.kernel.rows * len(Q) < closed.FRESH_BYTES, "an np.empty block"
     for attempt in range(3):
         junk = np.full((engine.kernel.rows, len(Q)), np.nan)
         del junk

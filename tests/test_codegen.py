@@ -15,7 +15,7 @@ import pytest
 import armdyn
 from armdyn.codegen import c
 from armdyn.codegen.closed import closed_form_graph
-from armdyn.codegen.graph import ZERO, Graph, GraphBuilder, GraphError
+from armdyn.codegen.graph import Graph, GraphBuilder, GraphError
 from armdyn.codegen.printer import TextPrinter, walk
 from armdyn.params import random_arm
 
@@ -60,6 +60,8 @@ GRAMMAR = [
         r"  for \(long r = start; r < stop; r \+= [124]\) \{",
         r"    armdyn_part[01]\(b, q, ld, r, s\);",
         r"  \}",
+        r"const long armdyn_shape\[3\] = \{\d+, \d+, [124]\};",
+        r'const char armdyn_key\[65\] = "[0-9a-f]*";',
         r"  const double x\d+ = q\[r \* \d+ \+ \d+\];",
         r"  const vd x\d+ = \{q\[\(r \+ 0\) \* \d+ \+ \d+\]"
         r"(, q\[\(r \+ [123]\) \* \d+ \+ \d+\])+\};",
@@ -84,11 +86,12 @@ def test_the_kernel_source_holds_only_the_kernels_grammar(lanes, units, monkeypa
     text = "\n".join(sources)
     for number, line in enumerate(text.split("\n"), 1):
         assert any(p.fullmatch(line) for p in GRAMMAR), f"{case}: line {number}: {line!r}"
-    for piece in ("system", "include", '"', "/*", "pwned"):
+    for piece in ("system", "include", "/*", "pwned"):
         assert piece not in text, f"{case}: {piece!r} of the robot's name in the C source"
+    assert text.count('"') == 2, f"{case}: one string, the (empty) key"
     stores = Counter(int(row) for row in re.findall(r"b\[(\d+) \* ld \+ r\] =", text))
-    written = [*range(3), *(3 + k for k, node in enumerate(graph.outputs) if node != ZERO)]
-    assert sorted(stores) == written, f"{case}: q and the nonzero outputs stored, no other row"
+    written = list(range(3 + len(graph.outputs)))
+    assert sorted(stores) == written, f"{case}: q and every output stored, exact zeros too"
     assert set(stores.values()) == {1}, f"{case}: each row stored once"
 
 

@@ -7,9 +7,9 @@ import numpy as np
 
 import armdyn
 from armdyn.codegen.closed import closed_form_graph
+from armdyn.codegen.engine import term_views
 from armdyn.codegen.evaluate import evaluate
 from armdyn.codegen.graph import ZERO
-from armdyn.engine.closed import term_views
 from armdyn.engine.structure import zero_masks
 
 

@@ -114,7 +114,7 @@ def test_output_file_and_progress(tmp_path, capsys):
     assert "deriving" in captured.err, f"progress expected on stderr: {captured.err!r}"
     assert target.read_text().startswith("# robot: three_link"), "toml file: header"
     assert main(["derive", "urdf/three_link.toml", "--format", "toml", "-o", str(target)]) == 0
-    assert "from the cache" in capsys.readouterr().err, "second derive must read the cache"
+    assert "kept in memory" in capsys.readouterr().err, "second derive: the kept derivation"
 
 
 def test_gravity_option_is_stated(capsys):

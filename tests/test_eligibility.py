@@ -6,7 +6,7 @@ import pytest
 
 import armdyn
 from armdyn.apps.engines import AUTO_BATCH_N, auto_engine
-from armdyn.codegen.runtime import compiler
+from armdyn.codegen.compiler import compiler
 from armdyn.engine import eligibility
 from armdyn.params import planar_arm
 

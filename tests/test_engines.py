@@ -19,9 +19,9 @@ from armdyn.apps import crosscheck, engines
 from armdyn.apps.solution_check import check_solution
 from armdyn.apps.solutionfile import read_solution
 from armdyn.cli import main
-from armdyn.codegen import runtime
+from armdyn.codegen import compiler, runtime
 from armdyn.codegen.closed import closed_form_graph
-from armdyn.engine.closed import ClosedFormEngine
+from armdyn.codegen.engine import ClosedFormEngine
 from armdyn.errors import ArmdynError
 from armdyn.params import planar_arm, random_arm
 from armdyn.symbolic.notation import symbol
@@ -33,7 +33,7 @@ N = engines.AUTO_BATCH_N
 @pytest.fixture(autouse=True)
 def need_a_compiler():
     """With a compiler on PATH "auto" builds closed forms (tests without one set PATH)."""
-    if runtime.compiler() is None:
+    if compiler.compiler() is None:
         (pytest.fail if os.environ.get("ARMDYN_CI") else pytest.skip)("no C compiler on PATH")
 
 

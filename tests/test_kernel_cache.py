@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 
 import armdyn
-from armdyn.codegen import runtime
+from armdyn.codegen import cache, compiler, runtime
+from armdyn.codegen import engine as closed
 from armdyn.codegen.closed import closed_form_graph
-from armdyn.engine import closed
 from armdyn.params import random_arm
 
 Q = np.random.default_rng(3).uniform(-3.0, 3.0, (9, 3))  # two vectors of 4 and a tail
@@ -30,7 +30,7 @@ Q = np.random.default_rng(3).uniform(-3.0, 3.0, (9, 3))  # two vectors of 4 and 
 @pytest.fixture(autouse=True)
 def need_a_compiler():
     """Kernels are cached only where they are compiled."""
-    if runtime.compiler() is None:
+    if compiler.compiler() is None:
         (pytest.fail if os.environ.get("ARMDYN_CI") else pytest.skip)("no C compiler on PATH")
 
 
@@ -38,16 +38,16 @@ def need_a_compiler():
 def other_library(tmp_path_factory):
     """Return the path of another 3-joint arm's compiled kernel (outside any cache)."""
     path = str(tmp_path_factory.mktemp("other") / "other.so")
-    graph, cc = closed_form_graph(armdyn.load(random_arm(3, seed=5))), runtime.compiler()
-    runtime.kernel_for_graph(graph, path, cc, runtime.vector_lanes())
+    graph, cc = closed_form_graph(armdyn.load(random_arm(3, seed=5))), compiler.compiler()
+    runtime.kernel_for_graph(graph, path, cc, compiler.vector_lanes())
     return path
 
 
 @pytest.fixture
 def honest(private_cache, monkeypatch):
     """Build the 3-link arm in a fresh cache; return (its batch at Q, the compiler runs)."""
-    runs, real = [], runtime.compile_library
-    monkeypatch.setattr(runtime, "compile_library", lambda *a: runs.append(a) or real(*a))
+    runs, real = [], compiler.compile_library
+    monkeypatch.setattr(compiler, "compile_library", lambda *a: runs.append(a) or real(*a))
     form = closed.build(armdyn.load(None)).batch(Q, 1)
     assert len(runs) == 1, "a build in an empty cache compiles"
     return form, runs
@@ -94,7 +94,7 @@ def test_a_second_build_loads_the_entry_without_compiling(
     def no_compiler(*args):
         raise AssertionError("compiled although the entry is in the cache")
 
-    monkeypatch.setattr(runtime, "compile_library", no_compiler)
+    monkeypatch.setattr(compiler, "compile_library", no_compiler)
     loaded = rebuilt_equal(honest, "a second build", assert_pinocchio, compiled=False)
     assert loaded.kernel.graph is None, "the kernel is the cached library's"
 
@@ -127,8 +127,6 @@ ATTACKS = {
     "other lanes": lambda so, meta, other: _meta(meta, lanes=1),
     "another key": lambda so, meta, other: _meta(meta, key="cd" * 32),
     "another format": lambda so, meta, other: _meta(meta, format=0),
-    "unwritten rows out of range": lambda so, meta, other: _meta(meta, unwritten=[2, 33]),
-    "unwritten rows that are not integers": lambda so, meta, other: _meta(meta, unwritten=[3.0]),
     "metadata that is no JSON": lambda so, meta, other: meta.write_text("{not json"),
     "metadata of 2 MB": lambda so, meta, other: meta.write_text(" " * 2**21 + meta.read_text()),
     "a library others can write": lambda so, meta, other: so.chmod(0o666),
@@ -142,14 +140,11 @@ ATTACKS = {
         _replace(so, open(other, "rb").read()),
         meta.write_text(
             json.dumps(
-                {"format": 1, "key": meta.stem, "n": 3, "lanes": runtime.vector_lanes()}
-                | {"unwritten": [], "library_sha256": sha256(so), "robot": "three_link"}
+                {"format": cache.FORMAT, "key": meta.stem, "n": 3}
+                | {"lanes": compiler.vector_lanes(), "library_sha256": sha256(so)}
             )
         ),
     ),
-    # the rows the kernel never writes are zero-filled from this list: a row left out is
-    # whatever memory the block was given (ignoring the list or building again will do)
-    "unwritten rows left out": lambda so, meta, other: _meta(meta, unwritten=[]),
 }
 
 
@@ -175,7 +170,7 @@ CHILD = """
 import hashlib, json, os, pathlib, sys
 import numpy as np
 import armdyn
-from armdyn.engine import closed
+from armdyn.codegen import engine as closed
 from armdyn.params import random_arm
 
 Q = np.random.default_rng(3).uniform(-3.0, 3.0, (9, 3))

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 import armdyn
-from armdyn.codegen import c, runtime
+from armdyn.codegen import c, compiler, runtime
+from armdyn.codegen import engine as closed
 from armdyn.codegen.closed import closed_form_graph
+from armdyn.codegen.engine import term_views
 from armdyn.digest import model_digest
-from armdyn.engine import closed
-from armdyn.engine.closed import term_views
 from armdyn.errors import NativeError
 from armdyn.params import random_arm
 
@@ -27,7 +27,7 @@ from armdyn.params import random_arm
 @pytest.fixture(scope="module", autouse=True)
 def need_a_compiler():
     """The kernels need a C compiler; CI (ARMDYN_CI=1) installs one, so there it must exist."""
-    if runtime.compiler() is None:
+    if compiler.compiler() is None:
         if os.environ.get("ARMDYN_CI"):
             pytest.fail("no C compiler on PATH (CI installs gcc)")
         pytest.skip("no C compiler on PATH")
@@ -42,8 +42,8 @@ def kernels(tmp_path_factory):
         key = model_digest(robot)
         if key not in made:
             graph = closed_form_graph(robot)
-            library, cc = str(folder / f"{key}.so"), runtime.compiler()
-            kernel, _ = runtime.kernel_for_graph(graph, library, cc, runtime.vector_lanes())
+            library, cc = str(folder / f"{key}.so"), compiler.compiler()
+            kernel, _ = runtime.kernel_for_graph(graph, library, cc, compiler.vector_lanes())
             made[key] = (kernel, runtime.numpy_kernel(graph))
         return made[key]
 
@@ -51,7 +51,7 @@ def kernels(tmp_path_factory):
 
 
 def filled(kernel, Q, workers=1):
-    """Return the block ``kernel`` fills from Q, NaN in the rows it leaves unwritten."""
+    """Return the block ``kernel`` fills from Q, from a block of NaN (rows left unwritten)."""
     block = np.full((kernel.rows, len(Q)), np.nan)
     kernel.run(block, np.ascontiguousarray(Q, dtype=float), workers)
     return block
@@ -65,10 +65,7 @@ def test_the_compiled_kernel_equals_pinocchio(sample_robot, kernels, random_q, a
         case = f"{sample_robot.name}, {count} rows, {kernel.lanes} lanes"
         block = filled(kernel, Q[:count])
         assert np.array_equal(block[:n], Q[:count].T), f"{case}: q as given"
-        rest, zero = np.setdiff1d(range(kernel.rows), kernel.unwritten), list(kernel.unwritten)
-        assert np.isfinite(block[rest]).all(), f"{case}: every row but the unwritten written"
-        assert np.all(np.isnan(block[zero]) | (block[zero] == 0.0)), f"{case}: zeros untouched"
-        block[list(kernel.unwritten)] = 0.0
+        assert np.isfinite(block).all(), f"{case}: every row written, exact zeros too"
         assert_pinocchio(sample_robot, Q[:count], term_views(block[n:], n), case)
 
 
@@ -146,22 +143,22 @@ def test_gcc_alone_gets_its_own_flags(tmp_path, name, macros, own):
         f'printf "%s\\n" "$@" > {args}\nexit 1'
     )
     cc = fake_compiler(tmp_path, script, name)
-    assert runtime.is_gcc(cc) == own, f"{name}: is_gcc"
+    assert compiler.is_gcc(cc) == own, f"{name}: is_gcc"
     with pytest.raises(NativeError, match=r"failed \(exit 1\)"):
-        runtime.compile_library(["int x;"], cc, runtime.compile_flags(cc, 4), str(tmp_path / "k"))
+        compiler.compile_library(["int x;"], cc, compiler.compile_flags(cc, 4), str(tmp_path / "k"))
     argv = args.read_text().splitlines()
-    assert argv[: len(runtime.FLAGS)] == list(runtime.FLAGS), f"{name}: FLAGS first, {argv}"
-    assert all(f in argv for f in runtime.GCC_FLAGS) == own, f"{name}: gcc's flags, {argv}"
+    assert argv[: len(compiler.FLAGS)] == list(compiler.FLAGS), f"{name}: FLAGS first, {argv}"
+    assert all(f in argv for f in compiler.GCC_FLAGS) == own, f"{name}: gcc's flags, {argv}"
     assert "-mavx2" in argv, f"{name}: 4 lanes take AVX2, {argv}"
 
 
 def test_this_machines_compiler_is_told_right():
-    cc = runtime.compiler()
+    cc = compiler.compiler()
     macros = subprocess.run(
         [cc, "-dM", "-E", "-x", "c", os.devnull], capture_output=True, text=True, check=True
     ).stdout
     want = "__GNUC__" in macros and "__clang__" not in macros
-    assert runtime.is_gcc(cc) == want, f"{cc}: is_gcc {runtime.is_gcc(cc)}, its macros {want}"
+    assert compiler.is_gcc(cc) == want, f"{cc}: is_gcc {compiler.is_gcc(cc)}, its macros {want}"
 
 
 def test_a_failing_compiler_leaves_the_numpy_closed_form(
@@ -181,18 +178,18 @@ def test_a_failing_compiler_leaves_the_numpy_closed_form(
 
 def test_no_compiler_on_path_makes_the_numpy_kernel(tmp_path, monkeypatch):
     monkeypatch.setenv("PATH", str(tmp_path))
-    assert runtime.compiler() is None, "an empty PATH has no compiler"
-    kernel = closed.make_kernel(armdyn.load(random_arm(2, seed=9)), lambda step: None)
+    assert compiler.compiler() is None, "an empty PATH has no compiler"
+    kernel, _ = closed.make_kernel(armdyn.load(random_arm(2, seed=9)), lambda step: None)
     assert not kernel.native and kernel.graph is not None, "no compiler: the numpy kernel"
 
 
 def test_a_compiler_over_its_time_is_stopped_with_its_children(tmp_path, monkeypatch):
     child = tmp_path / "child.pid"
     cc = fake_compiler(tmp_path, f"sleep 60 & echo $! > {child}; wait")
-    monkeypatch.setattr(runtime, "COMPILE_SECONDS", 1)
+    monkeypatch.setattr(compiler, "COMPILE_SECONDS", 1)
     start = time.monotonic()
     with pytest.raises(NativeError, match="timed out after 1 seconds"):
-        runtime.compile_library(["int x;"], cc, (), str(tmp_path / "k.so"))
+        compiler.compile_library(["int x;"], cc, (), str(tmp_path / "k.so"))
     assert time.monotonic() - start < 10, "stopped at its time limit"
     pid = int(child.read_text())
     time.sleep(0.2)
@@ -210,9 +207,9 @@ def test_a_process_under_a_memory_cap_still_compiles(tmp_path):
     script = (
         "import resource\n"
         "resource.setrlimit(resource.RLIMIT_AS, (2**31, 2**31))\n"
-        "from armdyn.codegen import runtime\n"
-        "cc = runtime.compiler()\n"
-        f"runtime.compile_library(['int x;'], cc, runtime.compile_flags(cc, 1), {library!r})\n"
+        "from armdyn.codegen import compiler\n"
+        "cc = compiler.compiler()\n"
+        f"compiler.compile_library(['int x;'], cc, compiler.compile_flags(cc, 1), {library!r})\n"
         "print('compiled')\n"
     )
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
@@ -221,10 +218,22 @@ def test_a_process_under_a_memory_cap_still_compiles(tmp_path):
 
 def test_a_library_without_the_kernel_is_refused(tmp_path):
     library = str(tmp_path / "other.so")
-    cc = runtime.compiler()
-    runtime.compile_library(["void other(void) {}"], cc, runtime.compile_flags(cc, 1), library)
+    cc = compiler.compiler()
+    compiler.compile_library(["void other(void) {}"], cc, compiler.compile_flags(cc, 1), library)
     with pytest.raises(NativeError, match="the compiled kernel does not load"):
-        runtime.load_library(library)
+        runtime.load_library(library, "", 3, 1)
+
+
+def test_a_kernel_of_another_key_or_shape_is_refused(tmp_path):
+    """A library's own armdyn_key and armdyn_shape are read before its kernel is called."""
+    graph, cc = closed_form_graph(armdyn.load(None)), compiler.compiler()
+    lanes = compiler.vector_lanes()
+    library = str(tmp_path / "k.so")
+    runtime.kernel_for_graph(graph, library, cc, lanes, "ab" * 32)
+    runtime.load_library(library, "ab" * 32, 3, lanes)  # its own: loads
+    for key, n, case in (("cd" * 32, 3, "another key"), ("ab" * 32, 4, "another n")):
+        with pytest.raises(NativeError, match="the kernel of another robot or layout"):
+            runtime.load_library(library, key, n, lanes)
 
 
 def test_a_kernel_in_two_parts_is_the_one_part_kernel(tmp_path, monkeypatch, kernels, random_q):
@@ -234,8 +243,8 @@ def test_a_kernel_in_two_parts_is_the_one_part_kernel(tmp_path, monkeypatch, ker
     monkeypatch.setattr(c, "SPLIT_OPS", 10)
     graph = closed_form_graph(robot)
     assert len(c.kernel_sources(graph, 4)) == 2, "3-link arm, SPLIT_OPS = 10: two sources"
-    library, cc = str(tmp_path / "two.so"), runtime.compiler()
-    two, _ = runtime.kernel_for_graph(graph, library, cc, runtime.vector_lanes())
+    library, cc = str(tmp_path / "two.so"), compiler.compiler()
+    two, _ = runtime.kernel_for_graph(graph, library, cc, compiler.vector_lanes())
     assert os.listdir(tmp_path) == ["two.so"], f"left on disk: {os.listdir(tmp_path)}"
     Q = random_q(robot, 41, 3)
     one = kernels(robot)[0]
@@ -243,7 +252,7 @@ def test_a_kernel_in_two_parts_is_the_one_part_kernel(tmp_path, monkeypatch, ker
 
 
 def test_vector_lanes_are_the_machines():
-    lanes = runtime.vector_lanes()
+    lanes = compiler.vector_lanes()
     assert lanes in (1, 2, 4), f"lanes of libmvec's cos/sin: {lanes}"
     if os.uname().machine in ("x86_64", "amd64") and os.path.exists(
         "/lib/x86_64-linux-gnu/libmvec.so.1"
@@ -273,7 +282,7 @@ class Flaky:
 @pytest.mark.parametrize("lanes", [1, 4])
 def test_threads_take_every_chunk_once_long_chunks_first(lanes):
     flaky, block, count = Flaky(0, RuntimeError("never")), np.zeros((33, 50_003)), 50_003
-    runtime.Kernel(None, 3, lanes, (), flaky).run(block, np.zeros((count, 3)), 3, chunk=1000)
+    runtime.Kernel(None, 3, lanes, flaky).run(block, np.zeros((count, 3)), 3, chunk=1000)
     body, case = count - count % lanes, f"{lanes} lanes"
     spans = sorted((a, b) for where, a, b in flaky.calls if where == block.ctypes.data)
     tails = [(a, b) for where, a, b in flaky.calls if where != block.ctypes.data]
@@ -289,7 +298,7 @@ def test_threads_take_every_chunk_once_long_chunks_first(lanes):
 @pytest.mark.parametrize("error", [RuntimeError("chunk failed"), KeyboardInterrupt()])
 def test_a_failing_chunk_fails_the_batch_after_every_thread_stops(error):
     flaky = Flaky(4, error)
-    kernel = runtime.Kernel(None, 3, 1, (), flaky)
+    kernel = runtime.Kernel(None, 3, 1, flaky)
     with pytest.raises(type(error)):
         kernel.run(np.zeros((33, 10_000)), np.zeros((10_000, 3)), workers=3, chunk=100)
     taken = len(flaky.calls)

@@ -8,9 +8,9 @@ it with the engine asked for ("auto", "pinocchio" or "closed-form");
 
 from armdyn.apps.engines import build_closed_form, explicit_form
 from armdyn.apps.torques import Torques, torques
+from armdyn.codegen.engine import ClosedFormEngine
 from armdyn.codegen.export import export
 from armdyn.engine.base import Engine
-from armdyn.engine.closed import ClosedFormEngine
 from armdyn.engine.reference import PinocchioEngine
 from armdyn.errors import ArmdynError
 from armdyn.form import ExplicitForm

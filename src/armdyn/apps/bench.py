@@ -310,7 +310,7 @@ def machine() -> str:
                     break
     except OSError:
         pass
-    from armdyn.codegen.runtime import compiler
+    from armdyn.codegen.compiler import compiler
 
     cc = compiler()
     return (

@@ -180,7 +180,7 @@ def write_case(tag: str, robot, N: int, reps: int, Q: np.ndarray | None = None) 
 
 def workers_case(name: str, robot, N: int, reps: int) -> Result:
     """Return all available cores against ``workers=1`` on N configurations."""
-    from armdyn.engine.closed import available_workers
+    from armdyn.codegen.engine import available_workers
 
     engine = _closed(robot)
     Q = np.random.default_rng(5).uniform(-np.pi, np.pi, (N, robot.n))
@@ -199,7 +199,7 @@ def build_case(name: str, reps: int) -> Result:
     Each build is of a fresh copy of the robot with every in-process memo cleared, so the
     cold one derives, prints and compiles, and the warm one loads the cached kernel.
     """
-    from armdyn.engine.closed import build
+    from armdyn.codegen.engine import build
     from armdyn.model import load
     from armdyn.symbolic import treeform
 

@@ -3,7 +3,7 @@
 ``engine`` is one of :data:`ENGINES`:
 
 - ``"pinocchio"``: :class:`~armdyn.engine.reference.PinocchioEngine`, the reference;
-- ``"closed-form"``: :class:`~armdyn.engine.closed.ClosedFormEngine`, the robot's kernel
+- ``"closed-form"``: :class:`~armdyn.codegen.engine.ClosedFormEngine`, the robot's kernel
   (:func:`build_closed_form`: built on first use, or loaded from the kernel cache, then
   kept in memory with the robot; robots that :func:`armdyn.engine.eligibility.eligible`
   admits by their joint count and types);
@@ -24,10 +24,10 @@ import weakref
 
 import numpy as np
 
-from armdyn.codegen.runtime import compiler
+from armdyn.codegen.compiler import compiler
+from armdyn.codegen.engine import ClosedFormEngine, build, workers_for
 from armdyn.engine import eligibility
 from armdyn.engine.base import Engine
-from armdyn.engine.closed import ClosedFormEngine, build, workers_for
 from armdyn.engine.reference import PinocchioEngine
 from armdyn.errors import ArmdynError
 from armdyn.form import ExplicitForm, as_configuration
@@ -168,7 +168,7 @@ def explicit_form(
         q: Joint configuration(s) [rad for revolute, m for prismatic joints].
         engine: "auto", "pinocchio" or "closed-form" (see the module docstring).
         workers: Threads of a compiled closed-form batch (None: all available cores from
-            :data:`armdyn.engine.closed.NATIVE_PARALLEL_N` rows); the results do not
+            :data:`armdyn.codegen.engine.NATIVE_PARALLEL_N` rows); the results do not
             depend on it.
 
     Raises:
@@ -186,6 +186,8 @@ def explicit_form(
         q = as_configuration(robot, q)
     chosen = engine_for(robot, engine, q.shape)
     if q.ndim == 1:
+        if workers is not None:
+            workers_for(1, workers)  # a bad value is refused for one configuration too
         return chosen.single(q)
     if isinstance(chosen, ClosedFormEngine):
         return chosen.batch(q, workers)

@@ -3,11 +3,13 @@
 The kernel (:func:`kernel_source`) is ``armdyn_kernel(b, q, ld, start, stop)``: it reads
 the configurations ``start ≤ r < stop`` of q (count, n; C order) and writes, for each, q
 and the graph's outputs into the block ``b`` (rows, ld), one configuration a column: the
-layout of :func:`armdyn.codegen.runtime.block_rows`. With ``lanes`` > 1 every temporary is
-a GCC vector of that many configurations (``stop − start`` a multiple of ``lanes``) and
-cos/sin come from glibc's vector math library (at most 4 ulp): each lane computed alone,
-so a configuration's bits do not depend on which others share its vector. Outputs that
-are exactly 0.0 are never written (the caller zero-fills those rows once).
+layout of :func:`armdyn.codegen.runtime.block_rows`; every row is written, exact zeros
+too. With ``lanes`` > 1 every temporary is a GCC vector of that many configurations
+(``stop − start`` a multiple of ``lanes``) and cos/sin come from glibc's vector math
+library (at most 4 ulp): each lane computed alone, so a configuration's bits do not
+depend on which others share its vector. The library also holds ``armdyn_shape`` (n,
+rows, lanes) and ``armdyn_key`` (the cache key it was built for), which a loader checks
+before the kernel is ever called.
 
 The export (:func:`export_sources`) is plain C99 with only ``<math.h>``, as DESIGN.md's
 "Code export" fixes it: scalar code per configuration, every output array fully written.
@@ -15,10 +17,13 @@ The export (:func:`export_sources`) is plain C99 with only ``<math.h>``, as DESI
 
 from __future__ import annotations
 
+import re
+
 from armdyn.codegen.graph import Graph
 from armdyn.codegen.printer import TextPrinter, walk
 
 SYMBOL = "armdyn_kernel"
+KEY = re.compile(r"[0-9a-f]{0,64}")
 # lanes: glibc libmvec's (cos, sin) of that many doubles (x86-64: SSE2 for 2, AVX2 for 4)
 VECTOR_MATH = {2: ("_ZGVbN2v_cos", "_ZGVbN2v_sin"), 4: ("_ZGVdN4v_cos", "_ZGVdN4v_sin")}
 
@@ -68,7 +73,7 @@ class _KernelPrinter(CPrinter):
         return super().bind(k, value)
 
 
-def kernel_sources(graph: Graph, lanes: int = 1) -> list[str]:
+def kernel_sources(graph: Graph, lanes: int = 1, key: str = "") -> list[str]:
     """Return the C source(s) of the runtime kernel of ``graph`` (module docstring).
 
     A graph of :data:`SPLIT_OPS` operations or more is printed as two translation units
@@ -77,13 +82,15 @@ def kernel_sources(graph: Graph, lanes: int = 1) -> list[str]:
     passes in a small array ``s``; the first source holds the loop and the first half.
 
     Raises:
-        ValueError: ``lanes`` is not 1 or one of :data:`VECTOR_MATH`, or the graph holds a
-            power (the closed form has none).
+        ValueError: ``lanes`` is not 1 or one of :data:`VECTOR_MATH`, the graph holds a
+            power (the closed form has none), or ``key`` is not lowercase hexadecimal.
     """
     if lanes not in (1, *VECTOR_MATH):
         raise ValueError(f"lanes={lanes!r}; allowed: 1, {', '.join(map(str, VECTOR_MATH))}")
     if any(op[0] == "pow" for op in graph.ops):
         raise ValueError("the kernel takes no powers; the closed form has none")
+    if not KEY.fullmatch(key):
+        raise ValueError("the kernel's key is lowercase hexadecimal, at most 64 digits")
     n, vector = len(graph.inputs), lanes > 1
     kind = "vd" if vector else "double"
     functions = dict(zip(("cos", "sin"), VECTOR_MATH[lanes])) if vector else {}
@@ -113,12 +120,11 @@ def kernel_sources(graph: Graph, lanes: int = 1) -> list[str]:
     ]
     parts[1][:0] = inputs
     for row, (node, value) in enumerate(zip(graph.outputs, outputs)):
-        if value is not None:
-            if vector and graph.ops[node][0] == "num":
-                value = f"(vd){{0}} + {value}"  # a number broadcast to every lane
-            parts[node >= cut and graph.ops[node][0] not in ("in", "num")].append(
-                store.format(row=n + row, value=value)
-            )
+        if value is None or graph.ops[node][0] == "num":
+            number = "0.0" if value is None else value
+            value = f"(vd){{0}} + {number}" if vector else number  # broadcast to every lane
+        late = value is not None and node >= cut and graph.ops[node][0] not in ("in", "num")
+        parts[late].append(store.format(row=n + row, value=value))
     spilled = sorted(
         {a for op in graph.ops[cut:] if op[0] not in ("in", "num") for a in op[1:] if a < cut}
         - {k for k, op in enumerate(graph.ops) if op[0] in ("in", "num")}
@@ -128,7 +134,10 @@ def kernel_sources(graph: Graph, lanes: int = 1) -> list[str]:
     parts[1][:0] = [f"const {kind} t{a} = s[{i}];" for i, a in enumerate(spilled)]
     signature = "(double *restrict b, const double *restrict q, long ld, long r, {} *restrict s)"
     first, second = (f"static void armdyn_part0{signature.format(kind)}", "void armdyn_part1")
+    rows = n + len(graph.outputs)
     loop = [
+        f"const long armdyn_shape[3] = {{{n}, {rows}, {lanes}}};",
+        f'const char armdyn_key[65] = "{key}";',
         f"void {SYMBOL}(double *restrict b, const double *restrict q, long ld, long start,"
         " long stop)",
         "{",
@@ -148,9 +157,9 @@ def kernel_sources(graph: Graph, lanes: int = 1) -> list[str]:
     return ["\n".join([*one[:-1], declare, *one[-1:], *loop]), "\n".join(two)]
 
 
-def kernel_source(graph: Graph, lanes: int = 1) -> str:
+def kernel_source(graph: Graph, lanes: int = 1, key: str = "") -> str:
     """Return :func:`kernel_sources` as one translation unit."""
-    return "\n".join(kernel_sources(graph, lanes))
+    return "\n".join(kernel_sources(graph, lanes, key))
 
 
 def export_sources(graph: Graph, name: str, comment: str) -> tuple[str, str]:

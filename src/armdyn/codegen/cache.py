@@ -2,15 +2,18 @@
 
 The folder is ``$ARMDYN_CACHE_DIR`` if set, else platformdirs' user cache
 (``$XDG_CACHE_HOME/armdyn``), then ``kernels/`` in it; both are made with mode 0700 and
-used only while they are directories (not links) owned by this user and closed to
-others. An entry is three files named by the key (:func:`model_key`: a SHA-256 of the
+used only while they are directories (not links) owned by this user that no one else can
+write. An entry is three files named by the key (:func:`model_key`: a SHA-256 of the
 model's numbers, the gravity, the kernel's lanes, the compiler and its flags, and
 armdyn's version): ``KEY.c`` (the source, for reading), ``KEY.so`` and ``KEY.json`` (the
-metadata, written last). An entry is used only when its metadata is well formed, names
-this key, the joint count and the lanes asked for, lists the exactly-zero rows a kernel
-of that size can have, and records the SHA-256 of the library as it is on disk; the
-caller checks the kernel against Pinocchio before use. Anything else is ignored and
-rebuilt: a file planted or altered by hand costs a build, never a wrong number.
+metadata, written last). An entry is used only when its files are this user's and closed
+to others, its metadata names this key, the joint count and the lanes, the library's
+SHA-256 as it is on disk matches it, the library is a whole ELF file, and the library's
+own ``armdyn_key`` and ``armdyn_shape`` match (:func:`armdyn.codegen.runtime.load_library`);
+the engine then checks it against Pinocchio before use and builds it again if it
+disagrees. Anything else is ignored and rebuilt: a file planted or altered by hand costs
+a build, never a wrong number. What the cache cannot stop is code planted by someone
+who can write as this user, who could as well change the user's shell start-up files.
 """
 
 from __future__ import annotations
@@ -20,17 +23,18 @@ import hashlib
 import json
 import os
 import stat
+import struct
 import tempfile
 from pathlib import Path
 
-from armdyn.codegen.runtime import Kernel, block_rows, load_library
+from armdyn.codegen.runtime import Kernel, load_library
 from armdyn.digest import model_digest
 from armdyn.errors import NativeError
 from armdyn.model import Robot
 from armdyn.util import cache_dir, clean_stale_temps
 
-FORMAT = 1  # the layout of an entry
-META_BYTES = 1 << 20  # [B], a metadata file larger than this is not read
+FORMAT = 2  # the layout of an entry
+META_BYTES = 1 << 16  # [B], a metadata file larger than this is not read
 
 
 def _private(folder: Path) -> bool:
@@ -40,14 +44,7 @@ def _private(folder: Path) -> bool:
         info = os.lstat(folder)
     except OSError:
         return False
-    if not stat.S_ISDIR(info.st_mode) or info.st_uid != os.getuid():
-        return False
-    if info.st_mode & 0o077:
-        try:
-            os.chmod(folder, 0o700)
-        except OSError:
-            return False
-    return True
+    return stat.S_ISDIR(info.st_mode) and info.st_uid == os.getuid() and not info.st_mode & 0o022
 
 
 def folder() -> Path | None:
@@ -69,11 +66,6 @@ def model_key(robot: Robot, lanes: int, compiler: tuple[str, ...]) -> str:
     )
 
 
-def _sha256(path: Path) -> str:
-    with open(path, "rb") as handle:
-        return hashlib.file_digest(handle, "sha256").hexdigest()
-
-
 def _owned_file(path: Path) -> bool:
     try:
         info = os.lstat(path)
@@ -82,13 +74,27 @@ def _owned_file(path: Path) -> bool:
     return stat.S_ISREG(info.st_mode) and info.st_uid == os.getuid() and not info.st_mode & 0o022
 
 
-def _unwritten(value: object, n: int) -> tuple[int, ...] | None:
-    rows = block_rows(n)
-    if not isinstance(value, list) or len(value) > rows:
-        return None
-    if not all(type(k) is int and n <= k < rows for k in value):
-        return None
-    return tuple(sorted(set(value)))
+def _whole_elf(data: bytes) -> bool:
+    """Return whether ``data`` is a 64-bit little-endian ELF file that holds all it lists.
+
+    Every segment and the section header table must lie inside the file: a truncated
+    library would crash the process that maps it.
+    """
+    if len(data) < 64 or data[:6] != b"\x7fELF\x02\x01":
+        return False
+    phoff, shoff = struct.unpack_from("<QQ", data, 32)
+    phentsize, phnum, shentsize, shnum = struct.unpack_from("<HHHH", data, 54)
+    if phentsize < 56 or phoff + phnum * phentsize > len(data):
+        return False
+    if shoff + shnum * shentsize > len(data):
+        return False
+    for k in range(phnum):
+        entry = phoff + k * phentsize  # p_offset at +8, p_filesz at +32
+        offset = struct.unpack_from("<Q", data, entry + 8)[0]
+        filesz = struct.unpack_from("<Q", data, entry + 32)[0]
+        if offset + filesz > len(data):
+            return False
+    return True
 
 
 def load(key: str, n: int, lanes: int) -> Kernel | None:
@@ -103,6 +109,7 @@ def load(key: str, n: int, lanes: int) -> Kernel | None:
         if os.path.getsize(meta_path) > META_BYTES:
             return None
         meta = json.loads(meta_path.read_text(encoding="utf-8"))
+        data = library.read_bytes()
     except (OSError, UnicodeDecodeError, ValueError, RecursionError):
         return None
     if not (
@@ -111,16 +118,15 @@ def load(key: str, n: int, lanes: int) -> Kernel | None:
         and meta.get("key") == key
         and meta.get("n") == n
         and meta.get("lanes") == lanes
+        and meta.get("library_sha256") == hashlib.sha256(data).hexdigest()
+        and _whole_elf(data)
     ):
         return None
-    unwritten = _unwritten(meta.get("unwritten"), n)
     try:
-        if unwritten is None or meta.get("library_sha256") != _sha256(library):
-            return None
-        function, loaded = load_library(str(library))
-    except (OSError, NativeError):
+        function, loaded = load_library(str(library), key, n, lanes)
+    except NativeError:
         return None
-    return Kernel(None, n, lanes, unwritten, function, loaded)
+    return Kernel(None, n, lanes, function, loaded)
 
 
 def store(key: str, kernel: Kernel, source: str, library: str, robot_name: str) -> None:
@@ -133,24 +139,23 @@ def store(key: str, kernel: Kernel, source: str, library: str, robot_name: str) 
     where = folder()
     if where is None or os.path.dirname(library) != str(where):
         return
+    with open(library, "rb") as handle:
+        digest = hashlib.file_digest(handle, "sha256").hexdigest()
     meta = {
         "format": FORMAT,
         "key": key,
         "n": kernel.n,
         "lanes": kernel.lanes,
-        "unwritten": list(kernel.unwritten),
-        "library_sha256": _sha256(Path(library)),
+        "library_sha256": digest,
         "robot": str(robot_name)[:200],
     }
-    try:
+    with contextlib.suppress(OSError):
         os.replace(library, where / f"{key}.so")
         for suffix, text in ((".c", source), (".json", json.dumps(meta, indent=1))):
             fd, tmp = tempfile.mkstemp(prefix=f".{key}{suffix}.armdyn-", suffix=".tmp", dir=where)
             with os.fdopen(fd, "w", encoding="utf-8") as handle:
                 handle.write(text)
             os.replace(tmp, where / f"{key}{suffix}")
-    except OSError:
-        return
 
 
 def discard(library: str) -> None:

@@ -54,19 +54,26 @@ class Graph:
     outputs: tuple[int, ...]
 
     def __post_init__(self) -> None:
-        """Check that every operation is known and reads earlier nodes only."""
+        """Check that every operation is known and reads earlier nodes only.
+
+        Raises:
+            GraphError: An operation of another kind or shape, or an output of no node.
+        """
         for k, op in enumerate(self.ops):
-            kind = op[0]
+            kind = op[0] if isinstance(op, tuple) and op else None
+            args = op[1:] if kind is not None else ()
             if kind == "in":
-                ok = len(op) == 2 and 0 <= op[1] < len(self.inputs)
+                ok = len(args) == 1 and type(args[0]) is int and 0 <= args[0] < len(self.inputs)
             elif kind == "num":
-                ok = len(op) == 2 and isinstance(op[1], float)
+                ok = len(args) == 1 and type(args[0]) is float
             else:
                 arity = 1 if kind in UNARY else 2 if kind in BINARY else -1
-                ok = len(op) == 1 + arity and all(0 <= a < k for a in op[1:])
+                ok = len(args) == arity and all(type(a) is int and 0 <= a < k for a in args)
             if not ok:
-                raise GraphError(f"operation {k} {op[:3]!r} is not allowed; kinds: {KINDS}")
-        if any(not (o == ZERO or 0 <= o < len(self.ops)) for o in self.outputs):
+                raise GraphError(f"operation {k} {str(op)[:60]} is not allowed; kinds: {KINDS}")
+        if any(
+            not (type(o) is int and (o == ZERO or 0 <= o < len(self.ops))) for o in self.outputs
+        ):
             raise GraphError("an output names no operation")
 
     def last_uses(self) -> list[int]:
@@ -196,7 +203,7 @@ class GraphBuilder:
         return self._op(("div", a, b))
 
     def pow(self, a: int, b: int) -> int:
-        """Return the node of a ** b (integer exponents 2 and 3 as products)."""
+        """Return the node of a ** b (exponent 2 as a product, ½ as a square root)."""
         y = self.number(b)
         if y == 1.0:
             return a

@@ -14,11 +14,13 @@ only in the docstring, comment-safe.
 from __future__ import annotations
 
 import re
+from typing import TYPE_CHECKING
 
 from armdyn.codegen.graph import Graph
 from armdyn.codegen.printer import TextPrinter, walk
-from armdyn.codegen.sympy_ import from_sympy
-from armdyn.symbolic.derived import Derivation
+
+if TYPE_CHECKING:  # sympy: imported only where a derivation is printed
+    from armdyn.symbolic.derived import Derivation
 
 IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,63}$")
 _SAFE = re.compile(r"[^A-Za-z0-9 _.,:;()+\-=/\[\]]")
@@ -161,6 +163,8 @@ def derivation_module(d: Derivation) -> str:
     shared subexpressions once) printed by :mod:`armdyn.codegen.numpy_`; the parameters
     are read from PARAMETERS by name, so a call may override them.
     """
+    from armdyn.codegen.sympy_ import from_sympy  # sympy: only for derivations
+
     n = d.n
     entries = [d.M[min(i, j), max(i, j)] for i in range(n) for j in range(n)]
     entries += [*d.B, *d.C, *d.G]

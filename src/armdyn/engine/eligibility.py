@@ -7,7 +7,7 @@ all revolute or prismatic (one axis each), at most :data:`MAX_TREE_REVOLUTE` rev
 talos_arm; not baxter's 19 joints). Larger robots would take minutes to derive and their
 code would not beat Pinocchio. Others stay on Pinocchio, and :func:`why_not` says why.
 
-"auto" asks one thing more of a URDF robot (:func:`why_slow`): at most
+"auto" asks one thing more of a robot (:func:`why_slow`): at most
 :data:`MAX_TILTED_FRAMES` joint frames turned off the coordinate axes. Each such frame
 multiplies the terms of the closed form: erd:xarm7's six frames (rpy 1.5708, not π/2)
 give 129,000 terms and a graph of 151,000 operations (the Panda: 9,200), which takes
@@ -62,14 +62,12 @@ def why_not(robot: Any) -> str | None:
 
 
 def tilted_frames(robot: Any) -> list[str]:
-    """Return the joints of a URDF robot whose frames are turned off the coordinate axes.
+    """Return the joints of a robot whose frames are turned off the coordinate axes.
 
     A joint's placement rotation is off the axes when an entry is farther than
-    :data:`AXIS_TOL` from 0, 1 and −1. Arms from planar or DH parameters: [] (their
-    derivations do not expand such products).
+    :data:`AXIS_TOL` from 0, 1 and −1 (a DH table's α that is no multiple of π/2; never a
+    planar arm's). Every robot's closed form is expanded from its model's numbers.
     """
-    if robot.arm is not None or robot.dh is not None:
-        return []
     names = list(robot.model.names)[1:]
     tilted = []
     for name, placement in zip(names, robot.model.jointPlacements[1:]):

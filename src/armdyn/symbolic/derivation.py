@@ -195,8 +195,9 @@ def derive(
 ) -> Derivation:
     """Derive the closed form of ``robot``; the last :data:`KEPT` are kept in memory.
 
-    Kept by the robot's model digest (:func:`armdyn.digest.model_digest`) and
-    ``symbolic``; each call gets matrices of its own, named for its robot.
+    Kept by the robot's model digest (:func:`armdyn.digest.model_digest`), its kind
+    (planar parameters, DH table, URDF: their symbols differ) and ``symbolic``; each call
+    gets matrices of its own, named for its robot.
 
     Args:
         robot: A Robot or anything :func:`armdyn.load` takes.
@@ -220,11 +221,14 @@ def derive(
             value=robot.source,
             allowed="a parameters file (.toml/.yaml/.json)",
         )
-    key = (model_digest(robot), symbolic)
+    kind = "planar" if robot.arm is not None else "dh" if robot.dh is not None else "urdf"
+    key = (model_digest(robot, kind), symbolic)
     kept = _DERIVED.get(key) if use_cache else None
+    if progress is not None:
+        progress(f"deriving the closed form of {shown(robot.name)} (n = {robot.n})")
+        if kept is not None:
+            progress("the same derivation was kept in memory from an earlier one")
     if kept is None:
-        if progress is not None:
-            progress(f"deriving the closed form of {shown(robot.name)} (n = {robot.n})")
         kept = _derived(robot, symbolic, progress)
         with _LOCK:
             _DERIVED[key] = kept

@@ -22,7 +22,6 @@ each with its polynomial coefficient.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import sympy as sp
 from sympy.polys.domains import QQ, RR
@@ -320,15 +319,6 @@ def _to_sympy(ch: _Chain, p) -> sp.Expr:
             factor *= domain.to_sympy(content)
         terms.append(factor * poly.as_expr() * trig_function(kind, k, angles))
     return sp.Add(*terms)
-
-
-def with_armature(derivation: Derivation, arm: DHArm) -> Derivation:
-    """Return a derivation from the model's numbers with the arm's armature on M's diagonal."""
-    M = derivation.M.copy()
-    for i, link in enumerate(arm.links):
-        if link.armature:
-            M[i, i] += sp.Float(link.armature)
-    return replace(derivation, M=M)
 
 
 def derive_dh(robot: object) -> Derivation:

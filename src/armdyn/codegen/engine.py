@@ -3,13 +3,15 @@
 :func:`build` makes a robot's kernel: loaded from the kernel cache where an entry of its
 model is there, otherwise its closed-form graph (:mod:`armdyn.codegen.closed`) printed
 as C and compiled (or, with no C compiler, evaluated with numpy), then checked against
-Pinocchio at :data:`CHECK_SAMPLES` fresh configurations (1e-10 relative per term). A
-cached kernel that fails the check is built again from the model. A build that takes
-over :data:`BUILD_NOTE_SECONDS` prints its steps on stderr.
+Pinocchio at :data:`CHECK_SAMPLES` fresh configurations (1e-10 relative to each term's
+largest entry, or to 1e-4 of the largest of all terms where a term is all round-off); a
+new kernel is kept in the cache once it has passed, and a cached one that fails is built
+again from the model. A build that takes over :data:`BUILD_NOTE_SECONDS` prints its steps
+on stderr.
 
 :class:`ClosedFormEngine` evaluates one configuration with one kernel call on a
 per-thread block, and a batch into one block (q, M, B, C, G; the batch axis last in
-memory) filled on threads; exactly-zero entries are never written and stay 0.0.
+memory) filled on threads.
 """
 
 from __future__ import annotations
@@ -29,15 +31,8 @@ import pinocchio as pin
 from armdyn.codegen import cache
 from armdyn.codegen.c import SYMBOL
 from armdyn.codegen.closed import closed_form_graph
-from armdyn.codegen.runtime import (
-    Kernel,
-    block_rows,
-    compile_flags,
-    compiler,
-    kernel_for_graph,
-    numpy_kernel,
-    vector_lanes,
-)
+from armdyn.codegen.compiler import compile_flags, compiler, vector_lanes
+from armdyn.codegen.runtime import Kernel, block_rows, kernel_for_graph, numpy_kernel
 from armdyn.engine.base import Engine
 from armdyn.engine.reference import pinocchio_terms
 from armdyn.errors import ModelError, NativeError
@@ -50,7 +45,6 @@ CHECK_RTOL = 1e-10  # relative to each term's largest magnitude
 BUILD_NOTE_SECONDS = 1.0  # [s], a build's steps are printed on stderr from then on
 NATIVE_CHUNK = 8192  # configurations a thread takes at a time at least
 NATIVE_PARALLEL_N = 4 * NATIVE_CHUNK  # configurations from which a batch is threaded
-FRESH_BYTES = 64 * 2**20  # [B], a block from this size is zero-filled by the OS
 
 
 def available_workers() -> int:
@@ -193,12 +187,7 @@ class ClosedFormEngine(Engine):
         Q = np.ascontiguousarray(Q, dtype=float)
         N, n = Q.shape[0], self.n
         threads = workers_for(N, workers)
-        shape = (self.kernel.rows, N)
-        if 8 * shape[0] * N >= FRESH_BYTES:
-            block = np.zeros(shape)
-        else:
-            block = np.empty(shape)
-            block[list(self.kernel.unwritten)] = 0.0
+        block = np.empty((self.kernel.rows, N))
         self.kernel.run(block, Q, threads if self.kernel.native else 1, NATIVE_CHUNK)
         M, B, C, G = term_views(block[n:], n)
         return ExplicitForm(block[:n].T, M, B, C, G, self.gravity.copy(), self.name)
@@ -222,28 +211,39 @@ class BuildProgress:
             )
 
 
-def make_kernel(robot: Robot, progress: Callable[[str], None], use_cache: bool = True) -> Kernel:
-    """Return the kernel of ``robot``: cached, compiled, or numpy (module docstring)."""
+def make_kernel(
+    robot: Robot, progress: Callable[[str], None], use_cache: bool = True
+) -> tuple[Kernel, Callable[[bool], None]]:
+    """Return the kernel of ``robot`` (cached, compiled, or numpy) and how to keep it.
+
+    The second, called with whether the kernel passed its check, keeps a newly compiled
+    kernel in the cache if it did and removes its temporary library either way (a no-op
+    for one read from the cache or evaluated with numpy).
+    """
     cc = compiler()
     if cc is None:
-        return numpy_kernel(closed_form_graph(robot, progress))
+        return numpy_kernel(closed_form_graph(robot, progress)), lambda passed: None
     lanes = vector_lanes()
     key = cache.model_key(robot, lanes, (cc, *compile_flags(cc, lanes)))
     found = cache.load(key, robot.n, lanes) if use_cache else None
     if found is not None:
-        return found
+        return found, lambda passed: None
     graph = closed_form_graph(robot, progress)
     progress(f"compiling the C kernel ({len(graph.ops)} operations)")
     library = cache.temporary_library(key)
     try:
-        kernel, source = kernel_for_graph(graph, library, cc, lanes)
-        cache.store(key, kernel, source, library, robot.name)
+        kernel, source = kernel_for_graph(graph, library, cc, lanes, key)
     except NativeError as exc:
-        warnings.warn(f"{exc}; the closed form runs on numpy", RuntimeWarning, stacklevel=3)
-        return numpy_kernel(graph)
-    finally:
         cache.discard(library)
-    return kernel
+        warnings.warn(f"{exc}; the closed form runs on numpy", RuntimeWarning, stacklevel=3)
+        return numpy_kernel(graph), lambda passed: None
+
+    def keep(passed: bool) -> None:
+        if passed:
+            cache.store(key, kernel, source, library, robot.name)
+        cache.discard(library)
+
+    return kernel, keep
 
 
 def build(robot: Robot, use_cache: bool = True) -> ClosedFormEngine:
@@ -253,11 +253,14 @@ def build(robot: Robot, use_cache: bool = True) -> ClosedFormEngine:
         ModelError: A freshly built kernel disagrees with Pinocchio.
     """
     progress = BuildProgress(robot.name)
-    engine = ClosedFormEngine(robot, make_kernel(robot, progress, use_cache))
+    kernel, keep = make_kernel(robot, progress, use_cache)
+    engine = ClosedFormEngine(robot, kernel)
     progress(f"checking it against Pinocchio at {CHECK_SAMPLES} configurations")
-    if agrees(robot, engine):
+    passed = agrees(robot, engine)
+    keep(passed)
+    if passed:
         return engine
-    if engine.kernel.graph is None:  # from the cache: made again from the model
+    if kernel.graph is None:  # from the cache: made again from the model
         return build(robot, use_cache=False)
     raise ModelError(
         f"the closed form of {shown(robot.name)} disagrees with Pinocchio; use engine='pinocchio'",
@@ -273,8 +276,9 @@ def agrees(robot: Robot, engine: ClosedFormEngine) -> bool:
     want = pinocchio_terms(robot, Q)
     got = engine.batch(Q, 1)
     singles = [engine.single(q) for q in Q]
+    largest = max(float(np.abs(ref).max(initial=0.0)) for ref in want)
     for term, ref in zip("MBCG", want):
-        tol = CHECK_RTOL * max(float(np.abs(ref).max(initial=0.0)), 1e-9)
+        tol = CHECK_RTOL * max(float(np.abs(ref).max(initial=0.0)), 1e-4 * largest, 1e-300)
         for values in (getattr(got, term), np.array([getattr(f, term) for f in singles])):
             if not float(np.abs(values - ref).max(initial=0.0)) <= tol:
                 return False
