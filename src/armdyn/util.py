@@ -19,6 +19,8 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+import platformdirs
+
 from armdyn.errors import InputFileError
 from armdyn.limits import MAX_ROBOT_FILE_BYTES
 
@@ -247,12 +249,12 @@ def clean_stale_temps(folder: str | os.PathLike[str], max_age: float = STALE_SEC
 def cache_dir() -> Path:
     """Return armdyn's cache folder (not created).
 
-    ``$ARMDYN_CACHE_DIR``, else ``$XDG_CACHE_HOME/armdyn``, else ``~/.cache/armdyn``.
+    ``$ARMDYN_CACHE_DIR``, else platformdirs' user cache folder of armdyn
+    (``$XDG_CACHE_HOME/armdyn``, else ``~/.cache/armdyn`` on Linux).
     """
     if os.environ.get("ARMDYN_CACHE_DIR"):
         return Path(os.environ["ARMDYN_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(Path.home(), ".cache")
-    return Path(base) / "armdyn"
+    return Path(platformdirs.user_cache_dir("armdyn", appauthor=False))
 
 
 @contextlib.contextmanager
