@@ -663,7 +663,7 @@ def explicit_json(robot: str | None, q) -> dict:
 
 def entries_by_name(robot, ref: dict) -> dict:
     """Return {entry name: (term, value, scale of its term)} of ``explicit --json``."""
-    from armdyn.form import entry_name
+    from armdyn.dynamics.form import entry_name
 
     n, out = robot.n, {}
     for term in "MBCG":
@@ -698,8 +698,8 @@ def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
 def sample_robot(request):
     """The robot of SAMPLE_ROBOTS named by the test's parameter, loaded once a session."""
     import armdyn
-    from armdyn.dh import random_dh_arm
-    from armdyn.params import random_arm
+    from armdyn.robot.dh import random_dh_arm
+    from armdyn.robot.params import random_arm
 
     name = request.param
     if name.startswith("planar"):
@@ -717,8 +717,8 @@ def assert_pinocchio():
     B[:, (j,k)] = rnea(q, e_j + e_k, 0) − G − C[:, j] − C[:, k]."""
     import pinocchio as pin
 
-    from armdyn.engine.structure import zero_masks
-    from armdyn.form import pairs
+    from armdyn.dynamics.form import pairs
+    from armdyn.dynamics.structure import zero_masks
 
     def check(robot, Q, got, case: str, rtol: float = 1e-10) -> None:
         model, data, n = robot.model, robot.model.createData(), robot.n

@@ -8,7 +8,7 @@ import json
 import pytest
 from conftest import assert_refused, built_once, run_armdyn
 
-from armdyn.apps.bench import Result, machine, markdown, table
+from armdyn.bench.cases import Result, machine, markdown, table
 
 CASES = {
     "single-3link",

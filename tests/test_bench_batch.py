@@ -1,4 +1,4 @@
-"""Cases of armdyn.apps.bench_batch: the peers compute the same information; the figures' shape."""
+"""Cases of armdyn.bench.batch: the peers compute the same information; the figures' shape."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import armdyn
-from armdyn.apps import bench_batch
+from armdyn.bench import batch as bench_batch
 
 
 def test_lambdify_peer_computes_the_explicit_form() -> None:

@@ -23,9 +23,9 @@ import pytest
 from conftest import listening_addresses, run_armdyn, start_armdyn, stop_server
 
 import armdyn
-from armdyn.apps.visualise import ROOT, make_scene, write_html
-from armdyn.params import random_arm
-from armdyn.urdf import link_color
+from armdyn.robot.params import random_arm
+from armdyn.robot.urdf import link_color
+from armdyn.viz.view import ROOT, make_scene, write_html
 
 HUE_TOL = 8.0  # [degrees]
 MIN_PIXELS = 20  # pixels of a link's hue for it to count as drawn (640×480 view)
@@ -233,7 +233,7 @@ def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
     robot's meshes too), its pixels span at least a third of a 1000 × 700 frame's width or
     height and cover at least 0.5 % of it. (The UR5's framing is tested on its served
     page, which draws the same scene.)"""
-    from armdyn.apps.simulate import simulate
+    from armdyn.dynamics.simulate import simulate
 
     source, _, motion = name.partition(" ")
     robot = armdyn.load(None if source == "three_link" else source)
@@ -254,7 +254,7 @@ def test_robot_fills_a_third_of_the_frame(browser, tmp_path, name):
 def test_served_scene_is_framed_like_the_file(browser, tmp_path):
     """--serve shows the same framing: the UR5, all its meshes loaded, is framed by the
     rule of the file pages, over its grid."""
-    from armdyn.apps.visualise import visual_model
+    from armdyn.viz.view import visual_model
 
     geoms = visual_model(armdyn.load("erd:ur5")).ngeoms
     proc, line, match = start_armdyn("view", "erd:ur5", "--serve", "--port", "7460", path="static/")

@@ -10,10 +10,10 @@ import pytest
 import sympy as sp
 from conftest import run_armdyn, toml_text
 
-from armdyn.apps import crosscheck
-from armdyn.apps.solution import parse_expression
+from armdyn.check import crosscheck
+from armdyn.check.solution import parse_expression
 from armdyn.cli import main
-from armdyn.params import random_arm
+from armdyn.robot.params import random_arm
 
 REPO = Path(__file__).resolve().parents[1]
 SEED_FILE = REPO / "solutions" / "seed_three_link.toml"

@@ -11,9 +11,9 @@ import pytest
 from conftest import REPO, run_armdyn
 
 import armdyn
-from armdyn.apps.seed import SeedParameters, seed_explicit
+from armdyn.check.planar3 import SeedParameters, seed_explicit
 from armdyn.cli import COMMANDS, available_commands, main
-from armdyn.urdf import urdf_string
+from armdyn.robot.urdf import urdf_string
 
 GOOD = "[[links]]\nL = 1.0\nr = 0.5\nm = 2.0\nIzz = 0.2\n"
 
@@ -304,7 +304,7 @@ def test_unexpected_numeric_failure_is_one_line(monkeypatch, capsys):
     def boom(*_args, **_kwargs):
         raise OverflowError("math range error")
 
-    monkeypatch.setattr("armdyn.apps.engines.explicit_form", boom)
+    monkeypatch.setattr("armdyn.dynamics.engines.explicit_form", boom)
     assert main(["explicit", "--q", "0,0,0"]) == 2, "exit 2"
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith(

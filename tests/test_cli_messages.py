@@ -9,7 +9,7 @@ import pytest
 from conftest import run_armdyn
 
 from armdyn.cli import main
-from armdyn.robots import erd_robots
+from armdyn.robot.erd import erd_robots
 
 
 @pytest.mark.parametrize(
@@ -87,9 +87,9 @@ def test_erd_error_lists_the_arms_and_says_how_to_list_all(capsys):
 
 def test_one_joint_messages_are_singular():
     import armdyn
-    from armdyn.apps.solutionfile import solution_from_dict
+    from armdyn.check.solutionfile import solution_from_dict
     from armdyn.errors import ConfigurationError, SolutionError
-    from armdyn.params import random_arm
+    from armdyn.robot.params import random_arm
 
     robot = armdyn.load(random_arm(1, 2))
     with pytest.raises(ConfigurationError) as info:

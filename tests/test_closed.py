@@ -18,9 +18,10 @@ import pytest
 import armdyn
 from armdyn.codegen import engine as closed
 from armdyn.codegen.engine import ClosedFormEngine
-from armdyn.dh import random_dh_arm
+from armdyn.dynamics import base
 from armdyn.errors import ModelError
-from armdyn.params import random_arm
+from armdyn.robot.dh import random_dh_arm
+from armdyn.robot.params import random_arm
 
 GRAVITIES = [None, (0.0, 9.81, 0.0), (3.0, -7.0, 2.0), (0.0, 0.0, -9.81)]
 
@@ -124,12 +125,12 @@ def test_threads_share_an_engine():
 
 
 def test_workers_for():
-    many, cores = closed.NATIVE_PARALLEL_N, closed.available_workers()
-    assert closed.workers_for(many - 1, None) == 1, "a small batch: one thread"
-    assert closed.workers_for(many, None) == cores, "a big batch: every core"
-    assert closed.workers_for(10, 3) == 3, "workers=3: three threads"
+    many, cores = base.PARALLEL_N, base.available_workers()
+    assert base.workers_for(many - 1, None) == 1, "a small batch: one thread"
+    assert base.workers_for(many, None) == cores, "a big batch: every core"
+    assert base.workers_for(10, 3) == 3, "workers=3: three threads"
     with pytest.raises(ModelError, match=r"workers=0 is not allowed; a positive integer"):
-        closed.workers_for(10, 0)
+        base.workers_for(10, 0)
 
 
 def test_batch_memory_is_its_result_plus_little():

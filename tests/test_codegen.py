@@ -17,7 +17,7 @@ from armdyn.codegen import c
 from armdyn.codegen.closed import closed_form_graph
 from armdyn.codegen.graph import Graph, GraphBuilder, GraphError
 from armdyn.codegen.printer import TextPrinter, walk
-from armdyn.params import random_arm
+from armdyn.robot.params import random_arm
 
 
 class Recorder(TextPrinter):

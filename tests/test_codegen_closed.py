@@ -10,7 +10,7 @@ from armdyn.codegen.closed import closed_form_graph
 from armdyn.codegen.engine import term_views
 from armdyn.codegen.evaluate import evaluate
 from armdyn.codegen.graph import ZERO
-from armdyn.engine.structure import zero_masks
+from armdyn.dynamics.structure import zero_masks
 
 
 def terms(graph, Q):

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import armdyn
-from armdyn.apps import crosscheck
-from armdyn.params import random_arm
+from armdyn.check import crosscheck
+from armdyn.robot.params import random_arm
 
 REPO = Path(__file__).resolve().parents[1]
 SEED_FILE = REPO / "solutions" / "seed_three_link.toml"

@@ -11,10 +11,10 @@ import pytest
 import yaml
 from conftest import run_armdyn
 
-from armdyn.dh import DH_GRAVITY, DHArm, DHLink, random_dh_arm
 from armdyn.errors import ParameterError
-from armdyn.paramfile import arm_from_dict, read_params
-from armdyn.params import Arm, JointLimits
+from armdyn.robot.dh import DH_GRAVITY, DHArm, DHLink, random_dh_arm
+from armdyn.robot.paramfile import arm_from_dict, read_params
+from armdyn.robot.params import Arm, JointLimits
 
 LINK = {
     "joint": "revolute",

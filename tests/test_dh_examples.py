@@ -15,8 +15,8 @@ import pytest
 from conftest import REPO, dh_reference, run_armdyn
 
 import armdyn
-from armdyn.paramfile import read_params
-from armdyn.urdf import urdf_string
+from armdyn.robot.paramfile import read_params
+from armdyn.robot.urdf import urdf_string
 
 DH_ARMS = ("rp_arm", "stanford", "scara", "puma560", "puma560_mdh", "three_link_dh")
 
@@ -171,7 +171,7 @@ def test_commands_work_on_shipped_arms(tmp_path, name):
 
 
 def test_the_benchmarks_puma_is_the_shipped_file():
-    from armdyn.apps.bench_batch import PUMA560
+    from armdyn.bench.batch import PUMA560
 
     assert (REPO / "urdf" / "puma560.toml").read_text() == Path(PUMA560).read_text(), (
         "urdf/puma560.toml and src/armdyn/data/puma560.toml (armdyn bench's PUMA 560) "

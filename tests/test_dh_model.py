@@ -12,8 +12,8 @@ import pytest
 from conftest import dh_potential, dh_reference
 
 import armdyn
-from armdyn.dh import random_dh_arm
-from armdyn.urdf import urdf_string
+from armdyn.robot.dh import random_dh_arm
+from armdyn.robot.urdf import urdf_string
 
 ARMS = [(c, n, s) for c in ("dh", "mdh") for n in range(1, 10) for s in (0, 1, 2)]
 TOL = 1e-12

@@ -13,11 +13,11 @@ import pytest
 import sympy as sp
 
 import armdyn
-from armdyn.apps.crosscheck import evaluate_derivation
-from armdyn.apps.solution import parse_expression
+from armdyn.check.crosscheck import evaluate_derivation
+from armdyn.check.solution import parse_expression
 from armdyn.cli import main
-from armdyn.dh import DHArm, DHLink, random_dh_arm
-from armdyn.params import JointLimits
+from armdyn.robot.dh import DHArm, DHLink, random_dh_arm
+from armdyn.robot.params import JointLimits
 from armdyn.symbolic.derivation import derive
 from armdyn.symbolic.formats import to_solution_syntax
 from armdyn.symbolic.notation import symbol

@@ -13,11 +13,11 @@ import sympy as sp
 from conftest import run_armdyn
 
 import armdyn
-from armdyn.apps.diagnose import Diagnosis
-from armdyn.apps.solution import parse_expression
-from armdyn.apps.solution_check import check_solution
-from armdyn.apps.solutionfile import solution_from_dict
-from armdyn.params import random_arm
+from armdyn.check.diagnose import Diagnosis
+from armdyn.check.solution import parse_expression
+from armdyn.check.solution_check import check_solution
+from armdyn.check.solutionfile import solution_from_dict
+from armdyn.robot.params import random_arm
 
 SEED = Path(armdyn.__file__).parent / "data" / "seed_three_link.toml"
 B_NONZERO = ["2b_112", "2b_113", "2b_123", "2b_213", "2b_223", "2b_312"]

@@ -1,14 +1,14 @@
-"""The structural rule of armdyn.engine.eligibility: which robots get generated code."""
+"""The structural rule of armdyn.dynamics.eligibility: which robots get generated code."""
 
 from __future__ import annotations
 
 import pytest
 
 import armdyn
-from armdyn.apps.engines import AUTO_BATCH_N, auto_engine
 from armdyn.codegen.compiler import compiler
-from armdyn.engine import eligibility
-from armdyn.params import planar_arm
+from armdyn.dynamics import eligibility
+from armdyn.dynamics.engines import AUTO_BATCH_N, auto_engine
+from armdyn.robot.params import planar_arm
 
 
 @pytest.mark.parametrize(

@@ -15,15 +15,16 @@ import pytest
 import sympy as sp
 
 import armdyn
-from armdyn.apps import crosscheck, engines
-from armdyn.apps.solution_check import check_solution
-from armdyn.apps.solutionfile import read_solution
+from armdyn.check import crosscheck
+from armdyn.check.solution_check import check_solution
+from armdyn.check.solutionfile import read_solution
 from armdyn.cli import main
 from armdyn.codegen import compiler, runtime
 from armdyn.codegen.closed import closed_form_graph
 from armdyn.codegen.engine import ClosedFormEngine
+from armdyn.dynamics import engines
 from armdyn.errors import ArmdynError
-from armdyn.params import planar_arm, random_arm
+from armdyn.robot.params import planar_arm, random_arm
 from armdyn.symbolic.notation import symbol
 
 SEED_FILE = Path(__file__).resolve().parents[1] / "solutions" / "seed_three_link.toml"

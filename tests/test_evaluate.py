@@ -73,7 +73,7 @@ def test_a_negative_number_to_a_fractional_power_is_nan_and_infinities_stay():
 def test_whatever_the_solution_parser_accepts_evaluates_as_lambdify_does():
     """Random entries in the solution syntax (numbers, names, shorthands, + - * / ** and
     powers of powers, sin, cos): each parses, and evaluates as sympy.lambdify of it."""
-    from armdyn.apps.solution import parse_expression
+    from armdyn.check.solution import parse_expression
     from armdyn.errors import SolutionError
     from armdyn.symbolic.notation import q_symbols, symbol
 

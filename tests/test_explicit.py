@@ -9,9 +9,9 @@ import pinocchio as pin
 import pytest
 
 import armdyn
-from armdyn.apps.seed import SeedParameters, seed_explicit
-from armdyn.form import ExplicitForm, assemble, christoffel_matrix, pairs, velocity_torques
-from armdyn.params import random_arm
+from armdyn.check.planar3 import SeedParameters, seed_explicit
+from armdyn.dynamics.form import ExplicitForm, assemble, christoffel_matrix, pairs, velocity_torques
+from armdyn.robot.params import random_arm
 
 ARMS = [
     pytest.param(f"random{n}", random_arm(n, seed=200 + n), id=f"random{n}") for n in range(1, 9)

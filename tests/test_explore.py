@@ -12,7 +12,7 @@ import yourdfpy
 from conftest import REPO, run_armdyn
 
 import armdyn
-from armdyn.apps.explore import Explorer, script_json
+from armdyn.viz.explore import Explorer, script_json
 
 DATA = re.compile(r'<script id="armdyn-data" type="application/json">(.*?)</script>', re.S)
 HOSTILE = "</script><script>alert(1)</script>\u2028\u2029&<!--"

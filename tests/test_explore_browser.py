@@ -23,8 +23,8 @@ from conftest import (
 )
 
 import armdyn
-from armdyn.apps.simulate import joint_ranges
-from armdyn.form import pairs
+from armdyn.dynamics.form import pairs
+from armdyn.dynamics.simulate import joint_ranges
 
 REL = 1e-9
 FRAME_BUDGET = 16.0  # [ms]
@@ -100,7 +100,7 @@ def test_cells_and_torques_equal_explicit_json(open_explorers, name):
 
 @pytest.mark.parametrize("name", EXPLORE_ROBOTS)
 def test_link_frames_equal_pinocchio(open_explorers, name):
-    from armdyn.apps.visualise import Scene
+    from armdyn.viz.view import Scene
 
     robot = armdyn.load(name)
     scene = Scene(robot)

@@ -50,7 +50,7 @@ def test_self_test_shows_a_red_banner_when_values_disagree(browser, explore_page
     """A page whose data has a value changed by 1e-7 (relative) fails the self-test it runs
     as it loads and shows the banner; changed by 1e-12 instead, the self-test run again
     passes (within the tolerance)."""
-    from armdyn.apps.explore import script_json
+    from armdyn.viz.explore import script_json
 
     text = explore_pages(None).read_text(encoding="utf-8")
     data = json.loads(DATA.search(text).group(1))
@@ -73,7 +73,7 @@ def test_self_test_shows_a_red_banner_when_values_disagree(browser, explore_page
 
 @DEFAULT_GROUP
 def test_symbolic_entries_evaluate_to_the_cells(open_explorers):
-    from armdyn.apps.solution import parse_expression
+    from armdyn.check.solution import parse_expression
     from armdyn.symbolic.derivation import derive
 
     robot = armdyn.load(None)
@@ -108,7 +108,7 @@ def test_symbolic_entries_evaluate_to_the_cells(open_explorers):
 
 
 def test_notebook_iframe_runs_the_page(browser):
-    from armdyn.apps.explore import notebook_explore
+    from armdyn.viz.explore import notebook_explore
 
     html = notebook_explore(None, height=500).data
     page = browser.new_page(viewport={"width": 1200, "height": 700})

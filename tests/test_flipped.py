@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import armdyn
-from armdyn.apps.flipped import flipped_christoffel, mass_derivatives
-from armdyn.form import christoffel_from_bc
-from armdyn.params import random_arm
+from armdyn.check.flipped import flipped_christoffel, mass_derivatives
+from armdyn.dynamics.form import christoffel_from_bc
+from armdyn.robot.params import random_arm
 
 
 @pytest.mark.parametrize("robot", [random_arm(3, 2), random_arm(5, 4), "erd:ur5"])

@@ -13,7 +13,7 @@ from sympy.parsing.sympy_parser import parse_expr
 
 import armdyn
 from armdyn.codegen.numpy_ import derivation_module
-from armdyn.params import random_arm
+from armdyn.robot.params import random_arm
 from armdyn.symbolic import formats
 from armdyn.symbolic.derivation import derive
 from armdyn.symbolic.notation import allowed_names, known_symbol, symbol
@@ -154,7 +154,7 @@ def test_latex_of_sines_without_a_shorthand(tmp_path):
     """A DH arm's entries hold cos(2*q2 + …), which has no c/s shorthand: sympy's \\cos
     prints it (it recursed into the shorthand printer, a RecursionError, for the
     Stanford arm and this 2-joint arm)."""
-    from armdyn.dh import random_dh_arm
+    from armdyn.robot.dh import random_dh_arm
 
     d = derive(armdyn.load(random_dh_arm(2, 0, "dh")))
     plain = [
@@ -202,7 +202,7 @@ def test_python_module_overrides(tmp_path):
     arm = random_arm(3, seed=8)
     mod = _import_module(derivation_module(derive(arm)), tmp_path / "arm3.py")
     assert set(mod.PARAMETERS) >= {"L1", "r2", "m3", "Izz1", "g"}, "PARAMETERS names"
-    heavier = armdyn.params.Arm(
+    heavier = armdyn.robot.params.Arm(
         links=(
             arm.links[0].__class__(
                 L=arm.links[0].L, r=arm.links[0].r, m=2 * arm.links[0].m, Izz=arm.links[0].Izz

@@ -10,9 +10,9 @@ import pytest
 import umsgpack
 
 import armdyn
-from armdyn.apps.framing import FOV, MARGIN, bounds, corners, up_rotation
-from armdyn.apps.simulate import simulate
-from armdyn.apps.visualise import make_scene
+from armdyn.dynamics.simulate import simulate
+from armdyn.viz.framing import FOV, MARGIN, bounds, corners, up_rotation
+from armdyn.viz.view import make_scene
 
 
 def _node(scene, path: str) -> dict:
@@ -52,7 +52,7 @@ def test_camera_sees_everything_the_robot_reaches(robot, motion):
     robot = armdyn.load(robot)
     traj = simulate(robot, motion, duration=2.0) if motion else None
     scene = make_scene(robot, trajectory=traj)
-    from armdyn.apps.simulate import default_pose
+    from armdyn.dynamics.simulate import default_pose
 
     qs = traj.subsample(30.0).q if traj is not None else [default_pose(robot)]
     lo, hi = bounds(robot.model, scene.gmodel, qs)

@@ -25,8 +25,8 @@ from armdyn.codegen.closed import closed_form_graph
 from armdyn.codegen.evaluate import evaluate
 from armdyn.codegen.graph import ZERO, GraphBuilder, GraphError
 from armdyn.codegen.js import JsCode, closed_form_js, function_source
-from armdyn.form import pairs
-from armdyn.params import random_arm
+from armdyn.dynamics.form import pairs
+from armdyn.robot.params import random_arm
 
 NODE = shutil.which("node")
 REL = 1e-10
@@ -192,7 +192,7 @@ def test_sizes_are_checked():
 
 
 def test_explorer_page_embeds_the_printed_graph():
-    from armdyn.apps.explore import Explorer
+    from armdyn.viz.explore import Explorer
 
     robot = armdyn.load(str(REPO / "urdf" / "stanford.toml"))
     explorer = Explorer(robot)

@@ -22,7 +22,7 @@ import armdyn
 from armdyn.codegen import cache, compiler, runtime
 from armdyn.codegen import engine as closed
 from armdyn.codegen.closed import closed_form_graph
-from armdyn.params import random_arm
+from armdyn.robot.params import random_arm
 
 Q = np.random.default_rng(3).uniform(-3.0, 3.0, (9, 3))  # two vectors of 4 and a tail
 
@@ -171,7 +171,7 @@ import hashlib, json, os, pathlib, sys
 import numpy as np
 import armdyn
 from armdyn.codegen import engine as closed
-from armdyn.params import random_arm
+from armdyn.robot.params import random_arm
 
 Q = np.random.default_rng(3).uniform(-3.0, 3.0, (9, 3))
 want = closed.build(armdyn.load(None)).batch(Q, 1)

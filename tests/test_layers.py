@@ -1,7 +1,8 @@
 """Imports point down the layers only, and no module imports itself back (ast, lazy too).
 
-Layers, bottom up (docs/DESIGN.md, "Architecture"): core ``armdyn/*.py`` → ``engine/`` →
-``symbolic/`` → ``codegen/`` → ``apps/`` → ``cli/``; the facade ``armdyn/__init__.py`` may import
+Layers, bottom up (docs/architecture.md): core ``armdyn/*.py`` → ``robot/`` →
+``dynamics/`` → ``symbolic/`` → ``codegen/`` → ``check/`` → ``viz/`` → ``bench/`` →
+``cli/``; the facade ``armdyn/__init__.py`` may import
 anything, and nothing imports it except for ``__version__``. The one exception: the verb
 methods of ``Robot`` (``robot.export(…)`` = ``armdyn.export(robot, …)``) import their verb
 inside the method, a thin call up to the layer that defines it.
@@ -16,7 +17,7 @@ import pytest
 from conftest import REPO
 
 PACKAGE = REPO / "src" / "armdyn"
-LAYERS = ("core", "engine", "symbolic", "codegen", "apps", "cli")
+LAYERS = ("core", "robot", "dynamics", "symbolic", "codegen", "check", "viz", "bench", "cli")
 
 
 def module_name(path):

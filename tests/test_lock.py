@@ -11,9 +11,9 @@ from conftest import run_armdyn
 
 import armdyn
 from armdyn.errors import ModelError
-from armdyn.lock import lock_joints
-from armdyn.model import robot_from_urdf
-from armdyn.params import random_arm
+from armdyn.robot.lock import lock_joints
+from armdyn.robot.model import robot_from_urdf
+from armdyn.robot.params import random_arm
 
 CASES = [  # robot, {joint: value or None}
     ("erd:panda", {"panda_finger_joint1": None, "panda_finger_joint2": 0.02}),

@@ -11,9 +11,9 @@ import pytest
 
 import armdyn
 from armdyn.errors import InputFileError, ModelError, RobotNotFoundError
-from armdyn.model import DEFAULT_SOURCE, erd_names, erd_urdf_path, load
-from armdyn.params import random_arm
-from armdyn.urdf import urdf_string
+from armdyn.robot.model import DEFAULT_SOURCE, erd_names, erd_urdf_path, load
+from armdyn.robot.params import random_arm
+from armdyn.robot.urdf import urdf_string
 
 REPO = Path(__file__).resolve().parents[1]
 BASE = (REPO / "urdf" / "three_link.urdf").read_text()

@@ -9,8 +9,8 @@ import pytest
 import yaml
 
 from armdyn.errors import ArmdynError, InputFileError, ParameterError
-from armdyn.paramfile import arm_from_dict, read_params
-from armdyn.params import DEFAULT_GRAVITY, MAX_LINKS, Arm, JointLimits, Link, random_arm
+from armdyn.robot.paramfile import arm_from_dict, read_params
+from armdyn.robot.params import DEFAULT_GRAVITY, MAX_LINKS, Arm, JointLimits, Link, random_arm
 
 LINKS = [{"L": 1.0, "r": 0.5, "m": 3.0, "Izz": 0.25}, {"L": 0.8, "r": 0.4, "m": 2.0, "Izz": 0.1}]
 

@@ -8,11 +8,11 @@ import pytest
 from conftest import close, configurations, finite_difference_terms
 
 import armdyn
-from armdyn.engine.reference import PinocchioEngine, pinocchio_terms
-from armdyn.engine.structure import zero_masks
-from armdyn.form import velocity_torques
-from armdyn.model import robot_from_urdf
-from armdyn.params import random_arm
+from armdyn.dynamics.form import velocity_torques
+from armdyn.dynamics.reference import PinocchioEngine, pinocchio_terms
+from armdyn.dynamics.structure import zero_masks
+from armdyn.robot.model import robot_from_urdf
+from armdyn.robot.params import random_arm
 
 SLIDER_URDF = """<robot name="slider_arm">
   <link name="base"/>

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 import armdyn
-from armdyn.apps.report import WIDTH, explicit_json, explicit_text, solution_text, wrap
-from armdyn.apps.solution_check import check_solution
-from armdyn.apps.solutionfile import solution_from_dict
-from armdyn.form import ExplicitForm, entry_name
-from armdyn.params import planar_arm, random_arm
+from armdyn.check.report import WIDTH, explicit_json, explicit_text, solution_text, wrap
+from armdyn.check.solution_check import check_solution
+from armdyn.check.solutionfile import solution_from_dict
+from armdyn.dynamics.form import ExplicitForm, entry_name
+from armdyn.robot.params import planar_arm, random_arm
 
 ROBOTS = [
     "erd:panda",

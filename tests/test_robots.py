@@ -1,4 +1,4 @@
-"""`armdyn robots` and armdyn.robots: example-robot-data's names with their joint counts."""
+"""`armdyn robots` and armdyn.robot.erd: example-robot-data's names with their joint counts."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import json
 
 from conftest import run_armdyn
 
-from armdyn.robots import erd_robots
+from armdyn.robot.erd import erd_robots
 
 
 def test_robots_command_lists_names_and_joint_counts():

@@ -19,9 +19,9 @@ from armdyn.codegen import c, compiler, runtime
 from armdyn.codegen import engine as closed
 from armdyn.codegen.closed import closed_form_graph
 from armdyn.codegen.engine import term_views
-from armdyn.digest import model_digest
 from armdyn.errors import NativeError
-from armdyn.params import random_arm
+from armdyn.robot.digest import model_digest
+from armdyn.robot.params import random_arm
 
 
 @pytest.fixture(scope="module", autouse=True)

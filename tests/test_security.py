@@ -14,7 +14,7 @@ import pytest
 from conftest import assert_refused, run_bounded, toml_text
 
 from armdyn.limits import MAX_ROBOT_FILE_BYTES, MAX_SHOWN_CHARS
-from armdyn.params import planar_arm
+from armdyn.robot.params import planar_arm
 
 LINK = "[[links]]\nL = 1.0\nr = 0.5\nm = 1.0\nIzz = 0.1\n"
 
@@ -165,7 +165,7 @@ def test_a_valid_parameters_file_reads_as_before(tmp_path):
 
 
 def test_a_parameters_file_above_the_link_cap_is_refused_fast(tmp_path):
-    from armdyn.params import MAX_LINKS
+    from armdyn.robot.params import MAX_LINKS
 
     target = tmp_path / "long.toml"
     target.write_text(LINK * (MAX_LINKS + 1))

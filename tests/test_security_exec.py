@@ -15,8 +15,8 @@ import sys
 import pytest
 from conftest import run_bounded
 
-from armdyn.params import planar_arm
-from armdyn.urdf import urdf_string
+from armdyn.robot.params import planar_arm
+from armdyn.robot.urdf import urdf_string
 
 PAYLOAD = 'x"""; __import__("os").system("touch PWNED"); """#'
 

@@ -19,9 +19,9 @@ import yourdfpy
 from conftest import assert_refused, run_bounded
 from lxml import etree
 
-from armdyn.model import erd_urdf_path
-from armdyn.params import planar_arm
-from armdyn.urdf import arm_to_robot
+from armdyn.robot.model import erd_urdf_path
+from armdyn.robot.params import planar_arm
+from armdyn.robot.urdf import arm_to_robot
 
 SECRET = b"armdyn-test-secret-\x00\x01\x02-do-not-embed"
 

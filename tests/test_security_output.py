@@ -15,7 +15,7 @@ import time
 import pytest
 from conftest import REPO, ArmdynPopen, assert_refused, run_bounded
 
-from armdyn.util import STALE_SECONDS
+from armdyn.files import STALE_SECONDS
 
 COMMANDS = {
     "urdf": ("urdf", "-o"),

@@ -16,8 +16,8 @@ from conftest import assert_refused, run_bounded
 from lxml import etree
 
 from armdyn.limits import MAX_JOINTS, MAX_URDF_ELEMENTS
-from armdyn.params import planar_arm
-from armdyn.urdf import arm_to_robot
+from armdyn.robot.params import planar_arm
+from armdyn.robot.urdf import arm_to_robot
 
 
 def _xml(robot: yourdfpy.Robot) -> str:

@@ -12,7 +12,7 @@ import pytest
 from conftest import assert_refused, run_bounded, toml_text
 
 from armdyn.limits import DERIVE_MAX_DOF, MAX_CHECK_WORK, MAX_SAMPLES, check_cost
-from armdyn.params import random_arm
+from armdyn.robot.params import random_arm
 
 
 def _params(tmp_path, n: int, seed: int = 1):
@@ -61,7 +61,7 @@ def test_a_check_just_inside_the_budget_finishes_in_time(tmp_path):
 
 
 def _solution(tmp_path, entry: str, n: int = 3, name: str = "sol.toml"):
-    from armdyn.form import pairs
+    from armdyn.dynamics.form import pairs
 
     target = tmp_path / name
     target.write_text(

@@ -9,8 +9,8 @@ import pinocchio as pin
 import pytest
 
 import armdyn
-from armdyn.apps.engines import explicit_form
-from armdyn.apps.simulate import (
+from armdyn.dynamics.engines import explicit_form
+from armdyn.dynamics.simulate import (
     MOTIONS,
     aba_acceleration,
     default_pose,
@@ -20,7 +20,7 @@ from armdyn.apps.simulate import (
     simulate,
 )
 from armdyn.errors import ConfigurationError
-from armdyn.params import random_arm
+from armdyn.robot.params import random_arm
 
 ROBOTS = [None, "erd:ur5", "erd:panda", "erd:double_pendulum"] + [
     f"random:{n}" for n in range(1, 7)

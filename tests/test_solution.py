@@ -12,9 +12,9 @@ import sympy as sp
 from conftest import toml_text
 
 import armdyn
-from armdyn.apps.seed import SeedParameters, seed_explicit
-from armdyn.apps.solution import MAX_ENTRY_CHARS, parse_expression
-from armdyn.apps.solutionfile import read_solution, solution_from_dict
+from armdyn.check.planar3 import SeedParameters, seed_explicit
+from armdyn.check.solution import MAX_ENTRY_CHARS, parse_expression
+from armdyn.check.solutionfile import read_solution, solution_from_dict
 from armdyn.errors import InputFileError, SolutionError
 from armdyn.symbolic.notation import q_symbols, symbol
 
@@ -34,7 +34,7 @@ def test_packaged_copy_is_identical():
 
 
 def test_seed_solution_equals_seed_closed_form():
-    """Each parsed entry, evaluated numerically, equals armdyn.apps.seed's hand-written form."""
+    """Each parsed entry, evaluated numerically, equals armdyn.check.planar3's hand-written form."""
     arm = armdyn.load(None).arm
     p = SeedParameters.from_arm(arm)
     sol = read_solution(SEED_FILE, 3)

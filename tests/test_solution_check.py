@@ -9,11 +9,11 @@ import pytest
 import sympy as sp
 
 import armdyn
-from armdyn.apps.solution import parse_expression
-from armdyn.apps.solution_check import check_solution, expanded_size, parameter_values
-from armdyn.apps.solutionfile import read_solution, solution_from_dict
+from armdyn.check.solution import parse_expression
+from armdyn.check.solution_check import check_solution, expanded_size, parameter_values
+from armdyn.check.solutionfile import read_solution, solution_from_dict
 from armdyn.errors import SolutionError
-from armdyn.params import random_arm
+from armdyn.robot.params import random_arm
 
 REPO = Path(__file__).resolve().parents[1]
 SEED_FILE = REPO / "solutions" / "seed_three_link.toml"

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from armdyn.engine.structure import zero_masks
-from armdyn.form import entry_name
+from armdyn.dynamics.form import entry_name
+from armdyn.dynamics.structure import zero_masks
 
 
 def generic_christoffel(n):

@@ -7,9 +7,9 @@ import pytest
 import sympy as sp
 
 import armdyn
-from armdyn.apps.crosscheck import evaluate_derivation
+from armdyn.check.crosscheck import evaluate_derivation
 from armdyn.errors import ModelError
-from armdyn.params import random_arm
+from armdyn.robot.params import random_arm
 from armdyn.symbolic.derivation import derive
 from armdyn.symbolic.notation import symbol
 

@@ -12,10 +12,10 @@ import pytest
 from conftest import REPO, run_armdyn
 
 import armdyn
-from armdyn.apps import torques as torques_app
 from armdyn.cli import main
+from armdyn.dynamics import torques as torques_app
 from armdyn.errors import ConfigurationError, InputFileError
-from armdyn.params import random_arm
+from armdyn.robot.params import random_arm
 
 RTOL = 1e-10
 THREE_LINK = str(REPO / "urdf" / "three_link.toml")

@@ -11,10 +11,10 @@ import pytest
 import yourdfpy
 
 import armdyn
-from armdyn.model import DEFAULT_PARAMS
-from armdyn.paramfile import read_params
-from armdyn.params import random_arm
-from armdyn.urdf import link_color, urdf_string, write_urdf
+from armdyn.robot.model import DEFAULT_PARAMS
+from armdyn.robot.paramfile import read_params
+from armdyn.robot.params import random_arm
+from armdyn.robot.urdf import link_color, urdf_string, write_urdf
 
 REPO = Path(__file__).resolve().parents[1]
 ARMS = [pytest.param(random_arm(n, seed=100 + n), id=f"random{n}") for n in range(1, 7)]

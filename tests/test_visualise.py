@@ -1,4 +1,4 @@
-"""Scene, static HTML and mesh-path rules of armdyn.apps.visualise, and `armdyn view` input."""
+"""Scene, static HTML and mesh-path rules of armdyn.viz.view, and `armdyn view` input."""
 
 from __future__ import annotations
 
@@ -14,12 +14,12 @@ import umsgpack
 from conftest import run_armdyn
 
 import armdyn
-from armdyn.apps.framing import up_rotation
-from armdyn.apps.simulate import simulate
-from armdyn.apps.visualise import Scene, make_scene, notebook_view, write_html
+from armdyn.dynamics.simulate import simulate
 from armdyn.errors import ModelError
-from armdyn.params import random_arm
-from armdyn.urdf import link_color
+from armdyn.robot.params import random_arm
+from armdyn.robot.urdf import link_color
+from armdyn.viz.framing import up_rotation
+from armdyn.viz.view import Scene, make_scene, notebook_view, write_html
 
 COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
 

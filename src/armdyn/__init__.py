@@ -6,17 +6,17 @@ it with the engine asked for ("auto", "pinocchio" or "closed-form");
 :func:`compile` builds a robot's closed-form engine.
 """
 
-from armdyn.apps.engines import build_closed_form, explicit_form
-from armdyn.apps.torques import Torques, torques
 from armdyn.codegen.engine import ClosedFormEngine
 from armdyn.codegen.export import export
-from armdyn.engine.base import Engine
-from armdyn.engine.reference import PinocchioEngine
+from armdyn.dynamics.base import Engine
+from armdyn.dynamics.engines import build_closed_form, explicit_form
+from armdyn.dynamics.form import ExplicitForm
+from armdyn.dynamics.reference import PinocchioEngine
+from armdyn.dynamics.torques import Torques, torques
 from armdyn.errors import ArmdynError
-from armdyn.form import ExplicitForm
-from armdyn.model import Robot, load
-from armdyn.paramfile import read_params
-from armdyn.params import Arm, Link
+from armdyn.robot.model import Robot, load
+from armdyn.robot.paramfile import read_params
+from armdyn.robot.params import Arm, Link
 
 __version__ = "0.1.0"
 

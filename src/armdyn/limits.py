@@ -1,7 +1,7 @@
 """The bounds armdyn puts on every input, and the functions that enforce them.
 
 Robot, solution, mesh and cache files are hostile: each is read through
-:func:`armdyn.util.read_user_bytes` with one of the byte caps below, robots are refused
+:func:`armdyn.files.read_user_bytes` with one of the byte caps below, robots are refused
 above :data:`MAX_JOINTS`, and the work of ``check`` and ``derive`` is bounded up front so
 that any accepted input finishes well under a minute and 1 GB on a small machine. Error
 messages quote user values through :func:`shown`, which never builds a whole ``repr``.

@@ -47,11 +47,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark; print a table (or JSON); return 0."""
-    from armdyn.apps import bench_batch
-    from armdyn.apps.bench import machine, markdown, reference_cases, run_all, table
-    from armdyn.engine.eligibility import eligible, why_not
+    from armdyn.bench import batch as bench_batch
+    from armdyn.bench.cases import machine, markdown, reference_cases, run_all, table
+    from armdyn.dynamics.eligibility import eligible, why_not
     from armdyn.errors import ConfigurationError
-    from armdyn.model import load
+    from armdyn.robot.model import load
 
     def progress(message: str) -> None:
         if not (args.json or args.markdown):

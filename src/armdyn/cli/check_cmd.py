@@ -75,15 +75,15 @@ def _count(text: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run the check; return 0 when everything agrees, 1 otherwise."""
-    from armdyn.apps import crosscheck, report
+    from armdyn.check import crosscheck, report
     from armdyn.limits import check_work
 
     robot = load_robot(args)
     samples = DEFAULT_SAMPLES if args.samples is None else args.samples
     check_work(robot.n, samples)
     if args.solution is not None:
-        from armdyn.apps.solution_check import check_solution
-        from armdyn.apps.solutionfile import read_solution
+        from armdyn.check.solution_check import check_solution
+        from armdyn.check.solutionfile import read_solution
 
         solution = read_solution(args.solution, robot.n)
         result = check_solution(robot, solution, samples=samples, seed=args.seed)

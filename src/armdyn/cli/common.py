@@ -7,7 +7,7 @@ import math
 import re
 
 from armdyn.errors import ConfigurationError
-from armdyn.util import plural
+from armdyn.files import plural
 
 _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|nan)$", re.I | re.A)
 
@@ -100,7 +100,7 @@ def lock_of(args: argparse.Namespace) -> dict[str, float | None]:
 
 def load_robot(args: argparse.Namespace):
     """Load ROBOT with ``--gravity`` and ``--lock`` applied."""
-    from armdyn.model import load
+    from armdyn.robot.model import load
 
     return load(args.robot, gravity=gravity_of(args), lock=lock_of(args))
 

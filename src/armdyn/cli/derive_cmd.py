@@ -50,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Derive, render and print or write; return 0."""
-    from armdyn.util import atomic_write_text, check_target
+    from armdyn.files import atomic_write_text, check_target
 
     robot = load_robot(args)
     check_derive_size(robot.n, args.force)

@@ -18,7 +18,7 @@ examples:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ROBOT, --q, --gravity, --engine and --json."""
-    from armdyn.apps.engines import ENGINES
+    from armdyn.dynamics.engines import ENGINES
 
     add_robot(parser)
     parser.add_argument(
@@ -39,8 +39,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the explicit form; return 0."""
-    from armdyn.apps.engines import auto_reason, explicit_form
-    from armdyn.apps.report import explicit_json, explicit_text
+    from armdyn.check.report import explicit_json, explicit_text
+    from armdyn.dynamics.engines import auto_reason, explicit_form
 
     robot = load_robot(args)
     q = q_of(args, robot.n)

@@ -48,13 +48,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write the page or serve it; return 0."""
-    from armdyn.apps.explore import Explorer
+    from armdyn.viz.explore import Explorer
 
     if args.serve and not 1 <= args.port <= 65535:
         raise ConfigurationError(f"--port {args.port}: 1…65535 is allowed", value=args.port)
     robot = load_robot(args)
     if args.html:
-        from armdyn.util import check_target
+        from armdyn.files import check_target
 
         check_target(args.html)  # before the derivation, not after
     explorer = Explorer(

@@ -30,11 +30,11 @@ def sample_configuration(n: int) -> list[float]:
 
 def run(args: argparse.Namespace) -> int:
     """Run the main job; return its exit status."""
-    from armdyn.apps.engines import explicit_form
-    from armdyn.apps.report import crosscheck_text, explicit_text
+    from armdyn.check.report import crosscheck_text, explicit_text
+    from armdyn.dynamics.engines import explicit_form
     from armdyn.errors import InputFileError
-    from armdyn.model import load
-    from armdyn.urdf import write_urdf
+    from armdyn.robot.model import load
+    from armdyn.robot.urdf import write_urdf
 
     out = Path(args.out_dir)
     try:
@@ -49,13 +49,13 @@ def run(args: argparse.Namespace) -> int:
     print()
     form = explicit_form(robot, sample_configuration(robot.n))
     print(explicit_text(form, robot=robot.name, source=robot.source, joints=robot.joint_names))
-    from armdyn.apps.crosscheck import cross_check
+    from armdyn.check.crosscheck import cross_check
 
     check = cross_check(robot, samples=50)  # every independent solver vs Pinocchio
     print()
     print("cross-check (armdyn check):")
     print(crosscheck_text(check))
-    from armdyn.apps.visualise import write_free_fall
+    from armdyn.viz.view import write_free_fall
 
     print(
         f"visualisation: wrote {write_free_fall(robot, out)} (free fall from rest, 5 s; "

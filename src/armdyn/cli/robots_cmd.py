@@ -21,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the robots; return 0."""
-    from armdyn.robots import erd_robots
+    from armdyn.robot.erd import erd_robots
 
     robots = erd_robots()
     if args.json:

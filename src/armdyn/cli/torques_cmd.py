@@ -69,7 +69,7 @@ def _suffix(path: str, allowed: tuple[str, ...], option: str) -> Path:
 
 
 def _columns(n: int) -> list[str]:
-    from armdyn.apps.torques import PARTS
+    from armdyn.dynamics.torques import PARTS
 
     return [f"{part}{i}" for part in PARTS for i in range(1, n + 1)]
 
@@ -77,7 +77,7 @@ def _columns(n: int) -> list[str]:
 def _write(result, path: Path) -> None:
     import numpy as np
 
-    from armdyn.util import atomic_write_bytes, atomic_write_text
+    from armdyn.files import atomic_write_bytes, atomic_write_text
 
     table = result.table()
     if path.suffix.lower() == ".npy":
@@ -97,7 +97,7 @@ def _plot(result, path: Path, robot_name: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from armdyn.util import atomic_write_bytes
+    from armdyn.files import atomic_write_bytes
 
     n = result.q.shape[-1]
     fig, axes = plt.subplots(n, 1, sharex=True, figsize=(8, 1.8 * n + 1), squeeze=False)
@@ -124,7 +124,7 @@ def _plot(result, path: Path, robot_name: str) -> None:
 
 def _engine(robot, engine: str) -> str:
     """Return which engine computed the batch, and why not the closed form if it is not."""
-    from armdyn.apps.engines import AUTO_BATCH_N, auto_reason
+    from armdyn.dynamics.engines import AUTO_BATCH_N, auto_reason
 
     if engine == "closed-form":
         return "engine: closed form"
@@ -136,8 +136,8 @@ def run(args: argparse.Namespace) -> int:
     """Evaluate the torques; write or print them; return 0."""
     import numpy as np
 
-    from armdyn.apps.torques import read_trajectory, torques
     from armdyn.cli.common import load_robot
+    from armdyn.dynamics.torques import read_trajectory, torques
 
     output = _suffix(args.output, OUTPUTS, "-o") if args.output else None
     plot = _suffix(args.plot, (".png",), "--plot") if args.plot else None

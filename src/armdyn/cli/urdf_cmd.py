@@ -29,10 +29,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Write the URDF; return 0."""
     from armdyn.errors import InputFileError
-    from armdyn.model import DEFAULT_PARAMS
-    from armdyn.paramfile import read_params
-    from armdyn.params import EXTENSIONS
-    from armdyn.util import plural
+    from armdyn.files import plural
+    from armdyn.robot.model import DEFAULT_PARAMS
+    from armdyn.robot.paramfile import read_params
+    from armdyn.robot.params import EXTENSIONS
 
     source = args.robot or str(DEFAULT_PARAMS)
     if not source.lower().endswith(EXTENSIONS):
@@ -46,7 +46,10 @@ def run(args: argparse.Namespace) -> int:
         from armdyn.cli.common import gravity_of
 
         gravity_of(args)  # validated; a URDF carries no gravity
-    from armdyn.urdf import urdf_string, write_urdf  # yourdfpy: ~1.4 s, once the file is valid
+    from armdyn.robot.urdf import (  # yourdfpy: ~1.4 s, once the file is valid
+        urdf_string,
+        write_urdf,
+    )
 
     if args.output == "-":
         print(urdf_string(arm), end="")

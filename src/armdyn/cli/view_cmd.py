@@ -25,8 +25,8 @@ MOTIONS = ("free-fall", "sweep", "hold")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ROBOT, --html/--serve, --port, --animate, --q, --duration, --dt and markers."""
-    from armdyn.apps.server import DEFAULT_PORT
-    from armdyn.apps.simulate import DEFAULT_DT, DEFAULT_DURATION
+    from armdyn.dynamics.simulate import DEFAULT_DT, DEFAULT_DURATION
+    from armdyn.viz.server import DEFAULT_PORT
 
     add_robot(parser)
     out = parser.add_mutually_exclusive_group(required=True)
@@ -82,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     """
     if not args.serve:
         return _run(args, None)
-    from armdyn.apps.server import StopRequest, check_port
+    from armdyn.viz.server import StopRequest, check_port
 
     check_port(args.port)
     with StopRequest() as stop:
@@ -90,8 +90,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace, stop) -> int:
-    from armdyn.apps.simulate import simulate
-    from armdyn.apps.visualise import make_scene, write_html
+    from armdyn.dynamics.simulate import simulate
+    from armdyn.viz.view import make_scene, write_html
 
     if args.animate is not None and args.animate not in MOTIONS:
         from armdyn.errors import near_names
@@ -105,7 +105,7 @@ def _run(args: argparse.Namespace, stop) -> int:
     robot = load_robot(args)
     q = None if args.q is None else q_of(args, robot.n)
     if args.html is not None:
-        from armdyn.util import check_target
+        from armdyn.files import check_target
 
         check_target(args.html)  # before the simulation, not after; '' is refused
     trajectory = None
@@ -132,7 +132,7 @@ def _run(args: argparse.Namespace, stop) -> int:
     def ready(url: str) -> None:
         print(f"meshcat: serving {what} at {url} (Ctrl-C to stop)", flush=True)
 
-    from armdyn.apps.server import serve
+    from armdyn.viz.server import serve
 
     serve(scene, args.port, ready, stop)
     print("meshcat: stopped", flush=True)

@@ -28,10 +28,10 @@ import tempfile
 from pathlib import Path
 
 from armdyn.codegen.runtime import Kernel, load_library
-from armdyn.digest import model_digest
 from armdyn.errors import NativeError
-from armdyn.model import Robot
-from armdyn.util import cache_dir, clean_stale_temps
+from armdyn.files import cache_dir, clean_stale_temps
+from armdyn.robot.digest import model_digest
+from armdyn.robot.model import Robot
 
 FORMAT = 2  # the layout of an entry
 META_BYTES = 1 << 16  # [B], a metadata file larger than this is not read

@@ -14,7 +14,7 @@ inertias of their subtrees) is one node of the graph; one used once has its fact
 multiplied into its own coefficients. Both joint orders (base first, tip first) are
 tried up to :data:`TIP_FIRST_MAX` joints and the smaller graph kept. The outputs are the
 flat entries (M row-major, its lower triangle the upper's nodes; B; C; G); entries that
-vanish by the chain's structure (:mod:`armdyn.engine.structure`) are :data:`ZERO`.
+vanish by the chain's structure (:mod:`armdyn.dynamics.structure`) are :data:`ZERO`.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from armdyn.codegen.graph import ZERO, Graph, GraphBuilder
-from armdyn.model import Robot
+from armdyn.robot.model import Robot
 from armdyn.symbolic.treeform import explicit_polynomials
 
 TIP_FIRST_MAX = 6  # joints up to which the tip-first order is tried too

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import os
 import sys
 import threading
 import time
@@ -33,44 +32,18 @@ from armdyn.codegen.c import SYMBOL
 from armdyn.codegen.closed import closed_form_graph
 from armdyn.codegen.compiler import compile_flags, compiler, vector_lanes
 from armdyn.codegen.runtime import Kernel, block_rows, kernel_for_graph, numpy_kernel
-from armdyn.engine.base import Engine
-from armdyn.engine.reference import pinocchio_terms
+from armdyn.dynamics.base import Engine, workers_for
+from armdyn.dynamics.engines import ClosedFormProvider, register_closed_form
+from armdyn.dynamics.form import ExplicitForm, assemble, pairs
+from armdyn.dynamics.reference import pinocchio_terms
 from armdyn.errors import ModelError, NativeError
-from armdyn.form import ExplicitForm, assemble, pairs
 from armdyn.limits import shown
-from armdyn.model import Robot
+from armdyn.robot.model import Robot
 
 CHECK_SAMPLES = 3  # configurations a new kernel is checked at
 CHECK_RTOL = 1e-10  # relative to each term's largest magnitude
 BUILD_NOTE_SECONDS = 1.0  # [s], a build's steps are printed on stderr from then on
 NATIVE_CHUNK = 8192  # configurations a thread takes at a time at least
-NATIVE_PARALLEL_N = 4 * NATIVE_CHUNK  # configurations from which a batch is threaded
-
-
-def available_workers() -> int:
-    """Return the number of cores this process may run on."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
-
-
-def workers_for(count: int, workers: int | None) -> int:
-    """Return the threads a batch of ``count`` uses (None: all cores from NATIVE_PARALLEL_N).
-
-    Raises:
-        ModelError: ``workers`` is not a positive integer or None.
-    """
-    if workers is None:
-        return available_workers() if count >= NATIVE_PARALLEL_N else 1
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ModelError(
-            f"workers={workers!r} is not allowed; a positive integer or None "
-            "(all available cores) is",
-            value=workers,
-            allowed="a positive integer or None",
-        )
-    return workers
 
 
 def term_views(block: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
@@ -181,7 +154,7 @@ class ClosedFormEngine(Engine):
         """Return the explicit form at every row of ``Q`` (N, n), on ``workers`` threads.
 
         Every row is computed by the same code whichever thread takes it, so the results
-        do not depend on ``workers`` (None: all cores from NATIVE_PARALLEL_N rows).
+        do not depend on ``workers`` (None: all cores from PARALLEL_N rows).
         """
         self._check_gravity()
         Q = np.ascontiguousarray(Q, dtype=float)
@@ -283,3 +256,6 @@ def agrees(robot: Robot, engine: ClosedFormEngine) -> bool:
             if not float(np.abs(values - ref).max(initial=0.0)) <= tol:
                 return False
     return True
+
+
+register_closed_form(ClosedFormProvider(build=build, compiled=lambda: compiler() is not None))

@@ -27,8 +27,8 @@ from armdyn.codegen.c import export_sources
 from armdyn.codegen.graph import Graph
 from armdyn.codegen.numpy_ import comment_safe, module_source
 from armdyn.errors import ArmdynError
+from armdyn.files import plural
 from armdyn.limits import shown
-from armdyn.util import plural
 
 IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")  # NAME (fullmatch), at most MAX_NAME
 MAX_NAME = 64
@@ -145,7 +145,7 @@ _GRAPHS: dict[str, Graph] = {}  # the model's digest (numbers, gravity) → its 
 def _graph(robot: Any) -> Graph:
     """Return the closed-form graph of ``robot``, memoised by the model's digest."""
     from armdyn.codegen.closed import closed_form_graph
-    from armdyn.digest import model_digest
+    from armdyn.robot.digest import model_digest
 
     key = model_digest(robot, "export graph")
     if key not in _GRAPHS:
@@ -166,7 +166,7 @@ def write_files(directory: Path, writers: Writers) -> list[Path]:
     Raises:
         ExportError: A file or the folder cannot be written.
     """
-    from armdyn.util import TEMP_MARK, TEMP_SUFFIX, signals_held
+    from armdyn.files import TEMP_MARK, TEMP_SUFFIX, signals_held
 
     missing = [d for d in (directory, *directory.parents) if not d.exists()]  # deepest first
     targets = [directory / fname for fname in writers]
@@ -220,8 +220,8 @@ def export(
         ExportError: An unknown or unavailable format, a bad NAME, a ``directory`` that
             is not a folder, a robot without a closed form, or a failed write.
     """
-    from armdyn.engine.eligibility import why_not
-    from armdyn.model import Robot, load
+    from armdyn.dynamics.eligibility import why_not
+    from armdyn.robot.model import Robot, load
 
     if format not in FORMATS:
         allowed = ", ".join(FORMATS)

@@ -119,7 +119,7 @@ def function_source(graph: Graph) -> JsCode:
 
 
 def closed_form_js(robot: object, progress: Callable[[str], None] | None = None) -> JsCode:
-    """Return the JavaScript closed form of ``robot`` (a :class:`~armdyn.model.Robot`).
+    """Return the JavaScript closed form of ``robot`` (a :class:`~armdyn.robot.model.Robot`).
 
     Its numbers (parameters, gravity) are in the text; the graph is
     :func:`armdyn.codegen.closed.closed_form_graph`'s, the one every engine evaluates.

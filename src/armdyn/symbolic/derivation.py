@@ -22,11 +22,11 @@ from itertools import accumulate
 import sympy as sp
 from sympy.simplify.fu import TR8
 
-from armdyn.digest import model_digest
+from armdyn.dynamics.form import pairs
 from armdyn.errors import ModelError
-from armdyn.form import pairs
 from armdyn.limits import shown
-from armdyn.model import Robot, load
+from armdyn.robot.digest import model_digest
+from armdyn.robot.model import Robot, load
 from armdyn.symbolic.derived import Derivation
 from armdyn.symbolic.notation import parameter_symbols, q_symbols, symbol
 
@@ -195,7 +195,7 @@ def derive(
 ) -> Derivation:
     """Derive the closed form of ``robot``; the last :data:`KEPT` are kept in memory.
 
-    Kept by the robot's model digest (:func:`armdyn.digest.model_digest`), its kind
+    Kept by the robot's model digest (:func:`armdyn.robot.digest.model_digest`), its kind
     (planar parameters, DH table, URDF: their symbols differ) and ``symbolic``; each call
     gets matrices of its own, named for its robot.
 

@@ -27,8 +27,8 @@ import sympy as sp
 from sympy.polys.domains import QQ, RR
 from sympy.polys.rings import ring
 
-from armdyn.dh import DHArm
-from armdyn.form import pairs
+from armdyn.dynamics.form import pairs
+from armdyn.robot.dh import DHArm
 from armdyn.symbolic.derived import Derivation
 from armdyn.symbolic.fourier import product_to_sum, trig_function
 from armdyn.symbolic.notation import q_symbols, symbol

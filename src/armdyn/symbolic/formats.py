@@ -16,7 +16,7 @@ from sympy.printing.latex import LatexPrinter
 from sympy.printing.precedence import PRECEDENCE
 from sympy.printing.str import StrPrinter
 
-from armdyn.form import entry_name, pairs
+from armdyn.dynamics.form import entry_name, pairs
 
 MARKDOWN_WIDTH = 100  # [columns] of a markdown line (entries wrap, indented)
 _TERMS = (

@@ -24,11 +24,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from armdyn.digest import model_digest
-from armdyn.engine.structure import zero_masks
+from armdyn.dynamics.form import pairs
+from armdyn.dynamics.structure import zero_masks
 from armdyn.errors import ModelError
-from armdyn.form import pairs
-from armdyn.model import Robot
+from armdyn.robot.digest import model_digest
+from armdyn.robot.model import Robot
 from armdyn.symbolic.trigpoly import (
     Space,
     TrigPoly,
@@ -202,7 +202,7 @@ def explicit_polynomials(robot: Robot, progress: Callable[[str], None] | None = 
     diagonal), then B, C and G; B and C from the Christoffel symbols
     b_ijk = ½(∂m_ij/∂q_k + ∂m_ik/∂q_j − ∂m_jk/∂q_i) differentiated exactly on the
     polynomials, B[i,(j,k)] = 2 b_ijk and C[i,j] = b_ijj. Entries that vanish by the
-    chain's structure (:mod:`armdyn.engine.structure`) and round-off below
+    chain's structure (:mod:`armdyn.dynamics.structure`) and round-off below
     :data:`CHOP` of each term's largest coefficient are None. The last :data:`KEPT`
     robots' polynomials are kept by model digest (the closed form and the derivation of
     one robot share them); the polynomials are not to be changed.

@@ -1,1 +1,0 @@
-"""Applications: cross-check, solution checking, simulation, visualisation, benchmark."""

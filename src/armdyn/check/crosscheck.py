@@ -1,0 +1,305 @@
+"""Cross-checks of the explicit form: independent solvers, and solution files, vs Pinocchio.
+
+The reference engine (:class:`~armdyn.dynamics.reference.PinocchioEngine`, never generated
+code, so a check stays independent of the derivation it checks) is compared at
+reproducible random
+configurations (within finite joint limits, else [−π, π]) plus special ones (zero, all
+joints at ±π/2, each joint alone at ±π/2; clipped to the limits) with every solver that
+applies:
+
+- ``seed``: the seed's closed form (:mod:`armdyn.check.planar3`), for 3-link planar parameter arms;
+- ``symbolic``: the symbolic derivation evaluated numerically (:mod:`armdyn.symbolic.derivation`);
+- ``finite-diff``: Christoffel symbols from central differences of ``pin.crba``;
+- ``identities``: M from ``pin.rnea`` columns, symmetric and positive definite,
+  Ṁ − 2C(q, q̇) skew-symmetric, B[q̇q̇] + C[q̇²] + G = rnea(q, q̇, 0) and
+  M q̈ + B[q̇q̇] + C[q̇²] + G = rnea(q, q̇, q̈).
+
+Errors are relative to the largest magnitude of the reference term over all samples.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from armdyn.dynamics.form import christoffel_matrix, pair_index, velocity_torques
+from armdyn.dynamics.reference import PinocchioEngine
+from armdyn.limits import DEFAULT_SAMPLES, SYMBOLIC_MAX_DOF
+from armdyn.robot.model import Robot
+
+EXACT_TOL = 1e-10  # relative, where the maths is exact
+FD_TOL = 1e-6  # relative, for finite differences
+FD_STEP = 1e-5  # [rad or m], central-difference step
+
+
+@dataclass(frozen=True, eq=False)
+class Samples:
+    """The configurations of a check: ``special`` fixed ones first, then ``random`` ones.
+
+    Attributes:
+        q: Configurations (N, n) [rad or m].
+        qd: Joint velocities (N, n) [rad/s], for the identities.
+        qdd: Joint accelerations (N, n) [rad/s²], for the identities.
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    special: int
+    random: int
+    seed: int
+
+
+@dataclass(frozen=True)
+class CheckRow:
+    """One comparison of a solver's term with the reference."""
+
+    solver: str
+    term: str
+    max_abs: float  # largest |solver − reference| over the samples (units of the term)
+    max_rel: float  # max_abs over the largest |reference| of the term
+    tolerance: float  # on max_rel
+    ok: bool
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class CrossCheck:
+    """The result of :func:`cross_check`."""
+
+    robot: str
+    source: str
+    n: int
+    gravity: tuple[float, float, float]
+    samples: Samples
+    rows: tuple[CheckRow, ...]
+    notes: tuple[str, ...]
+
+    @property
+    def ok(self) -> bool:
+        """Whether every solver agrees with Pinocchio."""
+        return all(row.ok for row in self.rows)
+
+    def solver_verdicts(self) -> dict[str, bool]:
+        """Return {solver: all its terms agree}."""
+        out: dict[str, bool] = {}
+        for row in self.rows:
+            out[row.solver] = out.get(row.solver, True) and row.ok
+        return out
+
+
+def sample_configurations(robot: Robot, count: int = DEFAULT_SAMPLES, seed: int = 0) -> Samples:
+    """Return the special configurations and ``count`` random ones (reproducible from seed).
+
+    Special ones: zero, all joints at ±π/2, each joint alone at ±π/2, each clipped to the
+    joint limits (so a joint whose range excludes 0 sits at its nearest limit).
+    """
+    from armdyn.dynamics.simulate import joint_ranges
+
+    n = robot.n
+    half = np.full(n, math.pi / 2)
+    special = [np.zeros(n), half, -half]
+    for j in range(n):
+        for sign in (1.0, -1.0):
+            q = np.zeros(n)
+            q[j] = sign * math.pi / 2
+            special.append(q)
+    rng = np.random.default_rng(seed)
+    lo, hi = joint_ranges(robot)
+    rand = lo + (hi - lo) * rng.random((count, n))
+    q = np.vstack([np.clip(np.array(special), lo, hi), rand])
+    qd = rng.uniform(-2.0, 2.0, q.shape)
+    qdd = rng.uniform(-2.0, 2.0, q.shape)
+    return Samples(q=q, qd=qd, qdd=qdd, special=len(special), random=count, seed=seed)
+
+
+def _row(
+    solver: str, term: str, got: np.ndarray, ref: np.ndarray, tol: float, note: str = ""
+) -> CheckRow:
+    got, ref = np.asarray(got, float), np.asarray(ref, float)
+    if ref.size == 0:
+        return CheckRow(solver, term, 0.0, 0.0, tol, got.shape == ref.shape, note or "empty")
+    if got.shape != ref.shape:
+        return CheckRow(
+            solver, term, math.inf, math.inf, tol, False, f"shape {got.shape}, expected {ref.shape}"
+        )
+    err = np.abs(got - ref)
+    max_abs = float(np.max(err)) if np.all(np.isfinite(err)) else math.inf
+    scale = float(np.max(np.abs(ref)))
+    max_rel = max_abs / scale if scale > 0 else max_abs
+    return CheckRow(solver, term, max_abs, max_rel, tol, max_rel <= tol, note)
+
+
+def _seed_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, ...] | None:
+    """The seed's closed form, or None when it does not apply."""
+    from armdyn.check.planar3 import SeedParameters, seed_explicit
+
+    if robot.arm is None or robot.n != 3 or robot.gravity[0] != 0.0:
+        return None
+    return seed_explicit(SeedParameters.from_arm(robot.arm, robot.gravity), q)
+
+
+def _symbolic_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The derivation's entries at the samples, evaluated as a graph (no code generated)."""
+    from armdyn.symbolic.derivation import derive
+
+    return evaluate_derivation(derive(robot), q)
+
+
+def evaluate_derivation(derivation: object, q: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Return (M, B, C, G) of a derivation at q (n,) or (N, n), at its parameter values.
+
+    Its entries are one graph (:func:`armdyn.codegen.sympy_.from_sympy`) evaluated with
+    numpy (:func:`armdyn.codegen.evaluate.evaluate`); a batch has a leading N axis.
+    """
+    from armdyn.codegen.evaluate import evaluate
+    from armdyn.codegen.sympy_ import from_sympy
+
+    d, q = derivation, np.asarray(q, dtype=float)
+    batch = q.reshape(-1, d.n)
+    terms = (d.M, d.B, d.C, d.G)
+    graph = from_sympy([e for t in terms for e in t], [*d.q, *d.parameters])
+    inputs = [*batch.T, *(float(v) for v in d.parameters.values())]
+    values = evaluate(graph, inputs, (len(batch),))
+    out, start = [], 0
+    for t in terms:
+        size = t.rows * t.cols
+        out.append(values[start : start + size].T.reshape(len(batch), t.rows, t.cols))
+        start += size
+    out[3] = out[3].reshape(len(batch), d.n)
+    return tuple(a if q.ndim == 2 else a[0] for a in out)
+
+
+def _crba(robot: Robot, q: np.ndarray) -> np.ndarray:
+    M = pin.crba(robot.model, robot.data, q)
+    return np.triu(M) + np.triu(M, 1).T
+
+
+def _fd_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """B and C from Christoffel symbols of central differences of CRBA."""
+    N, n = q.shape
+    dM = np.empty((N, n, n, n))  # dM[s, i, j, k] = ∂m_ij/∂q_k
+    for s in range(N):
+        for k in range(n):
+            step = np.zeros(n)
+            step[k] = FD_STEP
+            dM[s, :, :, k] = (_crba(robot, q[s] + step) - _crba(robot, q[s] - step)) / (2 * FD_STEP)
+    b = 0.5 * (dM + dM.transpose(0, 1, 3, 2) - dM.transpose(0, 3, 1, 2))
+    j, k = pair_index(n)
+    d = np.arange(n)
+    return 2.0 * b[:, :, j, k], b[:, :, d, d]
+
+
+def _identity_rows(robot: Robot, smp: Samples, ref) -> list[CheckRow]:
+    model, data = robot.model, robot.data
+    q, qd, qdd = smp.q, smp.qd, smp.qdd
+    N, n = q.shape
+    zero, eye = np.zeros(n), np.eye(n)
+    M_rnea = np.empty((N, n, n))
+    G_rnea, rnea_v, rnea_va, Mdot = (
+        np.empty((N, n)),
+        np.empty((N, n)),
+        np.empty((N, n)),
+        np.empty((N, n, n)),
+    )
+    for s in range(N):
+        G_rnea[s] = pin.rnea(model, data, q[s], zero, zero)
+        for k in range(n):
+            M_rnea[s, :, k] = pin.rnea(model, data, q[s], zero, eye[k]) - G_rnea[s]
+        rnea_v[s] = pin.rnea(model, data, q[s], qd[s], zero)
+        rnea_va[s] = pin.rnea(model, data, q[s], qd[s], qdd[s])
+        Mdot[s] = (_crba(robot, q[s] + FD_STEP * qd[s]) - _crba(robot, q[s] - FD_STEP * qd[s])) / (
+            2 * FD_STEP
+        )
+    vel = velocity_torques(ref.B, ref.C, qd)
+    skew = Mdot - 2.0 * christoffel_matrix(ref.B, ref.C, qd)
+    eig_min = float(np.min(np.linalg.eigvalsh(ref.M)))
+    scale = float(np.max(np.abs(ref.M)))
+    pd = CheckRow(
+        "identities",
+        "M positive definite",
+        max(0.0, -eig_min),
+        max(0.0, -eig_min) / scale,
+        0.0,
+        eig_min > 0.0,
+        f"smallest eigenvalue {eig_min:.3g}",
+    )
+    return [
+        _row("identities", "M = rnea(q,0,e_k) - G", M_rnea, ref.M, EXACT_TOL),
+        _row("identities", "M symmetric", M_rnea, M_rnea.transpose(0, 2, 1), EXACT_TOL),
+        pd,
+        _row("identities", "G = rnea(q,0,0)", G_rnea, ref.G, EXACT_TOL),
+        _row(
+            "identities",
+            "Mdot - 2C skew",
+            skew,
+            -skew.transpose(0, 2, 1),
+            FD_TOL,
+            "Mdot by central differences",
+        ),
+        _row("identities", "B[qdqd]+C[qd^2]+G = rnea(q,qd,0)", vel + ref.G, rnea_v, EXACT_TOL),
+        _row(
+            "identities",
+            "M qdd+B[qdqd]+C[qd^2]+G = rnea",
+            (np.einsum("sij,sj->si", ref.M, qdd) + vel + ref.G),
+            rnea_va,
+            EXACT_TOL,
+        ),
+    ]
+
+
+def cross_check(
+    robot: Robot, *, samples: int = DEFAULT_SAMPLES, seed: int = 0, symbolic: bool | None = None
+) -> CrossCheck:
+    """Compare Pinocchio's explicit form with every independent solver that applies.
+
+    Args:
+        robot: The robot (see :func:`armdyn.load`).
+        samples: Number of random configurations (special ones are added).
+        seed: Seed of the random configurations.
+        symbolic: Run the symbolic solver (default: when n ≤ SYMBOLIC_MAX_DOF).
+    """
+    smp = sample_configurations(robot, samples, seed)
+    ref = PinocchioEngine(robot).batch(smp.q)
+    rows: list[CheckRow] = []
+    notes: list[str] = []
+    names = ("M", "B", "C", "G")
+    refs = (ref.M, ref.B, ref.C, ref.G)
+    seed_terms = _seed_terms(robot, smp.q)
+    if seed_terms is None:
+        notes.append(
+            "seed: not applicable (only for a 3-link planar arm from parameters "
+            "with gravity in the y direction)"
+        )
+    else:
+        rows += [_row("seed", t, got, r, EXACT_TOL) for t, got, r in zip(names, seed_terms, refs)]
+    if symbolic is None:
+        symbolic = robot.n <= SYMBOLIC_MAX_DOF
+        if not symbolic:
+            notes.append(
+                f"symbolic: skipped, {robot.n} joints is more than "
+                f"{SYMBOLIC_MAX_DOF} (the derivation would be slow)"
+            )
+    if symbolic:
+        sym_terms = _symbolic_terms(robot, smp.q)
+        rows += [
+            _row("symbolic", t, got, r, EXACT_TOL) for t, got, r in zip(names, sym_terms, refs)
+        ]
+    B_fd, C_fd = _fd_terms(robot, smp.q)
+    rows += [
+        _row("finite-diff", "B", B_fd, ref.B, FD_TOL, "Christoffel symbols of dM/dq"),
+        _row("finite-diff", "C", C_fd, ref.C, FD_TOL, "Christoffel symbols of dM/dq"),
+    ]
+    rows += _identity_rows(robot, smp, ref)
+    return CrossCheck(
+        robot=robot.name,
+        source=str(robot.source),
+        n=robot.n,
+        gravity=tuple(float(g) for g in robot.gravity),
+        samples=smp,
+        rows=tuple(rows),
+        notes=tuple(notes),
+    )

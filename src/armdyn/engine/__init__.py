@@ -1,1 +1,0 @@
-"""Engines: :class:`~armdyn.engine.base.Engine`, the Pinocchio reference, closed forms."""
