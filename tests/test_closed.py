@@ -129,7 +129,7 @@ def test_workers_for():
     assert base.workers_for(many - 1, None) == 1, "a small batch: one thread"
     assert base.workers_for(many, None) == cores, "a big batch: every core"
     assert base.workers_for(10, 3) == 3, "workers=3: three threads"
-    with pytest.raises(ModelError, match=r"workers=0 is not allowed; a positive integer"):
+    with pytest.raises(armdyn.ArmdynError, match=r"workers=0 is not allowed; a positive integer"):
         base.workers_for(10, 0)
 
 
