@@ -6,9 +6,10 @@ import importlib.util
 import json
 
 import pytest
-from conftest import assert_refused, built_once, run_armdyn
 
-from armdyn.bench.cases import Result, machine, markdown, table
+from armdyn.bench.cases import Result
+from armdyn.bench.report import machine, markdown, table
+from tests.helpers import assert_refused, built_once, run_armdyn
 
 CASES = {
     "single-3link",

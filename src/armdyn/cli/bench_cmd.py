@@ -48,7 +48,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark; print a table (or JSON); return 0."""
     from armdyn.bench import batch as bench_batch
-    from armdyn.bench.cases import machine, markdown, reference_cases, run_all, table
+    from armdyn.bench.cases import reference_cases, run_all
+    from armdyn.bench.report import machine, markdown, table
     from armdyn.dynamics.eligibility import eligible, why_not
     from armdyn.errors import ConfigurationError
     from armdyn.robot.model import load
