@@ -1,6 +1,7 @@
 """The error tree of armdyn: one root, subclasses that carry the bad value.
 
-Every error raised on bad input is an :class:`ArmdynError`. The command line prints its
+Every error raised on bad input is an :class:`ArmdynError`, which is also a
+:class:`ValueError` (``except ValueError`` catches it). The command line prints its
 message as one line ``armdyn: error: …`` and exits with status 2.
 """
 
@@ -11,8 +12,8 @@ from collections.abc import Iterable
 from typing import Any
 
 
-class ArmdynError(Exception):
-    """Root of every error armdyn raises on bad input.
+class ArmdynError(ValueError):
+    """Root of every error armdyn raises on bad input; a :class:`ValueError` as well.
 
     Attributes:
         value: The offending value (a file name, a field value, a robot name …), if any.
@@ -80,11 +81,7 @@ class ConfigurationError(ArmdynError):
 
 
 class NativeError(ArmdynError):
-    """A generated program that cannot be translated to C, or a C compiler that failed."""
-
-
-class WorkerError(ArmdynError):
-    """A worker process of a parallel batch that raised or was killed (no result is given)."""
+    """A C compiler that failed, or a compiled kernel that does not load or is of another robot."""
 
 
 class SolutionError(ArmdynError):

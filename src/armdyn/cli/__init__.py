@@ -7,14 +7,20 @@ Each subcommand module has ``HELP`` (one line), ``EXAMPLES`` (for ``--help``),
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import importlib.util
 import os
 import re
+import signal
 import sys
+import threading
 import traceback
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
+from armdyn import __version__
+from armdyn.cli import main_job
 from armdyn.errors import ArmdynError, near_names
 
 COMMANDS = (
@@ -28,6 +34,7 @@ COMMANDS = (
     "export",
     "bench",
     "robots",
+    "regressor",
 )
 _MODULES = {
     "urdf": "urdf_cmd",
@@ -40,6 +47,7 @@ _MODULES = {
     "export": "export_cmd",
     "bench": "bench_cmd",
     "robots": "robots_cmd",
+    "regressor": "regressor_cmd",
 }
 EPILOG = """\
 ROBOT is a parameters file (.toml/.yaml/.yml/.json), a .urdf file or erd:NAME
@@ -52,7 +60,7 @@ examples:
   armdyn explicit --q 0.1,0.2,0.3
   armdyn explicit erd:ur5 --q 0,0,0,0,0,0 --json
   armdyn explicit arm.toml --q 0,1.57 --gravity 0,0,-9.81
-  armdyn explicit erd:panda --q 0,0,0,-1,0,1,0 --lock panda_finger_joint1 \
+  armdyn explicit erd:panda --q 0,0,0,-1,0,1,0 --lock panda_finger_joint1 \\
       --lock panda_finger_joint2=0.02
   armdyn export erd:ur5 --format c -o out  out/ur5.h, out/ur5.c (also numpy, jax, casadi)
   armdyn robots                           the erd: robots with their joint counts
@@ -104,8 +112,6 @@ def _module(name: str):
 
 def available_commands() -> list[str]:
     """Return the subcommands whose modules are installed (all of COMMANDS when complete)."""
-    import importlib.util
-
     return [
         name
         for name in COMMANDS
@@ -115,8 +121,6 @@ def available_commands() -> list[str]:
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the parser of ``armdyn`` and all its subcommands."""
-    from armdyn import __version__
-
     parser = _Parser(
         prog="armdyn",
         description="Robot-arm dynamics in Khatib's explicit "
@@ -125,8 +129,6 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"armdyn {__version__}")
-    from armdyn.cli import main_job
-
     main_job.add_arguments(parser)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in available_commands():
@@ -143,17 +145,84 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminated(signum: int, frame: object) -> None:
+    """SIGTERM handler of the command line: unwind (``finally`` clauses run), exit 143."""
+    raise SystemExit(128 + signum)
+
+
+@contextlib.contextmanager
+def _sigterm_exits() -> Iterator[None]:
+    """Make SIGTERM raise SystemExit(143) for the block (main thread only); restored after.
+
+    So a command killed with SIGTERM runs every ``finally`` clause on its way out: the
+    temporary file of an atomic write is removed. The library itself installs no handler.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
+
+
+@contextlib.contextmanager
+def _native_stderr_silenced() -> Iterator[None]:
+    """Drop what native code writes to file descriptor 2 for the block; restored after.
+
+    C++ libraries (urdfdom's parser) print their own complaints there; armdyn refuses such
+    input itself with one line (``armdyn: error: …``). Only when ``sys.stderr`` is the
+    process's own on fd 2 (not under a test's capture): fd 2 is copied, ``sys.stderr``
+    writes to the copy, and fd 2 points at /dev/null until the block ends.
+    """
+    stream = sys.stderr
+    try:
+        own = stream is sys.__stderr__ and stream.fileno() == 2
+    except (AttributeError, OSError, ValueError):
+        own = False
+    if not own:
+        yield
+        return
+    stream.flush()
+    try:
+        copy = os.dup(2)
+        null = os.open(os.devnull, os.O_WRONLY | os.O_CLOEXEC)
+    except OSError:
+        yield
+        return
+    writer = os.fdopen(copy, "w", encoding=stream.encoding, errors=stream.errors, buffering=1)
+    os.dup2(null, 2)
+    os.close(null)
+    sys.stderr = writer
+    try:
+        yield
+    finally:
+        writer.flush()
+        sys.stderr = stream
+        os.dup2(writer.fileno(), 2)
+        writer.close()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``armdyn``; return the exit status (0 ok, 1 mismatch, 2 bad input)."""
+    """Run ``armdyn``; return the exit status (0 ok, 1 mismatch, 2 bad input).
+
+    While the command runs, SIGTERM raises SystemExit(143) and native code's writes to
+    file descriptor 2 are dropped (unless ARMDYN_DEBUG is set); both are restored after.
+    """
     parser = build_parser()
     args, extras = parser.parse_known_args(argv)
     if extras:
         parser.unknown_options(extras, args)
     debug = bool(os.environ.get("ARMDYN_DEBUG"))
+    with _sigterm_exits(), contextlib.nullcontext() if debug else _native_stderr_silenced():
+        return _run(args, debug)
+
+
+def _run(args: argparse.Namespace, debug: bool) -> int:
+    """Run the parsed command; print an error as one line and return its status."""
     try:
         if args.command is None:
-            from armdyn.cli import main_job
-
             return main_job.run(args)
         return args._run(args)
     except ArmdynError as exc:

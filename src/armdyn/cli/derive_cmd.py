@@ -7,14 +7,16 @@ import json
 import sys
 
 from armdyn.cli.common import add_robot, load_robot
+from armdyn.codegen.numpy_ import derivation_module
+from armdyn.files import atomic_write_text, check_target
 from armdyn.limits import DERIVE_MAX_DOF, check_derive_size
 
 HELP = "derive the closed form M, B, C, G of ROBOT symbolically (sympy)"
 FORMATS = ("markdown", "latex", "python", "json", "toml")
 EXAMPLES = f"""\
 Arms from parameters files get symbolic L, r, m, Izz and g (the y-component of gravity);
-URDF and erd: robots keep the URDF's numbers. Results are cached (ARMDYN_CACHE_DIR,
-default ~/.cache/armdyn), so a second call is fast. Arms of more than
+URDF and erd: robots keep the URDF's numbers. A derivation is kept in memory for the
+rest of the process (Python and notebooks: a second call is fast). Arms of more than
 {DERIVE_MAX_DOF} joints need --force (the derivation takes minutes to hours).
 
 examples:
@@ -50,15 +52,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Derive, render and print or write; return 0."""
-    from armdyn.files import atomic_write_text, check_target
-
     robot = load_robot(args)
     check_derive_size(robot.n, args.force)
     if args.output is not None:
         check_target(args.output)  # fail before a long derivation, not after; '' refused
-    from armdyn.codegen.numpy_ import derivation_module
     from armdyn.symbolic import formats  # sympy: ~1 s, once the input is valid
-    from armdyn.symbolic.derivation import derive
+    from armdyn.symbolic.derivation import derive  # imports sympy (~1 s), only for derivations
 
     def progress(message: str) -> None:
         print(f"armdyn: {message}", file=sys.stderr, flush=True)
