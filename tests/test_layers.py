@@ -14,10 +14,22 @@ import ast
 import functools
 
 import pytest
-from conftest import REPO
+
+from tests.helpers import REPO
 
 PACKAGE = REPO / "src" / "armdyn"
-LAYERS = ("core", "robot", "dynamics", "symbolic", "codegen", "check", "viz", "bench", "cli")
+LAYERS = (
+    "core",
+    "robot",
+    "dynamics",
+    "symbolic",
+    "codegen",
+    "check",
+    "identify",
+    "viz",
+    "bench",
+    "cli",
+)
 
 
 def module_name(path):

@@ -1,0 +1,10 @@
+"""Identification: a real arm's dynamics, linear in its parameters: τ = Y(q, q̇, q̈) π.
+
+``parameters`` (the standard parameters π: Khalil's names body by body, then the drive
+parameters Ia, Fv, Fc, Fo; :func:`~armdyn.identify.parameters.standard_parameters`, the
+robot's own π), ``regressor`` (:func:`~armdyn.identify.regressor.regressor`, Y at one
+sample or a batch, as a :class:`~armdyn.identify.regressor.Regressor`) and ``base``
+(:func:`~armdyn.identify.base.base_parameters`, the identifiable combinations β = K π as
+:class:`~armdyn.identify.base.BaseParameters`, found numerically by pivoted QR; needs scipy,
+the ``identify`` extra). DESIGN.md, Identification, is the contract.
+"""
