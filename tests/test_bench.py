@@ -56,7 +56,7 @@ def test_every_case_is_present_with_its_baselines(quick_json):
         want.add("dpend-symengine")
     assert set(cases) == want, f"cases: {sorted(set(cases) ^ want)} differ"
     batch3 = {r["baseline"] for r in quick_json if r["case"] == "batch-3link"}
-    assert len(batch3) == 2 and any("seed" in b for b in batch3), (
+    assert len(batch3) == 2 and any("planar3" in b for b in batch3), (
         f"batch-3link against the Pinocchio loop and the seed's numpy form: {batch3}"
     )
     sizes = {r["case"]: r["n"] for r in quick_json}

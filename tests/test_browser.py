@@ -20,12 +20,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import listening_addresses, run_armdyn, start_armdyn, stop_server
 
 import armdyn
 from armdyn.robot.params import random_arm
 from armdyn.robot.urdf import link_color
 from armdyn.viz.view import ROOT, make_scene, write_html
+from tests.helpers import listening_addresses, run_armdyn, start_armdyn, stop_server
 
 HUE_TOL = 8.0  # [degrees]
 MIN_PIXELS = 20  # pixels of a link's hue for it to count as drawn (640×480 view)

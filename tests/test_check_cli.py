@@ -8,15 +8,15 @@ from pathlib import Path
 
 import pytest
 import sympy as sp
-from conftest import run_armdyn, toml_text
 
 from armdyn.check import crosscheck
 from armdyn.check.solution import parse_expression
 from armdyn.cli import main
 from armdyn.robot.params import random_arm
+from tests.helpers import run_armdyn, toml_text
 
 REPO = Path(__file__).resolve().parents[1]
-SEED_FILE = REPO / "solutions" / "seed_three_link.toml"
+SEED_FILE = REPO / "solutions" / "three_link.toml"
 DEFAULT = str(REPO / "urdf" / "three_link.toml")
 
 
@@ -51,7 +51,7 @@ def test_check_default_arm_table(capsys):
         "max rel error",
         "tolerance",
         "verdict",
-        "seed ",
+        "planar3 ",
         "symbolic ",
         "finite-diff ",
         "identities ",
@@ -95,7 +95,9 @@ def test_check_exits_1_on_a_wrong_solver(monkeypatch, capsys):
 
 
 def test_seed_solution_cli(capsys):
-    assert main(["check", DEFAULT, "--solution", str(SEED_FILE), "--samples", "10"]) == 0
+    assert main(["check", DEFAULT, "--solution", str(SEED_FILE), "--samples", "10"]) == 0, (
+        "seed solution: exit 0"
+    )
     out = capsys.readouterr().out
     assert "right (30): m11, m12" in out and "verdict: ok" in out, f"seed solution:\n{out}"
     assert main(["check", "--solution", "--samples", "5"]) == 0, "packaged seed solution"
@@ -114,11 +116,15 @@ def test_wrong_solution_cli_text_and_json(tmp_path, capsys):
     diff = parse_expression(lines[0].split(" = ", 1)[1], 3)
     assert sp.expand(diff - parse_expression("-m3*L2*r3*c3", 3)) == 0, f"difference: {diff}"
     assert "verdict: MISMATCH: 1 of 30 entries wrong: m12" in out, f"verdict:\n{out}"
-    assert main(["check", "--solution", str(path), "--samples", "10", "--json"]) == 1
+    assert main(["check", "--solution", str(path), "--samples", "10", "--json"]) == 1, (
+        "m12 wrong, --json: exit 1"
+    )
     result = json.loads(capsys.readouterr().out)
     assert result["ok"] is False, "json: overall verdict"
     wrong = [e for e in result["entries"] if not e["ok"]]
-    assert [(e["entry"], e["position"], e["term"]) for e in wrong] == [("m12", [1, 2], "M")]
+    assert [(e["entry"], e["position"], e["term"]) for e in wrong] == [("m12", [1, 2], "M")], (
+        f"json: the wrong entries {wrong}"
+    )
     assert set(wrong[0]) >= {"yours", "expected", "difference"}, "json: entry fields"
     assert abs(wrong[0]["yours"] - wrong[0]["expected"]) > 1e-3, "json: values differ"
 
@@ -212,7 +218,7 @@ def test_main_job_runs_the_cross_check(tmp_path, capsys, monkeypatch):
     assert main(["--out-dir", str(tmp_path)]) == 0, "main job: exit"
     out = capsys.readouterr().out
     assert "cross-check (armdyn check):" in out, f"main job: no cross-check\n{out}"
-    assert out.count("verdict: ok: 4 solvers (seed, symbolic, finite-diff, identities)") == 1, (
+    assert out.count("verdict: ok: 4 solvers (planar3, symbolic, finite-diff, identities)") == 1, (
         f"main job: verdict line\n{out}"
     )
     real = crosscheck._seed_terms
@@ -223,4 +229,29 @@ def test_main_job_runs_the_cross_check(tmp_path, capsys, monkeypatch):
 
     monkeypatch.setattr(crosscheck, "_seed_terms", wrong)
     assert main(["--out-dir", str(tmp_path)]) == 1, "main job with a wrong solver: exit"
-    assert "verdict: MISMATCH: 1 of 17 checks: seed B" in capsys.readouterr().out, "verdict"
+    assert "verdict: MISMATCH: 1 of 17 checks: planar3 B" in capsys.readouterr().out, "verdict"
+
+
+def test_rows_name_what_they_compare(capsys):
+    assert main(["check", "--samples", "2", "--json"]) == 0, "check --json: exit 0"
+    checks = json.loads(capsys.readouterr().out)["checks"]
+    assert {c["solver"] for c in checks} == {"planar3", "symbolic", "finite-diff", "identities"}, (
+        "solvers are named for what they are (planar3: the 3-link arm's closed form by hand)"
+    )
+    skew = [c for c in checks if c["term"].startswith("Mdot")]
+    assert [c["term"] for c in skew] == ["Mdot - 2 C(q,qd) skew, Pinocchio's C"], skew
+    assert main(["check", "--samples", "2"]) == 0, "check: exit 0"
+    out = capsys.readouterr().out
+    assert (
+        "note: identities Mdot - 2 C(q,qd) skew, Pinocchio's C: C(q,qd) is Pinocchio's Coriolis "
+        "matrix\n  (C(q,qd) qd = B[qdqd] + C[qd^2]), not the explicit form's C; Mdot by central "
+        "differences\n"
+    ) in out, f"the skew row says whose C it is:\n{out}"
+    assert max(len(line) for line in out.splitlines()) <= 100, f"lines over 100 columns:\n{out}"
+    assert main(["check", "erd:double_pendulum", "--samples", "1"]) == 0, "double pendulum: exit 0"
+    out = capsys.readouterr().out
+    assert (
+        "note: planar3: not applicable (only for a 3-link planar arm from parameters with gravity "
+        "in the y direction)"
+    ) in out.replace("\n  ", " "), f"double pendulum:\n{out}"
+    assert "seed:" not in out and "seed " not in out.split("\n", 2)[2], f"no 'seed' solver:\n{out}"

@@ -8,12 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, run_armdyn
 
 import armdyn
 from armdyn.check.planar3 import SeedParameters, seed_explicit
 from armdyn.cli import COMMANDS, available_commands, main
 from armdyn.robot.urdf import urdf_string
+from tests.helpers import REPO, run_armdyn
 
 GOOD = "[[links]]\nL = 1.0\nr = 0.5\nm = 2.0\nIzz = 0.2\n"
 
@@ -77,7 +77,7 @@ def test_explicit_gravity_option(capsys):
             ]
         )
         == 0
-    )
+    ), "--gravity 0,0,-1.62: exit 0"
     out = json.loads(capsys.readouterr().out)
     moon = armdyn.explicit_form(
         armdyn.load("erd:double_pendulum", gravity=(0, 0, -1.62)), [0.3, 0.1]
@@ -113,7 +113,7 @@ def test_main_job(tmp_path):
 
 
 def test_help_has_examples(capsys):
-    """The entry point's --help (a process), then every command's (in this process)."""
+    """``armdyn --help`` (run_armdyn), then every command's (main, SystemExit)."""
     result = run_armdyn("--help")
     assert result.returncode == 0 and "examples:" in result.stdout, "top-level help"
     for command in COMMANDS:
@@ -247,13 +247,13 @@ def test_version():
 def test_explicit_text_of_one_joint(tmp_path, value, capsys):
     path = tmp_path / "one.toml"
     path.write_text(GOOD)
-    assert main(["explicit", str(path), "--q", str(value)]) == 0
+    assert main(["explicit", str(path), "--q", str(value)]) == 0, f"one joint at {value}: exit 0"
     out = capsys.readouterr().out
     assert "B(q): Coriolis matrix: empty" in out, "n = 1 has no pairs"
     g = 2.0 * 0.5 * 9.81 * math.cos(value)
     form = armdyn.explicit_form(armdyn.load(path), [value])
     assert abs(form.G[0] - g) <= 1e-12 * 9.81, "one link: G = m r g cos q"
-    assert Path(path).exists()
+    assert Path(path).exists(), "explicit leaves its parameters file in place"
 
 
 @pytest.mark.parametrize(
@@ -267,7 +267,9 @@ def test_unwritable_output_fails_before_the_work(tmp_path, args):
 
 
 def test_negative_values_need_no_equals_sign(capsys):
-    assert main(["explicit", "--q", "-1,0.5,-0.25", "--gravity", "-9.81,0,0", "--json"]) == 0
+    assert main(["explicit", "--q", "-1,0.5,-0.25", "--gravity", "-9.81,0,0", "--json"]) == 0, (
+        "negative values: exit 0"
+    )
     out = json.loads(capsys.readouterr().out)
     assert out["q"] == [-1.0, 0.5, -0.25] and out["gravity"] == [-9.81, 0.0, 0.0], (
         "--q -1,… and --gravity -9.81,… are values, not options"
@@ -275,7 +277,7 @@ def test_negative_values_need_no_equals_sign(capsys):
 
 
 def test_json_has_no_negative_zero(capsys):
-    assert main(["explicit", "--q", "0,0,0", "--json"]) == 0
+    assert main(["explicit", "--q", "0,0,0", "--json"]) == 0, "q = 0: exit 0"
     text = capsys.readouterr().out
     assert "-0.0," not in text and "-0.0]" not in text, "zeros print as 0.0"
 
@@ -283,7 +285,9 @@ def test_json_has_no_negative_zero(capsys):
 @pytest.mark.parametrize("value", ["1_0", "٣", "0x10", "1e", "--1"])
 def test_q_takes_plain_decimal_numbers_only(value):
     line = one_line_error(run_armdyn("explicit", "--q", f"{value},0,0"), value)
-    assert f"'{value}' is not a number" in line or "expected one argument" in line, line
+    # "--1,0,0" is an option to argparse, so --q has no value; the others are no numbers
+    want = "expected one argument" if value == "--1" else f"'{value}' is not a number"
+    assert want in line, f"--q {value},0,0: {want!r} not in {line!r}"
 
 
 def test_yaml_exponent_numbers_are_numbers(tmp_path):
@@ -310,3 +314,39 @@ def test_unexpected_numeric_failure_is_one_line(monkeypatch, capsys):
     assert len(err) == 1 and err[0].startswith(
         "armdyn: error: cannot compute this input (OverflowError: math range error)"
     ), err
+
+
+@pytest.mark.parametrize("output", [[], ["-o", "-"]], ids=["no -o", "-o -"])
+def test_urdf_without_a_file_goes_to_stdout(output, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["urdf", *output]) == 0, "urdf to stdout: exit 0"
+    captured = capsys.readouterr()
+    assert captured.out == (REPO / "urdf" / "three_link.urdf").read_text(), "the default arm"
+    assert captured.err == "" and list(tmp_path.iterdir()) == [], "nothing else, no file"
+
+
+def test_round_off_of_zero_terms_prints_as_zero(capsys):
+    vertical = "1.5707963267948966,0,0"  # the arm straight up: B, C and G are 0 at this q
+    assert main(["explicit", "--q", vertical, "--engine", "pinocchio"]) == 0
+    text = capsys.readouterr().out
+    assert (
+        text.split("\nB(q)", 1)[1]
+        .split("\n", 2)[2]
+        .startswith(
+            "  τ1   2b_112 =  0  2b_113 =  0  2b_123 =  0\n"
+            "  τ2   2b_212 =  0  2b_213 =  0  2b_223 =  0\n"
+            "  τ3   2b_312 =  0  2b_313 =  0  2b_323 =  0\n"
+        )
+    ), f"B's round-off (1e-32) printed as data:\n{text}"
+    assert text.endswith(
+        "  τ3   b_311 =  0  b_322 =  0  b_333 =  0\n\nG(q): gravity vector [N·m]\n"
+        "  τ1    G1 =  0\n  τ2    G2 =  0\n  τ3    G3 =  0\n"
+    ), f"C's and G's round-off (1e-15) printed as data:\n{text}"
+    assert main(["explicit", "erd:ur5", "--q", "0,0,0,0,0,0", "--engine", "pinocchio"]) == 0
+    text = capsys.readouterr().out
+    assert "2b_512 =  0 " in text and "e-12" not in text, f"ur5: 2.5e-12 of B shown:\n{text}"
+    assert main(["explicit", "erd:double_pendulum", "--q", "0,0", "--engine", "pinocchio"]) == 0
+    text = capsys.readouterr().out
+    assert "G1 =  5.69215897" in text and "2b_112 =  1.28770659" in text, (
+        f"the double pendulum's small values are its model's, not round-off:\n{text}"
+    )

@@ -3,13 +3,11 @@ the erd: error listing the arms, and `armdyn robots`."""
 
 from __future__ import annotations
 
-import os
-
 import pytest
-from conftest import run_armdyn
 
 from armdyn.cli import main
 from armdyn.robot.erd import erd_robots
+from tests.helpers import run_armdyn
 
 
 @pytest.mark.parametrize(
@@ -41,6 +39,52 @@ def test_messages(args, message, capsys):
     assert message in err, f"{args}: {err}"
 
 
+def test_q_of_the_wrong_size_names_the_joints_and_the_locks(capsys):
+    assert main(["explicit", "erd:panda", "--q", "0,0,0,0,0,0,0"]) == 2, "panda, 7 values: exit 2"
+    joints = ", ".join([f"panda_joint{k}" for k in range(1, 8)])
+    assert capsys.readouterr().err == (
+        "armdyn: error: --q '0,0,0,0,0,0,0' has 7 values; 9 are required, one per joint in "
+        f"q's order: {joints}, panda_finger_joint1, panda_finger_joint2; or lock the 2 joints "
+        "left over: --lock panda_finger_joint1 --lock panda_finger_joint2\n"
+    ), "panda: the joints named, the fingers' --lock suggested"
+    assert main(["explicit", "--q", "0,0,0,0"]) == 2, "too many values: exit 2"
+    assert capsys.readouterr().err == (
+        "armdyn: error: --q '0,0,0,0' has 4 values; 3 are required, one per joint in q's "
+        "order: joint1, joint2, joint3\n"
+    ), "too many values: the joints named, nothing to lock"
+    assert main(["explicit", "--q", "0,0"]) == 2, "too few values: exit 2"
+    assert capsys.readouterr().err.endswith(
+        "one per joint in q's order: joint1, joint2, joint3; or lock the 1 joint left over: "
+        "--lock joint3\n"
+    ), "one joint left over: singular"
+
+
+PLANAR_ALLOWED = "allowed: L, r, m, Izz, Ixx, Iyy, name, limits, visual"
+
+
+@pytest.mark.parametrize(
+    ("field", "message"),
+    [
+        ("mass", f"field 'mass': unknown field 'mass' (did you mean 'm'?); {PLANAR_ALLOWED}"),
+        ("length", f"field 'length': unknown field 'length' (did you mean 'L'?); {PLANAR_ALLOWED}"),
+        (
+            "inertia",
+            f"field 'inertia': unknown field 'inertia' (did you mean 'Izz'?); {PLANAR_ALLOWED}",
+        ),
+        (
+            "com",
+            'field \'com\': belongs to the DH conventions (convention = "dh" or "mdh"), not '
+            f"to this file's convention (did you mean 'r'?); {PLANAR_ALLOWED}",
+        ),
+    ],
+)
+def test_long_field_names_get_did_you_mean(field, message, tmp_path, capsys):
+    arm = tmp_path / "arm.toml"
+    arm.write_text(f"[[links]]\nL = 1.0\nr = 0.5\nm = 1.0\nIzz = 0.1\n{field} = 1.0\n")
+    assert main(["explicit", str(arm), "--q", "0"]) == 2, f"{field}: exit 2"
+    assert capsys.readouterr().err == f"armdyn: error: {arm}: link 1: {message}\n", field
+
+
 def test_urdf_says_link_in_the_singular(tmp_path):
     arm = tmp_path / "one.toml"
     arm.write_text('name = "one"\n[[links]]\nL = 1.0\nr = 0.5\nm = 1.0\nIzz = 0.1\n')
@@ -49,7 +93,7 @@ def test_urdf_says_link_in_the_singular(tmp_path):
 
 
 def _debug_run(*args):
-    return run_armdyn(*args, timeout=120, env=dict(os.environ, ARMDYN_DEBUG="1"))
+    return run_armdyn(*args, timeout=120, env={"ARMDYN_DEBUG": "1"})
 
 
 @pytest.mark.parametrize(

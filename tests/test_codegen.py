@@ -117,8 +117,10 @@ def test_a_hostile_urdf_robot_name_runs_nowhere(tmp_path, monkeypatch):
     name = "x&#10;&quot;&quot;&quot;; __import__(&quot;os&quot;).system(&quot;touch PWNED&quot;)#"
     urdf.write_text(urdf.read_text().replace('<robot name="three_link"', f'<robot name="{name}"'))
     out = tmp_path / "mod.py"
-    assert main(["derive", str(urdf), "--format", "python", "-o", str(out), "--quiet"]) == 0
-    assert main(["check", str(urdf), "--samples", "3"]) in (0, 1), "check runs"
+    assert main(["derive", str(urdf), "--format", "python", "-o", str(out), "--quiet"]) == 0, (
+        "hostile name: derive --format python written"
+    )
+    assert main(["check", str(urdf), "--samples", "3"]) == 0, "hostile name: check passes"
     subprocess.run(
         [sys.executable, "-c", "import mod; mod.explicit_form([0.1, 0.2, 0.3])"],
         cwd=tmp_path,

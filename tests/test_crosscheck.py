@@ -13,7 +13,7 @@ from armdyn.check import crosscheck
 from armdyn.robot.params import random_arm
 
 REPO = Path(__file__).resolve().parents[1]
-SEED_FILE = REPO / "solutions" / "seed_three_link.toml"
+SEED_FILE = REPO / "solutions" / "three_link.toml"
 ERD = ["erd:ur5", "erd:panda", "erd:double_pendulum"]
 
 
@@ -29,11 +29,11 @@ def test_default_arm_all_solvers_agree():
     result = crosscheck.cross_check(armdyn.load(None), samples=30, seed=3)
     assert result.ok, f"default arm: {failing(result)}"
     solvers = result.solver_verdicts()
-    assert set(solvers) == {"seed", "symbolic", "finite-diff", "identities"}, (
+    assert set(solvers) == {"planar3", "symbolic", "finite-diff", "identities"}, (
         f"default arm: solvers run: {sorted(solvers)}"
     )
     terms = {(r.solver, r.term) for r in result.rows}
-    for solver in ("seed", "symbolic"):
+    for solver in ("planar3", "symbolic"):
         for term in "MBCG":
             assert (solver, term) in terms, f"default arm: {solver} {term} not compared"
 
@@ -45,7 +45,7 @@ def test_random_arms_agree(n):
     case = f"random_arm({n}, {40 + n})"
     assert result.ok, f"{case}: {failing(result)}"
     solvers = set(result.solver_verdicts())
-    expected = {"symbolic", "finite-diff", "identities"} | ({"seed"} if n == 3 else set())
+    expected = {"symbolic", "finite-diff", "identities"} | ({"planar3"} if n == 3 else set())
     assert solvers == expected, f"{case}: solvers {sorted(solvers)}"
 
 
@@ -55,7 +55,7 @@ def test_erd_robots_agree(name):
     result = crosscheck.cross_check(robot, samples=15, seed=1)
     assert result.ok, f"{name}: {failing(result)}"
     solvers = set(result.solver_verdicts())
-    assert {"finite-diff", "identities"} <= solvers and "seed" not in solvers, (
+    assert {"finite-diff", "identities"} <= solvers and "planar3" not in solvers, (
         f"{name}: solvers {sorted(solvers)}"
     )
     if robot.n > crosscheck.SYMBOLIC_MAX_DOF:
@@ -112,8 +112,8 @@ def test_wrong_solver_is_caught(monkeypatch):
     monkeypatch.setattr(crosscheck, "_seed_terms", wrong)
     result = crosscheck.cross_check(armdyn.load(None), samples=10)
     bad = [(r.solver, r.term) for r in result.rows if not r.ok]
-    assert bad == [("seed", "M")], f"perturbed seed M: failing rows {bad}"
-    assert not result.ok and result.solver_verdicts()["seed"] is False, "verdict"
+    assert bad == [("planar3", "M")], f"perturbed planar3 M: failing rows {bad}"
+    assert not result.ok and result.solver_verdicts()["planar3"] is False, "verdict"
 
 
 def test_wrong_engine_is_caught(monkeypatch):

@@ -10,7 +10,7 @@ from __future__ import annotations
 import ast
 import re
 
-from conftest import REPO
+from tests.helpers import REPO
 
 PACKAGE = REPO / "src" / "armdyn"
 SOURCES = {path: path.read_text(encoding="utf-8") for path in sorted(PACKAGE.rglob("*.py"))}

@@ -1,4 +1,4 @@
-"""``armdyn derive``: the JSON of the 3-link arm is the seed, entry by entry; files; errors."""
+"""``armdyn derive``: the 3-link arm's JSON is the solution set's, entry by entry; files; errors."""
 
 import json
 import re
@@ -82,7 +82,9 @@ def parse_entry(text):
 
 
 def test_json_of_three_link_is_the_seed(capsys):
-    assert main(["derive", "urdf/three_link.toml", "--format", "json", "--quiet"]) == 0
+    assert main(["derive", "urdf/three_link.toml", "--format", "json", "--quiet"]) == 0, (
+        "json: exit 0"
+    )
     data = json.loads(capsys.readouterr().out)
     seed = seed_transcription()
     assert data["robot"] == "three_link" and data["gravity"] == [0.0, -9.81, 0.0], "header"
@@ -98,22 +100,33 @@ def test_json_of_three_link_is_the_seed(capsys):
 
 
 def test_markdown_uses_shorthands_and_states_gravity(capsys):
-    assert main(["derive", "urdf/three_link.toml", "--quiet"]) == 0
+    assert main(["derive", "urdf/three_link.toml", "--quiet"]) == 0, "markdown: exit 0"
     out = capsys.readouterr().out
     for piece in ("c2", "s23", "c123", "m12 = ", "gravity: (0, -9.81, 0) m/s²", "three_link"):
         assert piece in out, f"markdown: {piece!r} missing"
+    headings = [line for line in out.splitlines() if line.startswith("## ")]
+    assert headings == [
+        "## M(q): kinetic energy matrix, entries m_ij [kg·m²]",
+        "## B(q): Coriolis matrix, entries 2b_ijk (j < k) [kg·m²]",
+        "## C(q): centrifugal matrix, entries b_ijj [kg·m²]",
+        "## G(q): gravity vector, entries G_i [N·m]",
+    ], f"markdown: plain headings M, B, C, G expected, not the solution set's (c)–(f): {headings}"
 
 
 def test_output_file_and_progress(tmp_path, capsys):
     target = tmp_path / "solution.toml"
-    assert main(["derive", "urdf/three_link.toml", "--format", "toml", "-o", str(target)]) == 0
+    assert main(["derive", "urdf/three_link.toml", "--format", "toml", "-o", str(target)]) == 0, (
+        "toml -o: exit 0"
+    )
     captured = capsys.readouterr()
     assert captured.out == f"wrote {target} (toml, three_link, n = 3)\n", (
         "with -o only the note of what was written goes to stdout"
     )
     assert "deriving" in captured.err, f"progress expected on stderr: {captured.err!r}"
     assert target.read_text().startswith("# robot: three_link"), "toml file: header"
-    assert main(["derive", "urdf/three_link.toml", "--format", "toml", "-o", str(target)]) == 0
+    assert main(["derive", "urdf/three_link.toml", "--format", "toml", "-o", str(target)]) == 0, (
+        "second derive: exit 0"
+    )
     assert "kept in memory" in capsys.readouterr().err, "second derive: the kept derivation"
 
 
@@ -131,7 +144,7 @@ def test_gravity_option_is_stated(capsys):
             ]
         )
         == 0
-    )
+    ), "--gravity 1,-9.81,0: exit 0"
     data = json.loads(capsys.readouterr().out)
     assert data["gravity"] == [1.0, -9.81, 0.0], f"gravity stated: {data['gravity']}"
     assert "g" not in data["parameters"], "off-axis gravity: numeric, no g symbol"
@@ -158,7 +171,9 @@ def test_bad_input_is_one_line_exit_2(argv, needle, capsys):
 
 def test_bad_output_folder_leaves_nothing(tmp_path, capsys):
     target = tmp_path / "missing" / "out.md"
-    assert main(["derive", "urdf/three_link.toml", "--quiet", "-o", str(target)]) == 2
+    assert main(["derive", "urdf/three_link.toml", "--quiet", "-o", str(target)]) == 2, (
+        "missing folder: exit 2"
+    )
     err = capsys.readouterr().err
     assert "does not exist" in err and err.count("\n") == 1, f"bad -o: {err!r}"
     assert not target.parent.exists(), "bad -o: nothing may be created"

@@ -9,12 +9,12 @@ import re
 import numpy as np
 import pytest
 import yaml
-from conftest import run_armdyn
 
 from armdyn.errors import ParameterError
 from armdyn.robot.dh import DH_GRAVITY, DHArm, DHLink, random_dh_arm
 from armdyn.robot.paramfile import arm_from_dict, read_params
 from armdyn.robot.params import Arm, JointLimits
+from tests.helpers import run_armdyn
 
 LINK = {
     "joint": "revolute",

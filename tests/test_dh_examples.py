@@ -12,11 +12,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import REPO, dh_reference, run_armdyn
 
 import armdyn
 from armdyn.robot.paramfile import read_params
 from armdyn.robot.urdf import urdf_string
+from tests.helpers import REPO, run_armdyn
+from tests.reference import dh_reference
 
 DH_ARMS = ("rp_arm", "stanford", "scara", "puma560", "puma560_mdh", "three_link_dh")
 

@@ -9,11 +9,11 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import dh_potential, dh_reference
 
 import armdyn
 from armdyn.robot.dh import random_dh_arm
 from armdyn.robot.urdf import urdf_string
+from tests.reference import dh_potential, dh_reference
 
 ARMS = [(c, n, s) for c in ("dh", "mdh") for n in range(1, 10) for s in (0, 1, 2)]
 TOL = 1e-12

@@ -304,7 +304,9 @@ def test_armature_and_oblique_gravity():
 def test_check_solution_reports_a_wrong_dh_entry(tmp_path, capsys):
     path = tmp_path / "derived.json"
     robot = str(RP_STANDARD)
-    assert main(["derive", robot, "--format", "json", "--quiet", "-o", str(path)]) == 0
+    assert main(["derive", robot, "--format", "json", "--quiet", "-o", str(path)]) == 0, (
+        f"derive {robot} --format json: exit 0"
+    )
     capsys.readouterr()
     assert main(["check", robot, "--solution", str(path), "--samples", "10"]) == 0, (
         "rp_arm: its own derivation passes"

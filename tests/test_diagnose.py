@@ -10,7 +10,6 @@ from pathlib import Path
 
 import pytest
 import sympy as sp
-from conftest import run_armdyn
 
 import armdyn
 from armdyn.check.diagnose import Diagnosis
@@ -18,8 +17,9 @@ from armdyn.check.solution import parse_expression
 from armdyn.check.solution_check import check_solution
 from armdyn.check.solutionfile import solution_from_dict
 from armdyn.robot.params import random_arm
+from tests.helpers import run_armdyn
 
-SEED = Path(armdyn.__file__).parent / "data" / "seed_three_link.toml"
+SEED = Path(armdyn.__file__).parent / "data" / "three_link_solution.toml"
 B_NONZERO = ["2b_112", "2b_113", "2b_123", "2b_213", "2b_223", "2b_312"]
 
 

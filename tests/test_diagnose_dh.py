@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from conftest import REPO, run_armdyn
+from tests.helpers import REPO, run_armdyn
 
 SCARA = str(REPO / "urdf" / "scara.toml")
 

@@ -6,8 +6,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -26,8 +24,9 @@ from armdyn.dynamics import engines
 from armdyn.errors import ArmdynError
 from armdyn.robot.params import planar_arm, random_arm
 from armdyn.symbolic.notation import symbol
+from tests.helpers import run_armdyn_process
 
-SEED_FILE = Path(__file__).resolve().parents[1] / "solutions" / "seed_three_link.toml"
+SEED_FILE = Path(__file__).resolve().parents[1] / "solutions" / "three_link.toml"
 N = engines.AUTO_BATCH_N
 
 
@@ -155,17 +154,16 @@ def test_same_input_same_output_whatever_ran_before(capsys, private_cache, rando
     data = json.loads(before[1])
     assert data["engine"] == "closed-form", f"the JSON names the engine: {data['engine']}"
     assert data["B"][1][0] == 0.0 and data["C"][0][0] == 0.0, "2b_212 and b_111 exactly 0"
-    fresh = subprocess.run(  # another process, the kernel in the cache now
-        [sys.executable, "-m", "armdyn", "explicit", "--q", "0.5,-0.4,0.8", "--json"],
-        capture_output=True,
-        text=True,
-    )
-    assert fresh.returncode == 0 and fresh.stdout == before[1], "another process: same JSON"
+    # a new process, which has only the cache folder (the kernel is in it now)
+    fresh = run_armdyn_process("explicit", "--q", "0.5,-0.4,0.8", "--json")
+    assert fresh.returncode == 0, f"another process: exit {fresh.returncode}: {fresh.stderr}"
+    assert fresh.stdout == before[1], "another process: the same JSON"
 
 
 def test_a_wrong_closed_form_does_not_change_the_check():
     """A closed form whose m11 is m12 (installed without the build's check)."""
-    robot = armdyn.load(None)
+    robot = armdyn.load(armdyn.load(None).arm)  # a Robot of its own: load(None)'s is shared
+    assert robot is not armdyn.load(None), "the wrong closed form goes to a Robot of its own"
     honest = crosscheck.cross_check(robot, samples=10)
     graph = closed_form_graph(robot)
     wrong = dataclasses.replace(graph, outputs=(graph.outputs[1], *graph.outputs[1:]))
@@ -190,6 +188,6 @@ def test_check_catches_a_wrong_derivation_the_closed_form_does_not_share(monkeyp
     monkeypatch.setattr("armdyn.symbolic.derivation.derive", lambda *a, **k: wrong)
     verdicts = crosscheck.cross_check(robot, samples=10).solver_verdicts()
     assert verdicts["symbolic"] is False, f"the wrong b_111 of the derivation is caught: {verdicts}"
-    assert verdicts["seed"] and verdicts["identities"], f"the other solvers agree: {verdicts}"
+    assert verdicts["planar3"] and verdicts["identities"], f"the other solvers agree: {verdicts}"
     form = armdyn.explicit_form(robot, np.zeros((2, 3)), engine="closed-form")
     assert np.all(form.C[:, 0, 0] == 0.0), "the closed form's b_111 stays 0.0"

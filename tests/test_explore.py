@@ -9,10 +9,10 @@ import re
 import numpy as np
 import pytest
 import yourdfpy
-from conftest import REPO, run_armdyn
 
 import armdyn
 from armdyn.viz.explore import Explorer, script_json
+from tests.helpers import REPO, run_armdyn
 
 DATA = re.compile(r'<script id="armdyn-data" type="application/json">(.*?)</script>', re.S)
 HOSTILE = "</script><script>alert(1)</script>\u2028\u2029&<!--"

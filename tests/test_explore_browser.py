@@ -13,21 +13,28 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import (
-    EXPLORE_PANDA,
-    EXPLORE_ROBOTS,
-    PANDA_GROUP,
-    ExplorerPage,
-    entries_by_name,
-    explicit_json,
-)
 
 import armdyn
+from armdyn.check.report import ROUND_OFF
+from armdyn.cli import main
 from armdyn.dynamics.form import pairs
 from armdyn.dynamics.simulate import joint_ranges
+from tests.helpers import explicit_json
+from tests.pages import EXPLORE_PANDA, EXPLORE_ROBOTS, PANDA_GROUP, ExplorerPage, entries_by_name
 
 REL = 1e-9
 FRAME_BUDGET = 16.0  # [ms]
+
+
+def round_off_limits(page, cells: dict, want: dict) -> dict:
+    """Return {term: the largest |value| whose cell may read 0} (report.ROUND_OFF of its scale)."""
+    largest = {t: 0.0 for t in "MBCG"}
+    for entry, (_, value) in cells.items():
+        term = want[entry][0]
+        largest[term] = max(largest[term], abs(float(value)))
+    mbc = max(largest["M"], largest["B"], largest["C"])
+    g = max(largest["G"], page.page.evaluate("() => D.gravityScale"))
+    return {"M": ROUND_OFF * mbc, "B": ROUND_OFF * mbc, "C": ROUND_OFF * mbc, "G": ROUND_OFF * g}
 
 
 def configuration(robot, seed: int) -> np.ndarray:
@@ -61,6 +68,7 @@ def test_cells_and_torques_equal_explicit_json(open_explorers, name):
         ref = explicit_json(name, q)
         cells, want = page.read("[data-entry]", "data-entry"), entries_by_name(robot, ref)
         assert set(cells) == set(want), f"{case}: cells {sorted(set(cells) ^ set(want))[:6]}"
+        round_off = round_off_limits(page, cells, want)
         for entry, (text, value) in cells.items():
             term, expected, scale = want[entry]
             assert abs(float(value) - expected) <= REL * scale, (
@@ -69,6 +77,8 @@ def test_cells_and_torques_equal_explicit_json(open_explorers, name):
             assert re.fullmatch(r"-?\d+\.\d+", text), f"{case}: {entry} text {text!r}"
             digits = len(text.lstrip("-").replace(".", "").lstrip("0"))
             assert digits >= 6 or float(text) == 0.0, f"{case}: {entry} text {text!r}"
+            if float(text) == 0.0 and abs(float(value)) <= round_off[want[entry][0]]:
+                continue  # round-off prints as 0 (as in armdyn explicit)
             assert abs(float(text) - float(value)) <= 1e-5 * abs(float(value)) + 1e-300, (
                 f"{case}: {entry} text {text!r} is not data-value {value}"
             )
@@ -96,6 +106,27 @@ def test_cells_and_torques_equal_explicit_json(open_explorers, name):
         page.set("data-rate", np.zeros(robot.n))
         page.set("data-accel", np.zeros(robot.n))
     page.assert_clean(case)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [p for p in EXPLORE_ROBOTS if p.id == "ur5"])
+def test_round_off_cells_read_zero_and_keep_their_value(open_explorers, name, capsys):
+    robot = armdyn.load(name)
+    page = open_explorers(name)
+    page.set("data-joint", np.zeros(robot.n))
+    cells = page.read("[data-entry]", "data-entry")
+    text, value = cells["2b_512"]
+    assert text == "0.000000" and 0 < abs(float(value)) < 1e-11, (
+        f"ur5 at q = 0: 2b_512 (round-off of the URDF's π/2, {value}) reads {text!r}, not 0"
+    )
+    assert main(["explicit", name, "--q", ",".join(["0"] * robot.n), "--engine", "pinocchio"]) == 0
+    explicit_zeros = set(re.findall(r"(\S+) = +0(?=\s|$)", capsys.readouterr().out))
+    page_zeros = {entry for entry, (text, _) in cells.items() if float(text) == 0.0}
+    assert page_zeros == explicit_zeros, (
+        f"ur5 at q = 0: zeros only on the page {sorted(page_zeros - explicit_zeros)}, only in "
+        f"armdyn explicit {sorted(explicit_zeros - page_zeros)}"
+    )
+    page.set("data-joint", configuration(robot, 1))
 
 
 @pytest.mark.parametrize("name", EXPLORE_ROBOTS)

@@ -11,20 +11,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import (
+
+import armdyn
+from tests.helpers import explicit_json, listening_addresses, start_armdyn, stop_server
+from tests.pages import (
     DEFAULT_GROUP,
     EXPLORE_PANDA,
     EXPLORE_ROBOTS,
     PANDA_GROUP,
     ExplorerPage,
     entries_by_name,
-    explicit_json,
-    listening_addresses,
-    start_armdyn,
-    stop_server,
 )
-
-import armdyn
 
 REL = 1e-9
 DATA = re.compile(r'<script id="armdyn-data" type="application/json">(.*?)</script>', re.S)

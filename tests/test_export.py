@@ -22,11 +22,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import REPO
 from numpy.ctypeslib import ndpointer
 
 import armdyn
 from armdyn.cli import main
+from tests.helpers import REPO
 
 RTOL = 1e-9
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-fPIC", "-shared"]

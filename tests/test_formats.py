@@ -8,7 +8,6 @@ import tomllib
 import numpy as np
 import pytest
 import sympy as sp
-from conftest import run_armdyn
 from sympy.parsing.sympy_parser import parse_expr
 
 import armdyn
@@ -17,6 +16,7 @@ from armdyn.robot.params import random_arm
 from armdyn.symbolic import formats
 from armdyn.symbolic.derivation import derive
 from armdyn.symbolic.notation import allowed_names, known_symbol, symbol
+from tests.helpers import run_armdyn
 
 
 def parse_back(text, n):
@@ -105,10 +105,15 @@ def test_products_print_in_the_seed_order_and_read_back(expr):
     assert sp.simplify(back - expr) == 0, f"{expr}: printed as {text!r}, read back as {back}"
 
 
-def test_markdown_reads_like_the_seed(three_link):
+def test_markdown_reads_like_the_solution_set(three_link):
     text = formats.to_markdown(three_link)
-    for part in ("(c) Kinetic", "(d) Coriolis", "(e) Centrifugal", "(f) Gravity"):
-        assert part in text, f"markdown: part {part!r} missing"
+    headings = [line for line in text.splitlines() if line.startswith("## ")]
+    assert headings == [
+        "## M(q): kinetic energy matrix, entries m_ij [kg·m²]",
+        "## B(q): Coriolis matrix, entries 2b_ijk (j < k) [kg·m²]",
+        "## C(q): centrifugal matrix, entries b_ijj [kg·m²]",
+        "## G(q): gravity vector, entries G_i [N·m]",
+    ], f"markdown: headings {headings}"
     for piece in (
         "m21 = m12",
         "2b_112 = ",
@@ -121,11 +126,11 @@ def test_markdown_reads_like_the_seed(three_link):
         "three_link",
     ):
         assert piece in text, f"markdown: {piece!r} missing"
-    body = text.split("## (c)", 1)[1]
+    body = text.split("## M(q)", 1)[1]
     assert "cos(" not in body and "sin(" not in body, "markdown: shorthands expected"
 
 
-def test_latex_fragments_balanced_and_compile(three_link, tmp_path):
+def test_latex_fragments_balanced(three_link):
     text = formats.to_latex(three_link)
     depth = 0
     for ch in text:
@@ -134,20 +139,21 @@ def test_latex_fragments_balanced_and_compile(three_link, tmp_path):
     assert depth == 0, "latex: unbalanced braces"
     assert text.count(r"\begin{align*}") == text.count(r"\end{align*}") == 4, "latex: aligns"
     assert "c_{23}" in text and "I_{zz_{1}}" in text, "latex: seed notation expected"
+
+
+def test_latex_compiles(three_link, tmp_path):
     tex = shutil.which("pdflatex") or shutil.which("latex")
-    if tex:
-        doc = tmp_path / "d.tex"
-        doc.write_text(
-            "\\documentclass{article}\\usepackage{amsmath}\\usepackage[utf8]{inputenc}"
-            "\\begin{document}\n" + text + "\\end{document}\n"
-        )
-        run = subprocess.run(
-            [tex, "-interaction=nonstopmode", doc.name],
-            cwd=tmp_path,
-            capture_output=True,
-            timeout=120,
-        )
-        assert run.returncode == 0, f"latex did not compile: {run.stdout[-500:]}"
+    if tex is None:
+        pytest.skip("neither pdflatex nor latex is installed")
+    doc = tmp_path / "d.tex"
+    doc.write_text(
+        "\\documentclass{article}\\usepackage{amsmath}\\usepackage[utf8]{inputenc}"
+        "\\begin{document}\n" + formats.to_latex(three_link) + "\\end{document}\n"
+    )
+    run = subprocess.run(
+        [tex, "-interaction=nonstopmode", doc.name], cwd=tmp_path, capture_output=True, timeout=120
+    )
+    assert run.returncode == 0, f"latex did not compile: {run.stdout[-500:]}"
 
 
 def test_latex_of_sines_without_a_shorthand(tmp_path):
@@ -165,7 +171,8 @@ def test_latex_of_sines_without_a_shorthand(tmp_path):
     ]
     assert plain, "random DH arm (2, 0): an entry with a sine or cosine of no shorthand"
     text = formats.to_latex(d)
-    assert r"\cos{\left(" in text or r"\sin{\left(" in text, "latex: sympy's \\cos or \\sin"
+    for kind in sorted({type(f).__name__ for f in plain}):  # cos, sin or both
+        assert rf"\{kind}{{\left(" in text, f"latex: sympy's \\{kind} of the entries"
     assert text.count("{") == text.count("}"), "latex: balanced braces"
     run = run_armdyn(
         "derive", "urdf/stanford.toml", "--format", "latex", "-o", str(tmp_path / "s.tex")

@@ -18,7 +18,6 @@ import subprocess
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import REPO
 
 import armdyn
 from armdyn.codegen.closed import closed_form_graph
@@ -27,6 +26,7 @@ from armdyn.codegen.graph import ZERO, GraphBuilder, GraphError
 from armdyn.codegen.js import JsCode, closed_form_js, function_source
 from armdyn.dynamics.form import pairs
 from armdyn.robot.params import random_arm
+from tests.helpers import REPO
 
 NODE = shutil.which("node")
 REL = 1e-10

@@ -64,14 +64,13 @@ def sha256(path) -> str:
 
 
 def rebuilt_equal(honest, case, assert_pinocchio, compiled=True):
-    """Build the 3-link arm again; assert it compiled (or not; None: either) and equals the
-    honest build."""
+    """Build the 3-link arm again; assert it compiled (or not) and equals the honest build."""
     form, runs = honest
     before = len(runs)
     again = closed.build(armdyn.load(None))
     got = again.batch(Q, 1)
-    assert compiled is None or len(runs) == before + compiled, (
-        f"{case}: compiled {len(runs) - before} times"
+    assert len(runs) == before + compiled, (
+        f"{case}: compiled {len(runs) - before} times, not {int(compiled)}"
     )
     for term in "qMBCG":
         assert np.array_equal(getattr(got, term), getattr(form, term)), f"{case}: {term} bits"
@@ -157,7 +156,7 @@ def test_an_entry_altered_replaced_or_planted_is_built_again(
     for _ in range(50):  # freed memory of a block's size holds NaN, as np.empty may reuse
         junk = np.full((33, len(Q)), np.nan)
         del junk
-    rebuilt_equal(honest, case, assert_pinocchio, compiled=None if "left out" in case else True)
+    rebuilt_equal(honest, case, assert_pinocchio)
     so, meta = entry(private_cache)
     data = json.loads(meta.read_text())
     assert (data["key"], data["n"], data["library_sha256"]) == (meta.stem, 3, sha256(so)), (

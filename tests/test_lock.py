@@ -7,13 +7,13 @@ import json
 
 import numpy as np
 import pytest
-from conftest import run_armdyn
 
 import armdyn
 from armdyn.errors import ModelError
 from armdyn.robot.lock import lock_joints
 from armdyn.robot.model import robot_from_urdf
 from armdyn.robot.params import random_arm
+from tests.helpers import run_armdyn
 
 CASES = [  # robot, {joint: value or None}
     ("erd:panda", {"panda_finger_joint1": None, "panda_finger_joint2": 0.02}),

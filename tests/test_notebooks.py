@@ -16,14 +16,15 @@ from pathlib import Path
 
 import nbformat
 import pytest
-from conftest import REPO
 from jupyter_client.kernelspec import KernelSpecManager
 from jupyter_client.manager import KernelManager
 from nbclient import NotebookClient
 
+from tests.helpers import REPO
+
 NOTEBOOKS = REPO / "notebooks"
 NAMES = (
-    "01_seed_three_link.ipynb",
+    "01_three_link.ipynb",
     "02_check_your_solution.ipynb",
     "03_your_own_arm.ipynb",
     "04_real_robots.ipynb",

@@ -8,9 +8,9 @@ import sys
 import tomllib
 
 import pytest
-from conftest import REPO
 
 import armdyn
+from tests.helpers import REPO
 
 
 def test_all_is_small_sorted_and_importable():
@@ -47,41 +47,55 @@ def test_ruff_format_is_applied():
 
 
 HEAVY = ("sympy", "meshcat", "yourdfpy", "trimesh", "matplotlib")
+# Run commands one after another in a fresh interpreter: (argv, exit status, the heavy
+# modules imported so far) a line each. It stops after the first command that fails or
+# imports a heavy module, so each command it reports on started with none imported.
+CHILD = """
+import contextlib, io, json, os, sys
+from armdyn.cli import main
+heavy, commands = json.loads(sys.argv[1])
+for argv, cwd in commands:
+    os.chdir(cwd)
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        status = main(argv)
+    imported = sorted(m for m in heavy if m in sys.modules)
+    print(json.dumps([argv, status, imported]), flush=True)
+    if imported:
+        break
+"""
 
 
-def _heavy_imports(argv: list[str], status: int, cwd) -> list[str]:
-    """Run ``main(argv)`` in a fresh interpreter; return the heavy modules it imported."""
-    code = (
-        "import json, sys\nfrom armdyn.cli import main\n"
-        f"assert main({argv!r}) == {status}\n"
-        f"print(json.dumps(sorted(m for m in {HEAVY!r} if m in sys.modules)))"
+def _heavy_imports(commands: list[tuple[list[str], object]]) -> list[tuple[list[str], int, list]]:
+    """Run ``main(argv)`` in ``cwd`` for each (argv, cwd) in one fresh interpreter, in turn;
+    return (argv, exit status, heavy modules imported) for each command it ran."""
+    request = json.dumps([HEAVY, [(argv, str(cwd)) for argv, cwd in commands]])
+    result = subprocess.run(
+        [sys.executable, "-c", CHILD, request], capture_output=True, text=True, timeout=300
     )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=cwd)
-    assert result.returncode == 0, f"{argv}: {result.stderr[-1500:]}"
-    return json.loads(result.stdout.strip().splitlines()[-1])
+    assert result.returncode == 0, f"{commands}: {result.stderr[-1500:]}"
+    return [tuple(json.loads(line)) for line in result.stdout.splitlines()]
 
 
-def test_explicit_starts_without_heavy_imports():
-    imported = _heavy_imports(["explicit", "--q", "0,0,0"], 0, REPO)
-    assert imported == [], f"armdyn explicit imported heavy modules: {imported}"
+REFUSED = [
+    ["urdf", "bad.toml", "-o", "out.urdf"],
+    ["derive", "bad.toml"],
+    ["derive", "bad.toml", "--format", "latex", "-o", "out.tex"],
+    ["view", "bad.toml", "--html", "out.html"],
+    ["explore", "bad.toml", "--html", "out.html"],
+    ["check", "bad.toml"],
+    ["torques", "bad.toml", "traj.csv"],
+    ["bench", "bad.toml"],
+]
 
 
-@pytest.mark.parametrize(
-    "argv",
-    [
-        ["urdf", "bad.toml", "-o", "out.urdf"],
-        ["derive", "bad.toml"],
-        ["derive", "bad.toml", "--format", "latex", "-o", "out.tex"],
-        ["view", "bad.toml", "--html", "out.html"],
-        ["explore", "bad.toml", "--html", "out.html"],
-        ["check", "bad.toml"],
-        ["torques", "bad.toml", "traj.csv"],
-        ["bench", "bad.toml"],
-    ],
-    ids=lambda argv: argv[0] + (" -o" if "-o" in argv else ""),
-)
-def test_a_refused_file_is_refused_before_any_heavy_import(tmp_path, argv):
-    """A bad parameters file costs no second of sympy, yourdfpy or meshcat imports."""
+def test_explicit_and_refused_files_start_without_heavy_imports(tmp_path):
+    """``armdyn explicit`` imports no sympy, yourdfpy or meshcat, and a bad parameters file
+    costs no second of them in any command of REFUSED: all in one fresh interpreter."""
     (tmp_path / "bad.toml").write_text('[[links]]\nL = "x"\n')
-    imported = _heavy_imports(argv, 2, tmp_path)
-    assert imported == [], f"armdyn {' '.join(argv)} imported {imported} before refusing"
+    explicit = ["explicit", "--q", "0,0,0"]
+    results = _heavy_imports([(explicit, REPO), *((argv, tmp_path) for argv in REFUSED)])
+    for argv, status, imported in results:
+        want = 0 if argv == explicit else 2
+        assert status == want, f"armdyn {' '.join(argv)}: exit {status}, not {want}"
+        assert imported == [], f"armdyn {' '.join(argv)} imported heavy modules: {imported}"
+    assert [argv for argv, _, _ in results] == [explicit, *REFUSED], "every command ran"

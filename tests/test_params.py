@@ -118,7 +118,9 @@ def test_bad_link_names_the_link_number():
     data = {"links": [LINKS[0], dict(LINKS[1], m=-1.0)]}
     with pytest.raises(ParameterError, match=r"^a\.json: link 2: field 'm'") as info:
         arm_from_dict(data, source="a.json")
-    assert info.value.link == 2 and info.value.field == "m" and info.value.value == -1.0
+    assert (info.value.link, info.value.field, info.value.value) == (2, "m", -1.0), (
+        f"the error's link, field and value: {info.value!r}"
+    )
 
 
 def test_missing_field():
@@ -130,7 +132,7 @@ def test_missing_field():
         arm_from_dict({"links": [{"L": 1.0, "r": 0.5, "m": 1.0}]})
 
 
-@pytest.mark.parametrize(("key", "hint"), [("izz", "Izz"), ("mass", None), ("Lx", "L")])
+@pytest.mark.parametrize(("key", "hint"), [("izz", "Izz"), ("mass", "m"), ("Lx", "L")])
 def test_unknown_link_field_suggests(key, hint):
     with pytest.raises(ParameterError) as info:
         arm_from_dict({"links": [dict(LINKS[0], **{key: 1.0})]})
@@ -153,7 +155,7 @@ def test_zero_links(links):
         arm_from_dict(data)
     assert "links" in str(info.value), links
     if links == []:
-        assert f"0 links given; 1 to {MAX_LINKS} links are allowed" in str(info.value)
+        assert f"0 links given; 1 to {MAX_LINKS} links are allowed" in str(info.value), links
 
 
 def test_too_many_links():
@@ -176,7 +178,9 @@ def test_bad_limits():
 
 def test_visual_fields():
     arm = arm_from_dict({"links": [dict(LINKS[0], visual={"color": [1, 0, 0], "width": 0.1})]})
-    assert arm.links[0].color == (1.0, 0.0, 0.0, 1.0) and arm.links[0].width == 0.1
+    assert (arm.links[0].color, arm.links[0].width) == ((1.0, 0.0, 0.0, 1.0), 0.1), (
+        "visual: color (alpha 1 added) and width"
+    )
     with pytest.raises(ParameterError, match=r"visual\.color"):
         arm_from_dict({"links": [dict(LINKS[0], visual={"color": [2, 0, 0]})]})
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import close, configurations, finite_difference_terms
 
 import armdyn
 from armdyn.dynamics.form import velocity_torques
@@ -13,6 +12,8 @@ from armdyn.dynamics.reference import PinocchioEngine, pinocchio_terms
 from armdyn.dynamics.structure import zero_masks
 from armdyn.robot.model import robot_from_urdf
 from armdyn.robot.params import random_arm
+from tests.helpers import close, configurations
+from tests.reference import finite_difference_terms
 
 SLIDER_URDF = """<robot name="slider_arm">
   <link name="base"/>

@@ -70,14 +70,18 @@ def test_round_off_prints_as_zero_in_text_and_stays_in_json():
     tiny = ExplicitForm(form.q, form.M, B, form.C, form.G, form.gravity, form.engine)
     text = explicit_text(tiny, robot="three_link", source="x")
     assert re.search(r"2b_212 = +0(\s|$)", text), f"round-off shown as data:\n{text}"
-    above = B.copy()
-    above[1, 0] = 1e-12 * np.abs(B).max()
-    text = explicit_text(
-        ExplicitForm(form.q, form.M, above, form.C, form.G, form.gravity, form.engine),
-        robot="three_link",
-        source="x",
-    )
-    assert f"2b_212 = {above[1, 0]: .10g}" in text, "an entry above round-off is printed"
+    scale = max(np.abs(form.M).max(), np.abs(form.B).max(), np.abs(form.C).max())
+    for factor, shown in ((0.9e-12, False), (1.1e-12, True)):  # M, B and C share one scale
+        above = B.copy()
+        above[1, 0] = factor * scale
+        text = explicit_text(
+            ExplicitForm(form.q, form.M, above, form.C, form.G, form.gravity, form.engine),
+            robot="three_link",
+            source="x",
+        )
+        assert (f"2b_212 = {above[1, 0]: .10g}" in text) == shown, (
+            f"{factor:g} of the largest |entry| of M, B, C: {'printed' if shown else '0'}"
+        )
     assert explicit_json(tiny, robot="three_link")["B"][1][0] == B[1, 0], "JSON keeps it"
 
 

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import json
 
-from conftest import run_armdyn
-
 from armdyn.robot.erd import erd_robots
+from tests.helpers import run_armdyn
 
 
 def test_robots_command_lists_names_and_joint_counts():
@@ -32,6 +31,8 @@ def test_robots_command_lists_names_and_joint_counts():
 def test_robot_joint_counts_match_pinocchio():
     import armdyn
 
-    for r in erd_robots():
-        if r.name in ("ur5", "panda", "double_pendulum", "kinova", "z1"):
-            assert armdyn.load(f"erd:{r.name}").n == r.joints, f"{r.name}: joint count"
+    names = ("ur5", "panda", "double_pendulum", "kinova", "z1")
+    listed = {r.name: r.joints for r in erd_robots() if r.name in names}
+    assert sorted(listed) == sorted(names), f"erd_robots() lists {sorted(listed)} of {names}"
+    for name, joints in listed.items():
+        assert armdyn.load(f"erd:{name}").n == joints, f"{name}: joint count"

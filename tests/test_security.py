@@ -1,8 +1,7 @@
 """Hostile robot and solution files through the command line: the one reader, YAML, JSON.
 
-Each test runs the attack itself with ``armdyn`` in a subprocess whose address space is
-capped (1 GB) and whose run time is bounded, so a regression fails instead of taking the
-machine down.
+Each test runs the attack itself through ``armdyn``'s command line (run_armdyn) with a
+timeout, so a regression that hangs fails instead of stalling the run.
 """
 
 from __future__ import annotations
@@ -11,17 +10,17 @@ import os
 import time
 
 import pytest
-from conftest import assert_refused, run_bounded, toml_text
 
 from armdyn.limits import MAX_ROBOT_FILE_BYTES, MAX_SHOWN_CHARS
 from armdyn.robot.params import planar_arm
+from tests.helpers import assert_refused, run_armdyn, toml_text
 
 LINK = "[[links]]\nL = 1.0\nr = 0.5\nm = 1.0\nIzz = 0.1\n"
 
 
 def _attack(*args: str, budget: float = 30.0, cwd=None):
     start = time.monotonic()
-    result = run_bounded(*args, cwd=cwd, timeout=60)
+    result = run_armdyn(*args, cwd=cwd, timeout=60)
     elapsed = time.monotonic() - start
     assert elapsed < budget, f"{args}: took {elapsed:.1f} s"
     return result

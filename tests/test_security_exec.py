@@ -13,10 +13,10 @@ import subprocess
 import sys
 
 import pytest
-from conftest import run_bounded
 
 from armdyn.robot.params import planar_arm
 from armdyn.robot.urdf import urdf_string
+from tests.helpers import run_armdyn
 
 PAYLOAD = 'x"""; __import__("os").system("touch PWNED"); """#'
 
@@ -60,13 +60,17 @@ def _commands(robot: str, tmp_path) -> list[list[str]]:
 def test_a_payload_in_the_robot_is_never_executed(tmp_path, carrier, command):
     robot = _robot(tmp_path, carrier)
     args = dict(zip(["check", "view", "derive"], _commands(robot, tmp_path)))[command]
-    result = run_bounded(*args, cwd=tmp_path, timeout=120)
-    assert "Traceback" not in result.stderr, f"{carrier}/{command}: {result.stderr[-800:]}"
-    if command == "derive" and result.returncode == 0:
-        subprocess.run(
+    result = run_armdyn(*args, cwd=tmp_path, timeout=120)
+    case = f"{carrier}/{command}"
+    assert result.returncode == 0, f"{case}: exit {result.returncode}: {result.stderr[-800:]}"
+    assert "Traceback" not in result.stderr, f"{case}: {result.stderr[-800:]}"
+    if command == "derive":  # the written module, run in a process of its own
+        ran = subprocess.run(
             [sys.executable, "-c", "import runpy; runpy.run_path('mod.py')"],
             cwd=tmp_path,
             capture_output=True,
+            text=True,
             timeout=120,
         )
-    assert not (tmp_path / "PWNED").exists(), f"{carrier}/{command}: the payload ran"
+        assert ran.returncode == 0, f"{case}: mod.py: exit {ran.returncode}: {ran.stderr[-800:]}"
+    assert not (tmp_path / "PWNED").exists(), f"{case}: the payload ran"

@@ -2,7 +2,7 @@
 
 A URDF (built with yourdfpy) in a package folder uses example-robot-data's textured
 ``hatch.dae``, whose ``<init_from>`` is pointed at files outside the package; ``armdyn
-view --html`` must refuse it and never embed those files. Run with 1 GB of address space.
+view --html`` must refuse it and never embed those files.
 """
 
 from __future__ import annotations
@@ -16,12 +16,12 @@ from pathlib import Path
 
 import pytest
 import yourdfpy
-from conftest import assert_refused, run_bounded
 from lxml import etree
 
 from armdyn.robot.model import erd_urdf_path
 from armdyn.robot.params import planar_arm
 from armdyn.robot.urdf import arm_to_robot
+from tests.helpers import assert_refused, run_armdyn
 
 SECRET = b"armdyn-test-secret-\x00\x01\x02-do-not-embed"
 
@@ -76,7 +76,7 @@ def _embedded(html: str) -> bytes:
 
 def _view(pkg: Path, tmp_path):
     out = tmp_path / "out.html"
-    return run_bounded("view", str(pkg / "robot.urdf"), "--html", str(out), timeout=90), out
+    return run_armdyn("view", str(pkg / "robot.urdf"), "--html", str(out), timeout=90), out
 
 
 @pytest.mark.parametrize(

@@ -1,7 +1,7 @@
 """Output files through the command line: never onto a FIFO or device, no temp left behind.
 
 Targets are FIFOs, symlinks to a device and folders made in a temp dir (never the real
-/dev/null); every command runs with 1 GB of address space and a timeout.
+/dev/null); every command runs with a timeout.
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ import subprocess
 import time
 
 import pytest
-from conftest import REPO, ArmdynPopen, assert_refused, run_bounded
 
 from armdyn.files import STALE_SECONDS
+from tests.helpers import assert_refused, popen_armdyn, run_armdyn
 
 COMMANDS = {
     "urdf": ("urdf", "-o"),
@@ -42,7 +42,7 @@ def _target(tmp_path, kind: str):
 def test_an_output_that_is_not_a_regular_file_is_refused(tmp_path, command, kind, word):
     target = _target(tmp_path, kind)
     before = os.lstat(target)
-    result = run_bounded(*COMMANDS[command], str(target), timeout=60)
+    result = run_armdyn(*COMMANDS[command], str(target), timeout=60)
     assert_refused(result, word, "only a regular file", case=f"{command} onto {kind}")
     after = os.lstat(target)
     assert (stat.S_IFMT(after.st_mode), after.st_ino) == (
@@ -56,14 +56,14 @@ def test_an_output_that_is_not_a_regular_file_is_refused(tmp_path, command, kind
 
 @pytest.mark.parametrize("command", sorted(COMMANDS))
 def test_an_empty_output_path_is_refused(command):
-    result = run_bounded(*COMMANDS[command], "", timeout=60)
+    result = run_armdyn(*COMMANDS[command], "", timeout=60)
     assert_refused(result, "empty output path", case=f"{command} ''")
 
 
 def test_an_existing_regular_file_is_replaced(tmp_path):
     target = tmp_path / "arm.urdf"
     target.write_text("old")
-    result = run_bounded("urdf", "-o", str(target), timeout=60)
+    result = run_armdyn("urdf", "-o", str(target), timeout=60)
     assert result.returncode == 0, f"urdf onto a regular file: {result.stderr}"
     assert target.read_text().lstrip().startswith("<?xml"), "urdf: not replaced"
 
@@ -74,12 +74,17 @@ def _temps(folder):
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_signal_during_a_long_view_html_leaves_no_temp_file(tmp_path, sig, code):
+    """A process of its own: the signal is sent to it while its temporary file exists."""
     target = tmp_path / "ur5.html"
     caught = 0
-    for _ in range(4):
-        proc = ArmdynPopen(
-            ["view", "erd:ur5", "--html", str(target), "--animate", "sweep"],
-            cwd=REPO,
+    for attempt in range(4):
+        proc = popen_armdyn(
+            "view",
+            "erd:ur5",
+            "--html",
+            str(target),
+            "--animate",
+            "sweep",
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
             text=True,
@@ -92,8 +97,10 @@ def test_a_signal_during_a_long_view_html_leaves_no_temp_file(tmp_path, sig, cod
                 break
             time.sleep(0.0005)  # the temp file lives for milliseconds; no core spent spinning
         _, err = proc.communicate(timeout=30)
-        assert "Traceback" not in err, f"signal {sig}: traceback: {err[-800:]}"
-        assert proc.returncode in (0, code), f"signal {sig}: exit {proc.returncode}: {err}"
+        case = f"signal {sig} (try {attempt + 1}, {'sent' if caught else 'not sent'})"
+        assert "Traceback" not in err, f"{case}: traceback: {err[-800:]}"
+        want = code if caught else 0  # stopped by the signal, or left to finish the page
+        assert proc.returncode == want, f"{case}: exit {proc.returncode}, not {want}: {err}"
         assert not _temps(tmp_path), f"signal {sig}: temp files left: {_temps(tmp_path)}"
         if caught:
             break
@@ -126,7 +133,7 @@ def test_stale_temp_files_are_cleaned_only_when_ours(tmp_path):
         if what != "fresh":
             os.utime(path, (old, old), follow_symlinks=False)
     os.utime(victim, (old, old))
-    result = run_bounded("urdf", "-o", str(tmp_path / "arm.urdf"), timeout=60)
+    result = run_armdyn("urdf", "-o", str(tmp_path / "arm.urdf"), timeout=60)
     assert result.returncode == 0, f"urdf: {result.stderr}"
     left = {p.name for p in tmp_path.iterdir()}
     assert names["stale"] not in left, "stale: our old temp file was not removed"

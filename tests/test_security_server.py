@@ -1,7 +1,7 @@
 """``armdyn view --serve``: the real port, hostile WebSocket clients, the first Ctrl-C.
 
-Every server is a process of its own (``armdyn view`` of a one-link arm, forked from the
-test's zygote, address space capped at 1 GB), and stopped; nothing is left listening.
+Every server is a process of its own (``python -m armdyn view`` of a one-link arm), and
+stopped; nothing is left listening.
 """
 
 from __future__ import annotations
@@ -15,7 +15,8 @@ import subprocess
 import time
 
 import pytest
-from conftest import REPO, ArmdynPopen, assert_refused, run_bounded
+
+from tests.helpers import assert_refused, popen_armdyn, run_armdyn_process
 
 LINK = "[[links]]\nL = 1.0\nr = 0.5\nm = 1.0\nIzz = 0.1\n"
 
@@ -41,10 +42,12 @@ def _stop_what_was_started():
 
 
 def _spawn(arm: str, port: int):
-    proc = ArmdynPopen(
-        ["view", arm, "--serve", "--port", str(port)],
-        memory=1 << 30,
-        cwd=REPO,
+    proc = popen_armdyn(
+        "view",
+        arm,
+        "--serve",
+        "--port",
+        str(port),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -124,6 +127,8 @@ def test_the_port_really_listened_on_is_reported_and_busy_ports_skipped(arm):
 
 
 def test_the_last_port_busy_is_refused_not_65536(arm):
+    """A process of its own too: the server's event loop cannot start inside this one's
+    (Playwright's, once a browser test has run in this worker)."""
     busy = socket.socket()
     try:
         busy.bind(("127.0.0.1", 65535))
@@ -131,7 +136,7 @@ def test_the_last_port_busy_is_refused_not_65536(arm):
         pytest.skip("port 65535 is taken on this machine")
     busy.listen()
     try:
-        result = run_bounded("view", arm, "--serve", "--port", "65535", timeout=60)
+        result = run_armdyn_process("view", arm, "--serve", "--port", "65535", timeout=60)
     finally:
         busy.close()
     assert "65536" not in result.stderr + result.stdout, f"65536 printed: {result.stderr}"

@@ -1,7 +1,7 @@
 """Hostile URDFs through the command line: DTDs in any encoding, broken trees, caps.
 
 URDFs are built with yourdfpy's dataclasses from armdyn's own arm generator and then
-broken on purpose; each attack runs in a subprocess with 1 GB of address space.
+broken on purpose; each attack runs through the command line with a timeout.
 """
 
 from __future__ import annotations
@@ -12,12 +12,12 @@ import time
 import numpy as np
 import pytest
 import yourdfpy
-from conftest import assert_refused, run_bounded
 from lxml import etree
 
 from armdyn.limits import MAX_JOINTS, MAX_URDF_ELEMENTS
 from armdyn.robot.params import planar_arm
 from armdyn.robot.urdf import arm_to_robot
+from tests.helpers import assert_refused, run_armdyn
 
 
 def _xml(robot: yourdfpy.Robot) -> str:
@@ -57,7 +57,7 @@ def _attack(
         target.write_bytes(text)
     start = time.monotonic()
     q = ",".join(["0"] * n)
-    result = run_bounded("explicit", str(target), "--q", q, *args, timeout=60)
+    result = run_armdyn("explicit", str(target), "--q", q, *args, timeout=60)
     assert time.monotonic() - start < budget, f"{name}: took too long"
     return result
 
@@ -170,7 +170,7 @@ def test_a_chain_at_the_joint_cap_loads(tmp_path):
 
 
 def test_the_largest_example_robot_data_robot_still_loads():
-    result = run_bounded(
+    result = run_armdyn(
         "explicit", "erd:tiago_dual", "--q", ",".join(["0"] * 101), "--json", timeout=60
     )
     assert result.returncode == 0, f"erd:tiago_dual: {result.stderr}"

@@ -1,6 +1,6 @@
 """Bounded work through the command line: check, solutions and derive refuse up front.
 
-Each attack runs in a subprocess with 1 GB of address space and a timeout; accepted
+Each attack runs through the command line with a timeout; accepted
 inputs must finish within the bound, refused ones say the limit and why.
 """
 
@@ -9,10 +9,10 @@ from __future__ import annotations
 import time
 
 import pytest
-from conftest import assert_refused, run_bounded, toml_text
 
 from armdyn.limits import DERIVE_MAX_DOF, MAX_CHECK_WORK, MAX_SAMPLES, check_cost
 from armdyn.robot.params import random_arm
+from tests.helpers import assert_refused, run_armdyn, toml_text
 
 
 def _params(tmp_path, n: int, seed: int = 1):
@@ -30,7 +30,7 @@ def _params(tmp_path, n: int, seed: int = 1):
 
 def _timed(*args: str, budget: float):
     start = time.monotonic()
-    result = run_bounded(*args, timeout=90)
+    result = run_armdyn(*args, timeout=90)
     elapsed = time.monotonic() - start
     assert elapsed < budget, f"{args}: took {elapsed:.1f} s (budget {budget} s)"
     return result

@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
-from conftest import toml_text
 
 import armdyn
 from armdyn.check.planar3 import SeedParameters, seed_explicit
@@ -17,10 +16,11 @@ from armdyn.check.solution import MAX_ENTRY_CHARS, parse_expression
 from armdyn.check.solutionfile import read_solution, solution_from_dict
 from armdyn.errors import InputFileError, SolutionError
 from armdyn.symbolic.notation import q_symbols, symbol
+from tests.helpers import toml_text
 
 REPO = Path(__file__).resolve().parents[1]
-SEED_FILE = REPO / "solutions" / "seed_three_link.toml"
-PACKAGED = REPO / "src" / "armdyn" / "data" / "seed_three_link.toml"
+SEED_FILE = REPO / "solutions" / "three_link.toml"
+PACKAGED = REPO / "src" / "armdyn" / "data" / "three_link_solution.toml"
 
 
 def seed_data() -> dict:
@@ -29,7 +29,7 @@ def seed_data() -> dict:
 
 def test_packaged_copy_is_identical():
     assert PACKAGED.read_bytes() == SEED_FILE.read_bytes(), (
-        "packaged seed solution: differs from solutions/seed_three_link.toml"
+        "packaged solution: differs from solutions/three_link.toml"
     )
 
 

@@ -16,7 +16,7 @@ from armdyn.errors import SolutionError
 from armdyn.robot.params import random_arm
 
 REPO = Path(__file__).resolve().parents[1]
-SEED_FILE = REPO / "solutions" / "seed_three_link.toml"
+SEED_FILE = REPO / "solutions" / "three_link.toml"
 
 
 def seed_data() -> dict:

@@ -6,16 +6,19 @@ by sample, and each part of the split with its own RNEA identity.
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import REPO, run_armdyn
 
 import armdyn
 from armdyn.cli import main
 from armdyn.dynamics import torques as torques_app
+from armdyn.dynamics.engines import AUTO_BATCH_N, auto_reason
 from armdyn.errors import ConfigurationError, InputFileError
 from armdyn.robot.params import random_arm
+from tests.helpers import REPO, run_armdyn
 
 RTOL = 1e-10
 THREE_LINK = str(REPO / "urdf" / "three_link.toml")
@@ -111,12 +114,11 @@ def test_cli_writes_csv_from_a_shuffled_header(tmp_path) -> None:
     proc = run_armdyn("torques", "erd:ur5", str(tmp_path / "traj.csv"), "-o", str(out))
     assert proc.returncode == 0, f"ur5 csv: {proc.stderr}"
     assert "gravity [0.0, 0.0, -9.81]" in proc.stdout, "ur5 csv: the gravity used is stated"
-    engines = (
-        "engine: closed form",  # when another test has cached it
-        "engine: Pinocchio (its closed form is used from 100,000 samples)",
-    )
-    assert any(e in proc.stdout for e in engines), (
-        f"ur5 csv: the engine, and why it is not the closed form: {proc.stdout}"
+    # the rule reads the robot and q's shape only; Pinocchio says why not at a large batch
+    engine, why = auto_reason(robot, (30, 6))[0], auto_reason(robot, (AUTO_BATCH_N, 6))[1]
+    want = "engine: closed form" if engine == "closed-form" else f"engine: Pinocchio ({why})"
+    assert proc.stdout.rstrip().endswith(want), (
+        f"ur5 csv: {want!r}, the engine and why it is not the closed form: {proc.stdout}"
     )
     header = out.read_text().splitlines()[0].split(",")
     assert header[:2] == ["tau1", "tau2"] and header[-1] == "G6", f"ur5 csv: header {header}"
@@ -224,3 +226,64 @@ def test_torques_checks_its_shapes_on_construction() -> None:
         armdyn.Torques(a, a, a, a, a, a, a, b, gravity=(0.0, 0.0, -9.81), engine="pinocchio")
     with pytest.raises(ValueError, match="engine 'numba'; allowed: pinocchio, closed-form"):
         armdyn.Torques(a, a, a, a, a, a, a, a, gravity=(0.0, 0.0, -9.81), engine="numba")
+
+
+def test_plot_without_matplotlib_is_one_line_exit_2(tmp_path, capsys, monkeypatch) -> None:
+    _write_csv(tmp_path / "traj.csv", None, np.zeros((3, 9)))
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # `import matplotlib` raises
+    plot, out = tmp_path / "tau.png", tmp_path / "tau.csv"
+    code = main(["torques", str(tmp_path / "traj.csv"), "-o", str(out), "--plot", str(plot)])
+    assert code == 2, "no matplotlib: exit 2"
+    assert capsys.readouterr().err == (
+        f"armdyn: error: --plot {plot}: matplotlib is not installed; install it with "
+        'pip install matplotlib (or pip install "armdyn[notebooks]")\n'
+    ), "no matplotlib: one line saying what to install"
+    assert not out.exists() and not plot.exists(), "no matplotlib: nothing written"
+
+
+def test_robot_is_optional_and_units_are_printed(tmp_path, capsys) -> None:
+    _write_csv(tmp_path / "traj.csv", None, np.zeros((3, 9)))
+    assert main(["torques", str(tmp_path / "traj.csv")]) == 0, "default arm: exit 0"
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("three_link: 3 samples; gravity [0.0, -9.81, 0.0] m/s²; "), lines
+    assert lines[1] == "  joint   max |τ|  max |M q̈|  max |B[q̇q̇]|  max |C[q̇²]|  max |G|  unit", (
+        f"the header row: {lines}"
+    )
+    assert [line.split()[0] for line in lines[2:]] == ["joint1", "joint2", "joint3"], lines
+    assert all(line.endswith("  N·m") for line in lines[2:]), f"revolute joints: N·m: {lines}"
+    _write_csv(tmp_path / "rp.csv", None, np.zeros((3, 6)))
+    out = tmp_path / "tau.csv"
+    assert main(["torques", str(REPO / "urdf" / "rp_arm.toml"), str(tmp_path / "rp.csv")]) == 0, (
+        "rp_arm: exit 0"
+    )
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[2].endswith("  N·m") and lines[3].endswith("  N"), f"prismatic joint 2: N: {lines}"
+    assert (
+        main(
+            [
+                "torques",
+                str(REPO / "urdf" / "rp_arm.toml"),
+                str(tmp_path / "rp.csv"),
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    ), "rp_arm -o: exit 0"
+    assert "(τ, M q̈, B[q̇q̇], C[q̇²], G; N·m, or N for prismatic joints) of rp_arm" in (
+        capsys.readouterr().out
+    ), "-o: the units of the columns"
+
+
+def test_lock_leaves_joints_out_of_the_trajectory(tmp_path, capsys) -> None:
+    _write_csv(tmp_path / "traj.csv", None, np.zeros((2, 21)))
+    fingers = ["--lock", "panda_finger_joint1", "--lock", "panda_finger_joint2"]
+    assert main(["torques", "erd:panda", str(tmp_path / "traj.csv"), *fingers]) == 0, (
+        "panda, fingers locked: exit 0"
+    )
+    lines = capsys.readouterr().out.splitlines()
+    joints = [line.split()[0] for line in lines[2:]]
+    assert joints == [f"panda_joint{k}" for k in range(1, 8)], f"locked fingers: {lines}"
+    assert main(["torques", "erd:panda", str(tmp_path / "traj.csv")]) == 2, "panda, 21 columns"
+    err = capsys.readouterr().err
+    assert "21 columns; 27 (q, qd, qdd) or 10 (t, q) are allowed" in err, f"21 columns: {err}"

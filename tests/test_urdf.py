@@ -131,7 +131,9 @@ def test_parses_in_pinocchio_from_file(tmp_path):
     path = write_urdf(arm, tmp_path / "arm.urdf")
     model = pin.buildModelFromUrdf(str(path))
     assert (model.nq, model.nv) == (4, 4), "revolute joints: nq == nv == n"
-    assert [model.names[i] for i in range(1, 5)] == ["joint1", "joint2", "joint3", "joint4"]
+    assert [model.names[i] for i in range(1, 5)] == ["joint1", "joint2", "joint3", "joint4"], (
+        f"joint names: {list(model.names)}"
+    )
     assert model.existFrame("tip"), "tip frame"
     data = model.createData()
     pin.framesForwardKinematics(model, data, np.zeros(4))

@@ -11,7 +11,6 @@ import numpy as np
 import psutil
 import pytest
 import umsgpack
-from conftest import run_armdyn
 
 import armdyn
 from armdyn.dynamics.simulate import simulate
@@ -19,7 +18,8 @@ from armdyn.errors import ModelError
 from armdyn.robot.params import random_arm
 from armdyn.robot.urdf import link_color
 from armdyn.viz.framing import up_rotation
-from armdyn.viz.view import Scene, make_scene, notebook_view, write_html
+from armdyn.viz.view import Scene, make_scene, notebook_view
+from tests.helpers import run_armdyn
 
 COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)')
 
@@ -157,7 +157,9 @@ def test_meshes_load_only_inside_the_package_folder(tmp_path, where, inside):
     if inside:
         scene = Scene(robot)
         assert scene.gmodel.ngeoms == 1, f"{where}: the mesh is loaded"
-        assert Path(scene.gmodel.geometryObjects[0].meshPath) == pkg / "meshes" / "part.stl"
+        assert Path(scene.gmodel.geometryObjects[0].meshPath) == pkg / "meshes" / "part.stl", (
+            f"{where}: the package's mesh"
+        )
         return
     with pytest.raises(ModelError) as err:
         Scene(robot)
@@ -172,11 +174,12 @@ def test_erd_meshes_resolve_inside_their_package(name):
     robot = armdyn.load(name)
     scene = Scene(robot, frames=True)
     assert scene.gmodel.ngeoms > 0, f"{name}: visuals"
-    for obj in scene.gmodel.geometryObjects:
-        if obj.meshPath:
-            assert Path(obj.meshPath).is_relative_to(robot.package_dir.resolve()), (
-                f"{name}: {obj.meshPath} outside {robot.package_dir}"
-            )
+    meshes = [obj.meshPath for obj in scene.gmodel.geometryObjects if obj.meshPath]
+    assert meshes, f"{name}: no visual is a mesh file"
+    for mesh in meshes:
+        assert Path(mesh).is_relative_to(robot.package_dir.resolve()), (
+            f"{name}: {mesh} outside {robot.package_dir}"
+        )
     placed = scene.placements(np.zeros(robot.n))
     assert sum("/frames/" in p for p in placed) == robot.n, f"{name}: one frame per joint"
 
@@ -248,10 +251,9 @@ def test_bad_input_exits_2_with_one_line(tmp_path, args, message):
 
 def test_main_job_writes_the_free_fall_visualisation(tmp_path):
     res = armdyn_cli("--out-dir", str(tmp_path / "out"), cwd=tmp_path)
-    assert res.returncode in (0, 1), f"main job: {res.stderr}"
+    assert res.returncode == 0, f"main job: exit {res.returncode}: {res.stderr}"
     line = next(x for x in res.stdout.splitlines() if x.startswith("visualisation: wrote"))
     path = Path(line.split()[2])
     assert path == tmp_path / "out" / "three_link_free_fall.html", f"main job: {line}"
     anim = [c for c in commands(path.read_text()) if c["type"] == "set_animation"]
     assert len(anim) == 1, "main job: the free fall is animated"
-    assert write_html  # the API the main job uses

@@ -3,8 +3,10 @@
 M(q) q̈ + B(q) [q̇q̇] + C(q) [q̇²] + G(q) = τ, with M from CRBA, B and C from the Christoffel
 symbols and G from the generalized gravity of Pinocchio. :func:`explicit_form` evaluates
 it with the engine asked for ("auto", "pinocchio" or "closed-form");
-:func:`compile` builds a robot's closed-form engine.
+:func:`build_closed_form` builds a robot's closed-form engine.
 """
+
+__version__ = "0.1.0"  # first, so that modules imported below may import it
 
 from armdyn.codegen.engine import ClosedFormEngine
 from armdyn.codegen.export import export
@@ -14,11 +16,10 @@ from armdyn.dynamics.form import ExplicitForm
 from armdyn.dynamics.reference import PinocchioEngine
 from armdyn.dynamics.torques import Torques, torques
 from armdyn.errors import ArmdynError
+from armdyn.identify.regressor import regressor
 from armdyn.robot.model import Robot, load
 from armdyn.robot.paramfile import read_params
 from armdyn.robot.params import Arm, Link
-
-__version__ = "0.1.0"
 
 __all__ = [
     "Arm",
@@ -36,5 +37,6 @@ __all__ = [
     "export",
     "load",
     "read_params",
+    "regressor",
     "torques",
 ]

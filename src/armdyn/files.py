@@ -1,9 +1,13 @@
-"""Small shared helpers: the one reader of user files, atomic writing, C-level stderr.
+"""Small shared helpers: the one reader of user files, atomic writing, the cache folder.
 
 Every user file (robot files of every kind, solution files, meshes) is read by
 :func:`read_user_bytes`: a regular file only (after resolving symlinks), read up to a byte
 cap while reading. Outputs are written by :func:`atomic_write_bytes`: never onto anything
-but a regular file, through a temporary file removed on any error, SIGINT or SIGTERM.
+but a regular file, through a temporary file and a rename; the temporary file is removed
+in a ``finally`` clause (on any error, KeyboardInterrupt or SystemExit; the command line
+turns SIGTERM into SystemExit), and one left by a killed process is removed by a later
+write into the same folder (:func:`clean_stale_temps`). Nothing here installs a signal
+handler or touches file descriptors 0–2.
 """
 
 from __future__ import annotations
@@ -11,12 +15,9 @@ from __future__ import annotations
 import contextlib
 import os
 import re
-import signal
 import stat
 import tempfile
-import threading
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import platformdirs
@@ -149,72 +150,32 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
-class _Terminated(BaseException):
-    """SIGTERM while a temporary file exists: unwinds so that it is removed."""
-
-
-@contextlib.contextmanager
-def _sigterm_unwinds() -> Iterator[None]:
-    """Make SIGTERM raise (so ``finally`` blocks run) for the block; main thread only."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum: int, frame: object) -> None:
-        raise _Terminated(signum)
-
-    previous = signal.signal(signal.SIGTERM, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
-@contextlib.contextmanager
-def signals_held() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM for the block (a temporary file's creation to its removal).
-
-    The block's ``finally`` clauses run before either acts: Ctrl-C then raises
-    KeyboardInterrupt, and SIGTERM ends the process with status 143.
-    """
-    try:
-        with _sigterm_unwinds():
-            held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-            try:
-                yield
-            finally:
-                signal.pthread_sigmask(signal.SIG_SETMASK, held)
-    except _Terminated:
-        raise SystemExit(128 + signal.SIGTERM) from None
-
-
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (see :func:`atomic_write_text`).
 
     Stale temporary files of killed runs are removed from the folder first
-    (:func:`clean_stale_temps`). SIGTERM during the write removes the temporary file and
-    ends the process with status 143.
+    (:func:`clean_stale_temps`). The temporary file is removed in a ``finally`` clause,
+    so an exception of any kind (KeyboardInterrupt, SystemExit) leaves none behind.
     """
     path = check_target(path)
     folder = path.parent
     clean_stale_temps(folder)
     tmp = None
     try:
-        with signals_held():
-            try:
-                fd, tmp = tempfile.mkstemp(
-                    prefix=f".{path.name}{TEMP_MARK}", suffix=TEMP_SUFFIX, dir=folder
-                )
-                with os.fdopen(fd, "wb") as handle:
-                    handle.write(data)
-                os.chmod(tmp, 0o644)
-                check_target(path)
-                os.replace(tmp, path)
-                tmp = None
-            finally:
-                if tmp is not None:
-                    with contextlib.suppress(OSError):
-                        os.unlink(tmp)
+        try:
+            fd, tmp = tempfile.mkstemp(
+                prefix=f".{path.name}{TEMP_MARK}", suffix=TEMP_SUFFIX, dir=folder
+            )
+            with os.fdopen(fd, "wb") as handle:
+                handle.write(data)
+            os.chmod(tmp, 0o644)
+            check_target(path)
+            os.replace(tmp, path)
+            tmp = None
+        finally:
+            if tmp is not None:
+                with contextlib.suppress(OSError):
+                    os.unlink(tmp)
     except OSError as exc:
         raise InputFileError(f"{path}: cannot write ({exc.strerror})", value=str(path)) from None
     return path
@@ -255,29 +216,6 @@ def cache_dir() -> Path:
     if os.environ.get("ARMDYN_CACHE_DIR"):
         return Path(os.environ["ARMDYN_CACHE_DIR"])
     return Path(platformdirs.user_cache_dir("armdyn", appauthor=False))
-
-
-@contextlib.contextmanager
-def captured_stderr_fd() -> Iterator[list[str]]:
-    """Capture what C++ code writes to file descriptor 2 (e.g. urdfdom's parser noise).
-
-    Yields a list that holds the captured text once the block has ended.
-    """
-    out: list[str] = []
-    with tempfile.TemporaryFile(mode="w+b") as sink:
-        try:
-            saved = os.dup(2)
-        except OSError:  # no stderr at all
-            yield out
-            return
-        try:
-            os.dup2(sink.fileno(), 2)
-            yield out
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            sink.seek(0)
-            out.append(sink.read().decode("utf-8", "replace"))
 
 
 def plural(count: int, word: str, many: str | None = None) -> str:

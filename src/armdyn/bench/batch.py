@@ -35,6 +35,11 @@ from importlib import resources
 import numpy as np
 
 from armdyn.bench.cases import Result, direct_calls, empty_cache, make_result, median_us
+from armdyn.codegen.engine import build
+from armdyn.dynamics.base import available_workers
+from armdyn.dynamics.engines import build_closed_form, explicit_form
+from armdyn.robot.model import Robot, load
+from armdyn.symbolic import treeform
 
 PUMA560 = str(resources.files("armdyn") / "data" / "puma560.toml")  # urdf/puma560.toml
 ROBOTS = ("erd:ur5", "erd:panda", PUMA560)  # the default robots of the closed-form cases
@@ -48,16 +53,14 @@ def short(name: str) -> str:
 
 def _closed(robot):
     """Return the closed-form engine of ``robot`` (built if needed)."""
-    from armdyn.dynamics.engines import build_closed_form
-
     return build_closed_form(robot)
 
 
 def _entries(robot) -> tuple[list, list]:
     """Return (q symbols, every entry of armdyn's derivation of ``robot`` with its numbers)."""
-    import sympy as sp
+    import sympy as sp  # sympy: ~1 s to import, only for derivations
 
-    from armdyn.symbolic.derivation import derive
+    from armdyn.symbolic.derivation import derive  # imports sympy (~1 s), only for derivations
 
     d = derive(robot, symbolic=False)
     return list(d.q), [sp.sympify(e) for e in list(d.M) + list(d.B) + list(d.C) + list(d.G)]
@@ -65,7 +68,7 @@ def _entries(robot) -> tuple[list, list]:
 
 def _lambdified(robot) -> Callable[[np.ndarray], list]:
     """Return f(Q) evaluating every entry of armdyn's derivation with sympy.lambdify."""
-    import sympy as sp
+    import sympy as sp  # sympy: ~1 s to import, only for derivations
 
     q, entries = _entries(robot)
     f = sp.lambdify(q, entries, "numpy", cse=True)
@@ -75,7 +78,7 @@ def _lambdified(robot) -> Callable[[np.ndarray], list]:
 def _symengine(robot) -> Callable[[np.ndarray], np.ndarray] | None:
     """Return f(Q) of symengine's LLVM Lambdify (cse on) of the entries, or None."""
     try:
-        import symengine as se
+        import symengine as se  # symengine: optional peer of the benchmark
     except Exception:  # noqa: BLE001 - optional: any import failure skips the case
         return None
     q, entries = _entries(robot)
@@ -104,9 +107,6 @@ def robot_cases(robot: object, N: int, reps: int, count: int = 200) -> list[Resu
         reps: Repetitions of each timing (the medians are reported).
         count: Calls per repetition of the single-configuration case.
     """
-    from armdyn.dynamics.engines import explicit_form
-    from armdyn.robot.model import Robot, load
-
     robot = robot if isinstance(robot, Robot) else load(robot)
     engine = _closed(robot)
     n, tag = robot.n, short(robot.name)
@@ -167,8 +167,6 @@ def write_case(tag: str, robot, N: int, reps: int, Q: np.ndarray | None = None) 
 
     The bound: ``np.empty`` + ``fill`` of arrays of the sizes of M, B, C, G for N rows.
     """
-    from armdyn.dynamics.engines import explicit_form
-
     _closed(robot)
     if Q is None:
         Q = np.random.default_rng(4).uniform(-np.pi, np.pi, (N, robot.n))
@@ -180,8 +178,6 @@ def write_case(tag: str, robot, N: int, reps: int, Q: np.ndarray | None = None) 
 
 def workers_case(name: str, robot, N: int, reps: int) -> Result:
     """Return all available cores against ``workers=1`` on N configurations."""
-    from armdyn.dynamics.base import available_workers
-
     engine = _closed(robot)
     Q = np.random.default_rng(5).uniform(-np.pi, np.pi, (N, robot.n))
     cores = available_workers()
@@ -199,10 +195,6 @@ def build_case(name: str, reps: int) -> Result:
     Each build is of a fresh copy of the robot with every in-process memo cleared, so the
     cold one derives, prints and compiles, and the warm one loads the cached kernel.
     """
-    from armdyn.codegen.engine import build
-    from armdyn.robot.model import load
-    from armdyn.symbolic import treeform
-
     cold, warm = [], []
     for _ in range(reps):
         with empty_cache():
@@ -238,8 +230,6 @@ def run(
             :data:`ROBOTS`).
         extras: Also the ``workers`` and ``build`` cases.
     """
-    from armdyn.robot.model import Robot, load
-
     say = progress or (lambda _msg: None)
     if robots is None:
         robots = ("erd:double_pendulum",) if quick else ROBOTS
@@ -257,7 +247,7 @@ def run(
         tag = short(name)
         say(f"{tag}-workers")
         results.append(workers_case(tag, load(None if name == "3link" else name), big, reps))
-    for build in ("erd:double_pendulum",) if quick else ("erd:ur5", "erd:panda"):
-        say(f"build-{short(build)}")
-        results.append(build_case(build, 1 if quick else 3))
+    for name in ("erd:double_pendulum",) if quick else ("erd:ur5", "erd:panda"):
+        say(f"build-{short(name)}")
+        results.append(build_case(name, 1 if quick else 3))
     return results

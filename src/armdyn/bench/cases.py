@@ -4,8 +4,9 @@ Each case times armdyn and its baseline alternately (so both see the same machin
 load), several repetitions each, and reports the medians per configuration [µs] and
 their ratio armdyn / baseline. Baselines: the Pinocchio calls that give the same
 information, called directly (one configuration, or a Python loop over a batch), the
-seed's closed form written by hand in vectorised numpy, robotics-toolbox-python (when it
-is importable; never a dependency), a derivation kept in memory, and a bare ``import armdyn``.
+planar 3-link arm's closed form written by hand in vectorised numpy (``planar3``),
+robotics-toolbox-python (when it is importable; never a dependency), a derivation kept in
+memory, and a bare ``import armdyn``.
 """
 
 from __future__ import annotations
@@ -22,6 +23,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 import pinocchio as pin
+
+from armdyn.check.planar3 import SeedParameters, seed_explicit
+from armdyn.dynamics.engines import build_closed_form, explicit_form
+from armdyn.robot.model import load
+from armdyn.robot.params import planar_arm
 
 
 @dataclass(frozen=True)
@@ -95,8 +101,6 @@ def direct_calls(robot, unit_velocities: bool) -> Callable[[np.ndarray], None]:
 def _single(
     case: str, robot, unit_velocities: bool, count: int, reps: int, engine: str = "pinocchio"
 ) -> Result:
-    from armdyn.dynamics.engines import explicit_form
-
     q = np.random.default_rng(1).uniform(-np.pi, np.pi, robot.n)
     base = direct_calls(robot, unit_velocities)
     us, base_us = median_us(
@@ -109,8 +113,6 @@ def _single(
 def _batch(
     case: str, robot, unit_velocities: bool, N: int, reps: int, engine: str = "pinocchio"
 ) -> list[Result]:
-    from armdyn.dynamics.engines import explicit_form
-
     Q = np.random.default_rng(2).uniform(-np.pi, np.pi, (N, robot.n))
     base = direct_calls(robot, unit_velocities)
     loop_rows = Q[: max(1, N // 10)]
@@ -124,14 +126,12 @@ def _batch(
     name = "crba + coriolis×" + ("n" if unit_velocities else "1") + " + gravity, Python loop"
     results = [make_result(case, robot.n, us, name, loop_us)]
     if robot.arm is not None and robot.n == 3:
-        from armdyn.check.planar3 import SeedParameters, seed_explicit
-
         p = SeedParameters.from_arm(robot.arm, robot.gravity)
         us, seed_us = median_us(
             lambda: explicit_form(robot, Q, engine), 1, reps, lambda: seed_explicit(p, Q), 1
         )
         results.append(
-            make_result(case, robot.n, us / N, "seed closed form, numpy (by hand)", seed_us / N)
+            make_result(case, robot.n, us / N, "planar3 closed form, numpy (by hand)", seed_us / N)
         )
     return results
 
@@ -153,8 +153,7 @@ def empty_cache() -> Iterator[None]:
 
 def _derive(case: str, n: int, reps: int) -> Result:
     """A symbolic derivation from nothing kept against one kept in memory."""
-    from armdyn.robot.model import load
-    from armdyn.robot.params import planar_arm
+    # imports sympy (~1 s), only for derivations
     from armdyn.symbolic.derivation import derive, forget
 
     cold, warm = [], []
@@ -191,10 +190,9 @@ def _main_job(reps: int) -> Result:
 def _rtb(robot, count: int, reps: int) -> Result | None:
     """robotics-toolbox-python's inertia + coriolis + gravload on the same planar arm."""
     try:
-        import roboticstoolbox as rtb
+        import roboticstoolbox as rtb  # roboticstoolbox: optional peer of the benchmark
     except Exception:  # noqa: BLE001 - optional: any import failure skips the case
         return None
-    from armdyn.dynamics.engines import explicit_form
 
     g = robot.gravity
     links = [
@@ -235,10 +233,6 @@ def reference_cases(robot, tag: str, quick: bool = False) -> list[Result]:
 
 def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) -> list[Result]:
     """Run every case; ``quick``: smaller N, fewer repetitions, derive-4link (not -6link)."""
-    from armdyn.dynamics.engines import build_closed_form
-    from armdyn.robot.model import load
-    from armdyn.robot.params import planar_arm
-
     count, reps = (200, 3) if quick else (500, 101)  # short blocks, often alternated
     big_n, breps = (2000, 3) if quick else (100_000, 5)
     say = progress or (lambda _msg: None)

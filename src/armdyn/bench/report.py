@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pinocchio as pin
 
+from armdyn import __version__
 from armdyn.bench.cases import Result
 from armdyn.codegen.compiler import compiler
 
@@ -27,8 +28,6 @@ def table(results: list[Result]) -> str:
 
 def markdown(results: list[Result]) -> str:
     """Return the results as a Markdown table (docs/benchmarks.md): date, version, machine."""
-    from armdyn import __version__
-
     today = datetime.date.today().isoformat()
     rows = [
         f"Measured with `armdyn bench` (armdyn {__version__}) on {today}, {machine()}.",

@@ -7,12 +7,15 @@ configurations (within finite joint limits, else [−π, π]) plus special ones 
 joints at ±π/2, each joint alone at ±π/2; clipped to the limits) with every solver that
 applies:
 
-- ``seed``: the seed's closed form (:mod:`armdyn.check.planar3`), for 3-link planar parameter arms;
+- ``planar3``: the closed form of the planar 3-link arm of the CS223A solution set
+  (Khatib's explicit form, written by hand in :mod:`armdyn.check.planar3`), for 3-link
+  planar parameter arms;
 - ``symbolic``: the symbolic derivation evaluated numerically (:mod:`armdyn.symbolic.derivation`);
 - ``finite-diff``: Christoffel symbols from central differences of ``pin.crba``;
 - ``identities``: M from ``pin.rnea`` columns, symmetric and positive definite,
-  Ṁ − 2C(q, q̇) skew-symmetric, B[q̇q̇] + C[q̇²] + G = rnea(q, q̇, 0) and
-  M q̈ + B[q̇q̇] + C[q̇²] + G = rnea(q, q̇, q̈).
+  Ṁ − 2 C(q, q̇) skew-symmetric (C(q, q̇) is Pinocchio's Coriolis matrix, with
+  C(q, q̇) q̇ = B[q̇q̇] + C[q̇²]; not the explicit form's C), B[q̇q̇] + C[q̇²] + G =
+  rnea(q, q̇, 0) and M q̈ + B[q̇q̇] + C[q̇²] + G = rnea(q, q̇, q̈).
 
 Errors are relative to the largest magnitude of the reference term over all samples.
 """
@@ -25,14 +28,23 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from armdyn.check.planar3 import SeedParameters, seed_explicit
+from armdyn.codegen.evaluate import evaluate
 from armdyn.dynamics.form import christoffel_matrix, pair_index, velocity_torques
 from armdyn.dynamics.reference import PinocchioEngine
+from armdyn.dynamics.simulate import joint_ranges
 from armdyn.limits import DEFAULT_SAMPLES, SYMBOLIC_MAX_DOF
 from armdyn.robot.model import Robot
 
 EXACT_TOL = 1e-10  # relative, where the maths is exact
 FD_TOL = 1e-6  # relative, for finite differences
 FD_STEP = 1e-5  # [rad or m], central-difference step
+PLANAR3 = "planar3"  # the solver of the 3-link arm's closed form written by hand
+SKEW_ROW = "Mdot - 2 C(q,qd) skew, Pinocchio's C"  # C(q, q̇): not the explicit form's C
+SKEW_NOTE = (
+    "C(q,qd) is Pinocchio's Coriolis matrix (C(q,qd) qd = B[qdqd] + C[qd^2]), not the "
+    "explicit form's C; Mdot by central differences"
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,8 +109,6 @@ def sample_configurations(robot: Robot, count: int = DEFAULT_SAMPLES, seed: int 
     Special ones: zero, all joints at ±π/2, each joint alone at ±π/2, each clipped to the
     joint limits (so a joint whose range excludes 0 sits at its nearest limit).
     """
-    from armdyn.dynamics.simulate import joint_ranges
-
     n = robot.n
     half = np.full(n, math.pi / 2)
     special = [np.zeros(n), half, -half]
@@ -134,9 +144,7 @@ def _row(
 
 
 def _seed_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, ...] | None:
-    """The seed's closed form, or None when it does not apply."""
-    from armdyn.check.planar3 import SeedParameters, seed_explicit
-
+    """The planar 3-link arm's closed form written by hand, or None when it does not apply."""
     if robot.arm is None or robot.n != 3 or robot.gravity[0] != 0.0:
         return None
     return seed_explicit(SeedParameters.from_arm(robot.arm, robot.gravity), q)
@@ -144,7 +152,7 @@ def _seed_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, ...] | None:
 
 def _symbolic_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, ...]:
     """The derivation's entries at the samples, evaluated as a graph (no code generated)."""
-    from armdyn.symbolic.derivation import derive
+    from armdyn.symbolic.derivation import derive  # imports sympy (~1 s), only for derivations
 
     return evaluate_derivation(derive(robot), q)
 
@@ -155,8 +163,7 @@ def evaluate_derivation(derivation: object, q: np.ndarray) -> tuple[np.ndarray, 
     Its entries are one graph (:func:`armdyn.codegen.sympy_.from_sympy`) evaluated with
     numpy (:func:`armdyn.codegen.evaluate.evaluate`); a batch has a leading N axis.
     """
-    from armdyn.codegen.evaluate import evaluate
-    from armdyn.codegen.sympy_ import from_sympy
+    from armdyn.codegen.sympy_ import from_sympy  # imports sympy (~1 s), only for derivations
 
     d, q = derivation, np.asarray(q, dtype=float)
     batch = q.reshape(-1, d.n)
@@ -234,11 +241,11 @@ def _identity_rows(robot: Robot, smp: Samples, ref) -> list[CheckRow]:
         _row("identities", "G = rnea(q,0,0)", G_rnea, ref.G, EXACT_TOL),
         _row(
             "identities",
-            "Mdot - 2C skew",
+            SKEW_ROW,
             skew,
             -skew.transpose(0, 2, 1),
             FD_TOL,
-            "Mdot by central differences",
+            SKEW_NOTE,
         ),
         _row("identities", "B[qdqd]+C[qd^2]+G = rnea(q,qd,0)", vel + ref.G, rnea_v, EXACT_TOL),
         _row(
@@ -271,11 +278,11 @@ def cross_check(
     seed_terms = _seed_terms(robot, smp.q)
     if seed_terms is None:
         notes.append(
-            "seed: not applicable (only for a 3-link planar arm from parameters "
+            f"{PLANAR3}: not applicable (only for a 3-link planar arm from parameters "
             "with gravity in the y direction)"
         )
     else:
-        rows += [_row("seed", t, got, r, EXACT_TOL) for t, got, r in zip(names, seed_terms, refs)]
+        rows += [_row(PLANAR3, t, got, r, EXACT_TOL) for t, got, r in zip(names, seed_terms, refs)]
     if symbolic is None:
         symbolic = robot.n <= SYMBOLIC_MAX_DOF
         if not symbolic:

@@ -1,4 +1,4 @@
-"""Likely causes of a wrong solution: one explanation per term, in the seed's terms.
+"""Likely causes of a wrong solution: one explanation per term, in the explicit form's terms.
 
 A student's mistakes are systematic: B written with b_ijk instead of 2 b_ijk, g taken as
 +9.81, C transposed, B's columns in another pair order, two entries swapped, one term
@@ -22,6 +22,7 @@ from armdyn.check.flipped import flipped_christoffel, mass_derivatives
 from armdyn.check.solution import Solution
 from armdyn.dynamics.form import ExplicitForm, entry_name, pairs
 from armdyn.robot.model import Robot
+from armdyn.symbolic.formats import to_solution_syntax
 
 KINDS = (
     "factor",
@@ -44,8 +45,8 @@ class Diagnosis:
     Attributes:
         kind: One of KINDS.
         term: ``"M"``, ``"B"``, ``"C"`` or ``"G"``.
-        entries: The wrong entries it explains, by the seed's names (m12, 2b_112, G1).
-        message: The explanation in the seed's terms.
+        entries: The wrong entries it explains, by name (m12, 2b_112, G1).
+        message: The explanation in the explicit form's terms.
     """
 
     kind: str
@@ -244,8 +245,6 @@ def _swapped(t: _Term) -> tuple[str, str] | None:
 def _missing(
     t: _Term, differences: Mapping[str, Difference | None], n: int
 ) -> tuple[str, str] | None:
-    from armdyn.symbolic.formats import to_solution_syntax
-
     said: dict[str, list[str]] = {}
     for name in t.names:
         d = differences.get(name)
@@ -294,7 +293,7 @@ def diagnose(
         expected: Pinocchio's explicit form at q (a batch).
         ok: Whether each entry (``solution.entries`` order) is right.
         rel_tol: The check's tolerance, relative to each term's largest magnitude.
-        differences: Per wrong entry's seed name, yours − expected and the expected entry
+        differences: Per wrong entry's name, yours − expected and the expected entry
             symbolically (parameter arms), used only to name a missing monomial.
 
     Returns:

@@ -8,6 +8,7 @@ that alternative, so that :mod:`armdyn.check.diagnose` can recognise a solution 
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
 from armdyn.dynamics.form import pairs
 from armdyn.robot.model import Robot
@@ -19,8 +20,6 @@ def mass_derivatives(robot: Robot, q: np.ndarray) -> np.ndarray:
     Pinocchio's analytic RNEA derivatives at zero velocity: ∂τ/∂q at q̈ = e_j minus ∂τ/∂q
     at q̈ = 0 is ∂(M e_j)/∂q, since τ(q, 0, q̈) = M(q) q̈ + G(q).
     """
-    import pinocchio as pin
-
     model, data, n = robot.model, robot.model.createData(), robot.n
     zero, unit = np.zeros(n), np.eye(n)
     out = np.empty((len(q), n, n, n))

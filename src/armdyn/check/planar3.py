@@ -1,9 +1,10 @@
-"""The seed's closed form of the planar 3-link arm (Solution Set #1), written by hand.
+"""The closed form of the planar 3-link arm of the CS223A solution set, written by hand.
 
-An independent reference: transcribed from the seed's parts (c)–(f), it uses no
-Pinocchio and no symbolic derivation. Every function is vectorised over a leading batch
-axis of ``q`` (shape (3,) or (N, 3)). ``g`` is the seed's scalar, the y-component of
-gravity (−9.81 for the default y-up arm).
+An independent reference (``planar3`` in ``armdyn check``): Khatib's explicit form
+M, B, C, G as Solution Set #1 writes it (its parts (c)–(f)), using no Pinocchio and no
+symbolic derivation. Every function is vectorised over a leading batch axis of ``q``
+(shape (3,) or (N, 3)). ``g`` is the solution set's scalar, the y-component of gravity
+(−9.81 for the default y-up arm).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from armdyn.robot.params import Arm
 
 @dataclass(frozen=True)
 class SeedParameters:
-    """The seed's symbols for a 3-link arm."""
+    """The solution set's symbols for a 3-link arm."""
 
     L1: float  # [m]
     L2: float  # [m]
@@ -37,7 +38,7 @@ class SeedParameters:
     def from_arm(cls, arm: Arm, gravity: object = None) -> SeedParameters:
         """Take L, r, m, Izz from a 3-link arm and g from gravity's y-component."""
         if arm.n != 3:
-            raise ValueError(f"the seed's closed form is for 3 links, not {arm.n}")
+            raise ValueError(f"the planar 3-link closed form is for 3 links, not {arm.n}")
         grav = arm.gravity if gravity is None else tuple(gravity)
         a, b, c = arm.links
         return cls(a.L, b.L, c.L, a.r, b.r, c.r, a.m, b.m, c.m, a.Izz, b.Izz, c.Izz, float(grav[1]))
@@ -59,7 +60,7 @@ def _trig(q: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def mass_matrix(p: SeedParameters, q: np.ndarray) -> np.ndarray:
-    """Return the seed's M(Θ), part (c): (…, 3, 3)."""
+    """Return M(Θ), the kinetic energy matrix: (…, 3, 3)."""
     q = np.asarray(q, dtype=float)
     t = _trig(q)
     c2, c3, c23 = t["c2"], t["c3"], t["c23"]
@@ -93,7 +94,7 @@ def mass_matrix(p: SeedParameters, q: np.ndarray) -> np.ndarray:
 
 
 def coriolis_matrix(p: SeedParameters, q: np.ndarray) -> np.ndarray:
-    """Return the seed's B(Θ), part (d): (…, 3, 3), columns q̇1q̇2, q̇1q̇3, q̇2q̇3."""
+    """Return B(Θ), the Coriolis matrix: (…, 3, 3), columns q̇1q̇2, q̇1q̇3, q̇2q̇3."""
     t = _trig(np.asarray(q, dtype=float))
     s2, s3, s23 = t["s2"], t["s3"], t["s23"]
     L1, L2, r2, r3 = p.L1, p.L2, p.r2, p.r3
@@ -112,7 +113,7 @@ def coriolis_matrix(p: SeedParameters, q: np.ndarray) -> np.ndarray:
 
 
 def centrifugal_matrix(p: SeedParameters, q: np.ndarray) -> np.ndarray:
-    """Return the seed's C(Θ), part (e): (…, 3, 3), columns q̇1², q̇2², q̇3²."""
+    """Return C(Θ), the centrifugal matrix: (…, 3, 3), columns q̇1², q̇2², q̇3²."""
     t = _trig(np.asarray(q, dtype=float))
     s2, s3, s23 = t["s2"], t["s3"], t["s23"]
     L1, L2, r2, r3 = p.L1, p.L2, p.r2, p.r3
@@ -131,7 +132,7 @@ def centrifugal_matrix(p: SeedParameters, q: np.ndarray) -> np.ndarray:
 
 
 def gravity_vector(p: SeedParameters, q: np.ndarray) -> np.ndarray:
-    """Return the seed's G(Θ), part (f), with g = [0 g 0]ᵀ: (…, 3)."""
+    """Return G(Θ), the gravity vector, with g = [0 g 0]ᵀ: (…, 3)."""
     t = _trig(np.asarray(q, dtype=float))
     c1, c12, c123 = t["c1"], t["c12"], t["c123"]
     L1, L2, r1, r2, r3 = p.L1, p.L2, p.r1, p.r2, p.r3
@@ -145,7 +146,7 @@ def gravity_vector(p: SeedParameters, q: np.ndarray) -> np.ndarray:
 
 
 def seed_explicit(p: SeedParameters, q: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Return (M, B, C, G) of the seed at ``q``."""
+    """Return (M, B, C, G) of the planar 3-link arm at ``q``."""
     return (
         mass_matrix(p, q),
         coriolis_matrix(p, q),

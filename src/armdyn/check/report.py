@@ -1,10 +1,13 @@
-"""Text and JSON renderings of results, with the seed's entry names; the CLI only calls these.
+"""Text and JSON renderings of results, with the entries' names; the CLI only calls these.
 
 The explicit form at one configuration, the engine cross-check and the solution check
 (with its diagnoses). Text lines stay within :data:`WIDTH` columns for every robot:
 matrices wider than that are printed in blocks of columns, as numpy does, and long
-lists wrap. In text, entries below :data:`ROUND_OFF` of their term's largest magnitude
-print as 0 (round-off is not data); JSON keeps every number.
+lists wrap. In text, entries within :data:`ROUND_OFF` of their term's scale print as 0
+(round-off is not data); JSON keeps every number. The scale of M, B and C is the largest
+magnitude among all three (B and C are M's derivatives: their round-off is M's, also
+where they are zero throughout); G's is the largest |G_i| any direction of the gravity
+would give (:func:`armdyn.dynamics.reference.gravity_scale`), when the caller gives it.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from armdyn.dynamics.form import ExplicitForm, entry_name, pairs
 from armdyn.files import plural
 
 WIDTH = 100  # [columns] of every text line
-ROUND_OFF = 1e-13  # relative to the largest |entry| of the term: printed as 0 below it
+ROUND_OFF = 1e-12  # relative to the term's scale: |entry| ≤ ROUND_OFF × scale prints as 0
 _ROW_LABEL = 7  # columns of "  τ12  " before the first cell
 
 
@@ -55,9 +58,12 @@ def _fmt(x: float, scale: float) -> str:
     return f"{x: .10g}" if abs(x) > ROUND_OFF * scale else " 0"
 
 
-def _matrix(term: str, title: str, mat: np.ndarray) -> list[str]:
+def _largest(*arrays: np.ndarray) -> float:
+    return max((float(np.max(np.abs(a))) for a in arrays if a.size), default=0.0)
+
+
+def _matrix(term: str, title: str, mat: np.ndarray, scale: float) -> list[str]:
     n, cols = mat.shape
-    scale = float(np.max(np.abs(mat))) if mat.size else 0.0
     labels = column_labels(term, n)
     cells = [
         [f"{entry_name(term, i, c, n)} = {_fmt(mat[i, c], scale)}" for c in range(cols)]
@@ -86,7 +92,12 @@ def _q_text(q: Sequence[float], digits: str = "g") -> str:
 
 
 def explicit_text(
-    form: ExplicitForm, *, robot: str, source: str, joints: Sequence[str] = ()
+    form: ExplicitForm,
+    *,
+    robot: str,
+    source: str,
+    joints: Sequence[str] = (),
+    gravity_scale: float = 0.0,
 ) -> str:
     """Return the explicit form at one configuration as labelled text.
 
@@ -95,6 +106,8 @@ def explicit_text(
         robot: The robot's name.
         source: Where it was loaded from.
         joints: The joint names in q's order (printed when given).
+        gravity_scale: G's scale for round-off (:func:`armdyn.dynamics.reference.
+            gravity_scale` at form.q); G's own largest magnitude when larger or not given.
     """
     n = form.n
     lines = [f"robot: {robot} ({source}), n = {n}"]
@@ -108,17 +121,19 @@ def explicit_text(
         "M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) = τ",
         "",
     ]
-    lines += _matrix("M", "M(q): kinetic energy matrix, entries m_ij [kg·m²]", form.M)
+    scale = _largest(form.M, form.B, form.C)  # one scale: B and C are derivatives of M
+    lines += _matrix("M", "M(q): kinetic energy matrix, entries m_ij [kg·m²]", form.M, scale)
     lines.append("")
     if n > 1:
-        lines += _matrix("B", "B(q): Coriolis matrix, entries 2 b_ijk (j < k) [kg·m²]", form.B)
+        title = "B(q): Coriolis matrix, entries 2 b_ijk (j < k) [kg·m²]"
+        lines += _matrix("B", title, form.B, scale)
     else:
         lines.append("B(q): Coriolis matrix: empty (one joint has no pairs j < k)")
     lines.append("")
-    lines += _matrix("C", "C(q): centrifugal matrix, entries b_ijj [kg·m²]", form.C)
+    lines += _matrix("C", "C(q): centrifugal matrix, entries b_ijj [kg·m²]", form.C, scale)
     lines.append("")
     lines.append("G(q): gravity vector [N·m]")
-    scale = float(np.max(np.abs(form.G)))
+    scale = max(_largest(form.G), gravity_scale)
     lines += [f"  τ{i + 1:<3}  G{i + 1} = {_fmt(form.G[i], scale)}" for i in range(n)]
     return "\n".join(lines)
 
@@ -180,7 +195,8 @@ def crosscheck_text(result: Any) -> str:
         "  ".join(f"{x:<{w}}" for x, w in zip(row, widths)).rstrip() for row in [head, *cells]
     ]
     for r in result.rows:
-        if r.term == "M positive definite" or (r.note and not r.ok):
+        always = r.term == "M positive definite" or r.term.startswith("Mdot")  # what they mean
+        if always or (r.note and not r.ok):
             lines += wrap(f"note: {r.solver} {r.term}: {r.note}")
     for note in result.notes:
         lines += wrap(f"note: {note}")
@@ -210,6 +226,7 @@ def solution_text(result: Any) -> str:
     The entry-by-entry verdict, then the verdict line, then the likely causes (the
     diagnoses), when any explains the wrong entries.
     """
+    # imports sympy (~1 s), only to check a solution
     from armdyn.check.solution_check import SOLUTION_TOL
 
     lines = _header(result) + [

@@ -2,7 +2,7 @@
 
 A solution file is data, never code. Each entry is parsed with :func:`ast.parse` in
 ``eval`` mode and the tree is turned into a sympy expression node by node, accepting
-only a whitelist: numbers (int, float), the seed's names (:func:`armdyn.symbolic.notation.
+only a whitelist: numbers (int, float), the solution set's names (:func:`armdyn.symbolic.notation.
 known_symbol`), ``+ - * / **`` (``^`` is read as ``**``), unary ``-``/``+`` and calls
 of the bare names ``sin`` and ``cos`` with one argument. Nothing is evaluated, executed,
 sympified or imported. The input is bounded so that no file can hang the checker:
@@ -36,7 +36,7 @@ class SolutionEntry:
     term: str  # "M", "B", "C" or "G"
     row: int  # 0-based
     col: int  # 0-based (0 for G)
-    name: str  # the seed's name: m12, 2b_312, b_122, G3
+    name: str  # the entry's name: m12, 2b_312, b_122, G3
     text: str
     expr: sp.Expr
 

@@ -32,6 +32,9 @@ from armdyn.limits import (
     SYMBOLIC_MAX_DOF,
 )
 from armdyn.robot.model import Robot
+from armdyn.symbolic.derivation import derive
+from armdyn.symbolic.dh import table_values
+from armdyn.symbolic.formats import to_solution_syntax
 from armdyn.symbolic.notation import q_symbols, symbol
 
 SOLUTION_TOL = 1e-9  # relative to the largest |entry| of the term over the samples
@@ -42,7 +45,7 @@ class EntryCheck:
     """One entry of a solution compared with Pinocchio at the samples.
 
     Attributes:
-        entry: The seed's name (``m12``, ``2b_312``, ``b_122``, ``G3``).
+        entry: The entry's name (``m12``, ``2b_312``, ``b_122``, ``G3``).
         position: 1-based (i, j), or (i,) for G.
         term: ``"M"``, ``"B"``, ``"C"`` or ``"G"``.
         ok: Whether it agrees at every sample.
@@ -94,8 +97,6 @@ def parameter_values(robot: Robot) -> dict[sp.Symbol, float]:
     component along the base axis it lies on (none when it is oblique).
     """
     if robot.dh is not None:
-        from armdyn.symbolic.dh import table_values
-
         return table_values(robot.dh, tuple(float(x) for x in robot.gravity))
     if robot.arm is None:
         return {}
@@ -189,11 +190,7 @@ def check_solution(
         diff = None
         if not ok and differences:
             if derivation is None:
-                from armdyn.symbolic.derivation import derive
-
                 derivation = derive(robot)
-            from armdyn.symbolic.formats import to_solution_syntax
-
             symbolic[e.name] = _difference(robot, e, derivation, budget)
             if symbolic[e.name] is not None:
                 diff = to_solution_syntax(sp.factor_terms(symbolic[e.name].difference), robot.n)

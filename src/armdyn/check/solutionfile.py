@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from armdyn.check.solution import Solution, SolutionEntry, parse_expression
+from armdyn.dynamics.form import entry_name, pairs
 from armdyn.errors import InputFileError, SolutionError, near_names
 from armdyn.files import plural, read_user_text
 from armdyn.limits import MAX_SOLUTION_FILE_BYTES, shown
@@ -23,8 +24,6 @@ METADATA = ("robot", "gravity", "parameters")  # keys of derive's JSON, ignored
 
 
 def _label(term: str, row: int, col: int | None, n: int) -> str:
-    from armdyn.dynamics.form import entry_name
-
     index = f"[{row + 1}]" + ("" if col is None else f"[{col + 1}]")
     return f"{term}{index} ({entry_name(term, row, col or 0, n)})"
 
@@ -57,8 +56,6 @@ def solution_from_dict(data: Any, n: int, *, source: str = "<python>") -> Soluti
     Raises:
         SolutionError: Unknown or missing keys, wrong shapes, or a bad entry.
     """
-    from armdyn.dynamics.form import entry_name, pairs
-
     if not isinstance(data, dict):
         raise SolutionError(f"{source}: must be a table with keys M, B, C, G", value=source)
     for key in data:

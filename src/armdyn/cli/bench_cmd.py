@@ -6,6 +6,13 @@ import argparse
 import json
 import sys
 
+from armdyn.bench import batch as bench_batch
+from armdyn.bench.cases import reference_cases, run_all
+from armdyn.bench.report import machine, markdown, table
+from armdyn.dynamics.eligibility import eligible, why_not
+from armdyn.errors import ConfigurationError
+from armdyn.robot.model import load
+
 HELP = "benchmark armdyn against Pinocchio called directly and other baselines"
 EXAMPLES = """\
 Without ROBOT: every case (the 3-link arm, planar arms, erd:ur5, erd:panda, the PUMA 560
@@ -47,12 +54,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark; print a table (or JSON); return 0."""
-    from armdyn.bench import batch as bench_batch
-    from armdyn.bench.cases import reference_cases, run_all
-    from armdyn.bench.report import machine, markdown, table
-    from armdyn.dynamics.eligibility import eligible, why_not
-    from armdyn.errors import ConfigurationError
-    from armdyn.robot.model import load
 
     def progress(message: str) -> None:
         if not (args.json or args.markdown):

@@ -3,7 +3,7 @@
 Without ``--solution``: every independent solver against Pinocchio (a table of solver,
 term, max abs error, max rel error, tolerance, verdict). With it: every entry of the
 solution file against Pinocchio, each wrong entry named, then the likely cause of the
-wrong entries of each term when one explains them (apps/diagnose.py). Exit 0 all agree,
+wrong entries of each term when one explains them (check/diagnose.py). Exit 0 all agree,
 1 otherwise.
 """
 
@@ -13,17 +13,18 @@ import argparse
 import json
 from pathlib import Path
 
+from armdyn.check import crosscheck, report
 from armdyn.cli.common import add_robot, load_robot
-from armdyn.limits import DEFAULT_SAMPLES
+from armdyn.limits import DEFAULT_SAMPLES, check_work
 
 HELP = "cross-check the explicit form of ROBOT: independent solvers or a solution file"
-SEED_SOLUTION = Path(__file__).resolve().parents[1] / "data" / "seed_three_link.toml"
+DEFAULT_SOLUTION = Path(__file__).resolve().parents[1] / "data" / "three_link_solution.toml"
 EXAMPLES = """\
 examples:
   armdyn check                                   every solver vs Pinocchio, default arm
   armdyn check erd:ur5 --samples 50 --seed 1
-  armdyn check urdf/three_link.toml --solution solutions/seed_three_link.toml
-  armdyn check --solution                        the shipped seed solution, default arm
+  armdyn check urdf/three_link.toml --solution solutions/three_link.toml
+  armdyn check --solution                        the shipped solution of the default arm
   armdyn check arm.toml --solution mine.toml --json
 
 A solution file is TOML with keys M, B, C, G: arrays of expression strings (G flat),
@@ -38,10 +39,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--solution",
         nargs="?",
-        const=str(SEED_SOLUTION),
+        const=str(DEFAULT_SOLUTION),
         metavar="FILE",
-        help="check this solution file (TOML); without FILE, the shipped "
-        "seed solution of the 3-link arm",
+        help="check this solution file (TOML or JSON); without FILE, the shipped "
+        "solution of the default 3-link arm (the CS223A solution set's, entry by entry)",
     )
     parser.add_argument(
         "--samples",
@@ -75,13 +76,11 @@ def _count(text: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run the check; return 0 when everything agrees, 1 otherwise."""
-    from armdyn.check import crosscheck, report
-    from armdyn.limits import check_work
-
     robot = load_robot(args)
     samples = DEFAULT_SAMPLES if args.samples is None else args.samples
     check_work(robot.n, samples)
     if args.solution is not None:
+        # both import sympy (~1 s), only to check a solution
         from armdyn.check.solution_check import check_solution
         from armdyn.check.solutionfile import read_solution
 

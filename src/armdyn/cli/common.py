@@ -5,9 +5,11 @@ from __future__ import annotations
 import argparse
 import math
 import re
+from collections.abc import Sequence
 
 from armdyn.errors import ConfigurationError
 from armdyn.files import plural
+from armdyn.robot.model import load
 
 _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|nan)$", re.I | re.A)
 
@@ -100,11 +102,28 @@ def lock_of(args: argparse.Namespace) -> dict[str, float | None]:
 
 def load_robot(args: argparse.Namespace):
     """Load ROBOT with ``--gravity`` and ``--lock`` applied."""
-    from armdyn.robot.model import load
-
     return load(args.robot, gravity=gravity_of(args), lock=lock_of(args))
 
 
-def q_of(args: argparse.Namespace, n: int, *, option: str = "--q") -> list[float]:
-    """Return ``--q`` as n floats."""
-    return parse_numbers(getattr(args, option.lstrip("-").replace("-", "_")), what=option, count=n)
+def q_of(
+    args: argparse.Namespace, n: int, *, option: str = "--q", joints: Sequence[str] = ()
+) -> list[float]:
+    """Return ``--q`` as n floats.
+
+    A count other than n is refused naming the joints (``joints``, in q's order) and, when
+    fewer values are given, the ``--lock`` options that would leave out the joints after them.
+    """
+    text = getattr(args, option.lstrip("-").replace("-", "_"))
+    values = parse_numbers(text, what=option)
+    if len(values) == n:
+        return values
+    required = f"{n} {'is' if n == 1 else 'are'} required"
+    message = f"{option} '{text}' has {plural(len(values), 'value')}; {required}"
+    if len(joints) == n:
+        message += ", one per joint in q's order: " + ", ".join(joints)
+        if 0 < len(values) < n:
+            rest = joints[len(values) :]
+            message += f"; or lock the {plural(len(rest), 'joint')} left over: " + " ".join(
+                f"--lock {name}" for name in rest
+            )
+    raise ConfigurationError(message, value=text, allowed=n)

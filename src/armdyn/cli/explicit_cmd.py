@@ -5,7 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 
+from armdyn.check.report import explicit_json, explicit_text
 from armdyn.cli.common import add_robot, load_robot, q_of
+from armdyn.dynamics.engines import ENGINES, auto_reason, explicit_form
+from armdyn.dynamics.reference import gravity_scale
 
 HELP = "print M, B, C, G of ROBOT at the configuration --q (radians)"
 EXAMPLES = """\
@@ -18,8 +21,6 @@ examples:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ROBOT, --q, --gravity, --engine and --json."""
-    from armdyn.dynamics.engines import ENGINES
-
     add_robot(parser)
     parser.add_argument(
         "--q",
@@ -39,11 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the explicit form; return 0."""
-    from armdyn.check.report import explicit_json, explicit_text
-    from armdyn.dynamics.engines import auto_reason, explicit_form
-
     robot = load_robot(args)
-    q = q_of(args, robot.n)
+    q = q_of(args, robot.n, joints=robot.joint_names)
     form = explicit_form(robot, q, engine=args.engine)
     why = auto_reason(robot, (robot.n,))[1] if args.engine == "auto" else "asked for"
     if args.json:
@@ -51,6 +49,12 @@ def run(args: argparse.Namespace) -> int:
         data["engine_reason"] = why
         print(json.dumps(data))
     else:
-        text = explicit_text(form, robot=robot.name, source=robot.source, joints=robot.joint_names)
+        text = explicit_text(
+            form,
+            robot=robot.name,
+            source=robot.source,
+            joints=robot.joint_names,
+            gravity_scale=gravity_scale(robot, form.q),
+        )
         print(text.replace(f"engine: {form.engine}", f"engine: {form.engine} ({why})", 1))
     return 0

@@ -7,6 +7,8 @@ import sys
 
 from armdyn.cli.common import add_robot, load_robot
 from armdyn.errors import ConfigurationError
+from armdyn.files import check_target
+from armdyn.viz.explore import Explorer
 
 HELP = (
     "a page with the arm, one slider per joint and live M, B, C, G and torques: "
@@ -48,14 +50,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write the page or serve it; return 0."""
-    from armdyn.viz.explore import Explorer
-
     if args.serve and not 1 <= args.port <= 65535:
         raise ConfigurationError(f"--port {args.port}: 1…65535 is allowed", value=args.port)
     robot = load_robot(args)
     if args.html:
-        from armdyn.files import check_target
-
         check_target(args.html)  # before the derivation, not after
     explorer = Explorer(
         robot,

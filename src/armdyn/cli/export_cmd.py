@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from armdyn.cli.common import add_robot, load_robot
+from armdyn.codegen.export import export
 
 HELP = "write ROBOT's closed form M, B, C, G as C, numpy, JAX or CasADi code"
 FORMATS = ("c", "numpy", "jax", "casadi")  # armdyn.codegen.export.FORMATS, kept light here
@@ -47,8 +48,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write the files and print their paths; return 0."""
-    from armdyn.codegen.export import export
-
     robot = load_robot(args)
     paths = export(robot, args.format, args.output, name=args.name)
     print(f"{robot.name} as {args.format}, gravity {robot.gravity_text()}:")

@@ -9,6 +9,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from armdyn.check.crosscheck import cross_check
+from armdyn.check.report import crosscheck_text, explicit_text
+from armdyn.dynamics.engines import explicit_form
+from armdyn.dynamics.reference import gravity_scale
+from armdyn.errors import InputFileError
+from armdyn.robot.model import load
+from armdyn.viz.view import write_free_fall
+
 SAMPLE_Q = (0.5, -0.4, 0.8)  # [rad], the sample configuration of the default arm
 DEFAULT_OUT = "armdyn-out"
 
@@ -30,11 +38,7 @@ def sample_configuration(n: int) -> list[float]:
 
 def run(args: argparse.Namespace) -> int:
     """Run the main job; return its exit status."""
-    from armdyn.check.report import crosscheck_text, explicit_text
-    from armdyn.dynamics.engines import explicit_form
-    from armdyn.errors import InputFileError
-    from armdyn.robot.model import load
-    from armdyn.robot.urdf import write_urdf
+    from armdyn.robot.urdf import write_urdf  # imports yourdfpy (~1.5 s), only to write a URDF
 
     out = Path(args.out_dir)
     try:
@@ -47,15 +51,23 @@ def run(args: argparse.Namespace) -> int:
     urdf_path = write_urdf(robot.arm, out / f"{robot.name}.urdf")
     print(f"URDF: wrote {urdf_path}")
     print()
+
     form = explicit_form(robot, sample_configuration(robot.n))
-    print(explicit_text(form, robot=robot.name, source=robot.source, joints=robot.joint_names))
-    from armdyn.check.crosscheck import cross_check
+    scale = gravity_scale(robot, form.q)
+    print(
+        explicit_text(
+            form,
+            robot=robot.name,
+            source=robot.source,
+            joints=robot.joint_names,
+            gravity_scale=scale,
+        )
+    )
 
     check = cross_check(robot, samples=50)  # every independent solver vs Pinocchio
     print()
     print("cross-check (armdyn check):")
     print(crosscheck_text(check))
-    from armdyn.viz.view import write_free_fall
 
     print(
         f"visualisation: wrote {write_free_fall(robot, out)} (free fall from rest, 5 s; "

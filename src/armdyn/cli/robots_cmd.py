@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from armdyn.robot.erd import erd_robots
+
 HELP = "list the example-robot-data robots (erd:NAME) with their joint counts"
 EXAMPLES = """\
 examples:
@@ -21,8 +23,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the robots; return 0."""
-    from armdyn.robot.erd import erd_robots
-
     robots = erd_robots()
     if args.json:
         print(

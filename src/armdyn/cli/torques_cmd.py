@@ -1,13 +1,19 @@
-"""``armdyn torques ROBOT TRAJ [-o FILE] [--plot FILE.png]``: τ and its split along a trajectory."""
+"""``armdyn torques [ROBOT] TRAJ [-o FILE] [--plot FILE.png]``: τ and its split along a motion."""
 
 from __future__ import annotations
 
 import argparse
 import io
+import unicodedata
 from pathlib import Path
 
-from armdyn.cli.common import add_gravity
+import numpy as np
+
+from armdyn.cli.common import add_robot, load_robot
+from armdyn.dynamics.engines import AUTO_BATCH_N, auto_reason
+from armdyn.dynamics.torques import PARTS, read_trajectory, torques
 from armdyn.errors import ArmdynError
+from armdyn.files import atomic_write_bytes, atomic_write_text
 
 HELP = "joint torques τ = M q̈ + B[q̇q̇] + C[q̇²] + G along a trajectory file"
 EXAMPLES = """\
@@ -20,18 +26,22 @@ A .csv may start with a header naming these columns (any order); otherwise, and 
 .npy, the columns are in the order above. Units: rad (m for prismatic joints), s.
 
 -o FILE.csv|.npy writes one row per sample: tau1..n, M_qdd1..n, B_qdqd1..n, C_qdsq1..n,
-G1..n (τ, M q̈, B[q̇q̇], C[q̇²], G; N·m or N). Without -o a summary is printed.
+G1..n (τ, M q̈, B[q̇q̇], C[q̇²], G; N·m for revolute, N for prismatic joints). Without -o
+a summary is printed. ROBOT omitted: the default 3-link arm. --plot needs matplotlib
+(pip install matplotlib).
 
 examples:
+  armdyn torques traj.csv                              the default arm, a summary
   armdyn torques erd:ur5 traj.csv -o torques.csv
   armdyn torques urdf/three_link.toml traj.npy --plot torques.png
+  armdyn torques erd:panda traj.csv --lock panda_finger_joint1 --lock panda_finger_joint2
 """
 OUTPUTS = (".csv", ".npy")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ROBOT, TRAJ, -o, --plot, --workers and --gravity."""
-    parser.add_argument("robot", metavar="ROBOT", help="parameters file, .urdf file or erd:NAME")
+    """Add ROBOT (optional), TRAJ, --gravity, --lock, -o, --plot and --workers."""
+    add_robot(parser)
     parser.add_argument("trajectory", metavar="TRAJ", help="the trajectory (.csv or .npy)")
     parser.add_argument(
         "-o",
@@ -53,7 +63,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="N",
         help="workers of a closed-form batch (default: all available cores)",
     )
-    add_gravity(parser)
 
 
 def _suffix(path: str, allowed: tuple[str, ...], option: str) -> Path:
@@ -68,17 +77,51 @@ def _suffix(path: str, allowed: tuple[str, ...], option: str) -> Path:
     return out
 
 
-def _columns(n: int) -> list[str]:
-    from armdyn.dynamics.torques import PARTS
+MATPLOTLIB = "matplotlib"  # the library of --plot; in the extras notebooks and test
+INSTALL_MATPLOTLIB = 'pip install matplotlib (or pip install "armdyn[notebooks]")'
 
+
+def _require_matplotlib(plot: Path) -> None:
+    """Refuse ``--plot`` before any work when matplotlib cannot be imported."""
+    try:
+        import matplotlib  # noqa: F401 - only whether it imports
+    except ImportError:
+        raise ArmdynError(
+            f"--plot {plot}: matplotlib is not installed; install it with {INSTALL_MATPLOTLIB}",
+            value=str(plot),
+            allowed=MATPLOTLIB,
+        ) from None
+
+
+def units(robot) -> list[str]:
+    """Return the unit of each joint's torque, in q's order: N·m (revolute) or N (prismatic)."""
+    kinds = [joint.shortname().removeprefix("JointModel") for joint in robot.model.joints[1:]]
+    return ["N" if k.startswith("P") and not k.startswith("Planar") else "N·m" for k in kinds]
+
+
+def _unit_text(unit: list[str]) -> str:
+    kinds = set(unit)
+    return unit[0] if len(kinds) == 1 else "N·m, or N for prismatic joints"
+
+
+def _table(rows: list[tuple[str, ...]]) -> list[str]:
+    """Return rows as lines of left-aligned columns (combining dots over q take no column)."""
+
+    def width(text: str) -> int:
+        return sum(not unicodedata.combining(ch) for ch in text)
+
+    widths = [max(width(row[c]) for row in rows) for c in range(len(rows[0]))]
+    return [
+        "  " + "  ".join(x + " " * (w - width(x)) for x, w in zip(row, widths)).rstrip()
+        for row in rows
+    ]
+
+
+def _columns(n: int) -> list[str]:
     return [f"{part}{i}" for part in PARTS for i in range(1, n + 1)]
 
 
 def _write(result, path: Path) -> None:
-    import numpy as np
-
-    from armdyn.files import atomic_write_bytes, atomic_write_text
-
     table = result.table()
     if path.suffix.lower() == ".npy":
         buffer = io.BytesIO()
@@ -91,13 +134,11 @@ def _write(result, path: Path) -> None:
     atomic_write_text(path, text.getvalue())
 
 
-def _plot(result, path: Path, robot_name: str) -> None:
-    import matplotlib
+def _plot(result, path: Path, robot_name: str, unit: list[str]) -> None:
+    import matplotlib  # matplotlib: heavy and optional, only for plots
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from armdyn.files import atomic_write_bytes
 
     n = result.q.shape[-1]
     fig, axes = plt.subplots(n, 1, sharex=True, figsize=(8, 1.8 * n + 1), squeeze=False)
@@ -111,7 +152,7 @@ def _plot(result, path: Path, robot_name: str) -> None:
     for i, ax in enumerate(axes[:, 0]):
         for values, label, color in parts:
             ax.plot(values[:, i], label=label, color=color, lw=1.5 if label == "τ" else 1.0)
-        ax.set_ylabel(f"joint {i + 1}")
+        ax.set_ylabel(f"joint {i + 1} [{unit[i]}]")
         ax.grid(alpha=0.3)
     axes[0, 0].legend(ncol=5, fontsize="small", loc="upper right")
     axes[0, 0].set_title(f"{robot_name}: torques, gravity {list(result.gravity)} m/s²")
@@ -124,8 +165,6 @@ def _plot(result, path: Path, robot_name: str) -> None:
 
 def _engine(robot, engine: str) -> str:
     """Return which engine computed the batch, and why not the closed form if it is not."""
-    from armdyn.dynamics.engines import AUTO_BATCH_N, auto_reason
-
     if engine == "closed-form":
         return "engine: closed form"
     reason = auto_reason(robot, (AUTO_BATCH_N, robot.n))[1]
@@ -134,14 +173,12 @@ def _engine(robot, engine: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate the torques; write or print them; return 0."""
-    import numpy as np
-
-    from armdyn.cli.common import load_robot
-    from armdyn.dynamics.torques import read_trajectory, torques
-
     output = _suffix(args.output, OUTPUTS, "-o") if args.output else None
     plot = _suffix(args.plot, (".png",), "--plot") if args.plot else None
+    if plot is not None:
+        _require_matplotlib(plot)
     robot = load_robot(args)
+    unit = units(robot)
     q, qd, qdd = read_trajectory(args.trajectory, robot.n)
     result = torques(robot, q, qd, qdd, workers=args.workers)
     gravity = f"gravity {list(result.gravity)} m/s²; {_engine(robot, result.engine)}"
@@ -149,20 +186,19 @@ def run(args: argparse.Namespace) -> int:
         _write(result, output)
         print(
             f"wrote {output}: {len(q)} samples × {5 * robot.n} columns (τ, M q̈, B[q̇q̇], "
-            f"C[q̇²], G) of {robot.name}; {gravity}"
+            f"C[q̇²], G; {_unit_text(unit)}) of {robot.name}; {gravity}"
         )
     if plot is not None:
-        _plot(result, plot, robot.name)
+        _plot(result, plot, robot.name, unit)
         print(f"wrote {plot}")
     if output is None:
-        peak = np.abs(result.tau).max(axis=0)
         print(f"{robot.name}: {len(q)} samples; {gravity}")
-        for i in range(robot.n):
-            print(
-                f"  joint {i + 1}: max |τ| = {peak[i]:.6g}  (max |M q̈| "
-                f"{np.abs(result.inertial[:, i]).max():.6g}, |B[q̇q̇]| "
-                f"{np.abs(result.coriolis[:, i]).max():.6g}, |C[q̇²]| "
-                f"{np.abs(result.centrifugal[:, i]).max():.6g}, |G| "
-                f"{np.abs(result.gravity_torque[:, i]).max():.6g})"
-            )
+        parts = (result.tau, result.inertial, result.coriolis, result.centrifugal)
+        parts += (result.gravity_torque,)
+        rows = [("joint", "max |τ|", "max |M q̈|", "max |B[q̇q̇]|", "max |C[q̇²]|", "max |G|", "unit")]
+        rows += [
+            (name, *(f"{np.abs(x[:, i]).max():.6g}" for x in parts), unit[i])
+            for i, name in enumerate(robot.joint_names)
+        ]
+        print("\n".join(_table(rows)))
     return 0

@@ -7,7 +7,11 @@ import os
 import sys
 
 from armdyn.cli.common import add_robot, load_robot, q_of
-from armdyn.errors import ConfigurationError
+from armdyn.dynamics.simulate import DEFAULT_DT, DEFAULT_DURATION, simulate
+from armdyn.errors import ConfigurationError, near_names
+from armdyn.files import check_target
+from armdyn.viz.server import DEFAULT_PORT, StopRequest, check_port, serve
+from armdyn.viz.view import make_scene, write_html
 
 HELP = "show ROBOT in the browser with meshcat: a self-contained HTML file or a local server"
 EXAMPLES = """\
@@ -25,9 +29,6 @@ MOTIONS = ("free-fall", "sweep", "hold")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ROBOT, --html/--serve, --port, --animate, --q, --duration, --dt and markers."""
-    from armdyn.dynamics.simulate import DEFAULT_DT, DEFAULT_DURATION
-    from armdyn.viz.server import DEFAULT_PORT
-
     add_robot(parser)
     out = parser.add_mutually_exclusive_group(required=True)
     out.add_argument("--html", metavar="FILE", help="write one self-contained HTML file")
@@ -82,7 +83,6 @@ def run(args: argparse.Namespace) -> int:
     """
     if not args.serve:
         return _run(args, None)
-    from armdyn.viz.server import StopRequest, check_port
 
     check_port(args.port)
     with StopRequest() as stop:
@@ -90,12 +90,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace, stop) -> int:
-    from armdyn.dynamics.simulate import simulate
-    from armdyn.viz.view import make_scene, write_html
-
     if args.animate is not None and args.animate not in MOTIONS:
-        from armdyn.errors import near_names
-
         raise ConfigurationError(
             f"--animate '{args.animate}' is unknown"
             f"{near_names(args.animate, MOTIONS)}; allowed: " + ", ".join(MOTIONS),
@@ -103,10 +98,8 @@ def _run(args: argparse.Namespace, stop) -> int:
             allowed=MOTIONS,
         )
     robot = load_robot(args)
-    q = None if args.q is None else q_of(args, robot.n)
+    q = None if args.q is None else q_of(args, robot.n, joints=robot.joint_names)
     if args.html is not None:
-        from armdyn.files import check_target
-
         check_target(args.html)  # before the simulation, not after; '' is refused
     trajectory = None
     if args.animate:
@@ -131,8 +124,6 @@ def _run(args: argparse.Namespace, stop) -> int:
 
     def ready(url: str) -> None:
         print(f"meshcat: serving {what} at {url} (Ctrl-C to stop)", flush=True)
-
-    from armdyn.viz.server import serve
 
     serve(scene, args.port, ready, stop)
     print("meshcat: stopped", flush=True)

@@ -27,6 +27,7 @@ import struct
 import tempfile
 from pathlib import Path
 
+from armdyn import __version__
 from armdyn.codegen.runtime import Kernel, load_library
 from armdyn.errors import NativeError
 from armdyn.files import cache_dir, clean_stale_temps
@@ -59,8 +60,6 @@ def folder() -> Path | None:
 
 def model_key(robot: Robot, lanes: int, compiler: tuple[str, ...]) -> str:
     """Return the hex SHA-256 of what a robot's kernel is made from (module docstring)."""
-    from armdyn import __version__
-
     return model_digest(
         robot, f"armdyn {__version__}", f"kernel {FORMAT}", f"lanes {lanes}", *compiler
     )

@@ -83,7 +83,7 @@ def functions(graph: Graph, name: str) -> tuple[Any, Any]:
         graph: Inputs q1…qn; outputs M (row-major), B, C, G flat.
         name: NAME, matching :data:`NAME` (checked by the caller).
     """
-    import casadi
+    import casadi  # casadi: optional (armdyn[export]), only for this format
 
     n = len(graph.inputs)
     npairs = n * (n - 1) // 2

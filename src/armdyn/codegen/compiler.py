@@ -15,6 +15,7 @@ import ctypes
 import functools
 import os
 import platform
+import resource
 import shutil
 import signal
 import subprocess
@@ -85,7 +86,6 @@ def compile_flags(cc: str, lanes: int) -> tuple[str, ...]:
 
 
 def _limits() -> None:  # pragma: no cover - runs in the compiler's child process
-    import resource
 
     for kind, most in ((resource.RLIMIT_AS, COMPILE_BYTES), (resource.RLIMIT_CPU, COMPILE_SECONDS)):
         _, hard = resource.getrlimit(kind)

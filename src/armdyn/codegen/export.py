@@ -22,13 +22,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from armdyn import __version__
 from armdyn.codegen import casadi_, jax_  # neither imports its library here
 from armdyn.codegen.c import export_sources
+from armdyn.codegen.closed import closed_form_graph
 from armdyn.codegen.graph import Graph
 from armdyn.codegen.numpy_ import comment_safe, module_source
+from armdyn.dynamics.eligibility import why_not
 from armdyn.errors import ArmdynError
-from armdyn.files import plural
+from armdyn.files import TEMP_MARK, TEMP_SUFFIX, plural
 from armdyn.limits import shown
+from armdyn.robot.digest import model_digest
+from armdyn.robot.model import Robot, load
 
 IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")  # NAME (fullmatch), at most MAX_NAME
 MAX_NAME = 64
@@ -36,7 +41,7 @@ INSTALL = 'pip install "armdyn[export]"'
 Writers = dict[str, Callable[[str], None]]  # file name → writes the file at a path
 
 
-class ExportError(ArmdynError, ValueError):
+class ExportError(ArmdynError):
     """An export that cannot be made: format, NAME, folder, robot or a failed write."""
 
 
@@ -111,7 +116,6 @@ def check_name(name: object, format: str) -> str:
 
 def header_lines(robot: Any) -> list[str]:
     """Return the header comment's lines: armdyn's version, robot, gravity, parameters."""
-    from armdyn import __version__
 
     def nums(obj: Any, keys: tuple[str, ...]) -> str:
         return " ".join(f"{k}={float(getattr(obj, k))!r}" for k in keys)
@@ -144,9 +148,6 @@ _GRAPHS: dict[str, Graph] = {}  # the model's digest (numbers, gravity) → its 
 
 def _graph(robot: Any) -> Graph:
     """Return the closed-form graph of ``robot``, memoised by the model's digest."""
-    from armdyn.codegen.closed import closed_form_graph
-    from armdyn.robot.digest import model_digest
-
     key = model_digest(robot, "export graph")
     if key not in _GRAPHS:
         graph = closed_form_graph(robot)
@@ -166,35 +167,32 @@ def write_files(directory: Path, writers: Writers) -> list[Path]:
     Raises:
         ExportError: A file or the folder cannot be written.
     """
-    from armdyn.files import TEMP_MARK, TEMP_SUFFIX, signals_held
-
     missing = [d for d in (directory, *directory.parents) if not d.exists()]  # deepest first
     targets = [directory / fname for fname in writers]
     fresh = [path for path in targets if not os.path.lexists(path)]
     temps: list[str] = []
     done = False
     try:
-        with signals_held():
-            try:
-                directory.mkdir(parents=True, exist_ok=True)
-                for fname, write in writers.items():
-                    prefix = f".{fname}{TEMP_MARK}"
-                    fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=TEMP_SUFFIX, dir=directory)
-                    os.close(fd)
-                    temps.append(tmp)
-                    write(tmp)
-                    os.chmod(tmp, 0o644)
-                for tmp, path in zip(temps, targets):
-                    os.replace(tmp, path)
-                done = True
-            finally:
-                if not done:  # remove what is new
-                    for path in [*temps, *fresh]:
-                        with contextlib.suppress(OSError):
-                            os.unlink(path)
-                    for folder in missing:
-                        with contextlib.suppress(OSError):
-                            folder.rmdir()
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+            for fname, write in writers.items():
+                prefix = f".{fname}{TEMP_MARK}"
+                fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=TEMP_SUFFIX, dir=directory)
+                os.close(fd)
+                temps.append(tmp)
+                write(tmp)
+                os.chmod(tmp, 0o644)
+            for tmp, path in zip(temps, targets):
+                os.replace(tmp, path)
+            done = True
+        finally:
+            if not done:  # remove what is new
+                for path in [*temps, *fresh]:
+                    with contextlib.suppress(OSError):
+                        os.unlink(path)
+                for folder in missing:
+                    with contextlib.suppress(OSError):
+                        folder.rmdir()
     except (OSError, RuntimeError) as exc:
         reason = getattr(exc, "strerror", None) or " ".join(str(exc).split())[:200]
         raise ExportError(f"{directory}: cannot write the export ({reason})") from None
@@ -220,9 +218,6 @@ def export(
         ExportError: An unknown or unavailable format, a bad NAME, a ``directory`` that
             is not a folder, a robot without a closed form, or a failed write.
     """
-    from armdyn.dynamics.eligibility import why_not
-    from armdyn.robot.model import Robot, load
-
     if format not in FORMATS:
         allowed = ", ".join(FORMATS)
         raise ExportError(

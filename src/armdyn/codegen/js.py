@@ -21,6 +21,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from armdyn.codegen.closed import closed_form_graph
 from armdyn.codegen.graph import Graph
 from armdyn.codegen.printer import TextPrinter, walk
 
@@ -124,6 +125,4 @@ def closed_form_js(robot: object, progress: Callable[[str], None] | None = None)
     Its numbers (parameters, gravity) are in the text; the graph is
     :func:`armdyn.codegen.closed.closed_form_graph`'s, the one every engine evaluates.
     """
-    from armdyn.codegen.closed import closed_form_graph
-
     return function_source(closed_form_graph(robot, progress))

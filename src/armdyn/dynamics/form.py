@@ -1,7 +1,7 @@
 """The explicit-form type and the facts of its layout (DESIGN.md, "Conventions").
 
 :class:`ExplicitForm` holds M, B, C, G at one configuration or a batch; :func:`pairs` is
-the order of [q̇q̇]; :func:`entry_name` the seed's names (m12, 2b_123, b_122, G1); the
+the order of [q̇q̇]; :func:`entry_name` the entries' names (m12, 2b_123, b_122, G1); the
 conversions between B, C and the Christoffel symbols b_ijk.
 """
 
@@ -191,7 +191,7 @@ def _has_bool(q: object) -> bool:
 
 
 def entry_name(term: str, i: int, col: int, n: int) -> str:
-    """Return the seed's name of an entry (0-based i, col): m12, 2b_123, b_122, G1."""
+    """Return the name of an entry (0-based i, col): m12, 2b_123, b_122, G1."""
     if term == "M":
         return f"m{i + 1}{col + 1}" if n < 10 else f"m{i + 1},{col + 1}"
     if term == "B":

@@ -116,3 +116,18 @@ def pinocchio_terms(robot: Robot, q: object) -> tuple[np.ndarray, ...]:
     Q = np.asarray(q, dtype=float)
     form = engine.single(Q) if Q.ndim == 1 else engine.batch(Q)
     return form.M, form.B, form.C, form.G
+
+
+def gravity_scale(robot: Robot, q: object) -> float:
+    """Return the largest |G_i| that gravity of the robot's magnitude gives at q, any direction.
+
+    G(q) = −Σ_b m_b J_vbᵀ g = −m J_comᵀ g (m the total mass, J_com the Jacobian of the
+    centre of mass), so |G_i| ≤ |g| m ‖J_com[:, i]‖, with equality for g along that column
+    [N·m, or N for prismatic joints]. Round-off in G is relative to this, not to G itself:
+    the G of an arm hanging straight down is round-off of this size times ε.
+    """
+    model = robot.model
+    data = model.createData()
+    J = pin.jacobianCenterOfMass(model, data, np.asarray(q, dtype=float), False)
+    column = np.max(np.linalg.norm(J, axis=0), initial=0.0)
+    return float(np.linalg.norm(robot.gravity) * data.mass[0] * column)

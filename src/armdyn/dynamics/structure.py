@@ -5,7 +5,7 @@ m_ij depends on q_k only for k > min(i, j): joint min(i, j) and the joints befor
 the bodies of both i and j rigidly. So D_ijk = ∂m_ij/∂q_k vanishes for k ≤ min(i, j), and
 D_ijk = D_jik since M is symmetric. A Christoffel symbol
 b_ijk = ½(D_ijk + D_ikj − D_jki) whose remaining terms cancel is identically zero: b_iii,
-b_i00 for i = 0, b_101 (2b_212 in the seed's names) and more. Every engine writes these
+b_i00 for i = 0, b_101 (2b_212 in the entries' names) and more. Every engine writes these
 entries as exactly 0.0; they are found from n alone, never from a derivation.
 """
 

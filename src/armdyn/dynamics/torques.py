@@ -24,7 +24,11 @@ from pathlib import Path
 import numpy as np
 
 from armdyn.dynamics.base import ENGINE_NAMES
+from armdyn.dynamics.engines import explicit_form
+from armdyn.dynamics.form import pair_index
 from armdyn.errors import ConfigurationError, InputFileError, near_names
+from armdyn.files import read_user_bytes, read_user_text
+from armdyn.robot.model import Robot, load
 
 MAX_BYTES = 512 * 2**20  # [B], largest trajectory file read
 PARTS = ("tau", "M_qdd", "B_qdqd", "C_qdsq", "G")  # column groups of a written result
@@ -103,10 +107,6 @@ def torques(
     Raises:
         ConfigurationError: Shapes that differ or are not (n,) / (N, n); values not finite.
     """
-    from armdyn.dynamics.engines import explicit_form
-    from armdyn.dynamics.form import pair_index
-    from armdyn.robot.model import Robot, load
-
     robot = robot if isinstance(robot, Robot) else load(robot)
     n = robot.n
     q, qd, qdd = (_samples(k, v, n) for k, v in (("q", q), ("qd", qd), ("qdd", qdd)))
@@ -206,8 +206,6 @@ def read_trajectory(path: str | Path, n: int) -> tuple[np.ndarray, np.ndarray, n
         InputFileError: A file that cannot be read, of another type, with a wrong number or
             name of columns, a value that is not finite, or t not strictly increasing.
     """
-    from armdyn.files import read_user_bytes, read_user_text
-
     path = Path(path)
     source, suffix = str(path), path.suffix.lower()
     header = None

@@ -12,6 +12,10 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+from example_robot_data.robots_loader import ROBOTS, getModelPath
+
+from armdyn.robot.urdfcheck import parse_urdf
+
 _MOVING = ("revolute", "continuous", "prismatic")
 
 
@@ -33,8 +37,6 @@ class ErdRobot:
 
 
 def _count_joints(path: Path) -> int:
-    from armdyn.robot.urdfcheck import parse_urdf
-
     try:
         tree = parse_urdf(path.read_bytes(), str(path))
     except (OSError, ValueError, RuntimeError):
@@ -45,8 +47,6 @@ def _count_joints(path: Path) -> int:
 @lru_cache(maxsize=1)
 def erd_robots() -> tuple[ErdRobot, ...]:
     """Return every robot of example-robot-data, sorted by name."""
-    from example_robot_data.robots_loader import ROBOTS, getModelPath
-
     out = []
     for name, cls in sorted(ROBOTS.items()):
         if not cls.urdf_filename:

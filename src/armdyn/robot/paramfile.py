@@ -8,8 +8,10 @@ nearest allowed name; a field of the other convention says which convention it b
 
 from __future__ import annotations
 
+import difflib
 import json
 import os
+import re
 import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -46,6 +48,78 @@ _LIMIT_FIELDS = ("lower", "upper", "effort", "velocity")
 _VISUAL_FIELDS = ("color", "width")
 _ARM_FIELDS = ("name", "gravity", "convention", "links")
 _ALL_CONVENTIONS = ("planar", *CONVENTIONS)
+# Long or other libraries' names of fields (lower-cased, without "_", "-" and spaces), each
+# with the fields it may mean, first the planar one: "did you mean" names the first that
+# the table allows, where difflib finds no close spelling (mass → m, com → r).
+_ALIASES: dict[str, tuple[str, ...]] = {
+    "mass": ("m",),
+    "masses": ("m",),
+    "weight": ("m",),
+    "length": ("L", "a"),
+    "len": ("L", "a"),
+    "linklength": ("L", "a"),
+    "inertia": ("Izz",),
+    "izz": ("Izz",),
+    "inertiazz": ("Izz",),
+    "momentofinertia": ("Izz",),
+    "com": ("r", "com"),
+    "cm": ("r", "com"),
+    "centerofmass": ("r", "com"),
+    "centreofmass": ("r", "com"),
+    "rcom": ("r", "com"),
+    "lc": ("r", "com"),
+    "r": ("r", "com"),
+    "twist": ("alpha",),
+    "angle": ("theta",),
+    "offset": ("theta", "d"),
+    "type": ("joint",),
+    "jointtype": ("joint",),
+    "kind": ("joint",),
+    "gearratio": ("gear",),
+    "ratio": ("gear",),
+    "motorinertia": ("Jm",),
+    "armature": ("Jm",),
+    "limit": ("limits",),
+    "color": ("visual",),
+    "colour": ("visual", "color"),
+    "rgb": ("visual", "color"),
+    "rgba": ("visual", "color"),
+    "min": ("lower",),
+    "max": ("upper",),
+    "low": ("lower",),
+    "high": ("upper",),
+    "torque": ("effort",),
+    "force": ("effort",),
+    "speed": ("velocity",),
+    "g": ("gravity",),
+    "link": ("links",),
+}
+
+
+def _alias(key: str, allowed: Sequence[str], *, fuzzy: bool = False) -> str | None:
+    """Return the allowed field a long name (fuzzy: or a misspelling of one) means, or None."""
+    word = "".join(ch for ch in key if ch not in " _-").lower()
+    if fuzzy and word not in _ALIASES:
+        close = difflib.get_close_matches(word, list(_ALIASES), n=1, cutoff=0.8)
+        word = close[0] if close else word
+    name = next((name for name in _ALIASES.get(word, ()) if name in allowed), None)
+    return name if name != key else None
+
+
+def near_fields(key: str, allowed: Sequence[str]) -> str:
+    """Return ``" (did you mean 'm'?)"`` for a misspelt field or a long name (mass → m), or ``""``.
+
+    The common long names come first (``_ALIASES``: mass → m, length → L (a in DH tables),
+    inertia and izz → Izz, com and centre_of_mass → r (com in DH tables) …), then a close
+    spelling of an allowed field (:func:`armdyn.errors.near_names`), then a close spelling
+    of a long name (lenght → L).
+    """
+    name = _alias(key, allowed)
+    hint = f" (did you mean '{name}'?)" if name else near_names(key, allowed)
+    if not hint:
+        name = _alias(key, allowed, fuzzy=True)
+        hint = f" (did you mean '{name}'?)" if name else ""
+    return hint
 
 
 def _check_keys(
@@ -71,9 +145,11 @@ def _check_keys(
         if key in allowed:
             continue
         if other is not None and key in other[0]:
-            why = f"belongs to {other[1]}, not to this file's convention"
+            name = _alias(str(key), allowed)
+            hint = f" (did you mean '{name}'?)" if name else ""
+            why = f"belongs to {other[1]}, not to this file's convention{hint}"
         else:
-            why = f"unknown field '{key}'{near_names(str(key), allowed)}"
+            why = f"unknown field '{key}'{near_fields(str(key), allowed)}"
         raise ParameterError(
             f"{why}; allowed: " + ", ".join(allowed),
             source=source,
@@ -269,9 +345,7 @@ def _yaml_load(text: str) -> Any:
     It also reads ``1e-3`` as a number (YAML 1.2, not 1.1). Aliases are refused so that a
     few hundred bytes cannot expand into gigabytes.
     """
-    import re
-
-    import yaml
+    import yaml  # yaml: ~40 ms at start-up, only for .yaml files
 
     class Loader(yaml.SafeLoader):
         def compose_node(self, parent: Any, index: Any) -> Any:

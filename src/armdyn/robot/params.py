@@ -12,6 +12,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from armdyn.errors import ParameterError
 from armdyn.limits import shown
 
@@ -113,7 +115,7 @@ class JointLimits:
 
 @dataclass(frozen=True)
 class Link:
-    """One link of a planar arm, in the seed's notation (DESIGN.md frames).
+    """One link of a planar arm, in the notation of the CS223A solution set (DESIGN.md frames).
 
     Link i's frame sits at joint i with x along the link; joint i+1 is at (L, 0, 0) and
     the centre of mass at (r, 0, 0). Inertias are about the centre of mass.
@@ -122,7 +124,7 @@ class Link:
     L: float  # [m], length: joint i to joint i+1
     r: float  # [m], joint i to centre of mass, along the link
     m: float  # [kg]
-    Izz: float  # [kg·m²], about the centre of mass (the seed's C_i I_zz)
+    Izz: float  # [kg·m²], about the centre of mass (the solution set's C_i I_zz)
     Ixx: float | None = None  # [kg·m²]; default Izz
     Iyy: float | None = None  # [kg·m²]; default Izz
     name: str | None = None
@@ -314,8 +316,6 @@ def planar_arm(
 
 def random_arm(n: int, seed: int) -> Arm:
     """Return an n-link arm with random physical parameters (reproducible from ``seed``)."""
-    import numpy as np
-
     rng = np.random.default_rng(seed)
     links = []
     for _ in range(n):

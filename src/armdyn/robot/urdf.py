@@ -13,10 +13,12 @@ from pathlib import Path
 
 import numpy as np
 import yourdfpy
+from lxml import etree
 
 from armdyn.files import atomic_write_text
 from armdyn.robot.colors import BASE_COLOR, link_color
 from armdyn.robot.dh import DHArm
+from armdyn.robot.dhurdf import dh_to_robot
 from armdyn.robot.params import BASE_LINK, TIP_LINK, Arm
 
 
@@ -95,11 +97,7 @@ def arm_to_robot(arm: Arm) -> yourdfpy.Robot:
 
 def urdf_string(arm: Arm | DHArm) -> str:
     """Return the URDF XML of ``arm`` (planar or DH) as written by yourdfpy."""
-    from lxml import etree
-
     if isinstance(arm, DHArm):
-        from armdyn.robot.dhurdf import dh_to_robot
-
         robot = dh_to_robot(arm)
     else:
         robot = arm_to_robot(arm)

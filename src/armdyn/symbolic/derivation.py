@@ -1,12 +1,12 @@
 """The symbolic closed form M, B, C, G of a robot, derived with sympy from first principles.
 
 Arms from parameters get symbolic L, r, m, Izz (armdyn.symbolic.notation) and g, the y-component
-of gravity, ``g = [0 g 0]ᵀ`` as in the seed; when the gravity given has an x or z
+of gravity, ``g = [0 g 0]ᵀ`` as in the CS223A solution set; when the gravity given has an x or z
 component the G terms carry the numeric vector instead (no ``g`` symbol). Every centre
 of mass is ``P_Ck = Σ_{l<k} L_l (c_{1…l}, s_{1…l}) + r_k (c_{1…k}, s_{1…k})``; its
 Jacobian J_vk gives ``M = Σ m_k J_vkᵀ J_vk + J_ωkᵀ R_k I_k R_kᵀ J_ωk`` and
 ``G = −Σ m_k J_vkᵀ g``, products of sines and cosines turned into cosines of joint-angle
-sums (the seed's c23 …). URDF and erd: robots keep the URDF's numbers
+sums (the course's shorthands c23 …). URDF and erd: robots keep the URDF's numbers
 (:mod:`armdyn.symbolic.treeform`). B and C come from the Christoffel symbols
 ``b_ijk = ½(∂m_ij/∂q_k + ∂m_ik/∂q_j − ∂m_jk/∂q_i)``: B[i,(j,k)] = 2 b_ijk, C[i,j] = b_ijj.
 """
@@ -28,7 +28,10 @@ from armdyn.limits import shown
 from armdyn.robot.digest import model_digest
 from armdyn.robot.model import Robot, load
 from armdyn.symbolic.derived import Derivation
+from armdyn.symbolic.dh import derive_dh
 from armdyn.symbolic.notation import parameter_symbols, q_symbols, symbol
+from armdyn.symbolic.treeform import explicit_polynomials
+from armdyn.symbolic.trigsympy import to_sympy
 
 Progress = Callable[[str], None] | None
 DH_SYMBOLIC_MAX = 6  # DH tables with more joints derive with their numbers by default
@@ -38,7 +41,7 @@ _LOCK = threading.Lock()
 
 
 def gravity_along_y(gravity: object) -> bool:
-    """Return whether a gravity vector has no x and z component (the seed's [0 g 0]ᵀ)."""
+    """Return whether a gravity vector has no x and z component (the solution set's [0 g 0]ᵀ)."""
     gx, _, gz = (float(x) for x in gravity)
     return gx == 0.0 and gz == 0.0
 
@@ -157,9 +160,6 @@ def _derive_arm(robot: Robot, values: dict[sp.Symbol, float]) -> Derivation:
 
 def _derive_urdf(robot: Robot, progress: Progress) -> Derivation:
     """Return the derivation of ``robot`` with its model's numbers (armature included)."""
-    from armdyn.symbolic.treeform import explicit_polynomials
-    from armdyn.symbolic.trigsympy import to_sympy
-
     n, p = robot.n, len(pairs(robot.n))
     q = q_symbols(n)
     _, entries = explicit_polynomials(robot, progress)
@@ -256,8 +256,6 @@ def forget() -> None:
 def _derived(robot: Robot, symbolic: bool, progress: Progress) -> Derivation:
     """Return the derivation of ``robot`` (its matrices kept immutable)."""
     if robot.dh is not None:
-        from armdyn.symbolic.dh import derive_dh
-
         result = derive_dh(robot) if symbolic else _derive_urdf(robot, progress)
     elif symbolic:
         result = _derive_arm(robot, _arm_values(robot))

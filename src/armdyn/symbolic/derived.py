@@ -41,5 +41,5 @@ class Derivation:
 
     @property
     def g_symbolic(self) -> bool:
-        """Whether G is written with the seed's symbol g (gravity along y)."""
+        """Whether G is written with the solution set's symbol g (gravity along y)."""
         return symbol("g") in self.parameters

@@ -15,7 +15,7 @@ G_i = −Σ_{k ≥ i} m_k J_vk,iᵀ g with g turned into the same body. The arit
 polynomial ring over cos q_i, sin q_i, the prismatic q_i and the parameters (fast, and
 exact cancellation); the Christoffel symbols
 ``b_ijk = ½(∂m_ij/∂q_k + ∂m_ik/∂q_j − ∂m_jk/∂q_i)`` are taken there too. Each entry is
-then written as a sum of cosines and sines of joint-angle sums (the seed's c23, s123),
+then written as a sum of cosines and sines of joint-angle sums (the course's shorthands c23, s123),
 each with its polynomial coefficient.
 """
 

@@ -1,6 +1,6 @@
 """Renderings of a derivation: markdown, LaTeX, Python, JSON, TOML and solution syntax.
 
-The solution syntax (DESIGN.md) writes cos/sin of joint-angle sums with the seed's
+The solution syntax (DESIGN.md) writes cos/sin of joint-angle sums with the course's
 shorthands (c1 = cos(q1), s23 = sin(q2 + q3), c123 = cos(q1 + q2 + q3)), numbers (floats
 with every digit, so they read back exactly), + − * / ** and parentheses.
 """
@@ -8,6 +8,7 @@ with every digit, so they read back exactly), + − * / ** and parentheses.
 from __future__ import annotations
 
 import json
+import textwrap
 from functools import lru_cache
 from typing import Any
 
@@ -17,21 +18,20 @@ from sympy.printing.precedence import PRECEDENCE
 from sympy.printing.str import StrPrinter
 
 from armdyn.dynamics.form import entry_name, pairs
+from armdyn.symbolic.notation import q_symbols
 
 MARKDOWN_WIDTH = 100  # [columns] of a markdown line (entries wrap, indented)
 _TERMS = (
-    ("M", "(c) Kinetic energy matrix M(q), entries m_ij [kg·m²]"),
-    ("B", "(d) Coriolis matrix B(q), entries 2b_ijk (j < k) [kg·m²]"),
-    ("C", "(e) Centrifugal matrix C(q), entries b_ijj [kg·m²]"),
-    ("G", "(f) Gravity vector G(q), entries G_i [N·m]"),
+    ("M", "M(q): kinetic energy matrix, entries m_ij [kg·m²]"),
+    ("B", "B(q): Coriolis matrix, entries 2b_ijk (j < k) [kg·m²]"),
+    ("C", "C(q): centrifugal matrix, entries b_ijj [kg·m²]"),
+    ("G", "G(q): gravity vector, entries G_i [N·m]"),
 )
 
 
 @lru_cache(maxsize=4096)
 def shorthand_name(func: sp.Function, n: int) -> str | None:
     """Return ``c12``/``s3`` when func is cos/sin of a sum of distinct q's (n ≤ 9), else None."""
-    from armdyn.symbolic.notation import q_symbols
-
     if n > 9 or not isinstance(func, (sp.cos, sp.sin)):
         return None
     q = q_symbols(n)
@@ -95,7 +95,7 @@ class SolutionPrinter(StrPrinter):
         return super()._print_Add(expr, order)
 
     def _print_Mul(self, expr: sp.Mul) -> str:
-        """Print factors in the seed's order: m, L, r, Izz, then sin/cos, then g (m3*L2*r3*s3)."""
+        """Print factors as the solution set does: m, L, r, Izz, sin/cos, then g (m3*L2*r3*s3)."""
         if self._settings["order"] == "none":
             return super()._print_Mul(expr)
         coeff, rest = expr.as_coeff_Mul()
@@ -150,7 +150,7 @@ LARGE = 200  # sums with more terms are printed in stored order (sorting them is
 
 
 def to_solution_syntax(expr: sp.Expr, n: int) -> str:
-    """Return ``expr`` in the solution-file syntax with the seed's shorthands."""
+    """Return ``expr`` in the solution-file syntax with the course's shorthands (c12, s123)."""
     expr = sp.sympify(expr)
     if not (expr.is_Add and len(expr.args) > LARGE):
         return SolutionPrinter(n).doprint(expr)
@@ -201,7 +201,7 @@ def _entries(d: Any, term: str):
 
 
 def to_markdown(d: Any) -> str:
-    """Return the closed form as markdown in the order of the seed's parts (c)–(f)."""
+    """Return the closed form as markdown: a heading per term, M, B, C then G."""
     lines = [f"# Explicit form of {d.robot_name}", ""]
     lines += [w for x in _header(d) for w in _wrap(f"- {x}")]
     lines += [
@@ -230,8 +230,6 @@ def to_markdown(d: Any) -> str:
 
 def _wrap(line: str, indent: str = "  ") -> list[str]:
     """Return a markdown line wrapped at spaces to MARKDOWN_WIDTH columns (text, not code)."""
-    import textwrap
-
     if len(line) <= MARKDOWN_WIDTH:
         return [line]
     return textwrap.wrap(

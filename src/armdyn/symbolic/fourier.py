@@ -4,7 +4,7 @@
 vectors k, computed exactly from z = e^{iq} (cos q = (z + 1/z)/2, sin q = (z − 1/z)/(2i)):
 each joint's factor is a short Laurent polynomial with integer coefficients over 2^(a+b),
 and the product over joints runs over every combination of their frequencies. So c23 =
-cos(q2 + q3) appears where the seed has it, and the form is canonical: equal functions
+cos(q2 + q3) appears where the solution set has it, and the form is canonical: equal functions
 give equal sums.
 """
 

@@ -1,4 +1,4 @@
-"""The seed's symbols, shared by the symbolic derivation and the solution-file parser.
+"""The solution set's symbols (L1, Izz3, c12), shared by the derivation and the solution parser.
 
 Names (1-based, DESIGN.md): q1…qn, L1…, r1…, m1…, Izz1…, g (planar arms); a1…, d1…, rx1,
 ry1, rz1 …, Ixx1, Iyy1, Izz1, Ixy1, Ixz1, Iyz1 … (arms from DH tables); the shorthands cN…/sN…

@@ -11,7 +11,10 @@ each gzipped and base64-encoded and unpacked in the page with ``DecompressionStr
 the symbolic entries (solution syntax) likewise. At load the page evaluates
 :data:`SELF_TEST` configurations and compares them with values computed here by
 :func:`armdyn.explicit_form`, showing a red banner beyond :data:`TOLERANCE` (relative to
-the largest magnitude of each term).
+the largest magnitude of each term). A cell's text is 0 where its value is round-off, as in
+``armdyn explicit`` (:data:`armdyn.check.report.ROUND_OFF` of the largest |entry| of M, B
+and C, or of G's scale: the largest |G_i| over the page's configurations, any direction of
+gravity); its ``data-value`` keeps the full value.
 """
 
 from __future__ import annotations
@@ -22,15 +25,25 @@ import json
 import os
 import re
 from collections.abc import Callable
+from html import escape
 from importlib import resources
+from importlib.util import find_spec
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from armdyn.check.report import ROUND_OFF
+from armdyn.codegen.js import closed_form_js
+from armdyn.dynamics.engines import explicit_form
 from armdyn.dynamics.form import entry_name, pairs
+from armdyn.dynamics.reference import gravity_scale
+from armdyn.dynamics.simulate import default_pose, joint_ranges
 from armdyn.files import atomic_write_text
-from armdyn.robot.model import Robot
+from armdyn.robot.model import Robot, load
+from armdyn.symbolic.treeform import joint_axes
+from armdyn.viz.server import serve
+from armdyn.viz.view import make_scene
 
 TOLERANCE = 1e-9  # relative, per term, of the page's self-test
 SELF_TEST = 3  # configurations the page checks at load
@@ -51,8 +64,6 @@ def joint_motions(robot: Robot) -> list[dict]:
     Raises:
         ModelError: A joint that is neither revolute nor prismatic about one axis.
     """
-    from armdyn.symbolic.treeform import joint_axes
-
     model = robot.model
     revolute, axes = joint_axes(robot)
     return [
@@ -69,6 +80,7 @@ def joint_motions(robot: Robot) -> list[dict]:
 
 def geometry_nodes(scene: object) -> list[dict]:
     """Return, per visual of ``scene``, its meshcat path, joint and scaled placement."""
+    # imports meshcat (~0.5 s), only for scenes
     from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform
 
     out = []
@@ -97,9 +109,6 @@ def flat_form(form: object) -> list[float]:
 
 def self_test_cases(robot: Robot) -> list[dict]:
     """Return :data:`SELF_TEST` configurations inside the limits with their explicit form."""
-    from armdyn.dynamics.engines import explicit_form
-    from armdyn.dynamics.simulate import joint_ranges
-
     lo, hi = joint_ranges(robot)
     rng = np.random.default_rng(SEED)
     cases = []
@@ -111,7 +120,7 @@ def self_test_cases(robot: Robot) -> list[dict]:
 
 
 def entry_names(n: int) -> dict[str, list]:
-    """Return the seed's names of M, B, C (rows of names) and G (a list)."""
+    """Return the entry names of M, B, C (rows of names) and G (a list)."""
     p = len(pairs(n))
     return {
         "M": [[entry_name("M", i, j, n) for j in range(n)] for i in range(n)],
@@ -123,6 +132,7 @@ def entry_names(n: int) -> dict[str, list]:
 
 def symbolic_entries(derivation: object) -> list[str]:
     """Return every entry in solution syntax, in the page's ``out`` order."""
+    # imports sympy (~1 s), only for symbolic output
     from armdyn.symbolic.formats import to_solution_syntax
 
     exprs = list(derivation.M) + list(derivation.B) + list(derivation.C) + list(derivation.G)
@@ -136,7 +146,7 @@ def pack(data: bytes) -> str:
 
 def scene_commands(scene: object) -> list[str]:
     """Return the scene's meshcat commands (objects, properties, transforms), packed."""
-    from meshcat.servers.tree import walk
+    from meshcat.servers.tree import walk  # meshcat: ~0.5 s to import, only for scenes
 
     out = []
     for node in walk(scene.viewer.window.bridge.tree):
@@ -163,13 +173,13 @@ def page_data(
     robot: Robot, scene: object, derivation: object, code: object, live: bool = False
 ) -> dict:
     """Return everything the page needs, as JSON-able data."""
-    from armdyn.dynamics.simulate import default_pose, joint_ranges
-
     model = robot.model
     lo, hi = joint_ranges(robot)
     vmax = np.array(model.velocityLimit, dtype=float)
     vmax = np.where(np.isfinite(vmax) & (vmax > 0) & (vmax < 1e6), vmax, np.pi)
     motions = joint_motions(robot)
+    q0, cases = default_pose(robot), self_test_cases(robot)
+    g_scale = max(gravity_scale(robot, q) for q in [q0, *(case["q"] for case in cases)])
     return {
         "robot": robot.name,
         "source": robot.source,
@@ -179,7 +189,7 @@ def page_data(
         "kinds": [m["kind"] for m in motions],
         "lower": [float(x) for x in lo],
         "upper": [float(x) for x in hi],
-        "q0": [float(x) for x in default_pose(robot)],
+        "q0": [float(x) for x in q0],
         "rate": [float(x) for x in vmax],
         "accel": ACCEL,
         "rows": code.rows,
@@ -188,7 +198,9 @@ def page_data(
         "motions": motions,
         "nodes": geometry_nodes(scene),
         "tolerance": TOLERANCE,
-        "selfTest": self_test_cases(robot),
+        "selfTest": cases,
+        "roundOff": ROUND_OFF,
+        "gravityScale": g_scale,
         "symbolic": pack("\n".join(symbolic_entries(derivation)).encode("utf-8")),
         "zoomOut": ZOOM_OUT,
         "live": live,
@@ -198,8 +210,6 @@ def page_data(
 
 def meshcat_js() -> str:
     """Return meshcat's viewer script (the one its static HTML inlines)."""
-    from importlib.util import find_spec
-
     origin = find_spec("meshcat").origin
     return (Path(origin).parent / "viewer" / "dist" / "main.min.js").read_text(encoding="utf-8")
 
@@ -226,11 +236,7 @@ class Explorer:
 
         ``progress`` is called with a message at each step of a long derivation.
         """
-        from armdyn.codegen.js import closed_form_js
-        from armdyn.dynamics.simulate import default_pose
-        from armdyn.robot.model import load
-        from armdyn.symbolic.derivation import derive
-        from armdyn.viz.view import make_scene
+        from armdyn.symbolic.derivation import derive  # imports sympy (~1 s), only for derivations
 
         self.robot = robot if isinstance(robot, Robot) else load(robot)
         joint_motions(self.robot)  # refuses other joints before the long work
@@ -259,9 +265,7 @@ class Explorer:
 
     def serve(self, port: int, ready: Callable[[str], None] = print) -> None:
         """Serve the page at ``/explore`` beside meshcat's live server until SIGINT/SIGTERM."""
-        import tornado.web
-
-        from armdyn.viz.server import serve
+        import tornado.web  # tornado (meshcat's server): ~0.2 s, only to serve
 
         page = self.html(live=True)
 
@@ -280,9 +284,7 @@ class Explorer:
 
 def notebook_explore(robot: object, height: int = 600):
     """Return an IPython-displayable iframe (srcdoc: the explorer page) of ``robot``."""
-    from html import escape
-
-    from IPython.display import HTML
+    from IPython.display import HTML  # IPython: optional, only in notebooks
 
     page = escape(Explorer(robot).html(), quote=True)
     return HTML(

@@ -122,7 +122,7 @@ def _grid(half: float):
 
     The cell is a round length (1, 2 or 5 × 10^k m) giving 4 to 10 cells each side.
     """
-    import meshcat.geometry as mg
+    import meshcat.geometry as mg  # meshcat: ~0.5 s to import, only for scenes
 
     exponent = np.floor(np.log10(half / 4))
     cell = min((f * 10**exponent for f in (1, 2, 5, 10)), key=lambda c: abs(half / c - 6))

@@ -69,6 +69,7 @@ def _application(bridge: Any, routes: tuple = ()):
 
     ``routes``: more (pattern, handler) rules served beside the viewer.
     """
+    # meshcat and its server tornado: ~0.5 s to import, only to serve
     import tornado.web
     from meshcat.servers.zmqserver import (
         VIEWER_HTML,

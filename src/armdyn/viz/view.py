@@ -11,16 +11,18 @@ from __future__ import annotations
 
 import os
 import types
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+import umsgpack
 from lxml import etree
 
-from armdyn.dynamics.simulate import Trajectory
+from armdyn.dynamics.simulate import Trajectory, default_pose, simulate
 from armdyn.errors import ModelError
 from armdyn.files import atomic_write_text
-from armdyn.robot.model import Robot
+from armdyn.robot.model import Robot, load
 from armdyn.viz import framing
 from armdyn.viz.meshes import mesh_file
 
@@ -53,11 +55,9 @@ def visual_model(robot: Robot, *, allow_outside_meshes: bool = False) -> pin.Geo
 
 def _meshcat():
     """Import meshcat without pyzmq's DeprecationWarning about zmq.eventloop."""
-    import warnings
-
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
-        import meshcat
+        import meshcat  # meshcat: ~0.5 s to import, only for scenes
         import meshcat.servers.zmqserver  # noqa: F401
     return meshcat
 
@@ -72,6 +72,7 @@ class SceneWindow:
     def __init__(self) -> None:
         """Create an empty scene."""
         _meshcat()
+        # meshcat: ~0.5 s to import, only for scenes
         from meshcat.servers.tree import SceneTree
         from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
@@ -87,8 +88,6 @@ class SceneWindow:
 
     def send(self, command) -> None:
         """Apply a meshcat command (SetObject, SetTransform …) to the scene."""
-        import umsgpack
-
         data = command.lower()
         reply = self._call([data["type"].encode(), data["path"].encode(), umsgpack.packb(data)])
         if reply != b"ok":
@@ -117,6 +116,7 @@ class Scene:
     ) -> None:
         """Build the scene: the robot at its neutral pose, the camera fitted to it."""
         meshcat = _meshcat()
+        # meshcat (also through pinocchio.visualize): ~0.5 s to import, only for scenes
         import meshcat.geometry as mg
         from pinocchio.visualize import MeshcatVisualizer
 
@@ -151,6 +151,7 @@ class Scene:
 
     def placements(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """Return the 4×4 placement of every drawn node at ``q`` (in the ROOT frame)."""
+        # imports meshcat (~0.5 s), only for scenes
         from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform
 
         model, data = self.robot.model, self.data
@@ -176,7 +177,7 @@ class Scene:
 
     def animate(self, trajectory: Trajectory, fps: float = FPS, play: bool = True) -> None:
         """Add ``trajectory`` (subsampled to ``fps``) as a meshcat animation."""
-        from meshcat.animation import Animation
+        from meshcat.animation import Animation  # meshcat: ~0.5 s to import, only for scenes
 
         traj = trajectory.subsample(fps)
         self.display(traj.q[0])
@@ -196,8 +197,6 @@ def make_scene(
     robot: Robot, q: object | None = None, trajectory: Trajectory | None = None, **options
 ) -> Scene:
     """Return a :class:`Scene` of ``robot`` at ``q`` or animated along ``trajectory``."""
-    from armdyn.dynamics.simulate import default_pose
-
     scene = Scene(robot, **options)
     if trajectory is not None:
         scene.frame(trajectory.subsample(FPS).q)
@@ -216,8 +215,6 @@ def write_html(path: str | os.PathLike[str], scene: Scene) -> Path:
 
 def write_free_fall(robot: Robot, folder: str | os.PathLike[str]) -> Path:
     """Write ``<name>_free_fall.html``: ``robot`` released at rest from its default pose."""
-    from armdyn.dynamics.simulate import simulate
-
     scene = make_scene(robot, trajectory=simulate(robot, "free-fall"), com=True)
     return write_html(Path(folder) / f"{robot.name}_free_fall.html", scene)
 
@@ -226,9 +223,6 @@ def notebook_view(
     robot: object, q: object | None = None, motion: str | None = None, height: int = 400, **options
 ):
     """Return an IPython-displayable iframe (srcdoc: the static HTML) of ``robot``."""
-    from armdyn.dynamics.simulate import simulate
-    from armdyn.robot.model import load
-
     robot = load(robot)
     trajectory = simulate(robot, motion, q) if motion else None
     return make_scene(robot, q, trajectory, **options).viewer.render_static(height=height)
