@@ -5,8 +5,9 @@ Running the command line:
 - :func:`run_armdyn` runs ``armdyn ARGS`` in this process (``armdyn.cli.main``) and
   returns its exit status and what it printed: the way almost every CLI test runs it;
 - :func:`run_armdyn_process` runs ``python -m armdyn ARGS`` (or the installed ``armdyn``)
-  in a new interpreter, and :func:`start_armdyn` starts a server that way: only for the
-  few tests that need a process of its own (signals, servers, the entry point itself).
+  in a new interpreter, :func:`popen_armdyn` starts one and :func:`start_armdyn` starts a
+  server that way: only for the few tests that need a process of their own (signals,
+  servers, the entry point itself).
 
 Assertions and small tools: :func:`assert_refused`, :func:`close`, :func:`toml_text`,
 :func:`configurations`, :func:`built_once`, and the process-tree helpers of the servers.

@@ -97,7 +97,7 @@ def test_table_lists_every_result_and_machine_names_the_versions(quick_json):
 def test_markdown_table_for_the_readme(quick_json):
     results = [Result(**r) for r in quick_json]
     lines = markdown(results).splitlines()
-    assert lines[0].startswith("Measured with `armdyn bench` on ") and "nproc" in lines[0], (
+    assert lines[0].startswith("Measured with `armdyn bench` (armdyn ") and "nproc" in lines[0], (
         "the machine is named"
     )
     assert lines[2].startswith("| case | n | armdyn µs |"), "header row"

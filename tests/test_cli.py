@@ -308,7 +308,7 @@ def test_unexpected_numeric_failure_is_one_line(monkeypatch, capsys):
     def boom(*_args, **_kwargs):
         raise OverflowError("math range error")
 
-    monkeypatch.setattr("armdyn.dynamics.engines.explicit_form", boom)
+    monkeypatch.setattr("armdyn.cli.explicit_cmd.explicit_form", boom)
     assert main(["explicit", "--q", "0,0,0"]) == 2, "exit 2"
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith(

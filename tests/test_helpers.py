@@ -15,9 +15,11 @@ import pytest
 import armdyn.cli.robots_cmd
 from tests.helpers import CommandTimeout, run_armdyn, run_armdyn_process
 
-# argparse's SystemExit(0); armdyn's error line, exit 2; a result on stdout, exit 0
+# argparse's SystemExit(0) and its error, SystemExit(2); armdyn's error line, exit 2; a
+# result on stdout, exit 0
 COMMANDS = [
     ["--version"],
+    ["frobnicate"],
     ["explicit", "--q", "0.1,x"],
     ["explicit", "--q", "0.1,0.2,0.3", "--json"],
 ]

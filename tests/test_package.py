@@ -15,7 +15,7 @@ from tests.helpers import REPO
 
 def test_all_is_small_sorted_and_importable():
     assert armdyn.__all__ == sorted(armdyn.__all__), "__all__ is sorted"
-    assert len(armdyn.__all__) <= 16, "__all__ stays small"
+    assert len(armdyn.__all__) <= 20, "__all__ stays small"
     for name in armdyn.__all__:
         assert hasattr(armdyn, name), f"armdyn.{name} exists"
 

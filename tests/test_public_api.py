@@ -146,3 +146,13 @@ def test_the_command_line_prints_an_armdyn_error_as_one_line(tmp_path, capsys):
     assert out == "" and err.count("\n") == 1, f"one line: {err!r}"
     assert err.startswith(f"armdyn: error: {path}: link 1: field 'm'"), err
     assert "cannot compute this input" not in err, "caught as ArmdynError, not ValueError"
+
+
+def test_the_regressor_method_is_the_function():
+    robot = armdyn.load("erd:ur5")
+    rng = np.random.default_rng(3)
+    q, qd, qdd = (rng.uniform(-1, 1, (4, robot.n)) for _ in range(3))
+    got = robot.regressor(q, qd, qdd, ("viscous", "coulomb"), True)
+    want = armdyn.regressor(robot, q, qd, qdd, ("viscous", "coulomb"), True)
+    assert np.array_equal(got.Y, want.Y), "ur5: robot.regressor equals armdyn.regressor"
+    assert got.parameters == want.parameters, "ur5: the same parameter names"

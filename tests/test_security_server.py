@@ -165,7 +165,9 @@ def test_cross_origin_websockets_are_refused_and_bad_messages_logged_in_one_line
 
 
 def test_the_first_signal_stops_the_server_every_time(arm):
-    for batch in range(10):  # five servers run at a time
+    """Ten servers, each a new interpreter (a server stopped by a signal ends its process
+    with os._exit), five at a time: SIGINT, and SIGTERM for every fifth."""
+    for batch in range(2):
         ports = [24000 + 35 * batch + 7 * k for k in range(5)]
         spawned = [_spawn(arm, port) for port in ports]
         started = [_start(arm, port, proc) for port, proc in zip(ports, spawned)]

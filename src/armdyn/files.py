@@ -15,8 +15,8 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import secrets
 import stat
-import tempfile
 import time
 from pathlib import Path
 
@@ -150,6 +150,25 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
+def temp_name(target: Path) -> Path:
+    """Return a temporary file name beside ``target``: ``.NAME.armdyn-XXXXXXXX.tmp``.
+
+    The name is chosen before the file exists, so that a ``finally`` clause can remove it
+    whatever instant an exception (KeyboardInterrupt) arrives at; :func:`create_temp`
+    creates it.
+    """
+    return target.parent / f".{target.name}{TEMP_MARK}{secrets.token_hex(4)}{TEMP_SUFFIX}"
+
+
+def create_temp(tmp: Path) -> int:
+    """Create the new file ``tmp`` (mode 0600, never an existing one); return its descriptor.
+
+    Raises:
+        OSError: The file exists (a name drawn twice in 2³²) or cannot be made.
+    """
+    return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC, 0o600)
+
+
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (see :func:`atomic_write_text`).
 
@@ -158,22 +177,18 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     so an exception of any kind (KeyboardInterrupt, SystemExit) leaves none behind.
     """
     path = check_target(path)
-    folder = path.parent
-    clean_stale_temps(folder)
-    tmp = None
+    clean_stale_temps(path.parent)
+    tmp, done = temp_name(path), False
     try:
         try:
-            fd, tmp = tempfile.mkstemp(
-                prefix=f".{path.name}{TEMP_MARK}", suffix=TEMP_SUFFIX, dir=folder
-            )
-            with os.fdopen(fd, "wb") as handle:
+            with os.fdopen(create_temp(tmp), "wb") as handle:
                 handle.write(data)
             os.chmod(tmp, 0o644)
             check_target(path)
             os.replace(tmp, path)
-            tmp = None
+            done = True
         finally:
-            if tmp is not None:
+            if not done:
                 with contextlib.suppress(OSError):
                     os.unlink(tmp)
     except OSError as exc:

@@ -9,6 +9,7 @@ from armdyn.cli.common import add_robot, load_robot
 from armdyn.errors import ConfigurationError
 from armdyn.files import check_target
 from armdyn.viz.explore import Explorer
+from armdyn.viz.server import StopRequest
 
 HELP = (
     "a page with the arm, one slider per joint and live M, B, C, G and torques: "
@@ -69,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
     def ready(url: str) -> None:
         print(f"explorer: serving {what} at {url} (Ctrl-C to stop)", flush=True)
 
-    explorer.serve(args.port, ready)
+    with StopRequest() as stop:  # the command line's SIGINT/SIGTERM handler, while serving
+        explorer.serve(args.port, ready, stop)
     print("explorer: stopped", flush=True)
     return 0

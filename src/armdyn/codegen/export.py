@@ -16,7 +16,6 @@ import importlib
 import importlib.util
 import os
 import re
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,7 +29,7 @@ from armdyn.codegen.graph import Graph
 from armdyn.codegen.numpy_ import comment_safe, module_source
 from armdyn.dynamics.eligibility import why_not
 from armdyn.errors import ArmdynError
-from armdyn.files import TEMP_MARK, TEMP_SUFFIX, plural
+from armdyn.files import create_temp, plural, temp_name
 from armdyn.limits import shown
 from armdyn.robot.digest import model_digest
 from armdyn.robot.model import Robot, load
@@ -176,10 +175,9 @@ def write_files(directory: Path, writers: Writers) -> list[Path]:
         try:
             directory.mkdir(parents=True, exist_ok=True)
             for fname, write in writers.items():
-                prefix = f".{fname}{TEMP_MARK}"
-                fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=TEMP_SUFFIX, dir=directory)
-                os.close(fd)
-                temps.append(tmp)
+                tmp = str(temp_name(directory / fname))
+                temps.append(tmp)  # before the file exists: removed whenever interrupted
+                os.close(create_temp(tmp))
                 write(tmp)
                 os.chmod(tmp, 0o644)
             for tmp, path in zip(temps, targets):

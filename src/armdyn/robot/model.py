@@ -144,6 +144,14 @@ class Robot:
 
         return export(self, format, directory, name)
 
+    def regressor(
+        self, q: Any, qd: Any, qdd: Any, friction: Any = (), armature: bool = False
+    ) -> Any:
+        """Return Y of τ = Y π; equals ``armdyn.regressor(self, q, …)``."""
+        from armdyn.identify.regressor import regressor  # the verb's layer is above this one
+
+        return regressor(self, q, qd, qdd, friction, armature)
+
 
 def robot_from_urdf(
     text: str | bytes,

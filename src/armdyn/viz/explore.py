@@ -42,7 +42,7 @@ from armdyn.dynamics.simulate import default_pose, joint_ranges
 from armdyn.files import atomic_write_text
 from armdyn.robot.model import Robot, load
 from armdyn.symbolic.treeform import joint_axes
-from armdyn.viz.server import serve
+from armdyn.viz.server import StopRequest, serve
 from armdyn.viz.view import make_scene
 
 TOLERANCE = 1e-9  # relative, per term, of the page's self-test
@@ -263,8 +263,10 @@ class Explorer:
         """Write the self-contained page to ``path`` atomically; return the path."""
         return atomic_write_text(path, self.html())
 
-    def serve(self, port: int, ready: Callable[[str], None] = print) -> None:
-        """Serve the page at ``/explore`` beside meshcat's live server until SIGINT/SIGTERM."""
+    def serve(
+        self, port: int, ready: Callable[[str], None] = print, stop: StopRequest | None = None
+    ) -> None:
+        """Serve the page at ``/explore`` beside meshcat's live server (see :func:`serve`)."""
         import tornado.web  # tornado (meshcat's server): ~0.2 s, only to serve
 
         page = self.html(live=True)
@@ -278,6 +280,7 @@ class Explorer:
             self.scene,
             port,
             lambda url: ready(url.replace("/static/", "/explore")),
+            stop,
             routes=((r"/explore", Page),),
         )
 

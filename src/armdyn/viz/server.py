@@ -122,22 +122,19 @@ def serve(
     stop: StopRequest | None = None,
     routes: tuple = (),
 ) -> None:
-    """Serve ``scene`` on 127.0.0.1 until SIGINT or SIGTERM.
+    """Serve ``scene`` on 127.0.0.1 until the stop request (or KeyboardInterrupt).
 
     A busy port is skipped (the next ones up to 65535 are tried); ``ready`` gets the URL
-    of the port really listened on. ``stop``: an installed :class:`StopRequest` (one is
-    made for the call otherwise). ``routes``: more (pattern, tornado handler) rules served
-    beside meshcat's viewer (the explorer's page).
+    of the port really listened on. ``stop``: a :class:`StopRequest` the command line has
+    installed; without one no signal handler is installed and Ctrl-C ends the server as
+    a KeyboardInterrupt. ``routes``: more (pattern, tornado handler) rules served beside
+    meshcat's viewer (the explorer's page).
 
     Raises:
         ModelError: No free port.
     """
     check_port(port)
-    if stop is None:
-        with StopRequest() as own:
-            asyncio.run(_serve(scene, port, ready, own, routes))
-    else:
-        asyncio.run(_serve(scene, port, ready, stop, routes))
+    asyncio.run(_serve(scene, port, ready, stop or StopRequest(), routes))
 
 
 async def _serve(
