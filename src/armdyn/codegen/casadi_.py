@@ -21,6 +21,7 @@ import re
 from collections.abc import Callable
 from typing import Any
 
+from armdyn.codegen.c import CPrinter
 from armdyn.codegen.graph import Graph, GraphError
 from armdyn.codegen.printer import Printer, walk
 
@@ -28,14 +29,7 @@ from armdyn.codegen.printer import Printer, walk
 NAME = re.compile(r"^[A-Za-z](?:_?[A-Za-z0-9])*$")
 NAME_RULE = "a letter, then letters, digits and single underscores, not ending in _"
 FILES = ("{}_explicit.casadi", "{}_torques.casadi")  # NAME as {}
-FUNCTIONS = {
-    "cos": "cos",
-    "sin": "sin",
-    "sqrt": "sqrt",
-    "abs": "fabs",
-    "cosh": "cosh",
-    "sinh": "sinh",
-}
+FUNCTIONS = CPrinter.FUNCTIONS  # casadi names them as C does
 
 
 class CasadiPrinter(Printer):

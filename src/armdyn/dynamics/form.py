@@ -200,3 +200,25 @@ def entry_name(term: str, i: int, col: int, n: int) -> str:
     if term == "C":
         return f"b_{i + 1}{col + 1}{col + 1}" if n < 10 else f"b_{i + 1},{col + 1},{col + 1}"
     return f"G{i + 1}"
+
+
+def as_samples(name: str, value: object, n: int) -> np.ndarray:
+    """Return ``value`` as a finite float array (n,) or (N, n), a copy; else raise."""
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigurationError(
+            f"{name} is not an array of numbers; ({n},) or (N, {n}) numbers are allowed",
+            value=name,
+        ) from None
+    if a.ndim not in (1, 2) or a.shape[-1] != n:
+        raise ConfigurationError(
+            f"{name} has shape {a.shape}; ({n},) or (N, {n}) is allowed",
+            value=a.shape,
+            allowed=f"({n},) or (N, {n})",
+        )
+    if not np.all(np.isfinite(a)):
+        raise ConfigurationError(
+            f"{name} holds a value that is not finite; finite numbers are allowed", value=name
+        )
+    return a

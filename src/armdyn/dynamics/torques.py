@@ -25,7 +25,7 @@ import numpy as np
 
 from armdyn.dynamics.base import ENGINE_NAMES
 from armdyn.dynamics.engines import explicit_form
-from armdyn.dynamics.form import pair_index
+from armdyn.dynamics.form import as_samples, pair_index
 from armdyn.errors import ConfigurationError, InputFileError, near_names
 from armdyn.files import read_user_bytes, read_user_text
 from armdyn.robot.model import Robot, load
@@ -76,22 +76,6 @@ class Torques:
         return np.hstack([np.atleast_2d(p) for p in parts])
 
 
-def _samples(name: str, value: object, n: int) -> np.ndarray:
-    """Return ``value`` as a finite float array (N, n) or (n,), or raise ConfigurationError."""
-    a = np.asarray(value, dtype=float)
-    if a.ndim not in (1, 2) or a.shape[-1] != n:
-        raise ConfigurationError(
-            f"{name} has shape {a.shape}; ({n},) or (N, {n}) is allowed",
-            value=a.shape,
-            allowed=f"({n},) or (N, {n})",
-        )
-    if not np.all(np.isfinite(a)):
-        raise ConfigurationError(
-            f"{name} holds a value that is not finite; finite numbers are allowed", value=name
-        )
-    return a
-
-
 def torques(
     robot: object, q: object, qd: object, qdd: object, *, workers: int | None = None
 ) -> Torques:
@@ -109,7 +93,7 @@ def torques(
     """
     robot = robot if isinstance(robot, Robot) else load(robot)
     n = robot.n
-    q, qd, qdd = (_samples(k, v, n) for k, v in (("q", q), ("qd", qd), ("qdd", qdd)))
+    q, qd, qdd = (as_samples(k, v, n) for k, v in (("q", q), ("qd", qd), ("qdd", qdd)))
     if not q.shape == qd.shape == qdd.shape:
         raise ConfigurationError(
             f"q, qd and qdd have shapes {q.shape}, {qd.shape}, "

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from armdyn.dynamics.form import as_samples
 from armdyn.errors import ConfigurationError
 from armdyn.identify.parameters import (
     INERTIAL,
@@ -64,28 +65,6 @@ class Regressor:
         return (self.Y @ np.asarray(pi, dtype=float)).reshape(self.qd.shape)
 
 
-def _samples(name: str, value: Any, n: int) -> np.ndarray:
-    """Return ``value`` as a finite float array (n,) or (count, n) (a copy), or raise."""
-    try:
-        a = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigurationError(
-            f"{name} is not an array of numbers; ({n},) or (count, {n}) numbers are allowed",
-            value=name,
-        ) from None
-    if a.ndim not in (1, 2) or a.shape[-1] != n:
-        raise ConfigurationError(
-            f"{name} has shape {a.shape}; ({n},) or (count, {n}) is allowed",
-            value=a.shape,
-            allowed=f"({n},) or (count, {n})",
-        )
-    if not np.all(np.isfinite(a)):
-        raise ConfigurationError(
-            f"{name} holds a value that is not finite; finite numbers are allowed", value=name
-        )
-    return a
-
-
 def regressor(
     robot: Any, q: Any, qd: Any, qdd: Any, friction: Any = (), armature: bool = False
 ) -> Regressor:
@@ -108,7 +87,7 @@ def regressor(
     robot = robot if isinstance(robot, Robot) else load(robot)
     model = robot.model
     q, qd, qdd = (
-        _samples(k, v, w)
+        as_samples(k, v, w)
         for k, v, w in (("q", q, model.nq), ("qd", qd, model.nv), ("qdd", qdd, model.nv))
     )
     if not q.shape[:-1] == qd.shape[:-1] == qdd.shape[:-1]:
