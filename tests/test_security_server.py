@@ -6,6 +6,7 @@ stopped; nothing is left listening.
 
 from __future__ import annotations
 
+import asyncio
 import base64
 import os
 import re
@@ -16,6 +17,8 @@ import time
 
 import pytest
 
+from armdyn.errors import ConfigurationError
+from armdyn.viz import server
 from tests.helpers import assert_refused, popen_armdyn, run_armdyn_process
 
 LINK = "[[links]]\nL = 1.0\nr = 0.5\nm = 1.0\nIzz = 0.1\n"
@@ -181,3 +184,13 @@ def test_the_first_signal_stops_the_server_every_time(arm):
             assert "Traceback" not in err, f"{case}: traceback: {err[-800:]}"
             assert not _listening(port), f"{case}: port {port} still listening"
         _SPAWNED.clear()
+
+
+def test_serve_inside_a_running_event_loop_is_one_error():
+    """A notebook's running loop: a one-line ConfigurationError, not asyncio's traceback."""
+
+    async def inside():
+        server.serve(object(), 7000, print)
+
+    with pytest.raises(ConfigurationError, match="cannot run inside one already running"):
+        asyncio.run(inside())

@@ -132,9 +132,21 @@ def serve(
 
     Raises:
         ModelError: No free port.
+        ConfigurationError: Called where an event loop is already running.
     """
     check_port(port)
-    asyncio.run(_serve(scene, port, ready, stop or StopRequest(), routes))
+    try:
+        asyncio.get_running_loop()
+    except RuntimeError:  # none running here: serve on a loop of our own
+        asyncio.run(_serve(scene, port, ready, stop or StopRequest(), routes))
+        return
+    raise ConfigurationError(
+        "serve runs its own event loop and cannot run inside one already running (a "
+        "notebook's); allowed: a script or a shell (armdyn view --serve), or "
+        "armdyn.viz.view.notebook_view in a notebook",
+        value="a running event loop",
+        allowed="no running event loop",
+    )
 
 
 async def _serve(
