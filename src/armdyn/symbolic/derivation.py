@@ -234,16 +234,15 @@ def derive(
             _DERIVED[key] = kept
             while len(_DERIVED) > KEPT:
                 _DERIVED.pop(next(iter(_DERIVED)))
+    own = _matrices(kept, sp.Matrix)
     return replace(
-        kept,
-        M=sp.Matrix(kept.M),
-        B=sp.Matrix(kept.B),
-        C=sp.Matrix(kept.C),
-        G=sp.Matrix(kept.G),
-        parameters=dict(kept.parameters),
-        robot_name=robot.name,
-        source=robot.source,
+        own, parameters=dict(kept.parameters), robot_name=robot.name, source=robot.source
     )
+
+
+def _matrices(d: Derivation, kind: type) -> Derivation:
+    """Return ``d`` with its M, B, C, G made matrices of ``kind`` (copies)."""
+    return replace(d, **{term: kind(getattr(d, term)) for term in "MBCG"})
 
 
 def forget() -> None:
@@ -261,10 +260,4 @@ def _derived(robot: Robot, symbolic: bool, progress: Progress) -> Derivation:
         result = _derive_arm(robot, _arm_values(robot))
     else:
         result = _derive_urdf(robot, progress)
-    return replace(
-        result,
-        M=sp.ImmutableMatrix(result.M),
-        B=sp.ImmutableMatrix(result.B),
-        C=sp.ImmutableMatrix(result.C),
-        G=sp.ImmutableMatrix(result.G),
-    )
+    return _matrices(result, sp.ImmutableMatrix)
