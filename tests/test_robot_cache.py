@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 
 import armdyn
-from armdyn.robot import model
+from armdyn.robot import kept, model
 
 ARM = (
     "[[links]]\nL = 1.0\nr = 0.5\nm = {m}\nIzz = 0.25\n\n"
     "[[links]]\nL = 0.8\nr = 0.4\nm = 2.0\nIzz = 0.11\n"
 )
-OLD = time.time() - 3600  # [s] an mtime older than armdyn.robot.model.RACY_NS
+OLD = time.time() - 3600  # [s] an mtime older than armdyn.robot.kept.RACY_NS
 
 
 def write(path: Path, m: float, mtime: float | None = None) -> Path:
@@ -101,9 +101,9 @@ def test_a_relative_path_follows_the_current_folder(tmp_path, monkeypatch):
 
 
 def test_the_cache_is_bounded(tmp_path):
-    paths = [write(tmp_path / f"arm{i}.toml", 1.0 + i, OLD) for i in range(model.CACHE_SIZE + 8)]
+    paths = [write(tmp_path / f"arm{i}.toml", 1.0 + i, OLD) for i in range(kept.CACHE_SIZE + 8)]
     robots = [armdyn.load(str(p)) for p in paths]
-    assert len(model._KEPT) <= model.CACHE_SIZE, "at most CACHE_SIZE robots kept"
+    assert len(kept._KEPT) <= kept.CACHE_SIZE, "at most CACHE_SIZE robots kept"
     assert armdyn.load(str(paths[-1])) is robots[-1], "the most recent is kept"
     assert armdyn.load(str(paths[0])) is not robots[0], "the least recent was dropped"
 

@@ -13,6 +13,7 @@ import re
 import signal
 import socket
 import subprocess
+import threading
 import time
 
 import pytest
@@ -187,10 +188,20 @@ def test_the_first_signal_stops_the_server_every_time(arm):
 
 
 def test_serve_inside_a_running_event_loop_is_one_error():
-    """A notebook's running loop: a one-line ConfigurationError, not asyncio's traceback."""
+    """A notebook's running loop: a one-line ConfigurationError, not asyncio's traceback.
+
+    Run on a thread of its own, which has no loop (a browser test may run one here)."""
+    raised = []
 
     async def inside():
-        server.serve(object(), 7000, print)
+        try:
+            server.serve(object(), 7000, print)
+        except ConfigurationError as exc:
+            raised.append(str(exc))
 
-    with pytest.raises(ConfigurationError, match="cannot run inside one already running"):
-        asyncio.run(inside())
+    thread = threading.Thread(target=lambda: asyncio.run(inside()))
+    thread.start()
+    thread.join(30)
+    assert raised and "cannot run inside one already running" in raised[0], (
+        f"serve in a running loop: {raised}"
+    )

@@ -61,15 +61,6 @@ _URDFDOM_NUMBERS = {  # path below <robot>: (attribute, count) that urdfdom read
         for path in ("joint", "link/inertial", "link/visual", "link/collision")
     },
 }
-JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
-SHAPES = {  # geometry: its required attributes, URDF version from which it is read
-    "sphere": (("radius",), (1, 0)),
-    "box": (("size",), (1, 0)),
-    "cylinder": (("radius", "length"), (1, 0)),
-    "capsule": (("radius", "length"), (1, 1)),
-    "mesh": (("filename",), (1, 0)),
-}
-URDF_VERSIONS = ((1, 0), (1, 2))  # the versions urdfdom reads, first and last
 
 
 def parse_urdf(text: str | bytes, where: str) -> etree._ElementTree:
@@ -124,7 +115,7 @@ def revolute_continuous(tree: etree._ElementTree) -> list[str]:
     return changed
 
 
-def _owner(element: etree._Element) -> str:
+def element_owner(element: etree._Element) -> str:
     """Return ``link 'x'`` / ``joint 'y'`` for the link or joint an element belongs to."""
     node = element
     while node is not None and node.tag not in ("link", "joint"):
@@ -157,7 +148,7 @@ def check_numbers(tree: etree._ElementTree, where: str) -> None:
             values = _numbers(text, count)
             if len(values) != count or not all(math.isfinite(v) for v in values):
                 raise ModelError(
-                    f"{where}: {_owner(element)}: <{element.tag} "
+                    f"{where}: {element_owner(element)}: <{element.tag} "
                     f'{name}="{clip(text)}">: {count} finite '
                     f"number{'s' * (count > 1)} required",
                     value=text,
@@ -165,7 +156,7 @@ def check_numbers(tree: etree._ElementTree, where: str) -> None:
                 )
             if element.tag == "mass" and values[0] < 0:
                 raise ModelError(
-                    f"{where}: {_owner(element)}: mass {clip(text)} is negative; "
+                    f"{where}: {element_owner(element)}: mass {clip(text)} is negative; "
                     "a mass >= 0 is required",
                     value=text,
                     allowed=">= 0",
@@ -279,150 +270,6 @@ def check_tree(tree: etree._ElementTree, where: str) -> None:
         )
 
 
-def _refuse(where: str, element: etree._Element, problem: str, needed: str) -> ModelError:
-    """Return the error of an element urdfdom would refuse: what is wrong, what is required."""
-    owner = "" if element.tag == "robot" else f"{_owner(element)}: "
-    return ModelError(f"{where}: {owner}{problem}; {needed} is required", value=element.tag)
-
-
-def urdf_version(tree: etree._ElementTree, where: str) -> tuple[int, int]:
-    """Return the URDF's ``<robot version="x.y">`` (1.0 when absent), one urdfdom reads."""
-    root = tree.getroot()
-    text = root.get("version")
-    if text is None:
-        return URDF_VERSIONS[0]
-    match = re.fullmatch(r"\s*([0-9]+)\.([0-9]+)", text)
-    version = (int(match[1]), int(match[2])) if match else None
-    if version is None or not URDF_VERSIONS[0] <= version <= URDF_VERSIONS[1]:
-        raise _refuse(
-            where,
-            root,
-            f'<robot version="{clip(text)}"> is not a version urdfdom reads',
-            'version="1.0" to "1.2" (or none)',
-        )
-    return version
-
-
-def check_urdfdom(tree: etree._ElementTree, where: str) -> None:
-    """Refuse what urdfdom would refuse, or complain about on stderr, before it parses.
-
-    The robot's name and version; every joint's type, its ``<limit>`` (effort and velocity;
-    lower and upper from version 1.2), ``<dynamics>``, ``<safety_controller>`` and
-    ``<mimic>``; every link's ``<inertial>`` (a mass value, the six moments), its visuals'
-    and collisions' geometry and their materials; orientations given twice. Call after
-    :func:`check_tree`; numbers are :func:`check_numbers`' part.
-
-    Raises:
-        ModelError: The first element urdfdom would not read.
-    """
-    root = tree.getroot()
-    if root.get("name") is None:
-        raise _refuse(where, root, "<robot> has no name", '<robot name="...">')
-    version = urdf_version(tree, where)
-    for material in root.iterfind("material"):
-        color, texture = material.find("color"), material.find("texture")
-        if material.get("name") is None:
-            raise _refuse(where, root, "a <material> has no name", '<material name="...">')
-        if (color is None or color.get("rgba") is None) and (
-            texture is None or texture.get("filename") is None
-        ):
-            raise _refuse(
-                where,
-                root,
-                f'<material name="{clip(material.get("name"))}"> has no colour or texture',
-                '<color rgba="r g b a"> or <texture filename="...">',
-            )
-    for joint in root.iterfind("joint"):
-        kind = joint.get("type")
-        if kind not in JOINT_TYPES:
-            problem = "has no type" if kind is None else f'type "{clip(kind)}" is unknown'
-            raise _refuse(where, joint, problem, "one of " + ", ".join(JOINT_TYPES))
-        limit = joint.find("limit")
-        if limit is None and kind in ("revolute", "prismatic"):
-            raise _refuse(
-                where,
-                joint,
-                f"a {kind} joint has no <limit>",
-                '<limit effort="..." velocity="...">',
-            )
-        needed = ("effort", "velocity") + (("lower", "upper") if version >= (1, 2) else ())
-        for name in needed if limit is not None else ():
-            if limit.get(name) is None and (
-                name in ("effort", "velocity") or kind in ("revolute", "prismatic")
-            ):
-                raise _refuse(where, joint, f"<limit> has no {name}", f'<limit {name}="...">')
-        for tag, names in (
-            ("dynamics", ("damping", "friction")),
-            ("safety_controller", ("k_velocity",)),
-            ("mimic", ("joint",)),
-        ):
-            element = joint.find(tag)
-            if element is not None and all(element.get(n) is None for n in names):
-                wanted = " or ".join(f'{n}="..."' for n in names)
-                problem = f"<{tag}> has no {' or '.join(names)}"
-                raise _refuse(where, joint, problem, f"<{tag} {wanted}>")
-    for link in root.iterfind("link"):
-        _check_link(link, where, version)
-    origins = (
-        "joint/origin",
-        "link/inertial/origin",
-        "link/visual/origin",
-        "link/collision/origin",
-    )
-    for origin in (o for path in origins for o in root.iterfind(path)):
-        if origin.get("rpy") is not None and origin.get("quat_xyzw") is not None:
-            raise _refuse(where, origin, "<origin> has both rpy and quat_xyzw", "one of them")
-        if origin.get("quat_xyzw") is not None and version < (1, 1):
-            raise _refuse(
-                where,
-                origin,
-                "<origin quat_xyzw> is ignored by URDF 1.0 (the default version)",
-                '<robot version="1.1"> or rpy',
-            )
-
-
-def _check_link(link: etree._Element, where: str, version: tuple[int, int]) -> None:
-    """Refuse a link's inertial, visual or collision that urdfdom would not read."""
-    inertial = link.find("inertial")
-    if inertial is not None:
-        mass, inertia = inertial.find("mass"), inertial.find("inertia")
-        if mass is None or mass.get("value") is None:
-            raise _refuse(where, link, "<inertial> has no mass value", '<mass value="...">')
-        moments = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-        if inertia is None or any(inertia.get(m) is None for m in moments):
-            raise _refuse(
-                where, link, "<inertial> lacks moments of <inertia>", "<inertia ixx … izz>"
-            )
-    for kind in ("visual", "collision"):
-        for element in link.iterfind(kind):
-            geometry = element.find("geometry")
-            shape = None
-            if geometry is not None:
-                shape = next((c for c in geometry if isinstance(c.tag, str)), None)
-            allowed = ", ".join(f"<{name}>" for name in SHAPES)
-            if shape is None or shape.tag not in SHAPES:
-                got = "no shape" if shape is None else f"<{clip(shape.tag)}>"
-                raise _refuse(where, link, f"<{kind}> geometry has {got}", f"one of {allowed}")
-            names, since = SHAPES[shape.tag]
-            if version < since:
-                raise _refuse(
-                    where,
-                    link,
-                    f"<{shape.tag}> is read from URDF {since[0]}.{since[1]} on",
-                    f'<robot version="{since[0]}.{since[1]}">',
-                )
-            for name in names:
-                if shape.get(name) is None:
-                    raise _refuse(
-                        where, link, f"<{shape.tag}> has no {name}", f'<{shape.tag} {name}="...">'
-                    )
-            material = element.find("material") if kind == "visual" else None
-            if material is not None and material.get("name") is None:
-                raise _refuse(
-                    where, link, "a visual's <material> has no name", '<material name="...">'
-                )
-
-
 def check_physics(tree: etree._ElementTree, where: str, *, inertias: bool = True) -> None:
     """Refuse unphysical inertias (not PSD, triangle inequality) and lower > upper limits.
 
@@ -454,7 +301,7 @@ def check_physics(tree: etree._ElementTree, where: str, *, inertias: bool = True
                 else "breaks the triangle inequality (I1 + I2 >= I3)"
             )
             raise ModelError(
-                f"{where}: {_owner(element)}: inertia with principal moments "
+                f"{where}: {element_owner(element)}: inertia with principal moments "
                 f"{', '.join(f'{m:.6g}' for m in moments)} kg·m² {problem}; a "
                 "physical inertia is required",
                 value=moments.tolist(),
@@ -466,7 +313,7 @@ def check_physics(tree: etree._ElementTree, where: str, *, inertias: bool = True
             lower, upper = float(limit.get("lower", "0")), float(limit.get("upper", "0"))
             if lower > upper:
                 raise ModelError(
-                    f"{where}: {_owner(limit)}: limit lower {lower:g} > upper "
+                    f"{where}: {element_owner(limit)}: limit lower {lower:g} > upper "
                     f"{upper:g}; lower <= upper is required",
                     value=(lower, upper),
                     allowed="lower <= upper",
