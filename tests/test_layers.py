@@ -26,6 +26,7 @@ LAYERS = (
     "codegen",
     "check",
     "identify",
+    "opspace",
     "viz",
     "bench",
     "cli",

@@ -16,7 +16,9 @@ from armdyn.dynamics.form import ExplicitForm
 from armdyn.dynamics.reference import PinocchioEngine
 from armdyn.dynamics.torques import Torques, torques
 from armdyn.errors import ArmdynError
+from armdyn.identify.fit import identify
 from armdyn.identify.regressor import regressor
+from armdyn.opspace.space import operational_space
 from armdyn.robot.model import Robot, load
 from armdyn.robot.paramfile import read_params
 from armdyn.robot.params import Arm, Link
@@ -35,7 +37,9 @@ __all__ = [
     "build_closed_form",
     "explicit_form",
     "export",
+    "identify",
     "load",
+    "operational_space",
     "read_params",
     "regressor",
     "torques",

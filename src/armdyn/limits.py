@@ -27,6 +27,9 @@ SYMBOLIC_MAX_DOF = DERIVE_MAX_DOF  # `check` skips its symbolic solver above thi
 DERIVE_SECONDS = {6: 12.0, 8: 37.0, 10: 130.0}  # [s] measured: random planar arms, 2 cores
 MAX_DIFFERENCE_TERMS = 2_000  # terms of one expanded `yours − expected` of check --solution
 MAX_DIFFERENCES_TOTAL = 6_000  # terms of all the expanded differences of one check
+MAX_DATA_FILE_BYTES = 256_000_000  # [bytes] identification DATA (CSV or .npz)
+MAX_DATA_ROWS = 2_000_000  # samples of one DATA file (33 min at 1 kHz)
+MAX_DATA_CELL_CHARS = 64  # characters of one CSV cell
 MAX_SHOWN_CHARS = 80  # characters of a user value quoted in an error message
 
 _REPR = reprlib.Repr()

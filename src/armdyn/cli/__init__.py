@@ -35,6 +35,8 @@ COMMANDS = (
     "bench",
     "robots",
     "regressor",
+    "opspace",
+    "identify",
 )
 _MODULES = {
     "urdf": "urdf_cmd",
@@ -48,6 +50,8 @@ _MODULES = {
     "bench": "bench_cmd",
     "robots": "robots_cmd",
     "regressor": "regressor_cmd",
+    "opspace": "opspace_cmd",
+    "identify": "identify_cmd",
 }
 EPILOG = """\
 ROBOT is a parameters file (.toml/.yaml/.yml/.json), a .urdf file or erd:NAME

@@ -6,5 +6,9 @@ robot's own π), ``regressor`` (:func:`~armdyn.identify.regressor.regressor`, Y 
 sample or a batch, as a :class:`~armdyn.identify.regressor.Regressor`) and ``base``
 (:func:`~armdyn.identify.base.base_parameters`, the identifiable combinations β = K π as
 :class:`~armdyn.identify.base.BaseParameters`, found numerically by pivoted QR; needs scipy,
-the ``identify`` extra). DESIGN.md, Identification, is the contract.
+the ``identify`` extra). ``data`` (:func:`~armdyn.identify.data.read_data`, a measured
+motion from CSV or .npz), ``filtering`` (resampling, zero-phase low-pass, differentiation
+and the regressor's parallel filtering) and ``fit`` (:func:`~armdyn.identify.fit.identify`,
+ols or wls on the base regressor, as an :class:`~armdyn.identify.fit.Identification`).
+DESIGN.md, Identification, is the contract.
 """

@@ -1,0 +1,120 @@
+"""``armdyn identify ROBOT DATA [--friction LIST] [--armature] [--method M] [--validate F]``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+from armdyn.cli.common import add_gravity
+
+HELP = "identify the base parameters of a robot from measured q, (q̇, q̈) and τ"
+EXAMPLES = """\
+DATA is a CSV file with a header (t, q1…, optional qd1… and qdd1…, tau1…; joint names may
+replace the numbers: q_panda_joint1) or an .npz file (arrays t, q, tau, optional qd, qdd),
+in SI units. Joints the data leaves out are locked at 0. When a rate is missing, the
+series is resampled, low-pass filtered (--cutoff, 10 Hz) and differentiated; the
+regressor is filtered the same way. The consistent method is not in this version.
+
+examples:
+  armdyn identify erd:ur5 motion.csv
+  armdyn identify erd:ur5 motion.csv --friction viscous,coulomb --validate 0.3 --json
+  armdyn identify erd:panda motion.npz --method wls --validate-with other.npz
+"""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ROBOT, DATA, --gravity, --friction, --armature, --method, validation, --cutoff."""
+    parser.add_argument("robot", metavar="ROBOT", help="parameters file, .urdf file or erd:NAME")
+    parser.add_argument("data", metavar="DATA", help="the measured motion (.csv or .npz)")
+    add_gravity(parser)
+    parser.add_argument(
+        "--friction",
+        default="viscous,coulomb,offset",
+        metavar="LIST",
+        help="friction parameters per joint: a comma list of viscous, coulomb, offset "
+        "(default: all three), or none",
+    )
+    parser.add_argument(
+        "--armature", action="store_true", help="add each joint's armature Ia (on M's diagonal)"
+    )
+    parser.add_argument(
+        "--method", choices=("ols", "wls"), default="ols", help="least squares (default ols)"
+    )
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument(
+        "--validate",
+        type=float,
+        metavar="FRACTION",
+        help="hold out this fraction at the end of DATA for validation",
+    )
+    group.add_argument("--validate-with", metavar="DATA2", help="validate on a second motion")
+    parser.add_argument(
+        "--cutoff",
+        type=float,
+        metavar="HZ",
+        help="low-pass cutoff [Hz] (default 10 when a rate is missing)",
+    )
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _cell(x: float | None, spec: str) -> str:
+    return "-" if x is None or not math.isfinite(x) else format(x, spec)
+
+
+def _text(robot, result) -> str:
+    from armdyn.check.report import wrap
+
+    lines = [f"robot: {robot.name} ({robot.source}), n = {robot.n}"]
+    condition = "infinite (singular)" if result.condition is None else f"{result.condition:.4g}"
+    lines.append(f"gravity = {robot.gravity_text()}")
+    if result.locked:
+        lines += wrap("locked at 0 (not in DATA): " + ", ".join(result.locked))
+    lines += [
+        f"method: {result.method}, {result.samples} samples, "
+        f"{len(result.base)} base parameters of {len(result.parameters)}",
+        f"condition number of the base regressor: {condition}",
+    ]
+    if result.ill_conditioned:
+        lines.append(
+            "ill-conditioned: the data excites some parameters poorly; worst determined: "
+            + ", ".join(result.worst())
+        )
+    lines += ["", f"{'name':<10}{'value':>14}{'σ %':>10}  combination"]
+    for b in result.base:
+        value, std = _cell(b["value"], ".6g"), _cell(b["std_percent"], ".3g")
+        lines.append(f"{b['name']:<10}{value:>14}{std:>10}  {b['combination']}")
+    lines += ["", f"{'NRMSE':<10}{'fit':>10}{'robot':>10}"]
+    for i, (fit, own) in enumerate(zip(result.nrmse_fit, result.nrmse_nominal), start=1):
+        lines.append(f"{'τ' + str(i):<10}{fit:>10.4g}{own:>10.4g}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Identify and print the result; return 0."""
+    from armdyn.cli.common import gravity_of
+    from armdyn.identify.fit import identify
+    from armdyn.identify.parameters import friction_kinds
+    from armdyn.robot.model import load
+
+    friction = friction_kinds(args.friction, what="--friction")
+    robot = load(args.robot, gravity=gravity_of(args))
+    result = identify(
+        robot,
+        args.data,
+        friction=friction,
+        armature=args.armature,
+        method=args.method,
+        validate=args.validate,
+        validate_with=args.validate_with,
+        cutoff=args.cutoff,
+    )
+    if args.json:
+        print(json.dumps(result.as_dict()))
+    else:
+        if result.locked:
+            from armdyn.robot.lock import lock_joints
+
+            robot = lock_joints(robot, dict.fromkeys(result.locked, 0.0))
+        print(_text(robot, result))
+    return 0

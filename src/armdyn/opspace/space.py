@@ -1,0 +1,215 @@
+"""The numeric operational-space form at one configuration or a batch.
+
+With M from CRBA, the nonlinear effects c = C(q, q̇) q̇ = B[q̇q̇] + C[q̇²] and G from
+Pinocchio, the task Jacobian J (m × n, rows of :mod:`armdyn.opspace.tasks`) and
+J̇q̇ (the frame's classical acceleration at q̈ = 0, LOCAL_WORLD_ALIGNED)::
+
+    Λ = (J M⁻¹ Jᵀ + λ² I)⁻¹      J̄ = M⁻¹ Jᵀ Λ      N = I − J̄ J
+    μ = J̄ᵀ c − Λ J̇q̇              p = J̄ᵀ G
+
+(Khatib 1987, "A unified approach for motion and force control of robot manipulators:
+the operational space formulation"). Without damping (λ = 0) a singular J M⁻¹ Jᵀ
+(σ_min/σ_max below :data:`SINGULAR`, or rank J < m) is refused.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from armdyn.dynamics.form import as_samples
+from armdyn.errors import ArmdynError, ConfigurationError
+from armdyn.opspace.frames import frame_id
+from armdyn.opspace.tasks import task_rows
+from armdyn.robot.model import Robot, load
+
+SINGULAR = 1e-12  # σ_min/σ_max of J M⁻¹ Jᵀ below this is singular
+WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+__all__ = ["SINGULAR", "OperationalSpace", "SingularTaskError", "operational_space"]
+
+
+class SingularTaskError(ArmdynError):
+    """J M⁻¹ Jᵀ is singular at a configuration and no damping was asked for."""
+
+
+@dataclass(frozen=True, eq=False)
+class OperationalSpace:
+    """Λ(q) ẍ + μ(q, q̇) + p(q) = F of one task frame; a batch has a leading count axis.
+
+    Attributes:
+        robot: The robot's name.
+        frame: The task frame's name (a frame of the Pinocchio model, or ``tip``).
+        task: The task: xy, xyphi, position or pose (m = 2, 3, 3, 6 rows).
+        q: Positions, (n,) or (count, n) [rad or m].
+        qd: Velocities of the same shape [rad/s or m/s].
+        gravity: Gravity in the base frame [m/s²].
+        damping: λ of the damped inverse (0: none).
+        J: Task Jacobian (m, n), ẋ = J q̇, rows in base axes at the frame origin.
+        Jdot_qd: J̇ q̇ (m,) [m/s² or rad/s²].
+        Lambda: Task-space inertia (m, m) [kg, kg·m, kg·m²].
+        Jbar: Dynamically consistent inverse M⁻¹ Jᵀ Λ (n, m).
+        N: Null-space projector I − J̄ J (n, n); τ = Jᵀ F + Nᵀ τ₀ leaves the task alone.
+        mu: Task-space Coriolis and centrifugal force J̄ᵀ c − Λ J̇q̇ (m,) [N or N·m].
+        p: Task-space gravity force J̄ᵀ G (m,) [N or N·m].
+    """
+
+    robot: str
+    frame: str
+    task: str
+    q: np.ndarray
+    qd: np.ndarray
+    gravity: np.ndarray
+    damping: float
+    J: np.ndarray
+    Jdot_qd: np.ndarray
+    Lambda: np.ndarray
+    Jbar: np.ndarray
+    N: np.ndarray
+    mu: np.ndarray
+    p: np.ndarray
+
+
+def _conditioning(A: np.ndarray) -> float:
+    """Return σ_min/σ_max of A (0 for a zero matrix)."""
+    s = np.linalg.svd(A, compute_uv=False)
+    return float(s[-1] / s[0]) if s[0] > 0 else 0.0
+
+
+def _one(
+    model: pin.Model,
+    data: pin.Data,
+    fid: int,
+    rows: tuple[int, ...],
+    q: np.ndarray,
+    qd: np.ndarray,
+    damping: float,
+) -> tuple[dict[str, np.ndarray], bool]:
+    """Return the quantities at one (q, q̇) and whether J M⁻¹ Jᵀ is singular there."""
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    G = pin.computeGeneralizedGravity(model, data, q).copy()
+    c = pin.rnea(model, data, q, qd, np.zeros(model.nv)) - G
+    J = pin.computeFrameJacobian(model, data, q, fid, WORLD)[list(rows)]
+    pin.forwardKinematics(model, data, q, qd, np.zeros(model.nv))
+    a = pin.getFrameClassicalAcceleration(model, data, fid, WORLD).vector
+    Jdot_qd = np.array(a)[list(rows)]
+    Minv_Jt = np.linalg.solve(M, J.T)
+    A = J @ Minv_Jt
+    m = len(rows)
+    singular = m > model.nv or np.linalg.matrix_rank(J) < m or _conditioning(A) < SINGULAR
+    if singular and damping == 0.0:
+        return {}, True
+    Lambda = np.linalg.inv(A + damping**2 * np.eye(m))
+    Lambda = (Lambda + Lambda.T) / 2
+    Jbar = Minv_Jt @ Lambda
+    values = {
+        "J": J,
+        "Jdot_qd": Jdot_qd,
+        "Lambda": Lambda,
+        "Jbar": Jbar,
+        "N": np.eye(model.nv) - Jbar @ J,
+        "mu": Jbar.T @ c - Lambda @ Jdot_qd,
+        "p": Jbar.T @ G,
+    }
+    return values, False
+
+
+def _damping(damping: Any) -> float:
+    try:
+        value = float(damping)
+    except (TypeError, ValueError):
+        value = float("nan")
+    if isinstance(damping, bool) or not np.isfinite(value) or value < 0:
+        raise ConfigurationError(
+            f"damping {damping!r} is not allowed; a finite number ≥ 0 is allowed",
+            value=damping,
+            allowed="a finite number ≥ 0",
+        )
+    return value
+
+
+def operational_space(
+    robot: Any,
+    q: Any,
+    qd: Any = None,
+    frame: str | None = None,
+    task: str | None = None,
+    damping: float = 0.0,
+) -> OperationalSpace:
+    """Return the operational-space form of ``robot`` at (q, q̇) for one task frame.
+
+    Args:
+        robot: A Robot or anything :func:`armdyn.load` takes.
+        q: Positions, (n,) for one configuration or (count, n) for a batch [rad or m].
+        qd: Velocities of the same shape (None: zero) [rad/s or m/s].
+        frame: A frame or link name of the model (None: the default tip).
+        task: "xy", "xyphi", "position" or "pose" (None: xy for planar parameter files,
+            pose otherwise).
+        damping: λ ≥ 0 of Λ = (J M⁻¹ Jᵀ + λ² I)⁻¹; with λ > 0 nothing is singular.
+
+    Raises:
+        ConfigurationError: q or q̇ of the wrong shape, or a negative damping.
+        FrameNotFoundError: An unknown frame.
+        TaskError: An unknown task, or xyphi on a spatial robot.
+        SingularTaskError: J M⁻¹ Jᵀ singular without damping (the configurations named).
+    """
+    lam = _damping(damping)
+    robot = robot if isinstance(robot, Robot) else load(robot)
+    model = robot.model
+    name, fid = frame_id(robot, frame)
+    task, rows = task_rows(robot, task)
+    q = as_samples("q", q, model.nq)
+    qd = np.zeros_like(q) if qd is None else as_samples("qd", qd, model.nv)
+    if qd.shape != q.shape:
+        raise ConfigurationError(
+            f"qd has shape {qd.shape}; q has shape {q.shape}, and qd must have the same",
+            value=qd.shape,
+            allowed=q.shape,
+        )
+    Q, QD = np.atleast_2d(q), np.atleast_2d(qd)
+    if Q.shape[0] == 0:
+        raise ConfigurationError(
+            f"q has shape {q.shape}: no configuration; (n,) or (count, n) with count ≥ 1 "
+            "is allowed",
+            value=q.shape,
+        )
+    data = model.createData()
+    results, singular = [], []
+    for k in range(Q.shape[0]):
+        values, bad = _one(model, data, fid, rows, Q[k], QD[k], lam)
+        results.append(values)
+        if bad:
+            singular.append(k)
+    if singular:
+        where = (
+            "q = (" + ", ".join(f"{x:g}" for x in Q[singular[0]]) + ")"
+            if q.ndim == 1
+            else "rows "
+            + ", ".join(map(str, singular[:20]))
+            + (" …" if len(singular) > 20 else "")
+            + " of the batch"
+        )
+        raise SingularTaskError(
+            f"{robot.source}: J M⁻¹ Jᵀ of frame '{name}', task {task} "
+            f"({len(rows)} rows, {model.nv} joints) is singular at {where}; "
+            "a damping λ > 0 (--damping λ, e.g. --damping 0.01) gives the damped inverse",
+            value=singular,
+        )
+    keys = ("J", "Jdot_qd", "Lambda", "Jbar", "N", "mu", "p")
+    arrays = {k: np.stack([r[k] for r in results]) for k in keys}
+    if q.ndim == 1:
+        arrays = {k: v[0] for k, v in arrays.items()}
+    return OperationalSpace(
+        robot=robot.name,
+        frame=name,
+        task=task,
+        q=q,
+        qd=qd,
+        gravity=robot.gravity,
+        damping=lam,
+        **arrays,
+    )
