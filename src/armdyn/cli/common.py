@@ -127,3 +127,18 @@ def q_of(
                 f"--lock {name}" for name in rest
             )
     raise ConfigurationError(message, value=text, allowed=n)
+
+
+def add_drive(parser: argparse.ArgumentParser, friction: str) -> None:
+    """Add ``--friction LIST`` (default ``friction``) and ``--armature``: the drive parameters."""
+    every = "viscous,coulomb,offset"
+    parser.add_argument(
+        "--friction",
+        default=friction,
+        metavar="LIST",
+        help="friction parameters per joint: a comma list of viscous, coulomb, offset, or "
+        f"none (default {'all three' if friction == every else friction})",
+    )
+    parser.add_argument(
+        "--armature", action="store_true", help="add each joint's armature Ia (on M's diagonal)"
+    )

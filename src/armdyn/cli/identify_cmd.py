@@ -6,7 +6,7 @@ import argparse
 import json
 import math
 
-from armdyn.cli.common import add_gravity
+from armdyn.cli.common import add_drive, add_gravity
 
 HELP = "identify the base parameters of a robot from measured q, (q̇, q̈) and τ"
 EXAMPLES = """\
@@ -28,16 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("robot", metavar="ROBOT", help="parameters file, .urdf file or erd:NAME")
     parser.add_argument("data", metavar="DATA", help="the measured motion (.csv or .npz)")
     add_gravity(parser)
-    parser.add_argument(
-        "--friction",
-        default="viscous,coulomb,offset",
-        metavar="LIST",
-        help="friction parameters per joint: a comma list of viscous, coulomb, offset "
-        "(default: all three), or none",
-    )
-    parser.add_argument(
-        "--armature", action="store_true", help="add each joint's armature Ia (on M's diagonal)"
-    )
+    add_drive(parser, "viscous,coulomb,offset")
     parser.add_argument(
         "--method", choices=("ols", "wls"), default="ols", help="least squares (default ols)"
     )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from armdyn.cli.common import add_robot, load_robot, q_of
+from armdyn.cli.common import add_drive, add_robot, load_robot, q_of
 
 HELP = "print the regressor Y of τ = Y(q, q̇, q̈) π and the names of the parameters π"
 EXAMPLES = """\
@@ -34,16 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         parser.add_argument(
             option, required=True, metavar="V1,V2,…", help=f"joint {what}, one per joint"
         )
-    parser.add_argument(
-        "--friction",
-        default="none",
-        metavar="LIST",
-        help="friction parameters per joint: a comma list of viscous, coulomb, offset, or "
-        "none (default)",
-    )
-    parser.add_argument(
-        "--armature", action="store_true", help="add each joint's armature Ia (on M's diagonal)"
-    )
+    add_drive(parser, "none")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
