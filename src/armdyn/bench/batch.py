@@ -35,11 +35,11 @@ from importlib import resources
 import numpy as np
 
 from armdyn.bench.cases import Result, direct_calls, empty_cache, make_result, median_us
+from armdyn.codegen import closed
 from armdyn.codegen.engine import build
 from armdyn.dynamics.base import available_workers
 from armdyn.dynamics.engines import build_closed_form, explicit_form
 from armdyn.robot.model import Robot, load
-from armdyn.symbolic import treeform
 
 PUMA560 = str(resources.files("armdyn") / "data" / "puma560.toml")  # urdf/puma560.toml
 ROBOTS = ("erd:ur5", "erd:panda", PUMA560)  # the default robots of the closed-form cases
@@ -198,7 +198,7 @@ def build_case(name: str, reps: int) -> Result:
     cold, warm = [], []
     for _ in range(reps):
         with empty_cache():
-            treeform.forget()
+            closed.forget()
             t = time.perf_counter()
             build(load(name))
             cold.append((time.perf_counter() - t) * 1e6)

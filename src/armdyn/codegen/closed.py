@@ -22,10 +22,15 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from armdyn.codegen.graph import ZERO, Graph, GraphBuilder
+from armdyn.memo import Memo
+from armdyn.robot.digest import model_digest
 from armdyn.robot.model import Robot
+from armdyn.symbolic import treeform
 from armdyn.symbolic.treeform import explicit_polynomials
 
 TIP_FIRST_MAX = 6  # joints up to which the tip-first order is tried too
+KEPT = 4  # closed-form graphs kept in memory (by model digest)
+_GRAPHS = Memo(KEPT)
 
 
 class _Nester:
@@ -140,8 +145,22 @@ def nested_graph(space, entries: list, n: int) -> Graph:
 
 
 def closed_form_graph(robot: Robot, progress: Callable[[str], None] | None = None) -> Graph:
-    """Return the closed-form graph of ``robot``: inputs q1…qn, outputs M, B, C, G flat."""
-    space, entries = explicit_polynomials(robot, progress)
-    if progress is not None:
-        progress("nesting the polynomials")
-    return nested_graph(space, entries, robot.n)
+    """Return the closed-form graph of ``robot``: inputs q1…qn, outputs M, B, C, G flat.
+
+    The last :data:`KEPT` graphs are kept by the model's digest (the kernel, the exported
+    code and the explorer's page of one robot are printed from one graph).
+    """
+
+    def make() -> Graph:
+        space, entries = explicit_polynomials(robot, progress)
+        if progress is not None:
+            progress("nesting the polynomials")
+        return nested_graph(space, entries, robot.n)
+
+    return _GRAPHS.get(model_digest(robot), make)
+
+
+def forget() -> None:
+    """Drop the kept graphs and polynomials (for timing a cold build)."""
+    _GRAPHS.clear()
+    treeform.forget()

@@ -31,7 +31,6 @@ from armdyn.dynamics.eligibility import why_not
 from armdyn.errors import ArmdynError
 from armdyn.files import create_temp, plural, temp_name
 from armdyn.limits import shown
-from armdyn.robot.digest import model_digest
 from armdyn.robot.model import Robot, load
 
 IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")  # NAME (fullmatch), at most MAX_NAME
@@ -142,20 +141,6 @@ def header_lines(robot: Any) -> list[str]:
     return [comment_safe(line, 400) for line in lines]
 
 
-_GRAPHS: dict[str, Graph] = {}  # the model's digest (numbers, gravity) → its graph
-
-
-def _graph(robot: Any) -> Graph:
-    """Return the closed-form graph of ``robot``, memoised by the model's digest."""
-    key = model_digest(robot, "export graph")
-    if key not in _GRAPHS:
-        graph = closed_form_graph(robot)
-        if len(_GRAPHS) >= 4:
-            _GRAPHS.clear()
-        _GRAPHS[key] = graph
-    return _GRAPHS[key]
-
-
 def write_files(directory: Path, writers: Writers) -> list[Path]:
     """Write every file of ``writers`` into ``directory`` (made if missing), all or none.
 
@@ -255,6 +240,6 @@ def export(
     reason = "a floating base; closed forms are for fixed bases" if floating else why_not(robot)
     if reason is not None:
         raise ExportError(f"{robot.name}: has no closed form to export: {reason}", value=robot.name)
-    graph = _graph(robot)
+    graph = closed_form_graph(robot)
     gravity = tuple(float(g) for g in robot.gravity)
     return write_files(folder, spec.writers(graph, name, header_lines(robot), gravity))

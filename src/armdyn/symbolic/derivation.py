@@ -13,7 +13,6 @@ sums (the course's shorthands c23 …). URDF and erd: robots keep the URDF's num
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Callable
 from dataclasses import replace
 from functools import lru_cache
@@ -25,6 +24,7 @@ from sympy.simplify.fu import TR8
 from armdyn.dynamics.form import pairs
 from armdyn.errors import ModelError
 from armdyn.limits import shown
+from armdyn.memo import Memo
 from armdyn.robot.digest import model_digest
 from armdyn.robot.model import Robot, load
 from armdyn.symbolic.derived import Derivation
@@ -36,8 +36,7 @@ from armdyn.symbolic.trigsympy import to_sympy
 Progress = Callable[[str], None] | None
 DH_SYMBOLIC_MAX = 6  # DH tables with more joints derive with their numbers by default
 KEPT = 16  # derivations kept in memory
-_DERIVED: dict[tuple[str, bool], Derivation] = {}
-_LOCK = threading.Lock()
+_DERIVED = Memo(KEPT)
 
 
 def gravity_along_y(gravity: object) -> bool:
@@ -223,17 +222,11 @@ def derive(
         )
     kind = "planar" if robot.arm is not None else "dh" if robot.dh is not None else "urdf"
     key = (model_digest(robot, kind), symbolic)
-    kept = _DERIVED.get(key) if use_cache else None
     if progress is not None:
         progress(f"deriving the closed form of {shown(robot.name)} (n = {robot.n})")
-        if kept is not None:
+        if use_cache and key in _DERIVED:
             progress("the same derivation was kept in memory from an earlier one")
-    if kept is None:
-        kept = _derived(robot, symbolic, progress)
-        with _LOCK:
-            _DERIVED[key] = kept
-            while len(_DERIVED) > KEPT:
-                _DERIVED.pop(next(iter(_DERIVED)))
+    kept = _DERIVED.get(key, lambda: _derived(robot, symbolic, progress), reuse=use_cache)
     own = _matrices(kept, sp.Matrix)
     return replace(
         own, parameters=dict(kept.parameters), robot_name=robot.name, source=robot.source
@@ -247,8 +240,7 @@ def _matrices(d: Derivation, kind: type) -> Derivation:
 
 def forget() -> None:
     """Drop every kept derivation (for timing a cold one)."""
-    with _LOCK:
-        _DERIVED.clear()
+    _DERIVED.clear()
     _planar_terms.cache_clear()
 
 

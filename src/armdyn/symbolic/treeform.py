@@ -19,7 +19,6 @@ frame i. These are M = Σ m J_vᵀ J_v + J_ωᵀ R I Rᵀ J_ω and G = −Σ m J
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Callable
 
 import numpy as np
@@ -27,6 +26,7 @@ import numpy as np
 from armdyn.dynamics.form import pairs
 from armdyn.dynamics.structure import zero_masks
 from armdyn.errors import ModelError
+from armdyn.memo import Memo
 from armdyn.robot.digest import model_digest
 from armdyn.robot.model import Robot
 from armdyn.symbolic.trigpoly import (
@@ -44,8 +44,7 @@ _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 ROUND_OFF = 1e-15  # absolute chop of kinematic intermediates (entries ≲ 1, lengths in m)
 CHOP = 1e-14  # relative round-off chopped from the explicit form's polynomials
 KEPT = 4  # robots whose explicit-form polynomials are kept in memory (by model digest)
-_KEPT: dict[str, tuple] = {}
-_LOCK = threading.Lock()
+_KEPT = Memo(KEPT)
 
 
 def joint_axes(robot: Robot) -> tuple[list[bool], list[np.ndarray]]:
@@ -207,22 +206,13 @@ def explicit_polynomials(robot: Robot, progress: Callable[[str], None] | None = 
     robots' polynomials are kept by model digest (the closed form and the derivation of
     one robot share them); the polynomials are not to be changed.
     """
-    key = model_digest(robot)
-    with _LOCK:
-        kept = _KEPT.get(key)
-    if kept is None:
-        kept = _explicit_polynomials(robot, progress)
-        with _LOCK:
-            _KEPT[key] = kept
-            while len(_KEPT) > KEPT:
-                _KEPT.pop(next(iter(_KEPT)))
-    return kept[0], list(kept[1])
+    space, entries = _KEPT.get(model_digest(robot), lambda: _explicit_polynomials(robot, progress))
+    return space, list(entries)
 
 
 def forget() -> None:
     """Drop the kept polynomials (for timing a cold build)."""
-    with _LOCK:
-        _KEPT.clear()
+    _KEPT.clear()
 
 
 def _explicit_polynomials(robot: Robot, progress: Callable[[str], None] | None):
