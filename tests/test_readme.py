@@ -30,7 +30,7 @@ NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
 MAIN_JOB = "python3 -m venv .venv && . .venv/bin/activate && pip install -e . && armdyn"
 TEST_COMMAND = (
     "apt-get update && apt-get install -y chromium gcc && python3 -m venv .venv && "
-    ".venv/bin/pip install -e '.[test,export]' && .venv/bin/python -m pytest -n 2"
+    ".venv/bin/pip install -e '.[test,export,identify]' && .venv/bin/python -m pytest -n 2"
 )
 
 
