@@ -129,10 +129,10 @@ def test_noise_grows_sigma_and_the_truth_lies_within_three_sigma(ur5, truth):
     assert 5 < spreads[1] / spreads[0] < 20
 
 
-def test_consistent_and_unknown_methods_and_bad_fractions_are_refused(ur5, motion):
+def test_unknown_methods_and_bad_fractions_are_refused(ur5, motion):
     data = _data(ur5, *motion)
-    with pytest.raises(ConfigurationError, match="'consistent' is not in this version"):
-        identify(ur5, data, method="consistent")
+    with pytest.raises(ConfigurationError, match="'lsq' is not a method; ols, wls, consistent"):
+        identify(ur5, data, method="lsq")
     with pytest.raises(ConfigurationError, match="validate 1.5"):
         identify(ur5, data, validate=1.5)
 

@@ -1,12 +1,21 @@
-"""``armdyn identify ROBOT DATA [--friction LIST] [--armature] [--method M] [--validate F]``."""
+"""``armdyn identify ROBOT DATA [--method M] [--validate F] [-o FILE] [--plot FILE.png]``.
+
+Progress goes to standard error, one short line a step (``armdyn: building the
+regressor …``), as ``armdyn derive`` does, whatever stdout is (``--json`` keeps stdout one
+JSON object, and the "wrote FILE" lines go to stderr too); ``--quiet`` turns both off.
+The outputs are checked before the fit (suffix, folder) and written before the report is
+printed, so a refusal (a .urdf of a fit that is not physically consistent) prints one
+error line only.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import sys
 
-from armdyn.cli.common import add_drive, add_gravity
+from armdyn.cli.common import add_base, add_drive, add_gravity
 
 HELP = "identify the base parameters of a robot from measured q, (q̇, q̈) and τ"
 EXAMPLES = """\
@@ -14,23 +23,31 @@ DATA is a CSV file with a header (t, q1…, optional qd1… and qdd1…, tau1…
 replace the numbers: q_panda_joint1) or an .npz file (arrays t, q, tau, optional qd, qdd),
 in SI units. Joints the data leaves out are locked at 0. When a rate is missing, the
 series is resampled, low-pass filtered (--cutoff, 10 Hz) and differentiated; the
-regressor is filtered the same way. The consistent method is not in this version.
+regressor is filtered the same way. --method consistent fits every standard parameter
+with each body physically consistent; -o FILE.urdf writes the robot's URDF with the
+identified inertials (every body must be physically consistent), -o FILE.json or .toml
+the result with every standard parameter's value. --plot needs matplotlib.
 
 examples:
   armdyn identify erd:ur5 motion.csv
   armdyn identify erd:ur5 motion.csv --friction viscous,coulomb --validate 0.3 --json
   armdyn identify erd:panda motion.npz --method wls --validate-with other.npz
+  armdyn identify erd:ur5 motion.csv --method consistent -o ur5_identified.urdf --plot fit.png
 """
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ROBOT, DATA, --gravity, --friction, --armature, --method, validation, --cutoff."""
+    """Add ROBOT, DATA, --gravity, --friction, --armature, --method, validation, outputs."""
     parser.add_argument("robot", metavar="ROBOT", help="parameters file, .urdf file or erd:NAME")
     parser.add_argument("data", metavar="DATA", help="the measured motion (.csv or .npz)")
     add_gravity(parser)
+    add_base(parser)
     add_drive(parser, "viscous,coulomb,offset")
     parser.add_argument(
-        "--method", choices=("ols", "wls"), default="ols", help="least squares (default ols)"
+        "--method",
+        choices=("ols", "wls", "consistent"),
+        default="ols",
+        help="least squares, weighted, or physically consistent (default ols)",
     )
     group = parser.add_mutually_exclusive_group()
     group.add_argument(
@@ -46,7 +63,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="HZ",
         help="low-pass cutoff [Hz] (default 10 when a rate is missing)",
     )
+    parser.add_argument(
+        "-o",
+        "--output",
+        metavar="FILE",
+        help="write the identified robot (.urdf) or the result (.toml, .json)",
+    )
+    parser.add_argument(
+        "--plot", metavar="FILE.png", help="plot measured and predicted torques (matplotlib)"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument(
+        "--quiet", action="store_true", help="no progress messages on standard error"
+    )
 
 
 def _cell(x: float | None, spec: str) -> str:
@@ -81,15 +110,22 @@ def _text(robot, result) -> str:
     return "\n".join(lines)
 
 
+def _progress(message: str) -> None:
+    print(f"armdyn: {message}", file=sys.stderr, flush=True)
+
+
 def run(args: argparse.Namespace) -> int:
-    """Identify and print the result; return 0."""
-    from armdyn.cli.common import gravity_of
+    """Identify; write the outputs; print the result; return 0."""
+    from armdyn.cli.common import load_robot
     from armdyn.identify.fit import identify
     from armdyn.identify.parameters import friction_kinds
-    from armdyn.robot.model import load
+    from armdyn.identify.physical import check_output, write
+    from armdyn.identify.plot import check_plot, plot
 
     friction = friction_kinds(args.friction, what="--friction")
-    robot = load(args.robot, gravity=gravity_of(args))
+    output = check_output(args.output) if args.output is not None else None
+    figure = check_plot(args.plot) if args.plot is not None else None
+    robot = load_robot(args, fixed_base=True)  # fixed bases only, in this version
     result = identify(
         robot,
         args.data,
@@ -99,13 +135,25 @@ def run(args: argparse.Namespace) -> int:
         validate=args.validate,
         validate_with=args.validate_with,
         cutoff=args.cutoff,
+        progress=None if args.quiet else _progress,
     )
+    wrote = []
+    if output is not None:
+        write(output, result, robot)
+        wrote.append(f"wrote {output}")
+    if figure is not None:
+        plot(result, figure)
+        wrote.append(f"wrote {figure}")
     if args.json:
         print(json.dumps(result.as_dict()))
+        for line in wrote if not args.quiet else ():
+            print(f"armdyn: {line}", file=sys.stderr)
     else:
         if result.locked:
             from armdyn.robot.lock import lock_joints
 
             robot = lock_joints(robot, dict.fromkeys(result.locked, 0.0))
         print(_text(robot, result))
+        for line in wrote:
+            print(line)
     return 0

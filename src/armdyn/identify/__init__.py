@@ -9,6 +9,8 @@ sample or a batch, as a :class:`~armdyn.identify.regressor.Regressor`) and ``bas
 the ``identify`` extra). ``data`` (:func:`~armdyn.identify.data.read_data`, a measured
 motion from CSV or .npz), ``filtering`` (resampling, zero-phase low-pass, differentiation
 and the regressor's parallel filtering) and ``fit`` (:func:`~armdyn.identify.fit.identify`,
-ols or wls on the base regressor, as an :class:`~armdyn.identify.fit.Identification`).
+ols or wls on the base regressor, or ``consistent``: every standard parameter with each
+body physically consistent, :mod:`~armdyn.identify.consistent`, needs cvxpy; as an
+:class:`~armdyn.identify.fit.Identification`).
 DESIGN.md, Identification, is the contract.
 """

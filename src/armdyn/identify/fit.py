@@ -6,12 +6,19 @@
 σ² (Y_bᵀ Y_b)⁻¹, relative standard deviation 100 σ_β / |β| %. ``wls``: each joint's rows
 weighted by 1 / σ_j, σ_j² its residual variance after an OLS pass (Swevers, Gautier).
 NRMSE per joint: RMS(τ̂ − τ) / std(τ), of the fit and of the robot's own parameters, on the
-held-out data (``validate``, ``validate_with``) or on the fitted data. ``consistent``
-(physically consistent fits) is not in this version.
+held-out data (``validate``, ``validate_with``) or on the fitted data.
+
+``consistent`` (:func:`~armdyn.identify.consistent.consistent_fit`) fits every standard
+parameter π with each body physically consistent; its base parameters are β = K π, their
+σ % the same OLS formula at that point (σ² = |τ − Y_b β|² / (N − r), covariance
+σ² (Y_bᵀ Y_b)⁻¹: the spread an unconstrained fit would have there), its NRMSE that of π.
+For ols and wls, π is the standard vector nearest the robot's own π0 (Euclidean) that has
+the fitted base parameters: π0 + K⁺ (β − K π0), so K π = β and Y π = Y_b β.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -19,15 +26,47 @@ import numpy as np
 
 from armdyn.errors import ConfigurationError
 from armdyn.identify.base import base_parameters
+from armdyn.identify.consistent import consistent_fit
 from armdyn.identify.data import Data, DataError, read_data
-from armdyn.identify.filtering import prepare
+from armdyn.identify.filtering import prepare, uniform
 from armdyn.identify.parameters import friction_kinds, standard_parameters
 from armdyn.identify.regressor import regressor
 from armdyn.robot.model import Robot, load
 
-METHODS = ("ols", "wls")
+METHODS = ("ols", "wls", "consistent")
 ILL_CONDITIONED = 1e5  # a base regressor's condition number above this is reported
 WORST = 3  # worst-determined parameters named when ill-conditioned
+
+
+@dataclass(frozen=True, eq=False)
+class Series:
+    """The torques along the motion fitted, then the validation motion, for plotting.
+
+    Attributes:
+        t: Times, (count,) [s]; a second file's (``validate_with``) shifted to start one
+            sampling interval after the first's end.
+        measured: The measured torques, (count, n) [N·m or N] (filtered where the fit was).
+        fitted: Those of the identified parameters, (count, n).
+        nominal: Those of the robot's own parameters, (count, n).
+        validation_start: The index of the first validation sample; None: no validation.
+    """
+
+    t: np.ndarray
+    measured: np.ndarray
+    fitted: np.ndarray
+    nominal: np.ndarray
+    validation_start: int | None
+
+    def __post_init__(self) -> None:
+        """Check that the series have a row per time and the same shape."""
+        shape = self.measured.shape
+        if self.t.shape != shape[:1] or self.fitted.shape != shape or self.nominal.shape != shape:
+            raise ValueError(
+                f"t {self.t.shape}, measured {shape}, fitted {self.fitted.shape}, nominal "
+                f"{self.nominal.shape} differ"
+            )
+        if self.validation_start is not None and not 0 < self.validation_start < shape[0]:
+            raise ValueError(f"validation_start {self.validation_start} is outside (0, {shape[0]})")
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,7 +74,7 @@ class Identification:
     """The result of :func:`identify`; its fields are the JSON of ``armdyn identify --json``.
 
     Attributes:
-        robot: The robot's name.
+        robot_name: The robot's name (the JSON's "robot"; ``robot`` is the identified Robot).
         samples: Samples used in the fit.
         locked: Joints the data leaves out, locked at 0.
         parameters: The standard parameters' names.
@@ -44,10 +83,15 @@ class Identification:
         condition: The base regressor's condition number (None: singular).
         nrmse_fit: Per joint, NRMSE of the fitted parameters (validation data if any).
         nrmse_nominal: Per joint, NRMSE of the robot's own parameters.
-        method: "ols" or "wls".
+        method: "ols", "wls" or "consistent".
+        values: π, the p standard parameters identified, in the order of ``parameters``
+            (module docstring); not in the JSON.
+        nominal: π0, the robot's own standard parameters; not in the JSON.
+        model_robot: The Robot the fit used (joints the data leaves out locked).
+        series: The torques along the data, measured and predicted (:class:`Series`).
     """
 
-    robot: str
+    robot_name: str
     samples: int
     locked: list[str]
     parameters: list[str]
@@ -56,6 +100,17 @@ class Identification:
     nrmse_fit: list[float]
     nrmse_nominal: list[float]
     method: str
+    values: np.ndarray
+    nominal: np.ndarray
+    model_robot: Robot
+    series: Series
+
+    @property
+    def robot(self) -> Robot:
+        """The identified robot: ``model_robot`` with the inertias and drive of ``values``."""
+        from armdyn.identify.physical import identified_robot
+
+        return identified_robot(self.model_robot, self.parameters, self.values)
 
     @property
     def ill_conditioned(self) -> bool:
@@ -83,30 +138,40 @@ class Identification:
             "nrmse_nominal",
             "method",
         )
-        return {k: getattr(self, k) for k in keys}
+        return {k: getattr(self, "robot_name" if k == "robot" else k) for k in keys}
 
 
 def _rows(robot: Robot, data: Data, friction, armature: bool, cutoff) -> tuple:
-    """Return (Y, τ) of ``data``, filtered in parallel and trimmed: (count, n, p), (count, n)."""
+    """Return (t, Y, τ) of ``data``, filtered in parallel and trimmed (count rows each)."""
     motion = prepare(data, cutoff)
     Y = regressor(robot, motion.q, motion.qd, motion.qdd, friction, armature).Y
     Y = motion.filter(Y.reshape(motion.q.shape[0], robot.n, -1))
-    return Y[motion.keep], motion.tau[motion.keep]
+    t = data.t if motion.sos is None else uniform(data.t, data.t[:, None])[1][:, 0]
+    return t[motion.keep], Y[motion.keep], motion.tau[motion.keep]
 
 
-def _deviations(Yw: np.ndarray, variance: float) -> np.ndarray:
-    """Return σ_β, sqrt of diag(σ² (Y_wᵀ Y_w)⁻¹): inf for a parameter in Y_w's null space."""
-    _, s, Vt = np.linalg.svd(Yw, full_matrices=False)
-    determined = s > s[0] * max(Yw.shape) * np.finfo(float).eps
+def _reduced(Y: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return (R, c), |Y x − b|² = |R x − c|² + const: the R-factor of [Y b], for tall Y."""
+    p = Y.shape[1]
+    if Y.shape[0] <= p:
+        return Y, b
+    R = np.linalg.qr(np.column_stack([Y, b]), mode="r")
+    return R[:p, :p], R[:p, p]
+
+
+def _condition(s: np.ndarray) -> float | None:
+    return float(s[0] / s[-1]) if s.size and s[-1] > 0 and np.isfinite(s[0] / s[-1]) else None
+
+
+def _deviations(R: np.ndarray, rows: int, variance: float) -> np.ndarray:
+    """Return σ_β, sqrt of diag(σ² (Y_wᵀ Y_w)⁻¹) from Y_w's R-factor: inf in its null space."""
+    _, s, Vt = np.linalg.svd(R, full_matrices=False)
+    determined = s > s[0] * max(rows, R.shape[1]) * np.finfo(float).eps
     V = Vt[determined].T / s[determined]
     std = np.sqrt(variance * np.sum(V**2, axis=1))
     null = Vt[~determined]
     std[np.any(np.abs(null) > 1e-8, axis=0)] = np.inf
     return std
-
-
-def _finite(x: float) -> float | None:
-    return x if np.isfinite(x) else None
 
 
 def nrmse(predicted: np.ndarray, measured: np.ndarray) -> list[float]:
@@ -124,6 +189,7 @@ def identify(
     validate: float | None = None,
     validate_with: Any = None,
     cutoff: float | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> Identification:
     """Identify the base parameters of ``robot`` from DATA (module docstring).
 
@@ -132,25 +198,29 @@ def identify(
         data: A DATA file's path (CSV or .npz) or a :class:`~armdyn.identify.data.Data`.
         friction: Friction kinds (see :func:`~armdyn.identify.parameters.friction_kinds`).
         armature: Whether the armature Ia is a parameter.
-        method: "ols" or "wls".
+        method: "ols", "wls" or "consistent" (module docstring).
         validate: The fraction of the series held out at its end for validation.
         validate_with: A second DATA file (or Data) for validation.
         cutoff: The low-pass cutoff [Hz] (see :func:`~armdyn.identify.filtering.prepare`).
+        progress: Called with a short message at each stage of long work (None: silent).
 
     Raises:
         ConfigurationError: An unknown method, a bad fraction, both validations.
         DataError: Bad data, or too few samples for the base parameters.
+        MissingDependencyError: scipy (or, for consistent, cvxpy) is not installed.
+        SolverError: The consistent fit's solver failed.
     """
     friction = friction_kinds(friction)
     if method not in METHODS:
-        why = "is not in this version" if method == "consistent" else "is not a method"
+        allowed = {"value": method, "allowed": list(METHODS)}
         raise ConfigurationError(
-            f"method '{method}' {why}; ols or wls", value=method, allowed=list(METHODS)
+            f"method '{method}' is not a method; {', '.join(METHODS)}", **allowed
         )
     if validate is not None and validate_with is not None:
         raise ConfigurationError("validate and validate_with: give one", value=validate)
     if validate is not None and not 0 < validate < 1:
         raise ConfigurationError(f"validate {validate}: a fraction in (0, 1)", value=validate)
+    say = progress or (lambda message: None)
     robot = robot if isinstance(robot, Robot) else load(robot)
     joints = robot.joint_names
     data = data if isinstance(data, Data) else read_data(data, joints)
@@ -158,20 +228,28 @@ def identify(
         from armdyn.robot.lock import lock_joints
 
         robot = lock_joints(robot, dict.fromkeys(data.locked, 0.0))
+    say("finding the base parameters")
     base = base_parameters(robot, friction, armature)
-    Y, tau = _rows(robot, data, friction, armature, cutoff)
+    say(f"building the regressor of {data.count} samples")
+    t, Y, tau = _rows(robot, data, friction, armature, cutoff)
+    start = None
     if validate_with is not None:
         check = (
             validate_with if isinstance(validate_with, Data) else read_data(validate_with, joints)
         )
         if check.joints != data.joints:
             raise DataError(f"{check.source}: joints {check.joints}; {data.joints} are measured")
-        Yv, tauv = _rows(robot, check, friction, armature, cutoff)
+        say(f"building the regressor of {check.count} validation samples")
+        tv, Yv, tauv = _rows(robot, check, friction, armature, cutoff)
+        step = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+        shown = np.concatenate([t, tv - tv[0] + t[-1] + step])
+        start = t.size
     elif validate is not None:
         split = int(round(Y.shape[0] * (1 - validate)))
         Y, Yv, tau, tauv = Y[:split], Y[split:], tau[:split], tau[split:]
+        shown, start = t, split
     else:
-        Yv, tauv = Y, tau
+        Yv, tauv, shown = Y, tau, t
     count, n, r = Y.shape[0], robot.n, len(base.names)
     if count * n <= r or Yv.shape[0] < 1:
         raise DataError(
@@ -179,17 +257,32 @@ def identify(
             f"parameters need more than {r}",
             value=count,
         )
-    Yb, b = base.columns(Y.reshape(count * n, -1)), tau.reshape(-1)
+    Ys, b = Y.reshape(count * n, -1), tau.reshape(-1)
+    nominal = standard_parameters(robot, friction, armature)
     weights = np.ones(count * n)
-    beta = np.linalg.lstsq(Yb, b, rcond=None)[0]
-    if method == "wls":
-        residual = (b - Yb @ beta).reshape(count, n)
-        sigma = np.sqrt(np.maximum(np.sum(residual**2, axis=0) / max(count - 1, 1), 1e-300))
-        weights = np.tile(1.0 / sigma, count)
-        beta = np.linalg.lstsq(Yb * weights[:, None], b * weights, rcond=None)[0]
-    Yw, bw = Yb * weights[:, None], b * weights
-    variance = float(np.sum((bw - Yw @ beta) ** 2)) / (count * n - r)
-    std = _deviations(Yw, variance)
+    say(f"fitting {r} base parameters ({method}) to {count * n} equations")
+    if method == "consistent":  # one pass over the rows: Y_b's R-factor follows from Y's
+        R, c = _reduced(Ys, b)
+        Rb = Rw = _reduced(base.columns(R), c)[0]
+        torque = float(np.sqrt(np.mean(b**2)))
+        bodies = robot.model.njoints - 1
+        values = consistent_fit(R, c, nominal, base.standard, bodies, count, torque)
+        beta = base.values(values)
+    else:
+        Yb = base.columns(Ys)
+        Rb, cb = _reduced(Yb, b)
+        Rw = Rb
+        beta = np.linalg.lstsq(Rb, cb, rcond=None)[0]
+        if method == "wls":
+            residual = (b - Yb @ beta).reshape(count, n)
+            sigma = np.sqrt(np.maximum(np.sum(residual**2, axis=0) / max(count - 1, 1), 1e-300))
+            weights = np.tile(1.0 / sigma, count)
+            Rw, cw = _reduced(Yb * weights[:, None], b * weights)
+            beta = np.linalg.lstsq(Rw, cw, rcond=None)[0]
+        K = base.matrix
+        values = nominal + np.linalg.pinv(K) @ (beta - K @ nominal)
+    variance = float(np.sum((weights * (b - Ys @ values)) ** 2)) / (count * n - r)
+    std = _deviations(Rw, count * n, variance)
     entries = [
         {
             "name": name,
@@ -199,18 +292,25 @@ def identify(
         }
         for name, text, v, s in zip(base.names, base.combinations, beta, std)
     ]
-    Yvb = base.columns(Yv.reshape(-1, Yv.shape[-1]))
-    nominal = standard_parameters(robot, friction, armature)
-    fitted = (Yvb @ beta).reshape(tauv.shape)
-    own = (Yv.reshape(-1, Yv.shape[-1]) @ nominal).reshape(tauv.shape)
+    parts = [(Y, tau)] if start is None else [(Y, tau), (Yv, tauv)]
+    measured = np.vstack([torques for _, torques in parts])
+    fitted, own = (
+        np.vstack([(Z.reshape(-1, Z.shape[-1]) @ pi).reshape(Z.shape[:2]) for Z, _ in parts])
+        for pi in (values, nominal)
+    )
+    held = slice(start or 0, None)  # the validation rows (all when there are none)
     return Identification(
-        robot=robot.name,
+        robot_name=robot.name,
         samples=count,
         locked=list(data.locked),
         parameters=list(base.standard),
         base=entries,
-        condition=_finite(float(np.linalg.cond(Yb))),
-        nrmse_fit=nrmse(fitted, tauv),
-        nrmse_nominal=nrmse(own, tauv),
+        condition=_condition(np.linalg.svd(Rb, compute_uv=False)),
+        nrmse_fit=nrmse(fitted[held], measured[held]),
+        nrmse_nominal=nrmse(own[held], measured[held]),
         method=method,
+        values=values,
+        nominal=nominal,
+        model_robot=robot,
+        series=Series(shown, measured, fitted, own, start),
     )

@@ -1,8 +1,12 @@
 """The regressor Y(q, q̇, q̈) of τ = Y π, for one sample or a batch.
 
-The rigid-body block is Pinocchio's ``computeJointTorqueRegressor`` (one call per sample,
-the only loop over samples); the drive columns (armature q̈_i, viscous q̇_i, Coulomb
-sign(q̇_i), offset 1) are filled for the whole batch at once. The parameters' names and
+The rigid-body block is Pinocchio's ``computeJointTorqueRegressor`` (one call per sample)
+for fewer than :data:`armdyn.identify.kernel.MIN_BATCH` samples, and from there the
+robot's compiled regressor (:mod:`armdyn.identify.kernel`: the same recursion printed as
+C, checked against Pinocchio before use) where it has one (see
+:func:`~armdyn.identify.kernel.why_not`; otherwise the Pinocchio loop). The drive
+columns (armature q̈_i, viscous q̇_i, Coulomb sign(q̇_i), offset 1) are filled for the
+whole batch at once. The parameters' names and
 order are :mod:`armdyn.identify.parameters`'; with :func:`standard_parameters` π of the
 robot's own model, Y π equals ``pinocchio.rnea`` (armature included).
 """
@@ -17,6 +21,7 @@ import pinocchio as pin
 
 from armdyn.dynamics.form import as_samples
 from armdyn.errors import ConfigurationError
+from armdyn.identify.kernel import MIN_BATCH, kernel_for
 from armdyn.identify.parameters import (
     INERTIAL,
     drive_kinds,
@@ -100,9 +105,13 @@ def regressor(
     Q, QD, QDD = (np.atleast_2d(a) for a in (q, qd, qdd))
     count, rigid = Q.shape[0], len(INERTIAL) * (model.njoints - 1)
     Y = np.zeros((count, model.nv, len(names)))
-    data = model.createData()
-    for k in range(count):  # the one loop over samples
-        Y[k, :, :rigid] = pin.computeJointTorqueRegressor(model, data, Q[k], QD[k], QDD[k])
+    kernel = kernel_for(robot) if count >= MIN_BATCH else None
+    if kernel is not None:
+        kernel.fill(Y, np.ascontiguousarray(np.hstack([Q, QD, QDD])))
+    else:
+        data = model.createData()
+        for k in range(count):  # the one loop over samples
+            Y[k, :, :rigid] = pin.computeJointTorqueRegressor(model, data, Q[k], QD[k], QDD[k])
     columns = {
         "Ia": lambda v: QDD[:, v],
         "Fv": lambda v: QD[:, v],
