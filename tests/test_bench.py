@@ -24,6 +24,10 @@ CASES = {
     "panda-batch-pin",
     "derive-3link",
     "derive-4link",  # derive-6link but with --quick
+    "regressor-panda",
+    "identify-panda-ols",  # and identify-panda-consistent without --quick
+    "opspace-ur5",
+    "opspace-ur5-single",
     "main-job",
     "dpend-closed",
     "dpend-lambdify",

@@ -131,7 +131,7 @@ def test_wrong_solution_cli_text_and_json(tmp_path, capsys):
 
 BAD = {
     "wrong shape": (lambda d: d.update(M=[r[:3] for r in d["M"][:2]]), "M must be 3×3"),
-    "G missing": (lambda d: d.pop("G"), "G is missing"),
+    "no term": (lambda d: [d.pop(k) for k in "MBCG"], "none of the keys M, B, C, G, J, Lambda, p"),
     "unknown symbol": (lambda d: d["G"].__setitem__(0, "m1*gg"), "G[1] (G1): unknown symbol"),
     "syntax error": (lambda d: d["C"][1].__setitem__(2, "m3*(L2"), "C[2][3] (b_233): syntax"),
     "attribute": (lambda d: d["M"][0].__setitem__(1, "m1.evalf()"), "M[1][2] (m12)"),

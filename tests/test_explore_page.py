@@ -180,3 +180,52 @@ def test_screenshot_for_the_readme(open_explorers, tmp_path):
     page.set("data-rate", [0.0, 0.0, 0.0])
     page.page.set_viewport_size(size)
     page.assert_clean("default screenshot")
+
+
+@DEFAULT_GROUP
+def test_planar_page_shows_the_tips_lambda_live(open_explorers):
+    """The default (planar) page's Λ cells and ellipse against armdyn.operational_space."""
+    from armdyn.opspace.space import operational_space
+
+    robot = armdyn.load(None)
+    page = open_explorers(None)
+    status = page.page.evaluate("() => document.getElementById('lambda-panel').dataset.selfTest")
+    assert status == "pass", f"default: the page's Λ self-test {status}"
+    for q in ([0.4, -0.9, 1.3], [1.1, 0.7, -1.6], [-2.0, 2.4, 0.3]):
+        page.set("data-joint", q)
+        want = operational_space(robot, np.array(q)).Lambda
+        cells = page.read("[data-lambda]", "data-lambda")
+        assert sorted(cells) == ["Lambda11", "Lambda12", "Lambda21", "Lambda22"], sorted(cells)
+        for i in range(2):
+            for j in range(2):
+                text, value = cells[f"Lambda{i + 1}{j + 1}"]
+                case = f"default q = {q}: Lambda{i + 1}{j + 1}"
+                assert abs(float(value) - want[i, j]) <= REL * np.abs(want).max(), (
+                    f"{case} = {value}, armdyn.operational_space {want[i, j]}"
+                )
+                assert abs(float(text) - want[i, j]) <= 1e-5 * np.abs(want).max(), case
+        masses = page.page.evaluate(
+            "() => document.querySelector('[data-ellipse]').dataset.masses.split(',').map(Number)"
+        )
+        low, high = np.linalg.eigvalsh(want)
+        assert masses == pytest.approx([low, high], rel=1e-9), f"default q = {q}: ellipse axes"
+        angle = float(
+            page.page.evaluate("() => document.querySelector('[data-ellipse]').dataset.angle")
+        )
+        u = np.array([np.cos(angle), np.sin(angle)])  # the major axis: the largest effective mass
+        assert 1.0 / (u @ np.linalg.solve(want, u)) == pytest.approx(high, rel=1e-9), (
+            f"default q = {q}: the ellipse's major axis is along the largest effective mass"
+        )
+    page.set("data-joint", [0.0, 0.0, 0.0])  # stretched out: J M⁻¹ Jᵀ is singular
+    singular = page.page.evaluate("() => document.getElementById('lambda-panel').dataset.singular")
+    assert singular == "1", "default q = 0: Λ is shown as singular"
+    page.assert_clean("default Λ")
+
+
+def test_only_planar_pages_carry_the_lambda_panel():
+    from armdyn.viz.explore import opspace_data
+
+    data = opspace_data(armdyn.load(None))
+    assert (data["frame"], data["task"], data["rows"]) == ("tip", "xy", [0, 1]), data
+    assert len(data["selfTest"]) >= 2, "the page's Λ self-test has configurations"
+    assert opspace_data(armdyn.load("erd:ur5")) is None, "erd:ur5 is not planar: no Λ panel"

@@ -29,6 +29,8 @@ NAMES = (
     "03_your_own_arm.ipynb",
     "04_real_robots.ipynb",
     "05_dh_arms.ipynb",
+    "06_identification.ipynb",
+    "07_operational_space.ipynb",
 )
 MAX_BYTES = 1_000_000  # a stored notebook is text and code only
 CELL_TIMEOUT = 600  # [s] per cell; the whole notebook takes well under a minute

@@ -175,7 +175,7 @@ def test_payload_in_a_file_executes_nothing(tmp_path, payload):
     [
         (lambda d: d.update(M=[row for row in d["M"][:2]]), "M must be 3×3 (3 rows of 3"),
         (lambda d: d.update(M=[r[:2] for r in d["M"]]), "row M[1] has 2 entries"),
-        (lambda d: d.pop("G"), "G is missing"),
+        (lambda d: [d.pop(k) for k in "MBCG"], "none of the keys M, B, C, G, J, Lambda, p"),
         (lambda d: d.update(G=[[x] for x in d["G"]]), "G must be a flat array of 3"),
         (lambda d: d.update(G=d["G"][:2]), "it has 2 items"),
         (lambda d: d.update(B="0"), "B must be 3×3"),

@@ -24,6 +24,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import pinocchio as pin
 
+from armdyn.bench.opspace import opspace_cases
 from armdyn.check.planar3 import SeedParameters, seed_explicit
 from armdyn.dynamics.engines import build_closed_form, explicit_form
 from armdyn.robot.model import load
@@ -257,6 +258,7 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None) 
     for n in (3, 4) if quick else (3, 6):
         say(f"derive-{n}link")
         results.append(_derive(f"derive-{n}link", n, 1 if quick else 3))
+    results += opspace_cases(quick, say, median_us, make_result)
     say("main-job")
     results.append(_main_job(1 if quick else 3))
     rtb_result = _rtb(three, count, reps)

@@ -6,7 +6,10 @@ dropped, or the Christoffel symbols with + on the third partial derivative. Each
 decided numerically at the sample configurations of the check, with the check's own
 tolerance (relative to the largest magnitude of the term), so it works for any robot; the
 symbolic difference is used only to name a missing monomial. A term gets at most one
-diagnosis, and a term none of these explains gets none: nothing is guessed.
+diagnosis, and a term none of these explains gets none: nothing is guessed. The
+operational-space terms J, Lambda and p get the ones that fit them (sign, factor,
+transposed for a square J, swapped, missing-term for J), decided at the samples where
+they are judged.
 """
 
 from __future__ import annotations
@@ -19,8 +22,8 @@ import numpy as np
 import sympy as sp
 
 from armdyn.check.flipped import flipped_christoffel, mass_derivatives
-from armdyn.check.solution import Solution
-from armdyn.dynamics.form import ExplicitForm, entry_name, pairs
+from armdyn.check.solution import ALL_TERMS, Solution, term_entry_name
+from armdyn.dynamics.form import ExplicitForm, pairs
 from armdyn.robot.model import Robot
 from armdyn.symbolic.formats import to_solution_syntax
 
@@ -33,7 +36,7 @@ KINDS = (
     "missing-term",
     "christoffel-sign",
 )
-TERMS = ("M", "B", "C", "G")
+TERMS = ALL_TERMS  # M, B, C, G, J, Lambda, p
 _RATIONAL_DENOMINATOR = 12  # a factor is named as p/q with q up to this when it is one
 _RATIONAL_TOL = 1e-9  # relative: how close a factor must be to p/q to be named so
 
@@ -44,8 +47,8 @@ class Diagnosis:
 
     Attributes:
         kind: One of KINDS.
-        term: ``"M"``, ``"B"``, ``"C"`` or ``"G"``.
-        entries: The wrong entries it explains, by name (m12, 2b_112, G1).
+        term: ``"M"``, ``"B"``, ``"C"``, ``"G"``, ``"J"``, ``"Lambda"`` or ``"p"``.
+        entries: The wrong entries it explains, by name (m12, 2b_112, G1, J12).
         message: The explanation in the explicit form's terms.
     """
 
@@ -97,7 +100,7 @@ class _Term:
         self.wrong, self.n = wrong, n
 
     def name(self, cell: tuple[int, int]) -> str:
-        return entry_name(self.term, cell[0], cell[1], self.n)
+        return term_entry_name(self.term, cell[0], cell[1], self.n)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -163,19 +166,20 @@ def _factor(t: _Term) -> tuple[str, str] | None:
     )
 
 
-_TRANSPOSED = {"M": "m_ij", "B": "2 b_ijk", "C": "b_ijj"}
+_TRANSPOSED = {"M": "m_ij", "B": "2 b_ijk", "C": "b_ijj", "J": "∂x_i/∂q_j"}
 
 
 def _transposed(t: _Term) -> tuple[str, str] | None:
-    if t.term == "G" or t.yours.shape[1] != t.yours.shape[2] or t.n < 2:
+    if t.term not in _TRANSPOSED or t.yours.shape[1] != t.yours.shape[2] or t.n < 2:
         return None
     if not t.close(t.yours, t.expected.transpose(0, 2, 1)):  # the whole term, not part
         return None
     also = ""
     if t.wrong_close(-t.expected):
         also = f" (for this robot {t.term}ᵀ = −{t.term}, so it is also {t.term} negated)"
+    row = "row i (task row x_i)" if t.term == "J" else "row τi"
     return "transposed", (
-        f"your {t.term} is transposed: row τi must hold "
+        f"your {t.term} is transposed: {row} must hold "
         f"{_TRANSPOSED[t.term]}, yours holds column i there{also}"
     )
 
@@ -282,6 +286,7 @@ def diagnose(
     *,
     rel_tol: float,
     differences: Mapping[str, Difference | None] | None = None,
+    task_terms: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> tuple[Diagnosis, ...]:
     """Explain the wrong entries of a checked solution, at most one diagnosis per term.
 
@@ -295,12 +300,17 @@ def diagnose(
         rel_tol: The check's tolerance, relative to each term's largest magnitude.
         differences: Per wrong entry's name, yours − expected and the expected entry
             symbolically (parameter arms), used only to name a missing monomial.
+        task_terms: Per operational-space term present (J, Lambda, p), Pinocchio's values
+            (N, rows, cols) and the (N,) mask of the samples at which it is judged.
 
     Returns:
-        The diagnoses in the order M, B, C, G; empty when nothing fits.
+        The diagnoses in the order M, B, C, G, J, Lambda, p; empty when nothing fits.
     """
     n = robot.n
     refs = {"M": expected.M, "B": expected.B, "C": expected.C, "G": expected.G[:, :, None]}
+    judged = {t: np.ones(len(q), dtype=bool) for t in refs}
+    for term, (values, mask) in (task_terms or {}).items():
+        refs[term], judged[term] = values, np.asarray(mask, dtype=bool)
     flipped: tuple[np.ndarray, np.ndarray] | None = None
     out = []
     for term in TERMS:
@@ -312,11 +322,14 @@ def diagnose(
         ]
         if not wrong:
             continue
-        ref = refs[term]
+        keep = judged[term]
+        ref = refs[term][keep]
+        if not len(ref):
+            continue
         mine = np.empty_like(ref)
         for e, _ in entries:
             entry = solution.entries[e]
-            mine[:, entry.row, entry.col] = yours[e]
+            mine[:, entry.row, entry.col] = yours[e][keep]
         scale = float(np.max(np.abs(ref))) if ref.size else 0.0
         t = _Term(term, mine, ref, rel_tol * (scale if scale > 0 else 1.0), wrong, n)
         found = None

@@ -18,32 +18,41 @@ from typing import Any
 
 import sympy as sp
 
+from armdyn.dynamics.form import entry_name
 from armdyn.errors import SolutionError, near_names
 from armdyn.symbolic.notation import allowed_names, known_symbol
+from armdyn.symbolic.opspace import OPSPACE_TERMS, opspace_name
 
 MAX_ENTRY_CHARS = 20_000  # characters of one entry
 MAX_DEPTH = 100  # nesting levels (chains of + − and of * / count as one level)
 MAX_EXPONENT = 16  # |exponent| of a power; exponents must be numbers
 MAX_INTEGER_BITS = 1024  # size of an exact integer power such as 2**10
 _FUNCTIONS = {"sin": sp.sin, "cos": sp.cos}
+ALL_TERMS = ("M", "B", "C", "G", "J", "Lambda", "p")  # the keys a solution file may hold
+VECTORS = ("G", "p")  # the terms that are flat arrays
 _BINARY = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow)
+
+
+def term_entry_name(term: str, row: int, col: int, n: int) -> str:
+    """Return the name of an entry (0-based): m12, 2b_123, b_122, G1, J12, Lambda12, p1."""
+    return opspace_name(term, row, col) if term in OPSPACE_TERMS else entry_name(term, row, col, n)
 
 
 @dataclass(frozen=True)
 class SolutionEntry:
     """One entry of a solution file, as written (``text``) and parsed (``expr``)."""
 
-    term: str  # "M", "B", "C" or "G"
+    term: str  # "M", "B", "C", "G", "J", "Lambda" or "p"
     row: int  # 0-based
-    col: int  # 0-based (0 for G)
-    name: str  # the entry's name: m12, 2b_312, b_122, G3
+    col: int  # 0-based (0 for G and p)
+    name: str  # the entry's name: m12, 2b_312, b_122, G3, J12, Lambda21, p1
     text: str
     expr: sp.Expr
 
     @property
     def position(self) -> tuple[int, ...]:
-        """The 1-based position: (i, j) for M, B, C; (i,) for G."""
-        return (self.row + 1,) if self.term == "G" else (self.row + 1, self.col + 1)
+        """The 1-based position: (i, j) for M, B, C, J, Lambda; (i,) for G and p."""
+        return (self.row + 1,) if self.term in VECTORS else (self.row + 1, self.col + 1)
 
     @property
     def label(self) -> str:
@@ -53,11 +62,25 @@ class SolutionEntry:
 
 @dataclass(frozen=True)
 class Solution:
-    """A parsed solution file of an n-joint arm: every entry of M, B, C and G."""
+    """A parsed solution file of an n-joint arm: every entry of the terms it holds.
+
+    Attributes:
+        source: The file (or ``<python>``).
+        n: Number of joints.
+        entries: The entries of M, B, C, G, J, Lambda and p present, in that order.
+        task: The task of J, Lambda and p (``xy``, ``xyphi``), None when it has none.
+    """
 
     source: str
     n: int
     entries: tuple[SolutionEntry, ...]
+    task: str | None = None
+
+    @property
+    def terms(self) -> tuple[str, ...]:
+        """The terms present, in the order M, B, C, G, J, Lambda, p."""
+        present = {e.term for e in self.entries}
+        return tuple(t for t in ALL_TERMS if t in present)
 
 
 class _Builder:

@@ -1,12 +1,15 @@
-"""Checking a solution file against Pinocchio: every entry of M, B, C, G at the samples.
+"""Checking a solution file against Pinocchio: every entry it holds at the samples.
 
 Each entry of a parsed :class:`armdyn.check.solution.Solution` is evaluated numerically by
 :mod:`armdyn.codegen.evaluate` as one graph (no code generated) at the configurations of
 :func:`armdyn.check.crosscheck.sample_configurations`, with the robot's parameter values
 (L, r, m, Izz of each link and g, the y-component of gravity), and compared with
 :class:`~armdyn.dynamics.reference.PinocchioEngine`, relative to the largest magnitude of
-its term. Wrong entries of parameter arms also get ``yours − expected`` simplified from
-the symbolic derivation, in the solution-file syntax.
+its term. J, Lambda and p (the tip's operational space of a planar parameter arm) are
+compared with :mod:`armdyn.check.task_reference`: J at every sample, Lambda and p at the
+samples where J M⁻¹ Jᵀ is regular (the others are counted in a note). Wrong entries of
+parameter arms also get ``yours − expected`` simplified from the symbolic derivation
+(M, B, C, G and J), in the solution-file syntax.
 """
 
 from __future__ import annotations
@@ -21,8 +24,10 @@ import sympy as sp
 from armdyn.check.crosscheck import Samples, sample_configurations
 from armdyn.check.diagnose import Diagnosis, Difference, diagnose
 from armdyn.check.solution import Solution, SolutionEntry
+from armdyn.check.task_reference import regular_note, task_reference
 from armdyn.codegen.evaluate import evaluate
 from armdyn.codegen.sympy_ import from_sympy
+from armdyn.dynamics.eligibility import require_fixed_base
 from armdyn.dynamics.reference import PinocchioEngine
 from armdyn.errors import SolutionError
 from armdyn.limits import (
@@ -36,6 +41,7 @@ from armdyn.symbolic.derivation import derive
 from armdyn.symbolic.dh import table_values
 from armdyn.symbolic.formats import to_solution_syntax
 from armdyn.symbolic.notation import q_symbols, symbol
+from armdyn.symbolic.opspace import OPSPACE_TERMS, derive_opspace
 
 SOLUTION_TOL = 1e-9  # relative to the largest |entry| of the term over the samples
 
@@ -47,7 +53,7 @@ class EntryCheck:
     Attributes:
         entry: The entry's name (``m12``, ``2b_312``, ``b_122``, ``G3``).
         position: 1-based (i, j), or (i,) for G.
-        term: ``"M"``, ``"B"``, ``"C"`` or ``"G"``.
+        term: ``"M"``, ``"B"``, ``"C"``, ``"G"``, ``"J"``, ``"Lambda"`` or ``"p"``.
         ok: Whether it agrees at every sample.
         yours: The solution's value at the worst sample.
         expected: Pinocchio's value there.
@@ -78,6 +84,7 @@ class SolutionCheck:
     entries: tuple[EntryCheck, ...]
     notes: tuple[str, ...]
     diagnoses: tuple[Diagnosis, ...] = ()
+    task: str | None = None  # the task of J, Lambda, p when the solution holds them
 
     @property
     def ok(self) -> bool:
@@ -123,7 +130,8 @@ def _solution_values(robot: Robot, solution: Solution, q: np.ndarray) -> np.ndar
                 allowed=f"q1…q{robot.n}",
             )
     graph = from_sympy([e.expr for e in solution.entries], [*qs, *values])
-    return evaluate(graph, [*q.T, *(float(v) for v in values.values())], (q.shape[0],))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # Λ where s2 = 0
+        return evaluate(graph, [*q.T, *(float(v) for v in values.values())], (q.shape[0],))
 
 
 def _difference(
@@ -154,7 +162,7 @@ def check_solution(
     seed: int = 0,
     differences: bool | None = None,
 ) -> SolutionCheck:
-    """Compare every entry of a parsed solution with Pinocchio's explicit form.
+    """Compare every entry of a parsed solution with Pinocchio (explicit and task space).
 
     Args:
         robot: The robot the solution is for (parameter values come from it).
@@ -167,55 +175,59 @@ def check_solution(
     Raises:
         SolutionError: The solution uses a parameter symbol the robot has no value for.
     """
+    require_fixed_base(robot)  # a solution file is a fixed-base closed form
     smp = sample_configurations(robot, samples, seed)
     ref = PinocchioEngine(robot).batch(smp.q)
-    yours = _solution_values(robot, solution, smp.q)
     refs = {"M": ref.M, "B": ref.B, "C": ref.C, "G": ref.G[:, :, None]}
-    scales = {t: float(np.max(np.abs(a))) if a.size else 1.0 for t, a in refs.items()}
+    judged = {t: np.ones(len(smp.q), dtype=bool) for t in refs}
     notes: list[str] = []
+    task = solution.task or "xy"
+    opspace = [t for t in solution.terms if t in OPSPACE_TERMS]
+    if opspace:
+        tr = task_reference(robot, smp.q, task)
+        refs |= {"J": tr.J, "Lambda": tr.Lambda, "p": tr.p[:, :, None]}
+        judged |= {"J": judged["M"], "Lambda": tr.regular, "p": tr.regular}
+        if "Lambda" in opspace or "p" in opspace:
+            notes.append(regular_note(task, opspace, tr.regular))
+    yours = _solution_values(robot, solution, smp.q)
+    scales = {t: _scale(a[judged[t]]) for t, a in refs.items()}
     if differences is None:
         differences = (robot.arm is not None or robot.dh is not None) and (
             robot.n <= SYMBOLIC_MAX_DOF
         )
-    derivation = None
+    derived: dict[str, Any] = {}
     budget = [MAX_DIFFERENCES_TOTAL]
     results = []
     symbolic: dict[str, Difference | None] = {}
     for e, got in zip(solution.entries, yours):
-        expected = refs[e.term][:, e.row, e.col]
-        err = np.where(np.isfinite(got), np.abs(got - expected), np.inf)
-        worst = int(np.argmax(err))
-        scale = scales[e.term] if scales[e.term] > 0 else 1.0
-        ok = bool(err[worst] <= SOLUTION_TOL * scale)
+        where = np.flatnonzero(judged[e.term])
+        expected = refs[e.term][where, e.row, e.col]
+        mine = got[where]
+        err = np.where(np.isfinite(mine), np.abs(mine - expected), np.inf)
+        worst = int(np.argmax(err)) if len(err) else 0
+        ok = bool(err[worst] <= SOLUTION_TOL * scales[e.term]) if len(err) else True
         diff = None
-        if not ok and differences:
-            if derivation is None:
-                derivation = derive(robot)
-            symbolic[e.name] = _difference(robot, e, derivation, budget)
+        if not ok and differences and e.term not in ("Lambda", "p"):
+            kind = "J" if e.term == "J" else "MBCG"
+            if kind not in derived:
+                derived[kind] = derive_opspace(robot, task) if kind == "J" else derive(robot)
+            symbolic[e.name] = _difference(robot, e, derived[kind], budget)
             if symbolic[e.name] is not None:
                 diff = to_solution_syntax(sp.factor_terms(symbolic[e.name].difference), robot.n)
+        at = int(where[worst]) if len(where) else 0
         results.append(
             EntryCheck(
                 e.name,
                 e.position,
                 e.term,
                 ok,
-                float(got[worst]),
-                float(expected[worst]),
-                tuple(float(x) for x in smp.q[worst]),
+                float(got[at]) if len(where) else 0.0,
+                float(refs[e.term][at, e.row, e.col]) if len(where) else 0.0,
+                tuple(float(x) for x in smp.q[at]),
                 diff,
             )
         )
-    if any(not r.ok for r in results) and not differences:
-        notes.append(
-            "yours − expected is given symbolically only for arms from parameters "
-            f"of up to {SYMBOLIC_MAX_DOF} joints"
-        )
-    elif any(not r.ok and r.difference is None for r in results):
-        notes.append(
-            "yours − expected: difference too large to print where it is not given "
-            f"(more than {MAX_DIFFERENCE_TERMS} terms, or {MAX_DIFFERENCES_TOTAL} in all)"
-        )
+    notes += _difference_notes(results, differences)
     found = diagnose(
         robot,
         solution,
@@ -225,6 +237,7 @@ def check_solution(
         [r.ok for r in results],
         rel_tol=SOLUTION_TOL,
         differences=symbolic if differences else None,
+        task_terms={t: (refs[t], judged[t]) for t in opspace},
     )
     return SolutionCheck(
         robot=robot.name,
@@ -236,7 +249,36 @@ def check_solution(
         entries=tuple(results),
         notes=tuple(notes),
         diagnoses=found,
+        task=task if opspace else None,
     )
+
+
+def _scale(values: np.ndarray) -> float:
+    """Return the largest |value| (1 when there is none or it is 0): a term's scale."""
+    largest = float(np.max(np.abs(values))) if values.size else 0.0
+    return largest if largest > 0 else 1.0
+
+
+def _difference_notes(results: list[EntryCheck], differences: bool) -> list[str]:
+    """Return the notes on the symbolic differences of the wrong entries."""
+    notes = []
+    wrong = [r for r in results if not r.ok]
+    if any(r.term in ("Lambda", "p") for r in wrong):
+        notes.append(
+            "yours − expected is not given for Lambda and p (ratios of trigonometric sums)"
+        )
+    wrong = [r for r in wrong if r.term not in ("Lambda", "p")]
+    if wrong and not differences:
+        notes.append(
+            "yours − expected is given symbolically only for arms from parameters "
+            f"of up to {SYMBOLIC_MAX_DOF} joints"
+        )
+    elif any(r.difference is None for r in wrong):
+        notes.append(
+            "yours − expected: difference too large to print where it is not given "
+            f"(more than {MAX_DIFFERENCE_TERMS} terms, or {MAX_DIFFERENCES_TOTAL} in all)"
+        )
+    return notes
 
 
 def expanded_size(expr: sp.Expr) -> int:

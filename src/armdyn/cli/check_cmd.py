@@ -15,6 +15,7 @@ from pathlib import Path
 
 from armdyn.check import crosscheck, report
 from armdyn.cli.common import add_robot, load_robot
+from armdyn.errors import ArmdynError
 from armdyn.limits import DEFAULT_SAMPLES, check_work
 
 HELP = "cross-check the explicit form of ROBOT: independent solvers or a solution file"
@@ -27,8 +28,9 @@ examples:
   armdyn check --solution                        the shipped solution of the default arm
   armdyn check arm.toml --solution mine.toml --json
 
-A solution file is TOML with keys M, B, C, G: arrays of expression strings (G flat),
-in the names q1…qn, L1…, r1…, m1…, Izz1…, g, pi, c12/s123 shorthands, sin, cos.
+A solution file is TOML (or JSON) with any of the keys M, B, C, G, J, Lambda, p:
+arrays of expression strings (G and p flat; J, Lambda, p of the tip for --task), in the
+names q1…qn, L1…, r1…, m1…, Izz1…, g, pi, c12/s123 shorthands, sin, cos.
 exit status: 0 all agree, 1 a mismatch, 2 bad input.
 """
 
@@ -49,7 +51,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=_count,
         default=None,
         metavar="N",
-        help=f"random configurations (default {DEFAULT_SAMPLES}; zero and "
+        help=f"random configurations (default {DEFAULT_SAMPLES}, fewer if the work budget "
+        f"asks, at least {crosscheck.MIN_SAMPLES}; zero and "
         "±π/2 per joint are always added)",
     )
     parser.add_argument(
@@ -58,6 +61,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=0,
         metavar="S",
         help="seed of the random configurations (default 0)",
+    )
+    parser.add_argument(
+        "--task",
+        default=None,
+        metavar="TASK",
+        help="with --solution: the task of its J, Lambda, p: xy (x, y of the tip) or xyphi "
+        "(and q1+…+qn); default: the file's task key, else xy",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -76,15 +86,24 @@ def _count(text: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run the check; return 0 when everything agrees, 1 otherwise."""
-    robot = load_robot(args)
-    samples = DEFAULT_SAMPLES if args.samples is None else args.samples
-    check_work(robot.n, samples)
+    robot = load_robot(args, fixed_base=args.solution is not None)  # solutions: fixed bases
+    if args.samples is None:  # the default is fitted to the work budget
+        samples = crosscheck.fitted_samples(robot.n)
+    else:
+        samples = args.samples
+        check_work(robot.n, samples)
+    if args.task is not None and args.solution is None:
+        raise ArmdynError(
+            "--task is for --solution only; allowed: check ROBOT --solution FILE --task xy|xyphi",
+            value="--task",
+            allowed="--solution",
+        )
     if args.solution is not None:
         # both import sympy (~1 s), only to check a solution
         from armdyn.check.solution_check import check_solution
         from armdyn.check.solutionfile import read_solution
 
-        solution = read_solution(args.solution, robot.n)
+        solution = read_solution(args.solution, robot.n, task=args.task)
         result = check_solution(robot, solution, samples=samples, seed=args.seed)
         text = (
             report.solution_text(result)

@@ -14,6 +14,9 @@ the operational space formulation"). Without damping (λ = 0) a singular J M⁻�
 
 from __future__ import annotations
 
+import math
+import threading
+import weakref
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,6 +25,7 @@ import pinocchio as pin
 
 from armdyn.dynamics.form import as_samples
 from armdyn.errors import ArmdynError, ConfigurationError
+from armdyn.opspace.batch import batch_values
 from armdyn.opspace.frames import frame_id
 from armdyn.opspace.tasks import task_rows
 from armdyn.robot.model import Robot, load
@@ -79,31 +83,91 @@ def _conditioning(A: np.ndarray) -> float:
     return float(s[-1] / s[0]) if s[0] > 0 else 0.0
 
 
+@dataclass(frozen=True)
+class _Plan:
+    """What one (robot, frame, task) needs at each call, resolved once per thread."""
+
+    name: str
+    fid: int
+    task: str
+    rows: tuple[int, ...]
+    picks: list[int] | None  # rows to keep of the 6-row Jacobian (None: all six)
+    data: pin.Data
+    lower: tuple[np.ndarray, np.ndarray]  # indices below M's diagonal
+    eye: np.ndarray  # the n × n identity
+
+
+_LOCAL = threading.local()
+
+
+def _plan(robot: Robot, frame: str | None, task: str | None) -> _Plan:
+    """Return the kept :class:`_Plan` of (robot, frame, task), made on first use.
+
+    Frames and tasks are checked on every first use (an unknown one is never kept); the
+    plan is a function of the robot's model only, never of earlier results.
+    """
+    plans = getattr(_LOCAL, "plans", None)
+    if plans is None:
+        plans = _LOCAL.plans = weakref.WeakKeyDictionary()
+    kept = plans.get(robot)
+    if kept is None:
+        kept = plans[robot] = {}
+    hashable = isinstance(frame, str | None) and isinstance(task, str | None)
+    plan = kept.get((frame, task)) if hashable else None
+    if plan is None:
+        name, fid = frame_id(robot, frame)
+        task_name, rows = task_rows(robot, task)
+        n = robot.model.nv
+        plan = _Plan(
+            name,
+            fid,
+            task_name,
+            rows,
+            None if len(rows) == 6 else list(rows),
+            robot.model.createData(),
+            np.tril_indices(n, -1),
+            np.eye(n),
+        )
+        if hashable:
+            kept[(frame, task)] = plan
+    return plan
+
+
 def _one(
-    model: pin.Model,
-    data: pin.Data,
-    fid: int,
-    rows: tuple[int, ...],
-    q: np.ndarray,
-    qd: np.ndarray,
-    damping: float,
+    model: pin.Model, plan: _Plan, q: np.ndarray, qd: np.ndarray, damping: float
 ) -> tuple[dict[str, np.ndarray], bool]:
-    """Return the quantities at one (q, q̇) and whether J M⁻¹ Jᵀ is singular there."""
-    M = pin.crba(model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T
+    """Return the quantities at one (q, q̇) and whether J M⁻¹ Jᵀ is singular there.
+
+    M⁻¹ is Pinocchio's (computeMinverse). A rank-deficient J makes σ_min/σ_max of
+    J M⁻¹ Jᵀ round-off small, far below :data:`SINGULAR`, so the conditioning alone
+    decides (with m > n always singular).
+    """
+    data, fid = plan.data, plan.fid
+    Minv = pin.computeMinverse(model, data, q)
+    Minv[plan.lower] = Minv.T[plan.lower]
     G = pin.computeGeneralizedGravity(model, data, q).copy()
-    c = pin.rnea(model, data, q, qd, np.zeros(model.nv)) - G
-    J = pin.computeFrameJacobian(model, data, q, fid, WORLD)[list(rows)]
-    pin.forwardKinematics(model, data, q, qd, np.zeros(model.nv))
-    a = pin.getFrameClassicalAcceleration(model, data, fid, WORLD).vector
-    Jdot_qd = np.array(a)[list(rows)]
-    Minv_Jt = np.linalg.solve(M, J.T)
+    c = pin.nonLinearEffects(model, data, q, qd) - G
+    J = pin.computeFrameJacobian(model, data, q, fid, WORLD)
+    pin.forwardKinematics(model, data, q, qd, 0.0 * qd)
+    Jdot_qd = pin.getFrameClassicalAcceleration(model, data, fid, WORLD).vector
+    if plan.picks is not None:
+        J, Jdot_qd = J[plan.picks], Jdot_qd[plan.picks]
+    Minv_Jt = Minv @ J.T
     A = J @ Minv_Jt
-    m = len(rows)
-    singular = m > model.nv or np.linalg.matrix_rank(J) < m or _conditioning(A) < SINGULAR
-    if singular and damping == 0.0:
-        return {}, True
-    Lambda = np.linalg.inv(A + damping**2 * np.eye(m))
+    m = len(plan.rows)
+    if damping == 0.0:
+        if m > model.nv:
+            return {}, True
+        try:
+            Lambda = np.linalg.inv(A)
+            # 1 / (‖A‖_F ‖A⁻¹‖_F) ≤ σ_min/σ_max: only a small one needs the exact ratio
+            sure = float(np.vdot(A, A) * np.vdot(Lambda, Lambda)) <= SINGULAR**-2
+        except np.linalg.LinAlgError:
+            Lambda, sure = np.linalg.pinv(A), False
+        if not sure and _conditioning(A) < SINGULAR:
+            return {}, True
+    else:
+        Lambda = np.linalg.inv(A + damping**2 * np.eye(m))
     Lambda = (Lambda + Lambda.T) / 2
     Jbar = Minv_Jt @ Lambda
     values = {
@@ -111,7 +175,7 @@ def _one(
         "Jdot_qd": Jdot_qd,
         "Lambda": Lambda,
         "Jbar": Jbar,
-        "N": np.eye(model.nv) - Jbar @ J,
+        "N": plan.eye - Jbar @ J,
         "mu": Jbar.T @ c - Lambda @ Jdot_qd,
         "p": Jbar.T @ G,
     }
@@ -160,9 +224,14 @@ def operational_space(
     lam = _damping(damping)
     robot = robot if isinstance(robot, Robot) else load(robot)
     model = robot.model
-    name, fid = frame_id(robot, frame)
-    task, rows = task_rows(robot, task)
-    q = as_samples("q", q, model.nq)
+    plan = _plan(robot, frame, task)
+    n = model.nv
+    if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (n,):
+        q = q.copy()
+        if not math.isfinite(sum(q.tolist())):
+            q = as_samples("q", q, model.nq)
+    else:
+        q = as_samples("q", q, model.nq)
     qd = np.zeros_like(q) if qd is None else as_samples("qd", qd, model.nv)
     if qd.shape != q.shape:
         raise ConfigurationError(
@@ -170,43 +239,37 @@ def operational_space(
             value=qd.shape,
             allowed=q.shape,
         )
-    Q, QD = np.atleast_2d(q), np.atleast_2d(qd)
-    if Q.shape[0] == 0:
+    if q.shape[0] == 0:
         raise ConfigurationError(
             f"q has shape {q.shape}: no configuration; (n,) or (count, n) with count ≥ 1 "
             "is allowed",
             value=q.shape,
         )
-    data = model.createData()
-    results, singular = [], []
-    for k in range(Q.shape[0]):
-        values, bad = _one(model, data, fid, rows, Q[k], QD[k], lam)
-        results.append(values)
-        if bad:
-            singular.append(k)
+    if q.ndim == 1:
+        arrays, bad = _one(model, plan, q, qd, lam)
+        singular = [0] if bad else []
+    else:
+        arrays, where = batch_values(robot, plan.fid, plan.rows, q, qd, lam, SINGULAR)
+        singular = where.tolist()
     if singular:
         where = (
-            "q = (" + ", ".join(f"{x:g}" for x in Q[singular[0]]) + ")"
+            "q = (" + ", ".join(f"{x:g}" for x in q) + ")"
             if q.ndim == 1
             else "rows "
             + ", ".join(map(str, singular[:20]))
             + (" …" if len(singular) > 20 else "")
-            + " of the batch"
+            + f" of the batch ({len(singular)} of {q.shape[0]})"
         )
         raise SingularTaskError(
-            f"{robot.source}: J M⁻¹ Jᵀ of frame '{name}', task {task} "
-            f"({len(rows)} rows, {model.nv} joints) is singular at {where}; "
+            f"{robot.source}: J M⁻¹ Jᵀ of frame '{plan.name}', task {plan.task} "
+            f"({len(plan.rows)} rows, {model.nv} joints) is singular at {where}; "
             "a damping λ > 0 (--damping λ, e.g. --damping 0.01) gives the damped inverse",
             value=singular,
         )
-    keys = ("J", "Jdot_qd", "Lambda", "Jbar", "N", "mu", "p")
-    arrays = {k: np.stack([r[k] for r in results]) for k in keys}
-    if q.ndim == 1:
-        arrays = {k: v[0] for k, v in arrays.items()}
     return OperationalSpace(
         robot=robot.name,
-        frame=name,
-        task=task,
+        frame=plan.name,
+        task=plan.task,
         q=q,
         qd=qd,
         gravity=robot.gravity,

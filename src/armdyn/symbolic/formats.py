@@ -266,6 +266,9 @@ class _Latex(LatexPrinter):
         return rf"{mantissa} \cdot 10^{{{int(exponent)}}}" if exponent else mantissa
 
 
+LatexNotation = _Latex  # the course's notation in LaTeX (c_{12}, I_{zz_{1}}), for opspace
+
+
 def to_latex(d: Any) -> str:
     """Return LaTeX fragments (amsmath ``align*``) of the closed form."""
     printer = _Latex(d.n)

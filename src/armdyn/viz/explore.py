@@ -14,7 +14,10 @@ the symbolic entries (solution syntax) likewise. At load the page evaluates
 the largest magnitude of each term). A cell's text is 0 where its value is round-off, as in
 ``armdyn explicit`` (:data:`armdyn.check.report.ROUND_OFF` of the largest |entry| of M, B
 and C, or of G's scale: the largest |G_i| over the page's configurations, any direction of
-gravity); its ``data-value`` keeps the full value.
+gravity); its ``data-value`` keeps the full value. Pages of planar parameter files also
+show the tip's task-space inertia Λ (xy) live, its cells and its ellipse (a script of
+:mod:`armdyn.codegen.js` added after the page's own, self-tested against
+:func:`armdyn.operational_space` at load).
 """
 
 from __future__ import annotations
@@ -34,12 +37,15 @@ import numpy as np
 import pinocchio as pin
 
 from armdyn.check.report import ROUND_OFF
-from armdyn.codegen.js import closed_form_js
+from armdyn.codegen.js import OPSPACE_JS, closed_form_js
 from armdyn.dynamics.engines import explicit_form
 from armdyn.dynamics.form import entry_name, pairs
 from armdyn.dynamics.reference import gravity_scale
 from armdyn.dynamics.simulate import default_pose, joint_ranges
 from armdyn.files import atomic_write_text
+from armdyn.opspace.frames import frame_id
+from armdyn.opspace.space import SINGULAR, SingularTaskError, operational_space
+from armdyn.opspace.tasks import task_labels, task_rows
 from armdyn.robot.model import Robot, load
 from armdyn.symbolic.treeform import joint_axes
 from armdyn.viz.server import StopRequest, serve
@@ -117,6 +123,37 @@ def self_test_cases(robot: Robot) -> list[dict]:
         form = explicit_form(robot, q, engine="pinocchio")
         cases.append({"q": [float(x) for x in q], "values": flat_form(form)})
     return cases
+
+
+def opspace_data(robot: Robot) -> dict | None:
+    """Return what the page needs for the tip's live Λ, or None (not a planar arm).
+
+    For planar parameter files: the default frame (the tip) and task (xy), the tip's
+    joint and placement in that joint's frame, and the self-test's configurations with
+    Λ from :func:`armdyn.operational_space` (those where J M⁻¹ Jᵀ is not singular).
+    """
+    if robot.arm is None:
+        return None
+    name, fid = frame_id(robot, None)
+    task, rows = task_rows(robot, None)
+    frame = robot.model.frames[fid]
+    cases = []
+    for case in self_test_cases(robot):
+        try:
+            space = operational_space(robot, np.array(case["q"]))
+        except SingularTaskError:
+            continue
+        cases.append({"q": case["q"], "Lambda": [float(x) for x in np.ravel(space.Lambda)]})
+    return {
+        "frame": name,
+        "task": task,
+        "rows": list(rows),
+        "labels": list(task_labels(task)),
+        "joint": int(frame.parentJoint),
+        "tip": _column_major(frame.placement.homogeneous),
+        "singular": SINGULAR,
+        "selfTest": cases,
+    }
 
 
 def entry_names(n: int) -> dict[str, list]:
@@ -205,6 +242,7 @@ def page_data(
         "zoomOut": ZOOM_OUT,
         "live": live,
         "commands": [] if live else scene_commands(scene),
+        "opspace": opspace_data(robot),
     }
 
 
@@ -257,7 +295,11 @@ class Explorer:
             "CLOSED_FORM": self.code.source,
         }
         template = resources.files("armdyn").joinpath("data/explore.html")
-        return _PLACEHOLDER.sub(lambda m: parts[m.group(1)], template.read_text(encoding="utf-8"))
+        page = _PLACEHOLDER.sub(lambda m: parts[m.group(1)], template.read_text(encoding="utf-8"))
+        if data["opspace"] is None:
+            return page
+        head, tail, rest = page.rpartition("</body>")
+        return f"{head}<script>\n{OPSPACE_JS}</script>\n{tail}{rest}"
 
     def write(self, path: str | os.PathLike[str]) -> Path:
         """Write the self-contained page to ``path`` atomically; return the path."""
