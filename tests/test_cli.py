@@ -37,7 +37,8 @@ def test_explicit_json_equals_the_seed():
     assert result.returncode == 0, result.stderr
     out = json.loads(result.stdout)
     keys = {"robot", "joints", "q", "gravity", "engine", "engine_reason", "pairs", "M", "B", "C"}
-    assert set(out) == keys | {"G"}, "JSON keys"
+    assert set(out) == keys | {"G", "nq", "nv", "base"}, "JSON keys"
+    assert (out["nq"], out["nv"], out["base"]) == (3, 3, "fixed"), "a fixed base, nq = nv"
     assert out["joints"] == ["joint1", "joint2", "joint3"], "joints in q's order"
     assert out["engine"] == "closed-form", "one configuration, a C compiler: the closed form"
     assert out["engine_reason"] == "the robot's closed form, compiled to C", "why, stated"

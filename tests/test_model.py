@@ -11,7 +11,8 @@ import pytest
 
 import armdyn
 from armdyn.errors import InputFileError, ModelError, RobotNotFoundError
-from armdyn.robot.model import DEFAULT_SOURCE, erd_names, erd_urdf_path, load
+from armdyn.robot.erd import erd_names
+from armdyn.robot.model import DEFAULT_SOURCE, erd_urdf_path, load
 from armdyn.robot.params import random_arm
 from armdyn.robot.urdf import urdf_string
 
@@ -119,10 +120,18 @@ def test_unknown_erd_robot_lists_known():
     assert "double_pendulum" in info.value.allowed, "allowed: every loadable robot"
 
 
-def test_erd_floating_base_refused():
-    with pytest.raises(ModelError, match="erd:talos: has a floating base"):
-        load("erd:talos")
-    assert "talos" not in erd_names(), "floating-base robots are not offered"
+def test_erd_floating_base_loads_as_shipped_and_fixed_on_request():
+    floating, fixed = load("erd:talos"), load("erd:talos", base="fixed")
+    assert (floating.base, floating.nq, floating.n) == ("floating", 39, 38), "talos as shipped"
+    assert (fixed.base, fixed.nq, fixed.n) == ("fixed", 32, 32), "talos welded"
+    assert "talos" in erd_names() and "so100" in erd_names(), "floating robots are offered"
+    assert "cassie" not in erd_names(), "SDF only: not offered"
+
+
+def test_did_you_mean_never_repeats_the_typed_name():
+    with pytest.raises(ModelError) as info:
+        load("erd:cassie")
+    assert "did you mean 'cassie'" not in str(info.value), str(info.value)
 
 
 @pytest.mark.parametrize(

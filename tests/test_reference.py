@@ -132,3 +132,33 @@ def test_reported_gravity_follows_the_model_and_is_read_only():
     assert np.array_equal(first, before), "the earlier result keeps its gravity"
     want = pinocchio_terms(robot, np.zeros(2))[3]
     assert np.array_equal(later.G, want), "G of the changed gravity"
+
+
+@pytest.mark.parametrize("source", ["erd:ur5", "erd:solo12"])
+def test_floating_tables_read_the_quadratic_form_of_the_coriolis_matrices(source):
+    """B, C from all nv matrices C(q, e_k), checked against rnea at unit and pair velocities."""
+    from armdyn.dynamics.reference import floating_tables
+
+    robot = armdyn.load(source)
+    model, data = robot.model, robot.model.createData()
+    n = robot.n
+    q = pin.neutral(model)
+    start = 7 if robot.base == "floating" else 0
+    q[start:] = np.linspace(-0.8, 0.9, model.nq - start)
+    stack = np.concatenate(
+        [pin.computeCoriolisMatrix(model, data, q, e).ravel() for e in np.eye(n)]
+    )
+    idx_b1, idx_b2, idx_c = floating_tables(n)
+    B, C = stack.take(idx_b1) + stack.take(idx_b2), stack.take(idx_c)
+    zero, eye = np.zeros(n), np.eye(n)
+    G = pin.rnea(model, data, q, zero, zero)
+    unit = [pin.rnea(model, data, q, e, zero) - G for e in eye]
+    close(C, np.column_stack(unit), f"{source}: C[:, j] = rnea(q, e_j, 0) − G", rtol=1e-12)
+    for p, (j, k) in enumerate((j, k) for j in range(n) for k in range(j + 1, n)):
+        both = pin.rnea(model, data, q, eye[j] + eye[k], zero) - G - unit[j] - unit[k]
+        close(B[:, p], both, f"{source}: B column ({j}, {k})", rtol=1e-12, scale=np.abs(B).max())
+    engine = PinocchioEngine(robot)
+    if robot.base == "fixed":  # the fast path (Christoffel symmetry, n − 1 matrices) agrees
+        M1, B1, C1, _ = engine.terms(q)
+        close(B1, B, f"{source}: fast path B", rtol=1e-12)
+        close(C1, C, f"{source}: fast path C", rtol=1e-12, scale=np.abs(B).max())

@@ -12,20 +12,25 @@ def test_robots_command_lists_names_and_joint_counts():
     out = run_armdyn("robots")
     assert out.returncode == 0, out.stderr
     rows = {line.split()[0]: line for line in out.stdout.splitlines()[1:-1]}
-    assert rows["erd:ur5"].split()[1] == "6" and rows["erd:panda"].split()[1] == "9", (
-        f"joint counts:\n{out.stdout}"
-    )
-    assert "not supported: floating base" in rows["erd:talos"], rows["erd:talos"]
+    assert rows["erd:ur5"].split()[1:3] == ["fixed", "6"], f"ur5:\n{out.stdout}"
+    assert rows["erd:panda"].split()[1:3] == ["fixed", "9"], f"panda:\n{out.stdout}"
+    assert rows["erd:talos"].split()[1:] == ["floating", "32"], rows["erd:talos"]
+    assert len(rows) == 72, f"all 72 robots listed, not {len(rows)}"
+    assert "not supported: floating base" not in out.stdout, "no robot refused for its base"
+    assert rows["erd:cassie"].endswith("not supported: SDF only"), rows["erd:cassie"]
+    assert out.stdout.splitlines()[-1].startswith("71 of 72 robots can be loaded"), "summary"
     assert all(len(line) <= 100 for line in out.stdout.splitlines()), "≤ 100 columns"
     data = json.loads(run_armdyn("robots", "--json").stdout)
     by_name = {r["name"]: r for r in data}
     assert by_name["double_pendulum"] == {
         "name": "double_pendulum",
+        "base": "fixed",
         "joints": 2,
         "supported": True,
         "note": "",
     }, "json row"
     assert len(data) == len(rows), "text and JSON list the same robots"
+    assert by_name["solo12"]["base"] == "floating" and by_name["solo12"]["supported"], "solo12"
 
 
 def test_robot_joint_counts_match_pinocchio():

@@ -37,6 +37,7 @@ COMMANDS = (
     "regressor",
     "opspace",
     "identify",
+    "excite",
 )
 _MODULES = {
     "urdf": "urdf_cmd",
@@ -52,6 +53,7 @@ _MODULES = {
     "regressor": "regressor_cmd",
     "opspace": "opspace_cmd",
     "identify": "identify_cmd",
+    "excite": "excite_cmd",
 }
 EPILOG = """\
 ROBOT is a parameters file (.toml/.yaml/.yml/.json), a .urdf file or erd:NAME

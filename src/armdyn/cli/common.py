@@ -1,4 +1,4 @@
-"""Arguments and parsing shared by the subcommands (ROBOT, --gravity, --lock, --q)."""
+"""Arguments and parsing shared by the subcommands (ROBOT, --gravity, --lock, --base, --q)."""
 
 from __future__ import annotations
 
@@ -7,15 +7,19 @@ import math
 import re
 from collections.abc import Sequence
 
+import numpy as np
+
+from armdyn.dynamics.eligibility import require_fixed_base
+from armdyn.dynamics.form import check_quaternion
 from armdyn.errors import ConfigurationError
 from armdyn.files import plural
-from armdyn.robot.model import load
+from armdyn.robot.model import BASES, load
 
 _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|nan)$", re.I | re.A)
 
 
-def add_robot(parser: argparse.ArgumentParser, *, lock: bool = True) -> None:
-    """Add the optional positional ROBOT, ``--gravity`` and (unless not) ``--lock``."""
+def add_robot(parser: argparse.ArgumentParser, *, lock: bool = True, base: bool = True) -> None:
+    """Add the optional positional ROBOT, ``--gravity``, ``--base`` and ``--lock`` (unless not)."""
     parser.add_argument(
         "robot",
         nargs="?",
@@ -24,6 +28,8 @@ def add_robot(parser: argparse.ArgumentParser, *, lock: bool = True) -> None:
         help="parameters file, .urdf file or erd:NAME (default: the 3-link arm)",
     )
     add_gravity(parser)
+    if base:
+        add_base(parser)
     if lock:
         parser.add_argument(
             "--lock",
@@ -33,6 +39,18 @@ def add_robot(parser: argparse.ArgumentParser, *, lock: bool = True) -> None:
             help="fix joint NAME at VALUE [rad or m] (default 0, moved inside "
             "its limits), e.g. --lock panda_finger_joint1; repeatable",
         )
+
+
+def add_base(parser: argparse.ArgumentParser) -> None:
+    """Add ``--base fixed|floating`` (checked by :func:`load_robot`: exit 2 otherwise)."""
+    parser.add_argument(
+        "--base",
+        default=None,
+        metavar="|".join(BASES),
+        help="fixed: the base welded to the world; floating: a free-flyer root joint "
+        "(default: fixed for parameter and URDF files, erd: robots as example-robot-data "
+        "ships them)",
+    )
 
 
 def add_gravity(parser: argparse.ArgumentParser) -> None:
@@ -100,9 +118,48 @@ def lock_of(args: argparse.Namespace) -> dict[str, float | None]:
     return out
 
 
-def load_robot(args: argparse.Namespace):
-    """Load ROBOT with ``--gravity`` and ``--lock`` applied."""
-    return load(args.robot, gravity=gravity_of(args), lock=lock_of(args))
+def load_robot(args: argparse.Namespace, *, fixed_base: bool = False):
+    """Load ROBOT with ``--gravity``, ``--lock`` and ``--base`` applied.
+
+    ``fixed_base``: refuse a floating robot (the closed form and the symbolic commands),
+    suggesting ``--base fixed`` (:func:`armdyn.dynamics.eligibility.require_fixed_base`).
+    """
+    base = getattr(args, "base", None)
+    if base is not None and base not in BASES:
+        raise ConfigurationError(
+            f"--base '{base}' is unknown; allowed: {', '.join(BASES)}", value=base, allowed=BASES
+        )
+    robot = load(args.robot, gravity=gravity_of(args), lock=lock_of(args), base=base)
+    if fixed_base:
+        require_fixed_base(robot)
+    return robot
+
+
+def configuration_of(args: argparse.Namespace, robot, *, option: str = "--q") -> list[float]:
+    """Return ``--q`` (or ``option``) as the robot's nq values, naming the base's part.
+
+    A fixed base takes one value per joint (:func:`q_of`); a floating base's q is the
+    base's position x, y, z and quaternion x, y, z, w, then one value per joint.
+    """
+    if robot.base != "floating":
+        return q_of(args, robot.n, option=option, joints=robot.joint_names)
+    text = getattr(args, option.lstrip("-").replace("-", "_"))
+    values = parse_numbers(text, what=option)
+    nq = robot.model.nq
+    if len(values) != nq:
+        joints = nq - 7
+        raise ConfigurationError(
+            f"{option} '{text}' has {plural(len(values), 'value')}; {nq} are required: "
+            f"{robot.name} has a floating base, so 7 for the base (position x, y, z, then "
+            f"quaternion x, y, z, w, e.g. 0,0,0,0,0,0,1) then {plural(joints, 'joint')} in "
+            "q's order"
+            + (": " + ", ".join(robot.joint_names[1:]) if joints <= 12 else "")
+            + "; --base fixed takes the joints only",
+            value=text,
+            allowed=nq,
+        )
+    check_quaternion(np.array(values))
+    return values
 
 
 def q_of(

@@ -6,7 +6,7 @@ import argparse
 import json
 
 from armdyn.check.report import explicit_json, explicit_text
-from armdyn.cli.common import add_robot, load_robot, q_of
+from armdyn.cli.common import add_robot, configuration_of, load_robot
 from armdyn.dynamics.engines import ENGINES, auto_reason, explicit_form
 from armdyn.dynamics.reference import gravity_scale
 
@@ -26,7 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--q",
         required=True,
         metavar="Q1,Q2,…",
-        help="joint configuration, one number per joint [rad or m]",
+        help="configuration, one number per joint [rad or m]; a floating base first takes "
+        "its position x,y,z [m] and unit quaternion x,y,z,w",
     )
     parser.add_argument(
         "--engine",
@@ -38,15 +39,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+def base_line(robot) -> str:
+    """Return the line stating the robot's base (and, floating, how q and v are laid out)."""
+    if robot.base != "floating":
+        return "base: fixed (welded to the world)"
+    return (
+        f"base: floating (free-flyer root joint): nq = {robot.nq}, nv = {robot.n}; q = base "
+        "position x,y,z, quaternion x,y,z,w, joints; v = base twist (local frame), joints"
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     """Print the explicit form; return 0."""
     robot = load_robot(args)
-    q = q_of(args, robot.n, joints=robot.joint_names)
+    q = configuration_of(args, robot)
     form = explicit_form(robot, q, engine=args.engine)
-    why = auto_reason(robot, (robot.n,))[1] if args.engine == "auto" else "asked for"
+    why = auto_reason(robot, (robot.nq,))[1] if args.engine == "auto" else "asked for"
     if args.json:
         data = explicit_json(form, robot=robot.name, joints=robot.joint_names)
         data["engine_reason"] = why
+        data.update(nq=robot.nq, nv=robot.n, base=robot.base)
         print(json.dumps(data))
     else:
         text = explicit_text(
@@ -56,5 +68,6 @@ def run(args: argparse.Namespace) -> int:
             joints=robot.joint_names,
             gravity_scale=gravity_scale(robot, form.q),
         )
-        print(text.replace(f"engine: {form.engine}", f"engine: {form.engine} ({why})", 1))
+        text = text.replace(f"engine: {form.engine}", f"engine: {form.engine} ({why})", 1)
+        print(text.replace("\n", f"\n{base_line(robot)}\n", 1))
     return 0

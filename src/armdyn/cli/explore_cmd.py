@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     """Write the page or serve it; return 0."""
     if args.serve and not 1 <= args.port <= 65535:
         raise ConfigurationError(f"--port {args.port}: 1…65535 is allowed", value=args.port)
-    robot = load_robot(args)
+    robot = load_robot(args, fixed_base=True)  # its page evaluates the closed form
     if args.html:
         check_target(args.html)  # before the derivation, not after
     explorer = Explorer(

@@ -48,7 +48,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write the files and print their paths; return 0."""
-    robot = load_robot(args)
+    robot = load_robot(args, fixed_base=True)  # no closed form of a floating base
     paths = export(robot, args.format, args.output, name=args.name)
     print(f"{robot.name} as {args.format}, gravity {robot.gravity_text()}:")
     for path in paths:

@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
 
     from armdyn.opspace.space import operational_space
 
-    robot = load_robot(args)
+    robot = load_robot(args, fixed_base=True)  # fixed bases only, in this version
     q = q_of(args, robot.n, joints=robot.joint_names)
     qd = None if args.qd is None else q_of(args, robot.n, option="--qd", joints=robot.joint_names)
     damping = parse_numbers(args.damping, what="--damping", count=1)[0]

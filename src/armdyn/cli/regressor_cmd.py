@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     from armdyn.identify.regressor import regressor
 
     friction = friction_kinds(args.friction, what="--friction")
-    robot = load_robot(args)
+    robot = load_robot(args, fixed_base=True)  # fixed bases only, in this version
     q = q_of(args, robot.n)
     qd, qdd = q_of(args, robot.n, option="--qd"), q_of(args, robot.n, option="--qdd")
     result = regressor(robot, q, qd, qdd, friction=friction, armature=args.armature)

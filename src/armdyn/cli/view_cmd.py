@@ -6,7 +6,7 @@ import argparse
 import os
 import sys
 
-from armdyn.cli.common import add_robot, load_robot, q_of
+from armdyn.cli.common import add_robot, configuration_of, load_robot
 from armdyn.dynamics.simulate import DEFAULT_DT, DEFAULT_DURATION, simulate
 from armdyn.errors import ConfigurationError, near_names
 from armdyn.files import check_target
@@ -98,7 +98,7 @@ def _run(args: argparse.Namespace, stop) -> int:
             allowed=MOTIONS,
         )
     robot = load_robot(args)
-    q = None if args.q is None else q_of(args, robot.n, joints=robot.joint_names)
+    q = None if args.q is None else configuration_of(args, robot)
     if args.html is not None:
         check_target(args.html)  # before the simulation, not after; '' is refused
     trajectory = None

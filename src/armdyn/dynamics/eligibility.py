@@ -12,11 +12,16 @@ code would not beat Pinocchio. Others stay on Pinocchio, and :func:`why_not` say
 multiplies the terms of the closed form: erd:xarm7's six frames (rpy 1.5708, not π/2)
 give 129,000 terms and a graph of 151,000 operations (the Panda: 9,200), which takes
 minutes to compile. :func:`armdyn.build_closed_form` still builds it on request.
+
+The closed form and the symbolic commands are for fixed bases: :func:`require_fixed_base`
+refuses a floating robot where those paths start.
 """
 
 from __future__ import annotations
 
 from typing import Any
+
+from armdyn.errors import ModelError
 
 MAX_LINKS = 6  # arms with more links stay on Pinocchio
 MAX_TREE_REVOLUTE = 7  # URDF robots with more revolute joints stay on Pinocchio
@@ -38,8 +43,34 @@ def eligible(robot: Any) -> bool:
     return why_not(robot) is None
 
 
+def floating_reason(robot: Any) -> str | None:
+    """Return why a floating robot has no closed form (one sentence), or None (fixed base)."""
+    if getattr(robot, "base", "fixed") != "floating":
+        return None
+    return (
+        "it has a floating base (a free-flyer root joint); the closed form, the commands "
+        "built on it (derive, check --solution, export, explore) and regressor, identify, "
+        "excite and opspace are for fixed bases: --base fixed (base='fixed') welds it to "
+        "the world"
+    )
+
+
+def require_fixed_base(robot: Any) -> None:
+    """Refuse a floating robot where the closed form or a symbolic derivation starts.
+
+    Raises:
+        ModelError: The robot has a floating base; the message suggests ``--base fixed``.
+    """
+    reason = floating_reason(robot)
+    if reason is not None:
+        raise ModelError(f"{robot.source}: {reason}", value="floating", allowed="fixed")
+
+
 def why_not(robot: Any) -> str | None:
     """Return why ``robot`` stays on Pinocchio (one sentence), or None when it is eligible."""
+    floating = floating_reason(robot)
+    if floating is not None:
+        return floating
     if robot.arm is not None:
         if 1 <= robot.n <= MAX_LINKS:
             return None

@@ -195,7 +195,9 @@ def engine_for(robot: Robot, engine: str, shape: tuple[int, ...]) -> Engine:
 def explicit_form(
     robot: object, q: object, engine: str = "auto", *, workers: int | None = None
 ) -> ExplicitForm:
-    """Return M, B, C, G of ``robot`` at ``q`` (one configuration (n,) or a batch (N, n)).
+    """Return M, B, C, G of ``robot`` at ``q`` (one configuration (nq,) or a batch (N, nq)).
+
+    A floating base's q is (x, y, z, quaternion x, y, z, w, joints): nq = nv + 1 values.
 
     Args:
         robot: A :class:`~armdyn.robot.model.Robot` or anything :func:`armdyn.load` takes.
@@ -205,7 +207,8 @@ def explicit_form(
             :data:`armdyn.dynamics.base.PARALLEL_N` rows); the results do not depend on it.
 
     Raises:
-        ConfigurationError: q is not of shape (n,) or (N, n), or not finite numbers.
+        ConfigurationError: q is not of shape (nq,) or (N, nq), not finite numbers, or has a
+            quaternion whose norm is not 1.
         EngineError: An unknown engine, or a closed form the robot cannot have.
     """
     if not isinstance(robot, Robot):
@@ -214,6 +217,7 @@ def explicit_form(
         type(q) is np.ndarray
         and q.dtype is _F64
         and q.shape == (robot.n,)
+        and robot.base == "fixed"
         and math.isfinite(sum(q.tolist()))
     ):
         q = as_configuration(robot, q)

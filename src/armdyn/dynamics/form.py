@@ -144,29 +144,48 @@ def christoffel_matrix(B: np.ndarray, C: np.ndarray, qd: np.ndarray) -> np.ndarr
     return np.einsum("...ijk,...k->...ij", christoffel_from_bc(B, C), np.asarray(qd, float))
 
 
+QUATERNION_TOL = 1e-6  # a floating base's quaternion may have |norm − 1| up to this
+
+
+def base_part(robot: Robot) -> str:
+    """Return how q is laid out, for messages: the base's 7 values, then the joints."""
+    if robot.base != "floating":
+        return f"{plural(robot.n, 'joint')}"
+    joints = robot.model.nq - 7
+    return (
+        f"a floating base, so nq = {robot.model.nq}: 7 for the base (position x, y, z; "
+        f"quaternion x, y, z, w), then {plural(joints, 'joint')}"
+    )
+
+
 def as_configuration(robot: Robot, q: object) -> np.ndarray:
-    """Return ``q`` as a float array of shape (n,) or (N, n), or raise ConfigurationError."""
+    """Return ``q`` as a float array of shape (nq,) or (N, nq), or raise ConfigurationError.
+
+    nq is n for a fixed base; a floating base's q starts with the base's position and unit
+    quaternion (x, y, z, w), whose norm must be 1 within :data:`QUATERNION_TOL`.
+    """
+    nq = robot.model.nq
     if _has_bool(q):
         raise ConfigurationError(
             f"q {shown(q)} holds True/False; joint angles [rad] or "
-            f"positions [m] are allowed, {robot.n} numbers",
+            f"positions [m] are allowed, {nq} numbers",
             value=q,
-            allowed=f"{robot.n} numbers",
+            allowed=f"{nq} numbers",
         )
     try:
         arr = np.asarray(q, dtype=float)
     except (TypeError, ValueError):
         raise ConfigurationError(
-            f"q {shown(q)} is not numeric; {robot.n} numbers are allowed",
+            f"q {shown(q)} is not numeric; {nq} numbers are allowed",
             value=q,
-            allowed=f"{robot.n} numbers",
+            allowed=f"{nq} numbers",
         ) from None
-    if arr.ndim not in (1, 2) or arr.shape[-1] != robot.n:
+    if arr.ndim not in (1, 2) or arr.shape[-1] != nq:
         raise ConfigurationError(
-            f"q has shape {arr.shape}; {robot.name} has {plural(robot.n, 'joint')}, so (n,) = "
-            f"({robot.n},) or (N, {robot.n}) is allowed",
+            f"q has shape {arr.shape}; {robot.name} has {base_part(robot)}, so (nq,) = "
+            f"({nq},) or (N, {nq}) is allowed",
             value=arr.shape,
-            allowed=f"({robot.n},) or (N, {robot.n})",
+            allowed=f"({nq},) or (N, {nq})",
         )
     if not np.all(np.isfinite(arr)):
         raise ConfigurationError(
@@ -174,7 +193,26 @@ def as_configuration(robot: Robot, q: object) -> np.ndarray:
             value=q,
             allowed="finite numbers",
         )
+    if robot.base == "floating":
+        check_quaternion(arr)
     return arr
+
+
+def check_quaternion(q: np.ndarray) -> None:
+    """Refuse a floating base's q (…, nq) whose quaternion q[3:7] is not of norm 1."""
+    quat = np.asarray(q)[..., 3:7].reshape(-1, 4)
+    off = np.abs(np.linalg.norm(quat, axis=1) - 1.0)
+    bad = np.flatnonzero(~(off <= QUATERNION_TOL))
+    if bad.size:
+        row = quat[bad[0]]
+        where = f" (configuration {bad[0] + 1})" if np.ndim(q) == 2 else ""
+        raise ConfigurationError(
+            f"the base's quaternion (x, y, z, w) = ({', '.join(f'{x:.9g}' for x in row)})"
+            f"{where} has norm {np.linalg.norm(row):.9g}; a unit quaternion (norm 1 within "
+            f"{QUATERNION_TOL:g}) is allowed",
+            value=tuple(float(x) for x in row),
+            allowed="norm 1",
+        )
 
 
 def _has_bool(q: object) -> bool:

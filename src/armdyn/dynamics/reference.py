@@ -9,6 +9,12 @@ whole tree rigidly), so b_i11 = −½ ∂m_11/∂q_i = −b_11i, read from C(q, 
 velocities 2 e_k the matrices hold 2 b_ijk, B's entries as they are (one ``take``), and C
 is one ``take`` and one multiply by ±½ (both exact). Entries that vanish by the chain's
 structure (:mod:`armdyn.dynamics.structure`) read a slot that is always 0.0.
+
+A floating base (DESIGN.md, "Floating-base robots") has none of these shortcuts: its base
+twist is a quasi-velocity, C(q, v) is not Christoffel-symmetric and M depends on the
+base's orientation. All nv matrices C(q, e_k) are computed and, from
+rnea(q, v, 0) − G = C(q, v) v = Σ_jk v_j v_k C(q, e_k)[:, j],
+B[i, (j,k)] = C(q, e_k)[i, j] + C(q, e_j)[i, k] and C[i, j] = C(q, e_j)[i, j].
 """
 
 from __future__ import annotations
@@ -45,6 +51,22 @@ def christoffel_tables(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return idx_b, idx_c, scale_c
 
 
+def floating_tables(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return idx_b1, idx_b2 (n, p) and idx_c (n, n) of a floating base's B and C.
+
+    The stack is the flat concatenation of C(q, e_k) for k = 1 … n, row-major:
+    B = stack.take(idx_b1) + stack.take(idx_b2), C = stack.take(idx_c).
+    """
+    nn = n * n
+    j, k = pair_index(n)
+    i = np.arange(n)[:, None]
+    idx_b1 = k * nn + i * n + j  # C(q, e_k)[i, j]
+    idx_b2 = j * nn + i * n + k  # C(q, e_j)[i, k]
+    d = np.arange(n)
+    idx_c = d * nn + i * n + d  # C(q, e_j)[i, j]
+    return idx_b1, idx_b2, idx_c
+
+
 class PinocchioEngine(Engine):
     """The reference: CRBA, n − 1 Coriolis matrices and the generalized gravity.
 
@@ -61,11 +83,20 @@ class PinocchioEngine(Engine):
         self.model = robot.model
         self.data = robot.model.createData()
         self.n, self.p = n, len(pairs(n))
-        self.velocities = [np.ascontiguousarray(2.0 * e) for e in np.eye(n)[1:]]
-        self.idx_b, self.idx_c, self.scale_c = christoffel_tables(n)
-        self.stack = np.zeros((n - 1) * n * n + 1)
-        self.blocks = [self.stack[k * n * n : (k + 1) * n * n].reshape(n, n) for k in range(n - 1)]
-        probe = pin.crba(self.model, self.data, np.linspace(0.3, 0.9, n))
+        self.floating = robot.base == "floating"
+        if self.floating:
+            self.velocities = [np.ascontiguousarray(e) for e in np.eye(n)]
+            self.idx_b, self.idx_b2, self.idx_c = floating_tables(n)
+            self.stack = np.zeros(n * n * n)
+            count = n
+        else:
+            self.velocities = [np.ascontiguousarray(2.0 * e) for e in np.eye(n)[1:]]
+            self.idx_b, self.idx_c, self.scale_c = christoffel_tables(n)
+            self.stack = np.zeros((n - 1) * n * n + 1)
+            count = n - 1
+        self.blocks = [self.stack[k * n * n : (k + 1) * n * n].reshape(n, n) for k in range(count)]
+        probe_q = pin.normalize(self.model, np.linspace(0.3, 0.9, self.model.nq))
+        probe = pin.crba(self.model, self.data, probe_q)
         self.mirror = not np.array_equal(probe, probe.T)  # older Pinocchio: upper only
         self._motion = robot.model.gravity  # the model's own gravity, not a copy
         self._seen: tuple[pin.Motion, np.ndarray] | None = None  # its last value, as given
@@ -78,12 +109,16 @@ class PinocchioEngine(Engine):
             M = np.triu(M) + np.triu(M, 1).T
         for block, v in zip(self.blocks, self.velocities):
             block[...] = pin.computeCoriolisMatrix(model, data, q, v)
+        if self.floating:
+            B = self.stack.take(self.idx_b)
+            B += self.stack.take(self.idx_b2)
+            return M, B, self.stack.take(self.idx_c), pin.computeGeneralizedGravity(model, data, q)
         C = self.stack.take(self.idx_c)
         C *= self.scale_c
         return M, self.stack.take(self.idx_b), C, pin.computeGeneralizedGravity(model, data, q)
 
     def single(self, q: np.ndarray) -> ExplicitForm:
-        """Return the explicit form at one configuration ``q`` (n,)."""
+        """Return the explicit form at one configuration ``q`` (nq,)."""
         M, B, C, G = self.terms(q)
         return assemble(q.copy(), M, B, C, G, self._gravity(), self.name)
 
@@ -97,17 +132,31 @@ class PinocchioEngine(Engine):
         return seen[1]
 
     def batch(self, Q: np.ndarray, workers: int | None = None) -> ExplicitForm:
-        """Return the explicit form at every row of ``Q`` (N, n), row by row."""
-        N, n = Q.shape
+        """Return the explicit form at every row of ``Q`` (N, nq), row by row."""
+        N, n = Q.shape[0], self.n
         M, B = np.empty((N, n, n)), np.empty((N, n, self.p))
         C, G = np.empty((N, n, n)), np.empty((N, n))
+        if self.floating:  # written in place: B is large (nv × nv(nv−1)/2)
+            model, data, stack = self.model, self.data, self.stack
+            for s in range(N):
+                q = Q[s]
+                M[s] = pin.crba(model, data, q)
+                for block, v in zip(self.blocks, self.velocities):
+                    block[...] = pin.computeCoriolisMatrix(model, data, q, v)
+                np.take(stack, self.idx_b, out=B[s])
+                B[s] += stack.take(self.idx_b2)
+                np.take(stack, self.idx_c, out=C[s])
+                G[s] = pin.computeGeneralizedGravity(model, data, q)
+            if self.mirror:
+                M = np.triu(M) + np.swapaxes(np.triu(M, 1), 1, 2)
+            return ExplicitForm(Q.copy(), M, B, C, G, self.robot.gravity, self.name)
         for s in range(N):
             M[s], B[s], C[s], G[s] = self.terms(Q[s])
         return ExplicitForm(Q.copy(), M, B, C, G, self.robot.gravity, self.name)
 
 
 def pinocchio_terms(robot: Robot, q: object) -> tuple[np.ndarray, ...]:
-    """Return M, B, C, G of ``robot`` at ``q`` ((n,) or (N, n)) from :class:`PinocchioEngine`.
+    """Return M, B, C, G of ``robot`` at ``q`` ((nq,) or (N, nq)) from :class:`PinocchioEngine`.
 
     The one Pinocchio reference of B and C used across armdyn (checks, build-time checks
     of generated code, tests).

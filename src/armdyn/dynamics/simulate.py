@@ -170,7 +170,8 @@ def joint_ranges(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """
     lo = np.array(robot.model.lowerPositionLimit, dtype=float)
     hi = np.array(robot.model.upperPositionLimit, dtype=float)
-    bad = ~(np.isfinite(lo) & np.isfinite(hi) & (hi > lo)) | (hi - lo > 1e6)
+    with np.errstate(over="ignore"):  # a floating base's limits are ±DBL_MAX
+        bad = ~(np.isfinite(lo) & np.isfinite(hi) & (hi > lo)) | (hi - lo > 1e6)
     bad |= (np.abs(lo) >= 1e6) | (np.abs(hi) >= 1e6)
     lo[bad], hi[bad] = -math.pi, math.pi
     return lo, hi
@@ -179,7 +180,9 @@ def joint_ranges(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
 def default_pose(robot: Robot) -> np.ndarray:
     """Return the pose motions start from by default: zero, moved inside the limits."""
     lo, hi = joint_ranges(robot)
-    q = np.zeros(robot.n)
+    q = np.zeros(robot.model.nq)
+    if robot.base == "floating":  # the base at the origin, unrotated (quaternion x, y, z, w)
+        q[6] = lo[6] = hi[6] = 1.0
     outside = (q < lo) | (q > hi)
     q[outside] = 0.5 * (lo + hi)[outside]
     return q

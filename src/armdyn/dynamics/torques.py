@@ -66,8 +66,9 @@ class Torques:
         """Check that every array has the shape of q, and the engine's name."""
         if self.engine not in ENGINE_NAMES:
             raise ValueError(f"engine {self.engine!r}; allowed: {', '.join(ENGINE_NAMES)}")
+        shape = self.q.shape[:-1] + self.qd.shape[-1:]  # a floating base's q is nq wide
         for name in ("qd", "qdd", "inertial", "coriolis", "centrifugal", "gravity_torque", "tau"):
-            if getattr(self, name).shape != self.q.shape:
+            if getattr(self, name).shape != shape:
                 raise ValueError(f"{name} has shape {getattr(self, name).shape}, q {self.q.shape}")
 
     def table(self) -> np.ndarray:
@@ -92,9 +93,10 @@ def torques(
         ConfigurationError: Shapes that differ or are not (n,) / (N, n); values not finite.
     """
     robot = robot if isinstance(robot, Robot) else load(robot)
-    n = robot.n
-    q, qd, qdd = (as_samples(k, v, n) for k, v in (("q", q), ("qd", qd), ("qdd", qdd)))
-    if not q.shape == qd.shape == qdd.shape:
+    n = robot.n  # nv; a floating base's q has nq = nv + 1 values (its quaternion)
+    q = as_samples("q", q, robot.model.nq)
+    qd, qdd = (as_samples(k, v, n) for k, v in (("qd", qd), ("qdd", qdd)))
+    if not q.shape[:-1] == qd.shape[:-1] == qdd.shape[:-1]:
         raise ConfigurationError(
             f"q, qd and qdd have shapes {q.shape}, {qd.shape}, "
             f"{qdd.shape}; the same shape is required",

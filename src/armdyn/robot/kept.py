@@ -1,7 +1,7 @@
 """Robots loaded from strings, kept once per process and reused while their file is unchanged.
 
-:func:`load_once` keeps a robot loaded from a string, a path or ``None`` (with its gravity
-and locks) in a least-recently-used table of :data:`CACHE_SIZE`; a file's robot is
+:func:`load_once` keeps a robot loaded from a string, a path or ``None`` (with its gravity,
+locks and base) in a least-recently-used table of :data:`CACHE_SIZE`; a file's robot is
 checked at each call by ``os.stat`` (device, inode, size, mtime_ns) and loaded again when
 those change; a file younger than :data:`RACY_NS` also has its bytes compared, since a
 second edit within one timestamp tick can keep its size and mtime. ``erd:`` robots and
@@ -29,23 +29,30 @@ RACY_NS = 2_000_000_000  # [ns] a file younger than this may change again within
 
 
 def load_once(
-    robot: Any, gravity: Any, lock: Mapping[str, float | None] | None, load: Callable
+    robot: Any,
+    gravity: Any,
+    lock: Mapping[str, float | None] | None,
+    base: str | None,
+    load: Callable,
 ) -> Any:
-    """Return ``load(robot, gravity, lock)``, kept for a string, path or None (module doc)."""
+    """Return ``load(robot, gravity, lock, base)``, kept for a string, path or None.
+
+    The key holds the string and the gravity, locks and base (module docstring).
+    """
     if gravity is None and lock is None and type(robot) is str:
-        key: tuple | None = (robot, None, None)  # the common cases, kept quick
+        key: tuple | None = (robot, None, None, base)  # the common cases, kept quick
     elif gravity is None and lock is None and isinstance(robot, PurePath):
-        key = (os.fspath(robot), None, None)
+        key = (os.fspath(robot), None, None, base)
     else:
-        key = _cache_key(robot, gravity, lock)
+        key = _cache_key(robot, gravity, lock, base)
     if key is None:
-        return load(robot, gravity, lock)
+        return load(robot, gravity, lock, base)
     found = _recall(key)
     if found is not None:
         return found
     text = key[0]
     if text is None or text.startswith("erd:"):  # installed data
-        loaded = load(robot, gravity, lock)
+        loaded = load(robot, gravity, lock, base)
         _remember(key, _Kept(loaded, None, None, None))
         return loaded
     started = time.time_ns()
@@ -55,7 +62,7 @@ def load_once(
             content = read_user_bytes(text)  # read before loading: a change means a reload
         except ArmdynError:
             before = None
-    loaded = load(robot, gravity, lock)
+    loaded = load(robot, gravity, lock, base)
     if before is not None and _stamp(text) == before:
         _remember(key, _Kept(loaded, text, before, content))
     return loaded
@@ -89,7 +96,7 @@ def _plain(value: Any) -> float | None:
     return float(value)
 
 
-def _cache_key(robot: Any, gravity: Any, lock: Any) -> tuple | None:
+def _cache_key(robot: Any, gravity: Any, lock: Any, base: str | None = None) -> tuple | None:
     """Return the cache key of a string (or path, or None) robot, or None: not cached."""
     if robot is None:
         text = None
@@ -113,7 +120,7 @@ def _cache_key(robot: Any, gravity: Any, lock: Any) -> tuple | None:
             return None
     except TypeError:
         return None
-    return (text, g, locked)
+    return (text, g, locked, base)
 
 
 def _stamp(path: str) -> tuple[int, int, int, int] | None:

@@ -95,11 +95,19 @@ def lock_joints(robot: Any, lock: Mapping[str, float | None]) -> Any:
                 value=name,
                 allowed=names,
             )
-        idx = model.joints[model.getJointId(name)].idx_q
+        joint = model.joints[model.getJointId(name)]
+        if joint.nq != 1:
+            raise ModelError(
+                f"{robot.source}: --lock {name}: the floating base's root joint cannot be "
+                "locked; --base fixed welds the base to the world",
+                value=name,
+                allowed=[j for j in names if model.joints[model.getJointId(j)].nq == 1],
+            )
+        idx = joint.idx_q
         if value is None:
             value = min(max(0.0, model.lowerPositionLimit[idx]), model.upperPositionLimit[idx])
         q_ref[idx] = values[name] = float(value)
-    if len(values) == len(names):
+    if len(values) == len(names) - (robot.base == "floating"):
         raise ModelError(
             f"{robot.source}: --lock fixes every joint ({', '.join(names)}); "
             "at least one must stay free",

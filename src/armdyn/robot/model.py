@@ -26,15 +26,20 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from example_robot_data.robots_loader import ROBOTS, getModelPath
+from example_robot_data.robots_loader import ROBOTS
 from lxml import etree
 
-from armdyn.errors import ArmdynError, InputFileError, ModelError, RobotNotFoundError, near_names
+from armdyn.errors import (
+    ArmdynError,
+    ConfigurationError,
+    InputFileError,
+    ModelError,
+)
 from armdyn.files import read_user_bytes
 from armdyn.limits import shown
 from armdyn.robot.dh import DHArm
 from armdyn.robot.dhmodel import model_from_dh
-from armdyn.robot.erd import erd_robots
+from armdyn.robot.erd import TRUNCATED, erd_urdf_path, truncate
 from armdyn.robot.kept import load_once
 from armdyn.robot.lock import lock_joints
 from armdyn.robot.paramfile import read_params
@@ -54,6 +59,19 @@ _DATA_DIR = Path(__file__).parents[1] / "data"
 DEFAULT_PARAMS = _DATA_DIR / "three_link.toml"
 DEFAULT_SOURCE = "default arm, urdf/three_link.toml"
 REPR_CHARS = 199  # [characters] longest repr(robot)
+BASES = ("fixed", "floating")  # --base: welded to the world, or a free-flyer root joint
+ROOT_JOINT = "root_joint"  # the name of the free-flyer root joint of a floating robot
+
+
+def check_base(base: Any) -> str | None:
+    """Return ``base`` (None, "fixed" or "floating"), or raise ConfigurationError."""
+    if base is None or (isinstance(base, str) and base in BASES):
+        return base
+    raise ConfigurationError(
+        f"base {shown(base)} is unknown; allowed: {', '.join(BASES)}",
+        value=base,
+        allowed=BASES,
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,12 +80,16 @@ class Robot:
 
     Attributes:
         name: The robot's name.
-        model: Pinocchio model; nq == nv == n, gravity set.
+        model: Pinocchio model, gravity set; nq == nv == n for a fixed base, a floating
+            base's root joint is a free flyer (nq = nv + 1).
         source: The ROBOT argument it was loaded from.
         urdf: The URDF text of the model (continuous joints made revolute); for arms from
             parameters it is generated on first use.
         arm: The parameters, for planar arms built from parameters; otherwise ``None``.
         package_dir: Folder that mesh paths of the URDF may be resolved in, or ``None``.
+        joint_names: The model's joint names in q's order (a floating base's root first).
+        dh: The DH table, for arms from a dh/mdh parameters file.
+        base: "fixed" (welded to the world) or "floating" (a free-flyer root joint).
     """
 
     name: str
@@ -78,11 +100,33 @@ class Robot:
     package_dir: Path | None = None
     joint_names: tuple[str, ...] = field(default=())
     dh: DHArm | None = None  # the DH table, for arms from a dh/mdh parameters file
+    base: str = "fixed"
+
+    def __post_init__(self) -> None:
+        """Refuse a base other than "fixed" and "floating", or one the model contradicts."""
+        check_base(self.base)
+        root = self.model.njoints > 1 and self.model.joints[1].shortname() == "JointModelFreeFlyer"
+        if self.base == "floating" and not root:
+            raise ModelError(
+                f"{self.source}: base 'floating' needs a free-flyer root joint",
+                value=self.base,
+                allowed="fixed",
+            )
 
     @cached_property
     def n(self) -> int:
-        """Number of degrees of freedom (the model's nv, which a model never changes)."""
+        """Number of degrees of freedom (the model's nv, base included; never changes)."""
         return self.model.nv
+
+    @property
+    def nq(self) -> int:
+        """Number of configuration values (nv + 1 for a floating base's quaternion)."""
+        return self.model.nq
+
+    @property
+    def floating(self) -> bool:
+        """Whether the base is floating (a free-flyer root joint)."""
+        return self.base == "floating"
 
     @property
     def gravity(self) -> np.ndarray:
@@ -111,7 +155,9 @@ class Robot:
         """Return one line under REPR_CHARS: name, n, joint names (cut with …), gravity."""
         name = self.name if len(self.name) <= 40 else self.name[:39] + "…"
         gravity = ", ".join(f"{g:g}" for g in self.gravity)
-        head, tail = f"Robot({name!r}, n={self.n}, joints=[", f"], gravity=({gravity}))"
+        base = ", base='floating'" if self.floating else ""
+        head = f"Robot({name!r}, n={self.n}{base}, joints=["
+        tail = f"], gravity=({gravity}))"
         room = REPR_CHARS - len(head) - len(tail)
         names = [repr(j if len(j) <= 40 else j[:39] + "…") for j in self.joint_names]
         joints = ", ".join(names)
@@ -170,11 +216,17 @@ def robot_from_urdf(
     arm: Arm | None = None,
     package_dir: Path | None = None,
     physical_inertias: bool = True,
+    floating: bool = False,
+    keep: int | None = None,
 ) -> Robot:
     """Build a :class:`Robot` from URDF text.
 
-    ``physical_inertias=False`` skips the PSD and triangle-inequality test of inertias
-    (for example-robot-data's installed files, which load as shipped).
+    ``physical_inertias=False`` skips the PSD and triangle-inequality test of inertias and
+    the test that every joint moves a mass (for example-robot-data's installed files, which
+    load as shipped, even with M singular: bravo7_gripper's and romeo's massless fingers).
+    ``floating`` adds a free-flyer root joint ("root_joint"); ``keep`` keeps only the first
+    ``keep`` moving joints, dropping the others with the links after them (erd's truncated
+    robots).
 
     Raises:
         ModelError: Malformed URDF, entity declarations, or a joint with nq != nv.
@@ -186,12 +238,15 @@ def robot_from_urdf(
     check_physics(tree, source, inertias=physical_inertias)
     revolute_continuous(tree)
     xml = etree.tostring(tree, encoding="unicode")
-    try:
-        model = pin.buildModelFromXML(xml)
-    except (ValueError, RuntimeError) as exc:
-        error = " ".join(str(exc).split())[:300]
-        raise ModelError(f"{source}: malformed URDF: {error}", value=source) from None
+    model = _build(xml, source, floating)
+    if keep is not None and model.nv - 6 * floating > keep:
+        moving = [n for j, n in zip(model.joints[1:], model.names[1:]) if n != ROOT_JOINT]
+        truncate(tree, moving[keep:])
+        xml = etree.tostring(tree, encoding="unicode")
+        model = _build(xml, source, floating)
     for joint, jname in zip(model.joints[1:], model.names[1:]):
+        if floating and jname == ROOT_JOINT:
+            continue
         if joint.nq != joint.nv:
             raise ModelError(
                 f"{source}: joint '{jname}' ({joint.shortname()}) has {joint.nq} position "
@@ -201,8 +256,13 @@ def robot_from_urdf(
                 allowed="revolute, continuous, prismatic, fixed",
             )
     if model.nv == 0:
-        raise ModelError(f"{source}: the URDF has no movable joint", value=source)
-    check_inertia(model, source)
+        raise ModelError(
+            f"{source}: the URDF has no movable joint"
+            + ("" if floating else "; with its base fixed nothing moves (base 'floating' would)"),
+            value=source,
+        )
+    if physical_inertias:  # erd's installed robots load as shipped (bravo7's massless fingers)
+        check_inertia(model, source)
     g = parse_gravity(URDF_GRAVITY if gravity is None else gravity, source=source)
     model.gravity.linear = np.array(g, dtype=float)
     name = tree.getroot().get("name") or Path(source).stem
@@ -214,7 +274,30 @@ def robot_from_urdf(
         arm=arm,
         package_dir=package_dir,
         joint_names=tuple(model.names[1:]),
+        base="floating" if floating else "fixed",
     )
+
+
+def _build(xml: str, source: str, floating: bool) -> pin.Model:
+    """Return Pinocchio's model of URDF text, with a free-flyer root joint if ``floating``."""
+    try:
+        if floating:
+            return pin.buildModelFromXML(xml, pin.JointModelFreeFlyer())
+        return pin.buildModelFromXML(xml)
+    except (ValueError, RuntimeError) as exc:
+        error = " ".join(str(exc).split())[:300]
+        raise ModelError(f"{source}: malformed URDF: {error}", value=source) from None
+
+
+def with_free_flyer(model: pin.Model) -> pin.Model:
+    """Return ``model`` mounted on a free-flyer root joint (massless, at the origin)."""
+    base = pin.Model()
+    base.name = model.name
+    joint = base.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), ROOT_JOINT)
+    frame = base.addJointFrame(joint, 0)
+    out = pin.appendModel(base, model, frame, pin.SE3.Identity())
+    out.name = model.name
+    return out
 
 
 def model_from_arm(arm: Arm) -> pin.Model:
@@ -257,12 +340,19 @@ def model_from_arm(arm: Arm) -> pin.Model:
     return model
 
 
-def robot_from_arm(arm: Arm | DHArm, *, gravity: Any = None, source: str | None = None) -> Robot:
-    """Build a :class:`Robot` from planar or DH parameters (gravity: the arm's unless given)."""
+def robot_from_arm(
+    arm: Arm | DHArm, *, gravity: Any = None, source: str | None = None, floating: bool = False
+) -> Robot:
+    """Build a :class:`Robot` from planar or DH parameters (gravity: the arm's unless given).
+
+    ``floating`` mounts the arm on a massless free-flyer root joint.
+    """
     if isinstance(arm, DHArm):
         model, params = model_from_dh(arm), {"dh": arm}
     else:
         model, params = model_from_arm(arm), {"arm": arm}
+    if floating:
+        model = with_free_flyer(model)
     g = parse_gravity(arm.gravity if gravity is None else gravity, source=source or arm.source)
     model.gravity.linear = np.array(g, dtype=float)
     return Robot(
@@ -271,62 +361,16 @@ def robot_from_arm(arm: Arm | DHArm, *, gravity: Any = None, source: str | None 
         source=source or arm.source,
         urdf_text=None,
         joint_names=tuple(model.names[1:]),
+        base="floating" if floating else "fixed",
         **params,
     )
 
 
-def erd_names() -> list[str]:
-    """Return the names of example-robot-data's robots with a fixed base."""
-    return sorted(name for name, cls in ROBOTS.items() if not cls.free_flyer and cls.urdf_filename)
-
-
-ARM_JOINTS = (3, 9)  # an "arm" in the erd: error message has this many joints
-
-
-def _erd_hint(name: str) -> str:
-    """Return "did you mean", the arms (3–9 joints) and how to list every robot."""
-    robots = erd_robots()
-    hint = near_names(name, [r.name for r in robots])
-    arms = [r.name for r in robots if r.supported and ARM_JOINTS[0] <= r.joints <= ARM_JOINTS[1]]
-    return (
-        f"{hint}; arms: {', '.join(arms)}; 'armdyn robots' lists all "
-        f"{len(robots)} with their joint counts"
-    )
-
-
-def erd_urdf_path(name: str) -> tuple[Path, Path]:
-    """Return the URDF path of example-robot-data's robot ``name`` and its package root.
-
-    The package root is the folder that ``package://`` mesh paths are resolved in; the
-    robot is not loaded.
-    """
-    cls = ROBOTS.get(name)
-    if cls is None:
-        raise RobotNotFoundError(
-            f"erd:{name}: no such example-robot-data robot" + _erd_hint(name),
-            value=name,
-            allowed=erd_names(),
-        )
-    if cls.free_flyer:
-        raise ModelError(
-            f"erd:{name}: has a floating base (free-flyer root joint); only "
-            "fixed-base robots are supported" + _erd_hint(name),
-            value=name,
-            allowed=erd_names(),
-        )
-    if not cls.urdf_filename:
-        raise ModelError(
-            f"erd:{name}: is described in SDF, not URDF" + _erd_hint(name),
-            value=name,
-            allowed=erd_names(),
-        )
-    sub = os.path.join(cls.path, cls.urdf_subpath, cls.urdf_filename)
-    root = Path(getModelPath(sub))
-    return root / sub, root
-
-
 def load(
-    robot: Any = None, gravity: Any = None, lock: Mapping[str, float | None] | None = None
+    robot: Any = None,
+    gravity: Any = None,
+    lock: Mapping[str, float | None] | None = None,
+    base: str | None = None,
 ) -> Robot:
     """Load a robot from any ROBOT form of DESIGN.md.
 
@@ -340,28 +384,37 @@ def load(
         gravity: Gravity 3-vector [m/s²] overriding the default of that form.
         lock: Joints to fix, {joint name: value [rad or m]} (None: 0 moved inside the
             joint's limits); see :func:`armdyn.robot.lock.lock_joints`.
+        base: "fixed" (welded to the world), "floating" (a free-flyer root joint) or None:
+            the form's own (parameter and URDF files: fixed; erd: robots: as
+            example-robot-data ships them).
 
     Raises:
         ArmdynError: Any bad input, with a one-line message.
     """
-    return load_once(robot, gravity, lock, _load_locked)
+    return load_once(robot, gravity, lock, check_base(base), _load_locked)
 
 
-def _load_locked(robot: Any, gravity: Any, lock: Mapping[str, float | None] | None) -> Robot:
-    loaded = _load(robot, gravity)
+def _load_locked(
+    robot: Any, gravity: Any, lock: Mapping[str, float | None] | None, base: str | None
+) -> Robot:
+    loaded = _load(robot, gravity, base)
     return lock_joints(loaded, lock) if lock else loaded
 
 
-def _load(robot: Any, gravity: Any) -> Robot:
+def _load(robot: Any, gravity: Any, base: str | None = None) -> Robot:
     if isinstance(robot, Robot):
-        if gravity is None:
+        if gravity is None and base in (None, robot.base):
             return robot
         params = robot.dh if robot.dh is not None else robot.arm
+        base = robot.base if base is None else base
         robot = params if params is not None else robot.source
+    floating = base == "floating"
     if isinstance(robot, (Arm, DHArm)):
-        return robot_from_arm(robot, gravity=gravity)
+        return robot_from_arm(robot, gravity=gravity, floating=floating)
     if robot is None:
-        return robot_from_arm(read_params(DEFAULT_PARAMS), gravity=gravity, source=DEFAULT_SOURCE)
+        return robot_from_arm(
+            read_params(DEFAULT_PARAMS), gravity=gravity, source=DEFAULT_SOURCE, floating=floating
+        )
     if not isinstance(robot, (str, os.PathLike)):
         raise ArmdynError(
             f"{shown(robot)} is not a robot; a parameters file, a .urdf file, "
@@ -371,20 +424,28 @@ def _load(robot: Any, gravity: Any) -> Robot:
     text = os.fspath(robot)
     if text.startswith("erd:"):
         path, root = erd_urdf_path(text[4:])
+        if base is None:
+            floating = bool(ROBOTS[text[4:]].free_flyer)
         return robot_from_urdf(
             read_user_bytes(path),
             source=text,
             gravity=gravity,
             package_dir=root,
             physical_inertias=False,
+            floating=floating,
+            keep=TRUNCATED.get(text[4:]),
         )
     path = Path(text)
     ext = path.suffix.lower()
     if ext in EXTENSIONS:
-        return robot_from_arm(read_params(path), gravity=gravity, source=text)
+        return robot_from_arm(read_params(path), gravity=gravity, source=text, floating=floating)
     if ext == ".urdf":
         return robot_from_urdf(
-            read_user_bytes(path), source=text, gravity=gravity, package_dir=path.resolve().parent
+            read_user_bytes(path),
+            source=text,
+            gravity=gravity,
+            package_dir=path.resolve().parent,
+            floating=floating,
         )
     raise InputFileError(
         f"{text}: unknown kind of robot '{path.suffix or text}'; allowed: a "

@@ -166,9 +166,10 @@ def check_numbers(tree: etree._ElementTree, where: str) -> None:
 def check_inertia(model: pin.Model, where: str) -> None:
     """Refuse a model in which a joint moves no mass or inertia (M would be singular)."""
     data = model.createData()
-    lo = np.where(np.isfinite(model.lowerPositionLimit), model.lowerPositionLimit, -1.0)
-    hi = np.where(np.isfinite(model.upperPositionLimit), model.upperPositionLimit, 1.0)
-    samples = [pin.neutral(model), 0.3 * lo + 0.7 * hi]
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    lo = np.where(np.isfinite(lower) & (np.abs(lower) < 1e6), lower, -1.0)
+    hi = np.where(np.isfinite(upper) & (np.abs(upper) < 1e6), upper, 1.0)
+    samples = [pin.neutral(model), pin.normalize(model, 0.3 * lo + 0.7 * hi)]
     diag = np.max([np.diag(pin.crba(model, data, q)) for q in samples], axis=0)
     scale = max(float(np.max(diag)), 1e-300)
     for joint, jmodel in zip(model.names[1:], model.joints[1:]):

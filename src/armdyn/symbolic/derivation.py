@@ -21,6 +21,7 @@ from itertools import accumulate
 import sympy as sp
 from sympy.simplify.fu import TR8
 
+from armdyn.dynamics.eligibility import require_fixed_base
 from armdyn.dynamics.form import pairs
 from armdyn.errors import ModelError
 from armdyn.limits import shown
@@ -210,6 +211,7 @@ def derive(
         ModelError: ``symbolic=True`` for a robot without parameters, or an unsupported joint.
     """
     robot = robot if isinstance(robot, Robot) else load(robot)
+    require_fixed_base(robot)  # a floating base has no symbolic derivation
     has_params = robot.arm is not None or robot.dh is not None
     if symbolic is None:
         symbolic = robot.arm is not None or (robot.dh is not None and robot.n <= DH_SYMBOLIC_MAX)
