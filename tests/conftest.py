@@ -14,7 +14,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.helpers import built_once, close, configurations, run_armdyn, xdist_group_of
+from tests.helpers import (
+    built_once,
+    close,
+    configurations,
+    run_armdyn,
+    xdist_group_of,
+)
 from tests.pages import (
     CHROMIUM,
     CHROMIUM_ARGS,
@@ -206,3 +212,52 @@ def assert_pinocchio():
 def random_q():
     """:func:`configurations`: (robot, count, seed) → configurations within the limits."""
     return configurations
+
+
+TWO_LINK = {  # a planar 2-link arm: the operational-space tests' square task (xy)
+    "name": "two_link",
+    "links": [
+        {"L": 1.1, "r": 0.45, "m": 2.5, "Izz": 0.21},
+        {"L": 0.7, "r": 0.3, "m": 1.2, "Izz": 0.07},
+    ],
+}
+
+
+@pytest.fixture
+def two_link(tmp_path) -> Path:
+    """Return the path of a 2-link parameters file (:data:`TWO_LINK`) in ``tmp_path``."""
+    path = tmp_path / "two_link.toml"
+    links = "".join(
+        "[[links]]\n" + "".join(f"{k} = {v!r}\n" for k, v in link.items())
+        for link in TWO_LINK["links"]
+    )
+    path.write_text(f'name = "{TWO_LINK["name"]}"\n{links}', encoding="utf-8")
+    return path
+
+
+@pytest.fixture(scope="session")
+def perturbed():
+    """Return ``perturb(model, friction, seed=7)``: a copy with other physical inertias, and π.
+
+    Masses ×1.1…1.4, centres of mass moved up to 2 cm, rotational inertias ×1.1…1.5 plus
+    1…10 g·m² (still physical); π is the copy's standard parameters, then per joint j the
+    friction (Fv, Fc, Fo) × (j + 1) (identification's order).
+    """
+
+    def perturb(model, friction, seed: int = 7):
+        import pinocchio as pin
+
+        rng = np.random.default_rng(seed)
+        model = pin.Model(model)
+        pi = []
+        for i in range(1, model.njoints):
+            old = model.inertias[i]
+            mass = old.mass * rng.uniform(1.1, 1.4)
+            lever = old.lever + rng.uniform(-0.02, 0.02, 3)
+            turned = old.inertia * rng.uniform(1.1, 1.5) + rng.uniform(0.001, 0.01) * np.eye(3)
+            model.inertias[i] = pin.Inertia(mass, lever, turned)
+            pi.append(model.inertias[i].toDynamicParameters())
+        pi += [np.array(friction, dtype=float) * (j + 1) for j in range(model.nv)]
+        return model, np.concatenate(pi)
+
+    return perturb

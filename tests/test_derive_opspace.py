@@ -15,26 +15,6 @@ from armdyn.symbolic.opspace import derive_opspace
 from tests.helpers import REPO, assert_refused, run_armdyn
 
 THREE = REPO / "urdf" / "three_link.toml"
-TWO_LINK = """\
-name = "two_link"
-[[links]]
-L = 1.1
-r = 0.45
-m = 2.5
-Izz = 0.21
-[[links]]
-L = 0.7
-r = 0.3
-m = 1.2
-Izz = 0.07
-"""
-
-
-@pytest.fixture
-def two_link(tmp_path):
-    path = tmp_path / "two_link.toml"
-    path.write_text(TWO_LINK, encoding="utf-8")
-    return path
 
 
 def pinocchio_opspace(robot, q, rows):

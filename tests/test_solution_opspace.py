@@ -13,27 +13,6 @@ from armdyn.check.solutionfile import solution_from_dict
 from armdyn.errors import SolutionError
 from tests.helpers import assert_refused, run_armdyn, toml_text
 
-TWO_LINK = """\
-name = "two_link"
-[[links]]
-L = 1.1
-r = 0.45
-m = 2.5
-Izz = 0.21
-[[links]]
-L = 0.7
-r = 0.3
-m = 1.2
-Izz = 0.07
-"""
-
-
-@pytest.fixture
-def two_link(tmp_path):
-    path = tmp_path / "two_link.toml"
-    path.write_text(TWO_LINK, encoding="utf-8")
-    return path
-
 
 def textbook() -> dict:
     """The 2-link arm's J, Λ = J⁻ᵀ M J⁻¹ and p = J⁻ᵀ G, typed from the textbook formulas.

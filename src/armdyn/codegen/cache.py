@@ -96,8 +96,13 @@ def _whole_elf(data: bytes) -> bool:
     return True
 
 
-def load(key: str, n: int, lanes: int) -> Kernel | None:
-    """Return the cached kernel of ``key`` (n joints, ``lanes``), or None (module docstring)."""
+def verified_library(key: str, n: int, lanes: int) -> Path | None:
+    """Return the cached library of ``key`` if its entry passes the checks, else None.
+
+    The checks of the module docstring: both files owned by this user and private, the
+    metadata small and of this format, key, n and lanes, the library's SHA-256 and a whole
+    ELF file. The library's own key and shape are checked when it is loaded.
+    """
     where = folder()
     if where is None:
         return None
@@ -120,6 +125,14 @@ def load(key: str, n: int, lanes: int) -> Kernel | None:
         and meta.get("library_sha256") == hashlib.sha256(data).hexdigest()
         and _whole_elf(data)
     ):
+        return None
+    return library
+
+
+def load(key: str, n: int, lanes: int) -> Kernel | None:
+    """Return the cached kernel of ``key`` (n joints, ``lanes``), or None (module docstring)."""
+    library = verified_library(key, n, lanes)
+    if library is None:
         return None
     try:
         function, loaded = load_library(str(library), key, n, lanes)

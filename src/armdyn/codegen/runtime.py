@@ -155,11 +155,14 @@ class Kernel:
             raise failures[0]
 
 
-def load_library(path: str, key: str, n: int, lanes: int) -> tuple[object, object]:
+def load_library(
+    path: str, key: str, n: int, lanes: int, *, shape: tuple[int, int, int] | None = None
+) -> tuple[object, object]:
     """Return (function, library) of the kernel in the shared library ``path``.
 
     The library must be the kernel of ``key`` for ``n`` joints and ``lanes``: its
-    ``armdyn_key`` and ``armdyn_shape`` are read before the kernel can be called.
+    ``armdyn_key`` and ``armdyn_shape`` (inputs, rows, lanes; ``shape``, by default the
+    closed form's (n, rows of M, B, C, G, lanes)) are read before the kernel can be called.
 
     Raises:
         NativeError: It does not load, holds no kernel, or one of another key or shape.
@@ -167,11 +170,11 @@ def load_library(path: str, key: str, n: int, lanes: int) -> tuple[object, objec
     try:
         library = ctypes.CDLL(path)
         function = getattr(library, SYMBOL)
-        shape = tuple((ctypes.c_long * 3).in_dll(library, "armdyn_shape"))
+        found = tuple((ctypes.c_long * 3).in_dll(library, "armdyn_shape"))
         own = (ctypes.c_char * 65).in_dll(library, "armdyn_key").value.decode("ascii", "replace")
     except (OSError, AttributeError, ValueError) as exc:
         raise NativeError(f"the compiled kernel does not load: {exc}", value=path) from None
-    if shape != (n, block_rows(n), lanes) or own != key:
+    if found != (shape or (n, block_rows(n), lanes)) or own != key:
         raise NativeError(
             f"the library {path} is the kernel of another robot or layout", value=path
         )

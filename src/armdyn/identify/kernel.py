@@ -20,11 +20,7 @@ the chunks are shared by threads (ctypes calls release the GIL).
 
 from __future__ import annotations
 
-import ctypes
 import dataclasses
-import hashlib
-import json
-import os
 import threading
 import warnings
 from dataclasses import dataclass
@@ -33,10 +29,11 @@ import numpy as np
 import pinocchio as pin
 
 from armdyn.codegen import cache
-from armdyn.codegen.c import SYMBOL, kernel_sources
+from armdyn.codegen.c import kernel_sources
 from armdyn.codegen.compiler import compile_flags, compile_library, compiler, vector_lanes
 from armdyn.codegen.evaluate import evaluate
 from armdyn.codegen.graph import Graph
+from armdyn.codegen.runtime import load_library
 from armdyn.dynamics.base import available_workers
 from armdyn.errors import NativeError
 from armdyn.identify.graph import kinematic_digest, regressor_graph, row_spans, why_not
@@ -163,23 +160,12 @@ def _load_library(path: str, key: str, n: int, outputs: int, lanes: int) -> tupl
     """Return (function, library) of the regressor kernel of ``key`` in ``path``.
 
     Its ``armdyn_key`` and ``armdyn_shape`` (3n inputs, 3n + outputs rows, lanes) are read
-    before the kernel can be called.
+    before the kernel can be called (:func:`armdyn.codegen.runtime.load_library`).
 
     Raises:
         NativeError: It does not load, or is the kernel of another key or shape.
     """
-    try:
-        library = ctypes.CDLL(path)
-        function = getattr(library, SYMBOL)
-        shape = tuple((ctypes.c_long * 3).in_dll(library, "armdyn_shape"))
-        own = (ctypes.c_char * 65).in_dll(library, "armdyn_key").value.decode("ascii", "replace")
-    except (OSError, AttributeError, ValueError) as exc:
-        raise NativeError(f"the compiled regressor does not load: {exc}", value=path) from None
-    if shape != (3 * n, 3 * n + outputs, lanes) or own != key:
-        raise NativeError(f"the library {path} is another robot's kernel", value=path)
-    function.restype = None
-    function.argtypes = (ctypes.c_void_p,) * 2 + (ctypes.c_long,) * 3
-    return function, library
+    return load_library(path, key, n, lanes, shape=(3 * n, 3 * n + outputs, lanes))
 
 
 def _empty(robot: Robot, lanes: int, graph: Graph | None = None) -> RegressorKernel:
@@ -190,28 +176,8 @@ def _empty(robot: Robot, lanes: int, graph: Graph | None = None) -> RegressorKer
 
 def _cached(robot: Robot, key: str, lanes: int) -> RegressorKernel | None:
     """Return the cached kernel of ``key``, or None (the checks of :func:`cache.load`)."""
-    where = cache.folder()
-    if where is None:
-        return None
-    meta_path, library = where / f"{key}.json", where / f"{key}.so"
-    if not (cache._owned_file(meta_path) and cache._owned_file(library)):
-        return None
-    try:
-        if os.path.getsize(meta_path) > cache.META_BYTES:
-            return None
-        meta = json.loads(meta_path.read_text(encoding="utf-8"))
-        data = library.read_bytes()
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
-        return None
-    if not (
-        isinstance(meta, dict)
-        and meta.get("format") == cache.FORMAT
-        and meta.get("key") == key
-        and meta.get("n") == robot.n
-        and meta.get("lanes") == lanes
-        and meta.get("library_sha256") == hashlib.sha256(data).hexdigest()
-        and cache._whole_elf(data)
-    ):
+    library = cache.verified_library(key, robot.n, lanes)
+    if library is None:
         return None
     empty = _empty(robot, lanes)
     try:
