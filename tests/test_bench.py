@@ -36,6 +36,8 @@ CASES = {
     "3link-write",
     "dpend-workers",
     "build-dpend",
+    "talos-batch",  # floating base, 20 configurations with --quick
+    "talos-explicit-cli",
 }
 KEYS = {"case", "n", "armdyn_us", "baseline", "baseline_us", "ratio"}
 

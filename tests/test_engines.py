@@ -115,7 +115,7 @@ def test_bad_engine_names_and_impossible_closed_forms_are_refused():
         q = np.zeros(armdyn.load(robot).n)
         with pytest.raises(engines.EngineError) as info:
             armdyn.explicit_form(robot, q, engine="closed-form")
-        want = f"cannot have a closed form: {REFUSED[name]}; use engine='pinocchio'"
+        want = f"closed form: {REFUSED[name]}; use engine='pinocchio' (--engine pinocchio)"
         assert str(info.value).endswith(want), f"{name}: {info.value}"
 
 

@@ -12,6 +12,7 @@ import armdyn
 from armdyn.check.planar3 import SeedParameters, seed_explicit
 from armdyn.dynamics.form import ExplicitForm, assemble, christoffel_matrix, pairs, velocity_torques
 from armdyn.robot.params import random_arm
+from tests.helpers import run_armdyn
 
 ARMS = [
     pytest.param(f"random{n}", random_arm(n, seed=200 + n), id=f"random{n}") for n in range(1, 9)
@@ -189,3 +190,20 @@ def test_assemble_makes_the_constructors_frozen_object():
     with pytest.raises(dataclasses.FrozenInstanceError):
         made.M = np.zeros((2, 2))
     assert repr(made) == repr(built), "the same repr"
+
+
+@pytest.mark.parametrize(
+    ("args", "linear", "case"),
+    [
+        (["urdf/rp_arm.toml", "--q", "0.3,0.5"], "2", "prismatic joint 2"),
+        (["erd:solo12", "--q", ",".join(["0"] * 6 + ["1"] + ["0"] * 12)], "1, 2, 3", "base"),
+    ],
+)
+def test_text_units_name_the_linear_coordinates(args, linear, case):
+    out = run_armdyn("explicit", *args)
+    assert out.returncode == 0, f"{case}: {out.stderr}"
+    assert f"[kg·m², kg·m or kg where indices are linear: {linear} (m)]" in out.stdout, case
+    rows = "rows" if "," in linear else "row"
+    assert f"G(q): gravity vector [N·m, N in {rows} {linear}]" in out.stdout, case
+    plain = run_armdyn("explicit", "erd:ur5", "--q", "0,0,0,0,0,0").stdout
+    assert "entries m_ij [kg·m²]" in plain and "gravity vector [N·m]" in plain, "revolute only"

@@ -223,7 +223,7 @@ def test_planar_page_shows_the_tips_lambda_live(open_explorers):
 
 
 def test_only_planar_pages_carry_the_lambda_panel():
-    from armdyn.viz.explore import opspace_data
+    from armdyn.viz.explore_data import opspace_data
 
     data = opspace_data(armdyn.load(None))
     assert (data["frame"], data["task"], data["rows"]) == ("tip", "xy", [0, 1]), data

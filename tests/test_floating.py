@@ -160,10 +160,10 @@ def test_floating_arm_from_parameters_adds_a_free_flyer():
         (["explicit", "erd:so10", "--q", "0"], ["did you mean 'so10"], "misspelt"),
         (
             ["regressor", "erd:so100", "--q", "0", "--qd", "0", "--qdd", "0"],
-            ["floating base", "--base fixed"],
-            "regressor floating",
+            ["13 are required", "floating base", "7 for the base", "--base fixed"],
+            "regressor floating, short q",
         ),
-        (["opspace", "erd:so100", "--q", "0"], ["floating base", "--base fixed"], "opspace"),
+        (["opspace", "erd:so100", "--q", "0"], ["13 are required", "floating base"], "opspace"),
         (["excite", "erd:so100", "-o", "x.csv"], ["floating base", "--base fixed"], "excite"),
         (["identify", "erd:so100", "x.csv"], ["floating base", "--base fixed"], "identify"),
     ],

@@ -30,22 +30,6 @@ def ur5():
     return armdyn.load("erd:ur5")
 
 
-def perturbed(model: pin.Model, friction: tuple[float, float, float]):
-    """Return a copy of the model with other (physical) inertias, and its π with friction."""
-    rng = np.random.default_rng(7)
-    model = pin.Model(model)
-    pi = []
-    for i in range(1, model.njoints):
-        old = model.inertias[i]
-        mass = old.mass * rng.uniform(1.1, 1.4)
-        lever = old.lever + rng.uniform(-0.02, 0.02, 3)
-        rotational = old.inertia * rng.uniform(1.1, 1.5) + rng.uniform(0.001, 0.01) * np.eye(3)
-        model.inertias[i] = pin.Inertia(mass, lever, rotational)
-        pi.append(model.inertias[i].toDynamicParameters())
-    pi += [np.array(friction) * (j + 1) for j in range(model.nv)]
-    return model, np.concatenate(pi)
-
-
 def motion(model, friction, rate=125.0, seconds=8.0, amplitude=0.6, noise=0.0, seed=3):
     """Return t, q, qd, qdd, tau of a multi-sine motion of the model, friction added."""
     t = np.arange(0.0, seconds, 1.0 / rate)
@@ -102,7 +86,7 @@ def rigid_and_friction_regressor(model, q, qd, qdd):
 
 
 @pytest.fixture(scope="module")
-def exact(ur5):
+def exact(ur5, perturbed):
     model, pi = perturbed(ur5.model, (0.3, 0.8, -0.2))
     samples = motion(model, (0.3, 0.8, -0.2))
     result = identify(ur5, as_data(ur5, *samples), method="consistent", validate=0.25)
@@ -121,7 +105,7 @@ def test_consistent_recovers_the_true_base_parameters_of_a_physical_robot(ur5, e
     assert np.all(result.values[60:][0::3] >= 0) and np.all(result.values[60:][1::3] >= 0)
 
 
-def test_consistent_stays_physical_where_ols_is_not_and_keeps_friction_nonnegative(ur5):
+def test_consistent_stays_physical_where_ols_is_not_and_keeps_friction_nonnegative(ur5, perturbed):
     model, _ = perturbed(ur5.model, (0.0, 0.0, 0.0))
     samples = motion(model, (0.0, 0.0, 0.0), rate=100.0, seconds=3.0, amplitude=0.1, noise=2.0)
     data = as_data(ur5, *samples)
@@ -139,7 +123,7 @@ def test_consistent_stays_physical_where_ols_is_not_and_keeps_friction_nonnegati
     )
 
 
-def test_an_ill_conditioned_fit_still_returns_and_keeps_what_the_data_never_sees(ur5):
+def test_an_ill_conditioned_fit_still_returns_and_keeps_what_the_data_never_sees(ur5, perturbed):
     model, pi = perturbed(ur5.model, (0.3, 0.8, -0.2))
     t, q, qd, qdd, _ = motion(model, (0.0, 0.0, 0.0), rate=100.0, seconds=4.0)
     q[:, 5] = qd[:, 5] = qdd[:, 5] = 0.0  # the last joint never moves
@@ -238,3 +222,23 @@ def test_scs_alone_gives_the_same_physical_fit(ur5, exact, monkeypatch):
     values = np.array([b["value"] for b in result.base])
     np.testing.assert_allclose(values, truth, rtol=1e-5, atol=1e-7, err_msg="SCS: β = K π_true")
     assert unphysical(result.values, 6) == [], "SCS: every body physical"
+
+
+def test_on_measured_torques_the_masses_the_data_hardly_see_stay_near_the_urdfs():
+    """The TX40's measured torques (notebooks/data): the fit as good as ols, masses plausible."""
+    from tests.helpers import REPO
+
+    data = REPO / "notebooks" / "data"
+    args = (data / "staubli_tx40.urdf", data / "tx40_excitation.csv")
+    ols = identify(*args, armature=True, validate=0.3)
+    fit = identify(*args, armature=True, validate=0.3, method="consistent")
+    assert unphysical(fit.values, 6) == [], "TX40: every body physical"
+    assert max(np.array(fit.nrmse_fit) / np.array(ols.nrmse_fit)) <= 1.02, (
+        f"TX40: held-out NRMSE {fit.nrmse_fit} within 2 % of ols {ols.nrmse_fit}"
+    )
+    masses, nominal = fit.values[0:60:10], fit.nominal[0:60:10]
+    assert abs(masses[0] - nominal[0]) <= 1e-4 * nominal[0], (
+        f"TX40: body 1's mass {masses[0]} (no torque depends on it) stays {nominal[0]}"
+    )
+    ratio = masses / nominal
+    assert np.all((ratio > 0.5) & (ratio < 2.0)), f"TX40: masses {masses} near the URDF's {nominal}"

@@ -40,23 +40,6 @@ def ur5():
     return armdyn.load("erd:ur5")
 
 
-def _perturbed(model: pin.Model) -> tuple[pin.Model, np.ndarray]:
-    """Return a copy of the model with other (physical) inertias, and its π with friction."""
-    rng = np.random.default_rng(7)
-    model = pin.Model(model)
-    pi = []
-    for i in range(1, model.njoints):
-        old = model.inertias[i]
-        mass = old.mass * rng.uniform(1.1, 1.4)
-        lever = old.lever + rng.uniform(-0.02, 0.02, 3)
-        rotational = old.inertia * rng.uniform(1.1, 1.5) + rng.uniform(0.001, 0.01) * np.eye(3)
-        model.inertias[i] = pin.Inertia(mass, lever, rotational)
-        pi.append(model.inertias[i].toDynamicParameters())
-    for j in range(model.nv):
-        pi.append(np.array([FV, FC, FO]) * (j + 1))
-    return model, np.concatenate(pi)
-
-
 def _motion(model: pin.Model, rate: float, seconds: float, noise: float = 0.0, seed: int = 3):
     """Return t, q, qd, qdd, tau of a multi-sine motion of the perturbed model."""
     t = np.arange(0.0, seconds, 1.0 / rate)
@@ -78,8 +61,8 @@ def _motion(model: pin.Model, rate: float, seconds: float, noise: float = 0.0, s
 
 
 @pytest.fixture(scope="module")
-def truth(ur5):
-    model, pi = _perturbed(ur5.model)
+def truth(ur5, perturbed):
+    model, pi = perturbed(ur5.model, (FV, FC, FO))
     return model, pi, base_parameters(ur5, FRICTION).values(pi)
 
 
@@ -205,3 +188,98 @@ def test_the_command_validates_with_a_second_npz_motion(ur5, truth, tmp_path, ca
     assert armdyn.cli.main([*argv, "--method", "wls"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["samples"] == 1600 and max(out["nrmse_fit"]) <= 1e-6 and out["method"] == "wls"
+
+
+def _three_link_motion(moving: tuple[float, float, float], count: int = 300):
+    """Return t, q, qd, qdd, tau of urdf/three_link.urdf: joint j a sine of moving[j] rad/s.
+
+    Torques from pinocchio.rnea plus viscous 0.3, Coulomb 0.5 and offset 0.1 friction on
+    every joint; a joint of frequency 0 stays at 0.
+    """
+    model = armdyn.load("urdf/three_link.urdf").model
+    t = np.arange(count) / 50.0
+    w = np.array(moving)
+    q, qd, qdd = np.sin(np.outer(t, w)), np.cos(np.outer(t, w)) * w, -np.sin(np.outer(t, w)) * w**2
+    data = model.createData()
+    tau = np.array([pin.rnea(model, data, q[k], qd[k], qdd[k]) for k in range(count)])
+    return t, q, qd, qdd, tau + 0.3 * qd + 0.5 * np.sign(qd) + 0.1
+
+
+def _base_regressor(out: dict, q, qd, qdd) -> np.ndarray:
+    """Return Y_b built here: Pinocchio's regressor, friction columns, the JSON's names."""
+    model = armdyn.load("urdf/three_link.urdf").model
+    data, n = model.createData(), model.nv
+    rows = []
+    for k in range(q.shape[0]):
+        rigid = pin.computeJointTorqueRegressor(model, data, q[k], qd[k], qdd[k])
+        drive = np.zeros((n, 3 * n))
+        for j in range(n):
+            drive[j, 3 * j : 3 * j + 3] = qd[k, j], np.sign(qd[k, j]), 1.0
+        rows.append(np.hstack([rigid, drive]))
+    Y = np.vstack(rows)
+    names = out["parameters"]
+    assert names[10 * n :] == [f"{k}{j}" for j in range(1, n + 1) for k in ("Fv", "Fc", "Fo")]
+    columns = [names.index(b["name"].removesuffix("R")) for b in out["base"]]
+    return Y[:, columns]
+
+
+def test_an_ill_conditioned_fit_says_so_in_text_and_json_naming_the_worst(tmp_path):
+    from tests.helpers import run_armdyn
+
+    for case, moving in (("joint 3 still", (1.1, 1.7, 0.0)), ("all moving", (1.1, 1.7, 2.3))):
+        t, q, qd, qdd, tau = _three_link_motion(moving)
+        path = tmp_path / "m.npz"
+        np.savez(path, t=t, q=q, qd=qd, qdd=qdd, tau=tau)
+        argv = ("identify", "urdf/three_link.urdf", str(path), "--quiet")
+        text, out = run_armdyn(*argv).stdout, json.loads(run_armdyn(*argv, "--json").stdout)
+        base = {b["name"]: b for b in out["base"]}
+        if case == "all moving":
+            expected = float(np.linalg.cond(_base_regressor(out, q, qd, qdd)))
+            assert out["condition"] == pytest.approx(expected, rel=1e-6), case
+            assert out["condition"] < 1e5 and "ill-conditioned" not in text, case
+            assert all(b["std_percent"] is not None for b in out["base"]), case
+            continue
+        # qd3 = 0: the columns of Fv3 and Fc3 are zero, the base regressor singular
+        assert out["condition"] is None, f"{case}: {out['condition']}"
+        assert "condition number of the base regressor: infinite (singular)" in text, case
+        line = next(x for x in text.splitlines() if x.startswith("ill-conditioned"))
+        assert line.endswith("worst determined: Fv3, Fc3, MX3"), f"{case}: {line}"
+        assert base["Fv3"]["std_percent"] is None and base["Fc3"]["std_percent"] is None, case
+        rows = {x.split()[0]: x.split() for x in text.splitlines() if x[:3] in ("Fv3", "Fc3")}
+        assert rows["Fv3"][2] == "-" and rows["Fc3"][2] == "-", f"{case}: σ % of {rows}"
+        # the next worst: the largest inflation |y_k| sqrt((YᵀY)⁻¹_kk) of the rest, here
+        Y = _base_regressor(out, q, qd, qdd)
+        rest = [k for k, b in enumerate(out["base"]) if b["name"] not in ("Fv3", "Fc3")]
+        Yr = Y[:, rest]
+        inflation = np.linalg.norm(Yr, axis=0) * np.sqrt(np.diag(np.linalg.inv(Yr.T @ Yr)))
+        assert out["base"][rest[int(np.argmax(inflation))]]["name"] == "MX3", case
+        # what the data does determine is still right: the friction of joints 1 and 2
+        for name, true in (("Fv1", 0.3), ("Fc2", 0.5), ("Fo3", 0.1)):
+            assert base[name]["value"] == pytest.approx(true, rel=1e-9), f"{case}: {name}"
+
+
+@pytest.mark.parametrize("method", ["ols", "wls"])
+def test_the_fit_from_small_factors_equals_lstsq_of_the_whole_regressor(method):
+    # 300 samples: the R-factors are accumulated over several blocks of rows
+    t, q, qd, qdd, tau = _three_link_motion((1.1, 1.7, 2.3))
+    tau = tau + 0.01 * np.random.default_rng(5).standard_normal(tau.shape) * [1, 2, 3]
+    robot = armdyn.load("urdf/three_link.urdf")
+    data = Data("noisy", robot.joint_names, (), t, q, qd, qdd, tau)
+    result = identify(robot, data, method=method)
+    out = result.as_dict()
+    Y, b = _base_regressor(out, q, qd, qdd), tau.reshape(-1)  # rows sample by sample
+    count, n, r = t.size, 3, Y.shape[1]
+    w = np.ones(n * count)
+    beta = np.linalg.lstsq(Y, b, rcond=None)[0]
+    if method == "wls":  # joint j's rows weighted by 1 / σ_j, σ_j² its OLS residual variance
+        residual = (b - Y @ beta).reshape(count, n)
+        w = np.tile(1 / np.sqrt(np.sum(residual**2, axis=0) / (count - 1)), count)
+        beta = np.linalg.lstsq(Y * w[:, None], b * w, rcond=None)[0]
+    variance = np.sum((w * (b - Y @ beta)) ** 2) / (count * n - r)
+    Yw = Y * w[:, None]
+    std = np.sqrt(variance * np.diag(np.linalg.inv(Yw.T @ Yw)))
+    values = np.array([x["value"] for x in out["base"]])
+    np.testing.assert_allclose(values, beta, rtol=1e-9, atol=1e-12, err_msg=f"{method}: β")
+    percent = np.array([x["std_percent"] for x in out["base"]])
+    np.testing.assert_allclose(percent, 100 * std / np.abs(beta), rtol=1e-7, err_msg=method)
+    assert out["condition"] == pytest.approx(np.linalg.cond(Y), rel=1e-8), f"{method}: cond"

@@ -1,4 +1,4 @@
-"""The identified robot, its URDF and the result files (armdyn.identify.physical, plot).
+"""The identified robot, its URDF and the result files (identify.physical, results, plot).
 
 Checked against Pinocchio called here (its regressor, rnea and crba on models built from
 the written files with ``pinocchio.buildModelFromXML``), numpy on every written
@@ -19,14 +19,9 @@ from lxml import etree
 import armdyn
 from armdyn.errors import ArmdynError, ConfigurationError, InputFileError
 from armdyn.identify.parameters import parameter_names, standard_parameters
-from armdyn.identify.physical import (
-    identified_robot,
-    identified_urdf,
-    problems,
-    toml_text,
-    write,
-)
+from armdyn.identify.physical import identified_robot, identified_urdf, problems
 from armdyn.identify.plot import plot
+from armdyn.identify.results import toml_text, write
 
 FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 

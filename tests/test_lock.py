@@ -10,8 +10,8 @@ import pytest
 
 import armdyn
 from armdyn.errors import ModelError
+from armdyn.robot.build import robot_from_urdf
 from armdyn.robot.lock import lock_joints
-from armdyn.robot.model import robot_from_urdf
 from armdyn.robot.params import random_arm
 from tests.helpers import run_armdyn
 

@@ -10,7 +10,7 @@ import armdyn
 from armdyn.dynamics.form import velocity_torques
 from armdyn.dynamics.reference import PinocchioEngine, pinocchio_terms
 from armdyn.dynamics.structure import zero_masks
-from armdyn.robot.model import robot_from_urdf
+from armdyn.robot.build import robot_from_urdf
 from armdyn.robot.params import random_arm
 from tests.helpers import close, configurations
 from tests.reference import finite_difference_terms

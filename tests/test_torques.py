@@ -15,6 +15,7 @@ import pytest
 import armdyn
 from armdyn.cli import main
 from armdyn.dynamics import torques as torques_app
+from armdyn.dynamics import trajectory_file
 from armdyn.dynamics.engines import AUTO_BATCH_N, auto_reason
 from armdyn.errors import ConfigurationError, InputFileError
 from armdyn.robot.params import random_arm
@@ -202,7 +203,7 @@ def test_npy_of_objects_is_not_unpickled(tmp_path) -> None:
 
 
 def test_files_over_the_cap_are_refused(tmp_path, monkeypatch) -> None:
-    monkeypatch.setattr(torques_app, "MAX_BYTES", 64)
+    monkeypatch.setattr(trajectory_file, "MAX_BYTES", 64)
     _write_csv(tmp_path / "big.csv", None, np.zeros((10, 9)))
     with pytest.raises(InputFileError, match="larger than 64"):
         torques_app.read_trajectory(tmp_path / "big.csv", 3)
@@ -245,7 +246,9 @@ def test_robot_is_optional_and_units_are_printed(tmp_path, capsys) -> None:
     _write_csv(tmp_path / "traj.csv", None, np.zeros((3, 9)))
     assert main(["torques", str(tmp_path / "traj.csv")]) == 0, "default arm: exit 0"
     lines = capsys.readouterr().out.splitlines()
-    assert lines[0].startswith("three_link: 3 samples; gravity [0.0, -9.81, 0.0] m/s²; "), lines
+    assert lines[0].startswith(
+        "three_link: 3 samples; base fixed; gravity [0.0, -9.81, 0.0] m/s²; "
+    ), lines
     assert lines[1] == "  joint   max |τ|  max |M q̈|  max |B[q̇q̇]|  max |C[q̇²]|  max |G|  unit", (
         f"the header row: {lines}"
     )

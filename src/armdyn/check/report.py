@@ -98,6 +98,7 @@ def explicit_text(
     source: str,
     joints: Sequence[str] = (),
     gravity_scale: float = 0.0,
+    linear: Sequence[bool] = (),
 ) -> str:
     """Return the explicit form at one configuration as labelled text.
 
@@ -108,8 +109,15 @@ def explicit_text(
         joints: The joint names in q's order (printed when given).
         gravity_scale: G's scale for round-off (:func:`armdyn.dynamics.reference.
             gravity_scale` at form.q); G's own largest magnitude when larger or not given.
+        linear: Per velocity coordinate, whether it is linear (a prismatic joint, a base's
+            translation: m, N) rather than an angle (rad, N·m); the units say which.
     """
     n = form.n
+    moved = [str(i + 1) for i, flag in enumerate(linear) if flag]
+    inertia, force = "[kg·m²]", "[N·m]"
+    if moved:
+        inertia = f"[kg·m², kg·m or kg where indices are linear: {', '.join(moved)} (m)]"
+        force = f"[N·m, N in row{'s' if len(moved) > 1 else ''} {', '.join(moved)}]"
     lines = [f"robot: {robot} ({source}), n = {n}"]
     if joints:
         lines += wrap(("joint: " if n == 1 else "joints (q's order): ") + ", ".join(joints))
@@ -122,17 +130,17 @@ def explicit_text(
         "",
     ]
     scale = _largest(form.M, form.B, form.C)  # one scale: B and C are derivatives of M
-    lines += _matrix("M", "M(q): kinetic energy matrix, entries m_ij [kg·m²]", form.M, scale)
+    lines += _matrix("M", f"M(q): kinetic energy matrix, entries m_ij {inertia}", form.M, scale)
     lines.append("")
     if n > 1:
-        title = "B(q): Coriolis matrix, entries 2 b_ijk (j < k) [kg·m²]"
+        title = f"B(q): Coriolis matrix, entries 2 b_ijk (j < k) {inertia}"
         lines += _matrix("B", title, form.B, scale)
     else:
         lines.append("B(q): Coriolis matrix: empty (one joint has no pairs j < k)")
     lines.append("")
-    lines += _matrix("C", "C(q): centrifugal matrix, entries b_ijj [kg·m²]", form.C, scale)
+    lines += _matrix("C", f"C(q): centrifugal matrix, entries b_ijj {inertia}", form.C, scale)
     lines.append("")
-    lines.append("G(q): gravity vector [N·m]")
+    lines.append(f"G(q): gravity vector {force}")
     scale = max(_largest(form.G), gravity_scale)
     lines += [f"  τ{i + 1:<3}  G{i + 1} = {_fmt(form.G[i], scale)}" for i in range(n)]
     return "\n".join(lines)

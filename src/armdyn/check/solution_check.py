@@ -2,7 +2,7 @@
 
 Each entry of a parsed :class:`armdyn.check.solution.Solution` is evaluated numerically by
 :mod:`armdyn.codegen.evaluate` as one graph (no code generated) at the configurations of
-:func:`armdyn.check.crosscheck.sample_configurations`, with the robot's parameter values
+:func:`armdyn.check.samples.sample_configurations`, with the robot's parameter values
 (L, r, m, Izz of each link and g, the y-component of gravity), and compared with
 :class:`~armdyn.dynamics.reference.PinocchioEngine`, relative to the largest magnitude of
 its term. J, Lambda and p (the tip's operational space of a planar parameter arm) are
@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from armdyn.check.crosscheck import Samples, sample_configurations
 from armdyn.check.diagnose import Diagnosis, Difference, diagnose
+from armdyn.check.samples import Samples, sample_configurations
 from armdyn.check.solution import Solution, SolutionEntry
 from armdyn.check.task_reference import regular_note, task_reference
 from armdyn.codegen.evaluate import evaluate

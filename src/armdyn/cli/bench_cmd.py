@@ -7,6 +7,7 @@ import json
 import sys
 
 from armdyn.bench import batch as bench_batch
+from armdyn.bench import floating as bench_floating
 from armdyn.bench import identify as bench_identify
 from armdyn.bench.cases import reference_cases, run_all
 from armdyn.bench.report import machine, markdown, table
@@ -79,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
         results = run_all(quick=args.quick, progress=progress)
         results += bench_batch.run(args.quick, progress)
         results += bench_identify.run(args.quick, progress)
+        results += bench_floating.run(args.quick, progress)
     if args.json:
         print(json.dumps([r.as_dict() for r in results]))
     elif args.markdown:

@@ -31,14 +31,19 @@ def add_robot(parser: argparse.ArgumentParser, *, lock: bool = True, base: bool 
     if base:
         add_base(parser)
     if lock:
-        parser.add_argument(
-            "--lock",
-            action="append",
-            default=None,
-            metavar="NAME[=VALUE]",
-            help="fix joint NAME at VALUE [rad or m] (default 0, moved inside "
-            "its limits), e.g. --lock panda_finger_joint1; repeatable",
-        )
+        add_lock(parser)
+
+
+def add_lock(parser: argparse.ArgumentParser) -> None:
+    """Add ``--lock NAME[=VALUE]`` (repeatable)."""
+    parser.add_argument(
+        "--lock",
+        action="append",
+        default=None,
+        metavar="NAME[=VALUE]",
+        help="fix joint NAME at VALUE [rad or m] (default 0, moved inside "
+        "its limits), e.g. --lock panda_finger_joint1; repeatable",
+    )
 
 
 def add_base(parser: argparse.ArgumentParser) -> None:
@@ -159,6 +164,39 @@ def configuration_of(args: argparse.Namespace, robot, *, option: str = "--q") ->
             allowed=nq,
         )
     check_quaternion(np.array(values))
+    return values
+
+
+BASE_TWIST = ("base vx", "base vy", "base vz", "base wx", "base wy", "base wz")
+
+
+def velocity_names(robot) -> list[str]:
+    """Return the name of each of the nv velocities: a floating base's twist, then joints."""
+    if robot.base == "floating":
+        return list(BASE_TWIST) + list(robot.joint_names[1:])
+    return list(robot.joint_names)
+
+
+def velocity_of(args: argparse.Namespace, robot, option: str) -> list[float]:
+    """Return ``option`` (--qd, --qdd) as the robot's nv values, naming each of them.
+
+    A floating base's velocities start with its twist (linear, then angular, in the base
+    frame: Pinocchio's local convention), so nv = nq − 1 values.
+    """
+    names = velocity_names(robot)
+    if robot.base != "floating":
+        return q_of(args, robot.n, option=option, joints=names)
+    text = getattr(args, option.lstrip("-").replace("-", "_"))
+    values = parse_numbers(text, what=option)
+    if len(values) != robot.n:
+        raise ConfigurationError(
+            f"{option} '{text}' has {plural(len(values), 'value')}; {robot.n} are required: "
+            f"{robot.name} has a floating base, so 6 for its twist (linear x, y, z, then "
+            f"angular x, y, z in the base frame) then {plural(robot.n - 6, 'joint')}; "
+            "--base fixed takes the joints only",
+            value=text,
+            allowed=robot.n,
+        )
     return values
 
 

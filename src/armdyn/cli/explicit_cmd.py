@@ -7,6 +7,7 @@ import json
 
 from armdyn.check.report import explicit_json, explicit_text
 from armdyn.cli.common import add_robot, configuration_of, load_robot
+from armdyn.cli.torques_cmd import units
 from armdyn.dynamics.engines import ENGINES, auto_reason, explicit_form
 from armdyn.dynamics.reference import gravity_scale
 
@@ -67,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
             source=robot.source,
             joints=robot.joint_names,
             gravity_scale=gravity_scale(robot, form.q),
+            linear=[unit == "N" for unit in units(robot)],
         )
         text = text.replace(f"engine: {form.engine}", f"engine: {form.engine} ({why})", 1)
         print(text.replace("\n", f"\n{base_line(robot)}\n", 1))

@@ -15,13 +15,14 @@ import json
 import math
 import sys
 
-from armdyn.cli.common import add_base, add_drive, add_gravity
+from armdyn.cli.common import add_base, add_drive, add_gravity, add_lock
 
 HELP = "identify the base parameters of a robot from measured q, (q̇, q̈) and τ"
 EXAMPLES = """\
 DATA is a CSV file with a header (t, q1…, optional qd1… and qdd1…, tau1…; joint names may
 replace the numbers: q_panda_joint1) or an .npz file (arrays t, q, tau, optional qd, qdd),
-in SI units. Joints the data leaves out are locked at 0. When a rate is missing, the
+in SI units, numbered in the order of the robot's joints (after --lock). Joints the data
+leaves out are locked at 0. When a rate is missing, the
 series is resampled, low-pass filtered (--cutoff, 10 Hz) and differentiated; the
 regressor is filtered the same way. --method consistent fits every standard parameter
 with each body physically consistent; -o FILE.urdf writes the robot's URDF with the
@@ -42,6 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("data", metavar="DATA", help="the measured motion (.csv or .npz)")
     add_gravity(parser)
     add_base(parser)
+    add_lock(parser)
     add_drive(parser, "viscous,coulomb,offset")
     parser.add_argument(
         "--method",
@@ -104,9 +106,18 @@ def _text(robot, result) -> str:
     for b in result.base:
         value, std = _cell(b["value"], ".6g"), _cell(b["std_percent"], ".3g")
         lines.append(f"{b['name']:<10}{value:>14}{std:>10}  {b['combination']}")
-    lines += ["", f"{'NRMSE':<10}{'fit':>10}{'robot':>10}"]
+    held_out = result.series is not None and result.series.validation_start is not None
+    where = "held-out data" if held_out else "the fitted data"
+    lines += ["", f"NRMSE on {where}: RMS error / std of τ, identified and nominal (the robot's)"]
+    lines.append(f"{'':<10}{'identified':>12}{'nominal':>10}")
     for i, (fit, own) in enumerate(zip(result.nrmse_fit, result.nrmse_nominal), start=1):
-        lines.append(f"{'τ' + str(i):<10}{fit:>10.4g}{own:>10.4g}")
+        lines.append(f"{'τ' + str(i):<10}{fit:>12.4g}{own:>10.4g}")
+    poor = [f"τ{i}" for i, fit in enumerate(result.nrmse_fit, start=1) if fit > 1]
+    if poor:
+        lines += wrap(
+            f"warning: NRMSE above 1 on {', '.join(poor)}: the model predicts worse than "
+            "the mean torque; is DATA of this robot, its columns in q's order (--lock)?"
+        )
     return "\n".join(lines)
 
 
@@ -119,8 +130,8 @@ def run(args: argparse.Namespace) -> int:
     from armdyn.cli.common import load_robot
     from armdyn.identify.fit import identify
     from armdyn.identify.parameters import friction_kinds
-    from armdyn.identify.physical import check_output, write
     from armdyn.identify.plot import check_plot, plot
+    from armdyn.identify.results import check_output, write
 
     friction = friction_kinds(args.friction, what="--friction")
     output = check_output(args.output) if args.output is not None else None

@@ -7,7 +7,14 @@ import json
 
 import numpy as np
 
-from armdyn.cli.common import add_robot, load_robot, parse_numbers, q_of
+from armdyn.cli.common import (
+    add_robot,
+    configuration_of,
+    load_robot,
+    parse_numbers,
+    velocity_names,
+    velocity_of,
+)
 
 HELP = "print Khatib's operational-space form Λ ẍ + μ + p = F of a task frame of ROBOT"
 EXAMPLES = """\
@@ -15,6 +22,8 @@ EXAMPLES = """\
 p = J̄ᵀ G; rows in base axes at the frame origin (Pinocchio's LOCAL_WORLD_ALIGNED).
 Tasks: xy (default for planar parameter files), xyphi (planar only), position, pose
 (default otherwise). Where J M⁻¹ Jᵀ is singular, --damping λ gives (J M⁻¹ Jᵀ + λ² I)⁻¹.
+A floating base: --q has nq values (base x, y, z, quaternion x, y, z, w, then the
+joints), --qd nv (the base's twist, then the joints); J has nv columns, M is nv × nv.
 
 examples:
   armdyn opspace --q 0.1,0.2,0.3
@@ -29,10 +38,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ROBOT, --q, --qd, --frame, --task, --damping, --gravity, --lock and --json."""
     add_robot(parser)
     parser.add_argument(
-        "--q", required=True, metavar="Q1,Q2,…", help="joint positions, one per joint [rad or m]"
+        "--q",
+        required=True,
+        metavar="Q1,Q2,…",
+        help="joint positions, one per joint [rad or m] (a floating base: x, y, z, quaternion "
+        "x, y, z, w first)",
     )
     parser.add_argument(
-        "--qd", default=None, metavar="V1,V2,…", help="joint velocities [rad/s or m/s] (default 0)"
+        "--qd",
+        default=None,
+        metavar="V1,V2,…",
+        help="joint velocities [rad/s or m/s] (default 0; a floating base: its twist first)",
     )
     parser.add_argument(
         "--frame",
@@ -75,7 +91,11 @@ def _text(robot, space, condition: float) -> str:
 
     labels = list(task_labels(space.task))
     joints = [f"q{i + 1}" for i in range(robot.n)]
-    lines = [f"robot: {robot.name} ({robot.source}), n = {robot.n}"]
+    sizes = f"nq = {robot.nq}, nv = {robot.n}" if robot.floating else f"n = {robot.n}"
+    lines = [f"robot: {robot.name} ({robot.source}), base {robot.base}, {sizes}"]
+    if robot.floating:  # J's columns: the base's twist, then the joints
+        joints = [f"v{i + 1}" for i in range(robot.n)]
+        lines += wrap("velocities (q̇'s order, v1…): " + ", ".join(velocity_names(robot)))
     lines += wrap("joints (q's order): " + ", ".join(robot.joint_names))
     for label, values in (("q", space.q), ("q̇", space.qd)):
         lines += wrap(f"{label} = (" + ", ".join(f"{x:g}" for x in values) + ")")
@@ -102,14 +122,16 @@ def run(args: argparse.Namespace) -> int:
 
     from armdyn.opspace.space import operational_space
 
-    robot = load_robot(args, fixed_base=True)  # fixed bases only, in this version
-    q = q_of(args, robot.n, joints=robot.joint_names)
-    qd = None if args.qd is None else q_of(args, robot.n, option="--qd", joints=robot.joint_names)
+    robot = load_robot(args)
+    q = configuration_of(args, robot)
+    qd = None if args.qd is None else velocity_of(args, robot, "--qd")
     damping = parse_numbers(args.damping, what="--damping", count=1)[0]
     space = operational_space(robot, q, qd, args.frame, args.task, damping)
     if args.json:
         keys = ("q", "qd", "gravity", "J", "Jdot_qd", "Lambda", "Jbar", "N", "mu", "p")
         data = {"robot": robot.name, "frame": space.frame, "task": space.task}
+        if robot.floating:  # J's columns: velocity_names (the base's twist first)
+            data.update(base="floating", nq=robot.nq, nv=robot.n, columns=velocity_names(robot))
         data.update({k: np.asarray(getattr(space, k)).tolist() for k in keys[:3]})
         data["damping"] = space.damping
         data.update({k: np.asarray(getattr(space, k)).tolist() for k in keys[3:]})

@@ -24,9 +24,14 @@ TRAJ is a .csv or .npy table, one row per sample, with either
               (second-order central differences, second-order one-sided at the ends).
 A .csv may start with a header naming these columns (any order); otherwise, and in a
 .npy, the columns are in the order above. Units: rad (m for prismatic joints), s.
+A floating base (--base floating, or erd: robots shipped so) has nq position columns
+(base x, y, z, quaternion x, y, z, w of norm 1, then the joints) and nv velocity and
+acceleration columns (base twist in the base frame, linear then angular, then the
+joints); with t, q the rates come from pinocchio.difference between samples.
 
 -o FILE.csv|.npy writes one row per sample: tau1..n, M_qdd1..n, B_qdqd1..n, C_qdsq1..n,
-G1..n (τ, M q̈, B[q̇q̇], C[q̇²], G; N·m for revolute, N for prismatic joints). Without -o
+G1..n (τ, M q̈, B[q̇q̇], C[q̇²], G; N·m for revolute, N for prismatic joints; a
+floating base's n = nv rows start with its wrench: force N, then moment N·m). Without -o
 a summary is printed. ROBOT omitted: the default 3-link arm. --plot needs matplotlib
 (pip install matplotlib).
 
@@ -93,13 +98,31 @@ def _require_matplotlib(plot: Path) -> None:
         ) from None
 
 
+BASE_ROWS = ("base fx", "base fy", "base fz", "base mx", "base my", "base mz")
+
+
 def units(robot) -> list[str]:
-    """Return the unit of each joint's torque, in q's order: N·m (revolute) or N (prismatic)."""
+    """Return the unit of each row of τ (nv): N·m (revolute) or N (prismatic, base force)."""
     kinds = [joint.shortname().removeprefix("JointModel") for joint in robot.model.joints[1:]]
-    return ["N" if k.startswith("P") and not k.startswith("Planar") else "N·m" for k in kinds]
+    out = []
+    for kind in kinds:
+        if kind == "FreeFlyer":
+            out += ["N"] * 3 + ["N·m"] * 3
+        else:
+            out.append("N" if kind.startswith("P") and not kind.startswith("Planar") else "N·m")
+    return out
 
 
-def _unit_text(unit: list[str]) -> str:
+def row_names(robot) -> list[str]:
+    """Return the name of each row of τ: a floating base's wrench, then the joints."""
+    if robot.base == "floating":
+        return list(BASE_ROWS) + list(robot.joint_names[1:])
+    return list(robot.joint_names)
+
+
+def _unit_text(unit: list[str], floating: bool = False) -> str:
+    if floating:
+        return "the base's force N and moment N·m, then N·m, or N for prismatic joints"
     kinds = set(unit)
     return unit[0] if len(kinds) == 1 else "N·m, or N for prismatic joints"
 
@@ -129,18 +152,18 @@ def _write(result, path: Path) -> None:
         atomic_write_bytes(path, buffer.getvalue())
         return
     text = io.StringIO()
-    header = ",".join(_columns(result.q.shape[-1]))
+    header = ",".join(_columns(result.qd.shape[-1]))
     np.savetxt(text, table, fmt="%.17g", delimiter=",", header=header, comments="")
     atomic_write_text(path, text.getvalue())
 
 
-def _plot(result, path: Path, robot_name: str, unit: list[str]) -> None:
+def _plot(result, path: Path, robot_name: str, unit: list[str], names: list[str]) -> None:
     import matplotlib  # matplotlib: heavy and optional, only for plots
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    n = result.q.shape[-1]
+    n = result.qd.shape[-1]
     fig, axes = plt.subplots(n, 1, sharex=True, figsize=(8, 1.8 * n + 1), squeeze=False)
     parts = (
         (result.tau, "τ", "k"),
@@ -152,7 +175,7 @@ def _plot(result, path: Path, robot_name: str, unit: list[str]) -> None:
     for i, ax in enumerate(axes[:, 0]):
         for values, label, color in parts:
             ax.plot(values[:, i], label=label, color=color, lw=1.5 if label == "τ" else 1.0)
-        ax.set_ylabel(f"joint {i + 1} [{unit[i]}]")
+        ax.set_ylabel(f"{names[i]} [{unit[i]}]", fontsize="small")
         ax.grid(alpha=0.3)
     axes[0, 0].legend(ncol=5, fontsize="small", loc="upper right")
     axes[0, 0].set_title(f"{robot_name}: torques, gravity {list(result.gravity)} m/s²")
@@ -167,6 +190,8 @@ def _engine(robot, engine: str) -> str:
     """Return which engine computed the batch, and why not the closed form if it is not."""
     if engine == "closed-form":
         return "engine: closed form"
+    if robot.floating:
+        return "engine: Pinocchio (a floating base has no closed form)"
     reason = auto_reason(robot, (AUTO_BATCH_N, robot.n))[1]
     return f"engine: Pinocchio ({reason})"
 
@@ -179,26 +204,39 @@ def run(args: argparse.Namespace) -> int:
         _require_matplotlib(plot)
     robot = load_robot(args)
     unit = units(robot)
-    q, qd, qdd = read_trajectory(args.trajectory, robot.n)
+    q, qd, qdd = read_trajectory(args.trajectory, robot)
     result = torques(robot, q, qd, qdd, workers=args.workers)
-    gravity = f"gravity {list(result.gravity)} m/s²; {_engine(robot, result.engine)}"
+    base = f"base {robot.base}" + (
+        " (τ rows: its wrench, then the joints)" if robot.floating else ""
+    )
+    gravity = f"{base}; gravity {list(result.gravity)} m/s²; {_engine(robot, result.engine)}"
     if output is not None:
         _write(result, output)
         print(
             f"wrote {output}: {len(q)} samples × {5 * robot.n} columns (τ, M q̈, B[q̇q̇], "
-            f"C[q̇²], G; {_unit_text(unit)}) of {robot.name}; {gravity}"
+            f"C[q̇²], G; {_unit_text(unit, robot.floating)}) of {robot.name}; {gravity}"
         )
     if plot is not None:
-        _plot(result, plot, robot.name, unit)
+        _plot(result, plot, robot.name, unit, row_names(robot))
         print(f"wrote {plot}")
     if output is None:
         print(f"{robot.name}: {len(q)} samples; {gravity}")
         parts = (result.tau, result.inertial, result.coriolis, result.centrifugal)
         parts += (result.gravity_torque,)
-        rows = [("joint", "max |τ|", "max |M q̈|", "max |B[q̇q̇]|", "max |C[q̇²]|", "max |G|", "unit")]
+        rows = [
+            (
+                "row" if robot.floating else "joint",
+                "max |τ|",
+                "max |M q̈|",
+                "max |B[q̇q̇]|",
+                "max |C[q̇²]|",
+                "max |G|",
+                "unit",
+            )
+        ]
         rows += [
             (name, *(f"{np.abs(x[:, i]).max():.6g}" for x in parts), unit[i])
-            for i, name in enumerate(robot.joint_names)
+            for i, name in enumerate(row_names(robot))
         ]
         print("\n".join(_table(rows)))
     return 0

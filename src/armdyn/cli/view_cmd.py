@@ -23,6 +23,9 @@ examples:
 
 motions: free-fall (no torque, from --q), sweep (each joint through its range),
 hold (τ = G(q): the arm stays at --q). The HTML file needs no server or network.
+A floating base (erd:solo12, --base floating) flies freely in free-fall and is held by
+its wrench in hold (RK4 on pinocchio.aba, positions moved with pinocchio.integrate);
+--q then starts with the base's position and quaternion x, y, z, w.
 """
 MOTIONS = ("free-fall", "sweep", "hold")
 
@@ -48,7 +51,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--q",
         metavar="Q1,Q2,…",
         default=None,
-        help="pose, or start of the motion [rad or m] (default: zero, inside the joint limits)",
+        help="pose, or start of the motion [rad or m] (default: zero, inside the joint limits; "
+        "a floating base: x, y, z, quaternion x, y, z, w first)",
     )
     parser.add_argument(
         "--duration",
@@ -115,7 +119,7 @@ def _run(args: argparse.Namespace, stop) -> int:
     what = (
         f"{robot.name}, "
         + (f"{args.animate} {args.duration:g} s" if args.animate else "at rest")
-        + f", gravity {robot.gravity_text()}"
+        + f", base {robot.base}, gravity {robot.gravity_text()}"
     )
     if args.html is not None:
         path = write_html(args.html, scene)

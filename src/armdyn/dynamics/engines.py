@@ -146,7 +146,7 @@ def build_closed_form(robot: object) -> Engine:
         if not closed_form_possible(robot):
             raise EngineError(
                 f"{robot.name} cannot have a closed form: {eligibility.why_not(robot)}; "
-                "use engine='pinocchio'",
+                "use engine='pinocchio' (--engine pinocchio)",
                 value=robot.name,
                 allowed="pinocchio",
             )

@@ -6,6 +6,13 @@ same stepping, so the two cross-check each other. Joint limits are not enforced 
 dynamic motions. Motions (``--animate``): ``free-fall`` (released at rest, no torque),
 ``sweep`` (each joint in turn through its range, kinematic) and ``hold`` (τ = G(q),
 gravity compensation).
+
+A floating base (DESIGN.md, "Floating-base robots") has q of nq values and q̇, τ of nv
+(its twist and wrench first): every RK4 stage and the step itself move q with
+``pinocchio.integrate`` (never adding to the quaternion; :func:`integrate`).
+``free-fall`` lets the whole robot fly, ``hold`` applies τ = G(q) (the base's wrench
+included) and ``sweep`` moves the joints with the base held at q0. Its default method
+is ``aba`` (the explicit form needs nv Coriolis matrices per stage).
 """
 
 from __future__ import annotations
@@ -37,9 +44,9 @@ class Trajectory:
 
     Attributes:
         t: Sample times (N,) [s].
-        q: Joint positions (N, n) [rad or m].
-        qd: Joint velocities (N, n) [rad/s or m/s].
-        tau: Joint torques applied (or, for kinematic motions, required) (N, n) [N·m or N].
+        q: Joint positions (N, nq) [rad or m] (a floating base's pose first).
+        qd: Joint velocities (N, nv) [rad/s or m/s] (a floating base's twist first).
+        tau: Joint torques applied (or, for kinematic motions, required) (N, nv) [N·m or N].
         motion: The motion's name (one of MOTIONS, or "custom").
         method: "explicit", "aba" or "kinematic".
     """
@@ -53,8 +60,8 @@ class Trajectory:
 
     @property
     def n(self) -> int:
-        """Number of joints."""
-        return self.q.shape[1]
+        """Number of velocities (nv; the joints for a fixed base)."""
+        return self.qd.shape[1]
 
     @property
     def duration(self) -> float:
@@ -115,21 +122,28 @@ def integrate(
     torque: Torque | None = None,
     duration: float = DEFAULT_DURATION,
     dt: float = DEFAULT_DT,
-    method: str = "explicit",
+    method: str | None = None,
     motion: str = "custom",
 ) -> Trajectory:
     """Integrate the forward dynamics with fixed-step classical RK4.
 
+    Positions move with ``pinocchio.integrate`` (the sum for a fixed base's joints): each
+    stage at q ⊕ ξ, ξ = h/2 or h times the previous stage's rate, the step by h/6 times
+    the weighted sum of the four rates (Runge–Kutta–Munthe-Kaas: a floating base's rate
+    is ξ̇ = J(ξ)⁻¹ q̇ with J = ``pinocchio.dIntegrate`` in ξ, so the order stays 4).
+
     Args:
         robot: The robot.
-        q0: Initial configuration (n,).
-        qd0: Initial velocity (n,); zero if omitted.
+        q0: Initial configuration (nq,).
+        qd0: Initial velocity (nv,); zero if omitted.
         torque: τ(t, q, q̇) [N·m]; zero if omitted.
         duration: Time span [s]; the last step is shortened to end exactly there.
         dt: Step [s].
-        method: "explicit" (the explicit form) or "aba" (pinocchio.aba).
+        method: "explicit" (the explicit form) or "aba" (pinocchio.aba); None: "aba" for
+            a floating base, "explicit" otherwise.
         motion: Name stored in the result.
     """
+    method = method or ("aba" if robot.base == "floating" else "explicit")
     if method not in METHODS:
         raise ConfigurationError(
             f"method '{method}' is unknown; allowed: " + ", ".join(METHODS),
@@ -138,28 +152,44 @@ def integrate(
         )
     accel = explicit_acceleration if method == "explicit" else aba_acceleration
     steps = _check_steps(duration, dt)
-    q = as_configuration(robot, q0).reshape(robot.n).copy()
-    qd = np.zeros(robot.n) if qd0 is None else as_configuration(robot, qd0).copy()
-    zero = np.zeros(robot.n)
+    nq, nv, model = robot.model.nq, robot.n, robot.model
+    q = as_configuration(robot, q0).reshape(nq).copy()
+    qd = np.zeros(nv) if qd0 is None else _velocity(qd0, nv)
+    zero = np.zeros(nv)
     tau_of = torque or (lambda t, q, qd: zero)
+    floating = nq != nv
+    move = (lambda q, dq: pin.integrate(model, q, dq)) if floating else np.add
 
-    def f(t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return qd, accel(robot, q, qd, np.asarray(tau_of(t, q, qd), dtype=float))
+    def f(t: float, q: np.ndarray, xi: np.ndarray | None, qd: np.ndarray):
+        """Return (ξ̇, q̈) at q ⊕ ξ: ξ̇ = J(ξ)⁻¹ q̇, J = ∂ integrate(q, ξ)/∂ξ (dexp⁻¹)."""
+        at = q if xi is None else move(q, xi)
+        rate = qd
+        if floating and xi is not None:
+            rate = np.linalg.solve(pin.dIntegrate(model, q, xi, pin.ArgumentPosition.ARG1), qd)
+        return rate, accel(robot, at, qd, np.asarray(tau_of(t, at, qd), dtype=float))
 
     t = np.minimum(np.arange(steps + 1) * dt, duration)
-    Q, QD, TAU = (np.empty((steps + 1, robot.n)) for _ in range(3))
+    Q, (QD, TAU) = np.empty((steps + 1, nq)), (np.empty((steps + 1, nv)) for _ in range(2))
     for s in range(steps + 1):
         Q[s], QD[s], TAU[s] = q, qd, tau_of(t[s], q, qd)
         if s == steps:
             break
         h = t[s + 1] - t[s]
-        k1q, k1v = f(t[s], q, qd)
-        k2q, k2v = f(t[s] + h / 2, q + h / 2 * k1q, qd + h / 2 * k1v)
-        k3q, k3v = f(t[s] + h / 2, q + h / 2 * k2q, qd + h / 2 * k2v)
-        k4q, k4v = f(t[s] + h, q + h * k3q, qd + h * k3v)
-        q = q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+        k1q, k1v = f(t[s], q, None, qd)
+        k2q, k2v = f(t[s] + h / 2, q, h / 2 * k1q, qd + h / 2 * k1v)
+        k3q, k3v = f(t[s] + h / 2, q, h / 2 * k2q, qd + h / 2 * k2v)
+        k4q, k4v = f(t[s] + h, q, h * k3q, qd + h * k3v)
+        q = move(q, h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q))
         qd = qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
     return Trajectory(t, Q, QD, TAU, motion, method)
+
+
+def _velocity(qd0: object, nv: int) -> np.ndarray:
+    """Return an initial velocity as (nv,) floats, or raise ConfigurationError."""
+    qd = np.array(qd0, dtype=float).reshape(-1)
+    if qd.shape != (nv,) or not np.all(np.isfinite(qd)):
+        raise ConfigurationError(f"qd0: {nv} finite velocities are allowed", value=qd0, allowed=nv)
+    return qd
 
 
 def joint_ranges(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
@@ -196,25 +226,31 @@ def sweep(
     Joint i moves during the i-th n-th of ``duration`` along c + h sin(2π σ(u) + φ) (c, h:
     the middle and half-width of its range, u the segment's time fraction, σ the quintic
     smoothstep, so q̇ and q̈ are continuous); τ is what inverse dynamics (rnea) requires.
+    A floating base stays at q0's pose (its twist 0; τ's first rows hold it there).
     """
     steps = _check_steps(duration, dt)
     lo, hi = joint_ranges(robot)
-    q0 = np.clip(as_configuration(robot, q0).reshape(robot.n), lo, hi)
+    nq, nv = robot.model.nq, robot.n
+    q0 = as_configuration(robot, q0).reshape(nq)
+    first_q, first_v = (7, 6) if nq != nv else (0, 0)  # the joints' first index in q and q̇
+    q0 = np.concatenate([q0[:first_q], np.clip(q0[first_q:], lo[first_q:], hi[first_q:])])
     c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
-    phase = np.arcsin(np.clip((q0 - c) / h, -1.0, 1.0))
-    seg = duration / robot.n  # [s] per joint
+    n = nv - first_v  # joints that move
+    seg = duration / n  # [s] per joint
     t = np.minimum(np.arange(steps + 1) * dt, duration)
-    Q, QD, QDD = np.tile(q0, (len(t), 1)), np.zeros((len(t), robot.n)), np.zeros((len(t), robot.n))
-    active = np.minimum((t // seg).astype(int), robot.n - 1)
-    for i in range(robot.n):
-        u = (t[active == i] - i * seg) / seg
+    Q, QD, QDD = np.tile(q0, (len(t), 1)), np.zeros((len(t), nv)), np.zeros((len(t), nv))
+    active = np.minimum((t // seg).astype(int), n - 1)
+    for j in range(n):
+        i, v, rows = first_q + j, first_v + j, active == j
+        phase = np.arcsin(np.clip((q0[i] - c[i]) / h[i], -1.0, 1.0))
+        u = (t[rows] - j * seg) / seg
         sig = 6 * u**5 - 15 * u**4 + 10 * u**3
         dsig = (30 * u**4 - 60 * u**3 + 30 * u**2) / seg  # [1/s]
         ddsig = (120 * u**3 - 180 * u**2 + 60 * u) / seg**2  # [1/s²]
-        x = 2 * math.pi * sig + phase[i]
-        Q[active == i, i] = c[i] + h[i] * np.sin(x)
-        QD[active == i, i] = h[i] * np.cos(x) * 2 * math.pi * dsig
-        QDD[active == i, i] = h[i] * (
+        x = 2 * math.pi * sig + phase
+        Q[rows, i] = c[i] + h[i] * np.sin(x)
+        QD[rows, v] = h[i] * np.cos(x) * 2 * math.pi * dsig
+        QDD[rows, v] = h[i] * (
             np.cos(x) * 2 * math.pi * ddsig - np.sin(x) * (2 * math.pi * dsig) ** 2
         )
     tau = np.array([pin.rnea(robot.model, robot.data, Q[s], QD[s], QDD[s]) for s in range(len(t))])
@@ -228,9 +264,9 @@ def simulate(
     *,
     duration: float = DEFAULT_DURATION,
     dt: float = DEFAULT_DT,
-    method: str = "explicit",
+    method: str | None = None,
 ) -> Trajectory:
-    """Return the trajectory of one of MOTIONS starting at ``q0`` (default_pose if None)."""
+    """Return the trajectory of one of MOTIONS from ``q0`` (default_pose if None)."""
     robot = robot if isinstance(robot, Robot) else load(robot)
     if motion not in MOTIONS:
         raise ConfigurationError(
@@ -239,19 +275,22 @@ def simulate(
             value=motion,
             allowed=MOTIONS,
         )
-    q0 = default_pose(robot) if q0 is None else as_configuration(robot, q0).reshape(robot.n)
+    q0 = default_pose(robot) if q0 is None else as_configuration(robot, q0).reshape(-1)
     if motion == "sweep":
         return sweep(robot, q0, duration=duration, dt=dt)
     torque = None
     if motion == "hold":  # gravity compensation τ = G(q): q0 is then an equilibrium
         torque = lambda t, q, qd: explicit_form(robot, q).G  # noqa: E731
+        if robot.base == "floating":  # G alone, not the nv Coriolis matrices of the form
+            data = robot.model.createData()
+            torque = lambda t, q, qd: pin.computeGeneralizedGravity(robot.model, data, q)  # noqa: E731
     return integrate(
         robot, q0, torque=torque, duration=duration, dt=dt, method=method, motion=motion
     )
 
 
 def energy(robot: Robot, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Return kinetic and potential energy along (N, n) samples [J] (Pinocchio's)."""
+    """Return kinetic and potential energy along (N, nq), (N, nv) samples [J] (Pinocchio's)."""
     q, qd = np.atleast_2d(q), np.atleast_2d(qd)
     model, data = robot.model, robot.data
     kin = np.array([pin.computeKineticEnergy(model, data, a, b) for a, b in zip(q, qd)])

@@ -1,36 +1,25 @@
 """Joint torques along a trajectory, split into M q̈, B[q̇q̇], C[q̇²] and G.
 
 τ = M(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + G(q) at every sample, from one batch of
-:func:`armdyn.explicit_form` (the closed form where the robot has one). A trajectory file
-(``armdyn torques ROBOT TRAJ``) is a ``.csv`` or ``.npy`` table, one row per sample:
-
-- 3n columns q1…qn, qd1…qdn, qdd1…qdn (positions [rad or m], velocities, accelerations), or
-- n + 1 columns t, q1…qn (time [s], strictly increasing; positions): q̇ and q̈ are then
-  ``numpy.gradient(·, t, edge_order=2)`` applied once and twice (second-order central
-  differences inside, second-order one-sided at both ends; at least 3 samples).
-
-A ``.csv`` may have a header naming those columns (in any order); without one, and in a
-``.npy`` (a 2-D float array), the columns are in the order above. Files are read through
-:func:`armdyn.files.read_user_text` / :func:`armdyn.files.read_user_bytes` with a cap of
-:data:`MAX_BYTES`, never unpickled.
+:func:`armdyn.explicit_form` (the closed form where the robot has one); a floating base's
+τ has nv rows, the base's wrench (force, then moment) then the joints. Trajectory files
+(``armdyn torques ROBOT TRAJ``) are read by :mod:`armdyn.dynamics.trajectory_file`.
 """
 
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from armdyn.dynamics.base import ENGINE_NAMES
 from armdyn.dynamics.engines import explicit_form
 from armdyn.dynamics.form import as_samples, pair_index
-from armdyn.errors import ConfigurationError, InputFileError, near_names
-from armdyn.files import read_user_bytes, read_user_text
+from armdyn.dynamics.trajectory_file import MAX_BYTES, read_trajectory
+from armdyn.errors import ConfigurationError
 from armdyn.robot.model import Robot, load
 
-MAX_BYTES = 512 * 2**20  # [B], largest trajectory file read
+__all__ = ["MAX_BYTES", "PARTS", "Torques", "read_trajectory", "torques"]
 PARTS = ("tau", "M_qdd", "B_qdqd", "C_qdsq", "G")  # column groups of a written result
 
 
@@ -84,9 +73,9 @@ def torques(
 
     Args:
         robot: A Robot or anything :func:`armdyn.load` takes.
-        q: Positions, (n,) or (N, n) [rad or m].
-        qd: Velocities of the same shape.
-        qdd: Accelerations of the same shape.
+        q: Positions, (nq,) or (N, nq) [rad or m] (nq = n for a fixed base).
+        qd: Velocities, (nv,) or (N, nv) (a floating base's twist first).
+        qdd: Accelerations of qd's shape.
         workers: Workers of the batch (see :func:`armdyn.explicit_form`).
 
     Raises:
@@ -116,155 +105,3 @@ def torques(
     return Torques(
         q, qd, qdd, *arrays, gravity=tuple(float(x) for x in robot.gravity), engine=form.engine
     )
-
-
-def _header_columns(names: list[str], n: int, source: str) -> tuple[list[str], list[str]]:
-    """Return (names, the allowed layout they match), or raise InputFileError."""
-    qs = [f"q{i}" for i in range(1, n + 1)]
-    full = qs + [f"qd{i}" for i in range(1, n + 1)] + [f"qdd{i}" for i in range(1, n + 1)]
-    timed = ["t"] + qs
-    for layout in (full, timed):
-        if sorted(names) == sorted(layout) and len(set(names)) == len(names):
-            return names, layout
-    allowed = set(full) | set(timed)
-    for name in names:
-        if name not in allowed:
-            hint = near_names(name, sorted(allowed))
-            raise InputFileError(
-                f"{source}: column '{name[:40]}' is not allowed{hint}; "
-                f"{', '.join(full)} or t, {', '.join(qs)} are",
-                value=name[:40],
-                allowed=full + timed,
-            )
-    raise InputFileError(
-        f"{source}: columns {', '.join(names)[:120]} are not a full set; "
-        f"{', '.join(full)} or t, {', '.join(qs)} are required",
-        value=names,
-        allowed=[full, timed],
-    )
-
-
-def _parse_csv(text: str, n: int, source: str) -> tuple[np.ndarray, list[str] | None]:
-    """Return (table, header or None) of a CSV text."""
-    lines = [line for line in text.splitlines() if line.strip()]
-    if not lines:
-        raise InputFileError(f"{source}: no samples; one row per sample is required", value=source)
-    header = None
-    first = [c.strip() for c in lines[0].split(",")]
-    try:
-        [float(c) for c in first]
-    except ValueError:
-        header, lines = first, lines[1:]
-    rows = []
-    for number, line in enumerate(lines, start=2 if header else 1):
-        cells = line.split(",")
-        try:
-            rows.append([float(c) for c in cells])
-        except ValueError:
-            bad = next(c for c in cells if not _is_float(c))
-            raise InputFileError(
-                f"{source}: line {number}: '{bad.strip()[:40]}' is not a "
-                "number; comma-separated numbers are allowed",
-                value=bad.strip()[:40],
-            ) from None
-        if len(rows[-1]) != len(rows[0]):
-            raise InputFileError(
-                f"{source}: line {number} has {len(rows[-1])} columns, the "
-                f"first row {len(rows[0])}; every row the same is required",
-                value=len(rows[-1]),
-                allowed=len(rows[0]),
-            )
-    return np.array(rows, dtype=float).reshape(len(rows), -1), header
-
-
-def _is_float(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
-def read_trajectory(path: str | Path, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return (q, q̇, q̈), each (N, n), of a trajectory file (see the module docstring).
-
-    Raises:
-        InputFileError: A file that cannot be read, of another type, with a wrong number or
-            name of columns, a value that is not finite, or t not strictly increasing.
-    """
-    path = Path(path)
-    source, suffix = str(path), path.suffix.lower()
-    header = None
-    if suffix == ".csv":
-        table, header = _parse_csv(read_user_text(path, max_bytes=MAX_BYTES), n, source)
-    elif suffix == ".npy":
-        try:
-            table = np.load(
-                io.BytesIO(read_user_bytes(path, max_bytes=MAX_BYTES)), allow_pickle=False
-            )
-        except ValueError as exc:
-            raise InputFileError(
-                f"{source}: not a numpy array file ({exc}); a 2-D float .npy is allowed",
-                value=source,
-            ) from None
-        if table.ndim != 2 or table.dtype.kind not in "fiu":
-            raise InputFileError(
-                f"{source}: holds a {table.ndim}-D {table.dtype} array; a "
-                "2-D float array is allowed",
-                value=str(table.dtype),
-            )
-        table = table.astype(float)
-    else:
-        raise InputFileError(
-            f"{source}: '{suffix or path.name}' files are not read; .csv or .npy is allowed",
-            value=suffix,
-            allowed=[".csv", ".npy"],
-        )
-    if header is not None and len(header) != table.shape[1] and len(table):
-        raise InputFileError(
-            f"{source}: the header has {len(header)} names, the rows "
-            f"{table.shape[1]} columns; as many names as columns are required",
-            value=len(header),
-            allowed=table.shape[1],
-        )
-    width = len(header) if header is not None else table.shape[1]
-    if width not in (3 * n, n + 1):
-        raise InputFileError(
-            f"{source}: {width} columns; {3 * n} (q, qd, qdd) or {n + 1} "
-            f"(t, q) are allowed for this {n}-joint robot",
-            value=width,
-            allowed=[3 * n, n + 1],
-        )
-    if header is not None:
-        names, layout = _header_columns(header, n, source)
-        table = table[:, [names.index(c) for c in layout]]
-    if len(table) == 0:
-        raise InputFileError(f"{source}: no samples; one row per sample is required", value=source)
-    bad = np.argwhere(~np.isfinite(table))
-    if len(bad):
-        row, col = bad[0]
-        raise InputFileError(
-            f"{source}: sample {row + 1}, column {col + 1} is "
-            f"{table[row, col]}; finite numbers are allowed",
-            value=float(table[row, col]),
-        )
-    if width == 3 * n:
-        return table[:, :n], table[:, n : 2 * n], table[:, 2 * n :]
-    t, q = table[:, 0], table[:, 1:]
-    if len(t) < 3:
-        raise InputFileError(
-            f"{source}: {len(t)} samples of t and q; at least 3 are required to differentiate",
-            value=len(t),
-            allowed=">= 3",
-        )
-    steps = np.diff(t)
-    if np.any(steps <= 0):
-        k = int(np.argmax(steps <= 0))
-        raise InputFileError(
-            f"{source}: t is not strictly increasing at sample {k + 2} "
-            f"({t[k + 1]!r} after {t[k]!r}); strictly increasing times are "
-            "required",
-            value=float(t[k + 1]),
-        )
-    qd = np.gradient(q, t, axis=0, edge_order=2)
-    return q, qd, np.gradient(qd, t, axis=0, edge_order=2)

@@ -7,7 +7,8 @@ together), so π is not identifiable, but β = K π is, with β's columns of Y a
 
 Found numerically: W, Y stacked at :data:`SAMPLES` random samples (fixed seed: positions
 uniform within the joint limits, or in [−π, π] where a limit is infinite; velocities and
-accelerations standard normal), then:
+accelerations standard normal), replaced by its R-factor (:func:`r_factor`: the same
+inner products of columns, so the same rank, choices and K, from a p × p matrix), then:
 
 - The rank r, from a QR decomposition with column pivoting W P = Q R (``scipy.linalg.qr``):
   the number of |R_kk| above :data:`TOLERANCE` · |R_00|. For the arms shipped and
@@ -47,6 +48,8 @@ ZERO = 1e-10  # coefficients below this are 0 (in the text; below 1e-12 in the m
 DIGITS = 9  # coefficients within ZERO of a number of this many decimals are shown as it
 INSTALL = 'pip install "armdyn[identify]"'
 PREFERENCE = ("XX", "XY", "XZ", "YZ", "ZZ", "MX", "MY", "MZ", "YY", "M")  # kept first
+ROWS = 64  # rows added to an R-factor per LAPACK call (:func:`r_factor`)
+PANEL = 8  # the block size of those calls
 
 
 class MissingDependencyError(ArmdynError):
@@ -62,6 +65,42 @@ def _qr():
             value="scipy",
         ) from None
     return qr, solve_triangular
+
+
+def _lapack():
+    try:
+        from scipy.linalg.lapack import dtpqrt
+    except ImportError:
+        raise MissingDependencyError(
+            f"identification needs scipy, which is not installed; install it with {INSTALL}",
+            value="scipy",
+        ) from None
+    return dtpqrt
+
+
+def r_factor(*parts: np.ndarray) -> np.ndarray:
+    """Return R (w × w, upper triangular) of the tall matrix A = [parts…]: AᵀA = RᵀR.
+
+    The parts (rows,) or (rows, k) are A's columns side by side; R is accumulated
+    :data:`ROWS` rows at a time by LAPACK's triangular-pentagonal QR (``dtpqrt``: the QR of
+    [R; rows], 2 w² flops a row), so A is never copied whole and every BLAS call inside is
+    small enough to run on one thread: the speed does not depend on BLAS threading or on
+    other work on the machine. Rows of zeros pad R where A has fewer than w rows.
+
+    Raises:
+        MissingDependencyError: scipy is not installed.
+    """
+    tpqrt = _lapack()
+    columns = [np.asarray(a, dtype=float).reshape(len(a), -1) for a in parts]
+    count, width = len(columns[0]), sum(a.shape[1] for a in columns)
+    R = np.zeros((width, width), order="F")
+    panel = min(PANEL, width)
+    for first in range(0, count, ROWS):
+        block = np.asfortranarray(np.hstack([a[first : first + ROWS] for a in columns]))
+        R, _, _, info = tpqrt(0, panel, R, block, overwrite_a=1, overwrite_b=1)
+        if info != 0:  # pragma: no cover - LAPACK's argument check
+            raise ArmdynError(f"dtpqrt failed (info {info})")
+    return np.triu(R)
 
 
 @dataclass(frozen=True, eq=False)
@@ -195,7 +234,7 @@ def base_parameters(
     if samples is None:
         samples = max(SAMPLES, math.ceil(10 * len(names) / model.nv))
     q, qd, qdd = _random_samples(model, samples, np.random.default_rng(seed))
-    W = regressor(robot, q, qd, qdd, friction, armature).Y
+    W = r_factor(regressor(robot, q, qd, qdd, friction, armature).Y)  # same Gram matrix
     _, R, pivots = qr(W, mode="economic", pivoting=True)
     diagonal = np.abs(np.diag(R))
     rank = int(np.sum(diagonal > TOLERANCE * diagonal[0])) if diagonal.size else 0

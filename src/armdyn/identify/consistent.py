@@ -23,12 +23,21 @@ definite and strictly satisfies the triangle inequalities.
   biased, while those it never sees (the combinations the torques do not determine, the
   parameters of a joint that does not move) stay at the robot's own values (to the
   interior-point solver's precision, ~1e-4 of S where such a parameter meets its bound).
-  c is first projected onto the range of R (the part no π can fit dropped), which makes
-  the objective's minimum small and the small w resolvable. The directions the data
-  cannot see at all (singular values of the scaled R below :data:`UNSEEN` of the largest:
-  a body's mass on a vertical first joint, the parameters of a joint that never moves)
-  are then brought as near the robot's own values as the constraints allow, in a second
-  solve that moves the first solution only along them (so no torque changes).
+  The data term is first rotated to R's singular vectors, |Σ Vᵀ x − Uᵀ c|, its rows of
+  singular value below :data:`ROUNDOFF` of the largest (round-off of a rank-deficient R)
+  dropped, and made triangular again (a QR of [Σ Vᵀ, Uᵀ c]): c's part no π can fit goes,
+  which makes the objective's minimum small and the small w resolvable, and the solver's
+  row scaling meets no rows of pure round-off (whose pattern depends on how R was
+  accumulated, and which cost SCS its accuracy).
+- Nearest the robot's own values. A second solve takes, among the physically consistent
+  π whose whole residual |Y π − τ| is within :data:`BAND` (relative) of the first
+  solve's, the one nearest the robot's own in the scaled parameters: the directions the
+  data cannot see (a body's mass on a vertical first joint, the parameters of a joint
+  that never moves) and those it barely sees go back to the robot's values, the
+  well-determined ones stay. On exact data the residual is ~0, so nothing the data
+  determines moves. Clarabel only (SCS is not accurate enough on the residual's cone);
+  where that solve fails or Clarabel is missing, the directions the data cannot see at all
+  (singular values of the scaled R below :data:`UNSEEN` of the largest) alone are moved.
 - Margin. J̃ = D J D ⪰ MARGIN · 1 with D = diag(1/L, 1/L, 1/L, 1) / sqrt(m), the
   dimensionless pseudo-inertia, so tiny and large links have the same relative margin.
 
@@ -49,6 +58,8 @@ from armdyn.identify.parameters import INERTIAL
 
 EPSILON = 1e-12  # regularisation weight over the data term's mean curvature
 UNSEEN = 1e-8  # singular values of the scaled R below this of the largest: unseen directions
+ROUNDOFF = 1e-12  # singular values below this of the largest: round-off, dropped from the data
+BAND = 1e-3  # the second solve's residual may exceed the first's by this fraction
 MARGIN = 1e-6  # dimensionless pseudo-inertia ⪰ MARGIN · 1
 FLOOR = 1e-3  # a body's mass and radius scales are at least this of the robot's largest
 NONNEGATIVE = ("Ia", "Fv", "Fc")  # drive parameters constrained ≥ 0
@@ -120,7 +131,9 @@ def _physical(pi: np.ndarray, bodies: int) -> bool:
     )
 
 
-def _solve(x, residual, constraints, S: np.ndarray, bodies: int, cp) -> np.ndarray:
+def _solve(
+    x, residual, constraints, S: np.ndarray, bodies: int, cp, solvers=("CLARABEL", "SCS")
+) -> np.ndarray:
     """Return π, solved with Clarabel, then SCS where that fails (module docstring).
 
     Clarabel minimises |residual| (a second-order cone: the more accurate form for it), SCS
@@ -135,9 +148,9 @@ def _solve(x, residual, constraints, S: np.ndarray, bodies: int, cp) -> np.ndarr
             cp.norm(residual),
             {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
         ),
-        ("SCS", cp.sum_squares(residual), {"eps_abs": 1e-9, "eps_rel": 1e-9}),
+        ("SCS", cp.sum_squares(residual), {"eps_abs": 1e-10, "eps_rel": 1e-10}),
     ):
-        if solver not in installed:
+        if solver not in installed or solver not in solvers:
             continue
         problem = cp.Problem(cp.Minimize(objective), constraints)
         try:
@@ -165,6 +178,7 @@ def consistent_fit(
     bodies: int,
     samples: int,
     torque: float,
+    floor: float = 0.0,
 ) -> np.ndarray:
     """Return the physically consistent standard parameters π (module docstring).
 
@@ -176,6 +190,8 @@ def consistent_fit(
         bodies: The number of bodies (ten parameters each, first in π).
         samples: The samples stacked in Y (n rows each).
         torque: The RMS measured torque [N·m or N] (the drive parameters' scales).
+        floor: The least residual |Y π − τ| over every π (unconstrained): with
+            |R π − c|, the whole residual.
 
     Raises:
         MissingDependencyError: cvxpy is not installed.
@@ -193,7 +209,11 @@ def consistent_fit(
     A = R * S
     mean = float(np.sum(A**2)) / p or 1.0
     A, c = A / np.sqrt(mean), c / np.sqrt(mean)
-    c = A @ np.linalg.lstsq(A, c, rcond=None)[0]  # drop the part no π can fit
+    U, sigma, Vt = np.linalg.svd(A)
+    kept = sigma >= ROUNDOFF * sigma[0]  # all of them when R = 0
+    kept_rows = np.column_stack([sigma[kept, None] * Vt[kept], U[:, kept].T @ c])
+    F = np.linalg.qr(kept_rows, mode="r")  # triangular again: SCS is more accurate on it
+    A, c = F[:, :p], F[:, p]
     x0 = nominal / S
     mass, length = _body_scales(nominal, bodies)
     units = [
@@ -216,11 +236,18 @@ def consistent_fit(
     x = cp.Variable(p)
     residual = cp.hstack([A @ x - c, np.sqrt(EPSILON) * (x - x0)])
     pi = _solve(x, residual, physical(x), S, bodies, cp)
-    _, sigma, Vt = np.linalg.svd(A)
+    x1, floor = pi / S, floor / np.sqrt(mean)
+    first = float(np.linalg.norm(A @ x1 - c))
+    allowed = np.sqrt(max(((1 + BAND) * np.hypot(first, floor)) ** 2 - floor**2, first**2))
+    near = cp.Variable(p)
+    fitted = [cp.norm(A @ near - c) <= allowed]
+    try:
+        return _solve(near, near - x0, physical(near) + fitted, S, bodies, cp, ("CLARABEL",))
+    except SolverError:
+        pass
     unseen = Vt[sigma <= UNSEEN * sigma[0]] if sigma.size and sigma[0] > 0 else np.eye(p)
     if not unseen.shape[0]:
         return pi
-    x1 = pi / S
     z = cp.Variable(unseen.shape[0])
     moved = x1 + unseen.T @ z  # the torques are the same for every z
     try:

@@ -5,13 +5,17 @@ joint names may replace the numbers: ``q_panda_joint1``) or an .npz file (arrays
 ``q``, ``tau``, optional ``qd``, ``qdd``, one column per joint), in SI units. Rows are in
 time order; non-uniform sampling and repeated timestamps are allowed. Joints the CSV
 leaves out are locked at 0 (:attr:`Data.locked`). Read like every user file: bounded in
-bytes (:data:`~armdyn.limits.MAX_DATA_FILE_BYTES`), rows and cell length; an .npz is
-loaded without pickles and its members' sizes are checked before they are decompressed.
+bytes (:data:`~armdyn.limits.MAX_DATA_FILE_BYTES`), rows and cell length; a CSV must be
+UTF-8 text (a byte-order mark and CRLF line ends are accepted, a NUL byte is refused as
+binary); an .npz is loaded without pickles, holds only the arrays named above, and its
+members' sizes and .npy headers (real numbers, a shape that fits the member) are checked
+before anything is decompressed (:func:`_npz_members`).
 """
 
 from __future__ import annotations
 
 import io
+import math
 import re
 import zipfile
 from dataclasses import dataclass
@@ -24,6 +28,7 @@ from armdyn.errors import InputFileError, near_names
 from armdyn.limits import MAX_DATA_CELL_CHARS, MAX_DATA_FILE_BYTES, MAX_DATA_ROWS, clip
 
 KINDS = ("q", "qd", "qdd", "tau")
+ARRAYS = ("t", *KINDS)  # the arrays of an .npz
 _COLUMN = re.compile(r"^(qdd|qd|q|tau)(?:(\d{1,4})|_(.+))$", re.S)
 
 
@@ -119,8 +124,9 @@ def _csv(source: str, text: str, joints: tuple[str, ...]) -> tuple[list, np.ndar
         try:
             rows.append([float(cell) for cell in cells])
         except ValueError:
-            bad = next(c for c in cells if not _is_number(c))
-            raise _fail(source, f"row {number}: '{clip(bad.strip())}' is not a number") from None
+            k = next(k for k, c in enumerate(cells) if not _is_number(c))
+            where = f"row {number}, column '{clip(header[k])}'"
+            raise _fail(source, f"{where}: '{clip(cells[k].strip())}' is not a number") from None
     values = np.array(rows, dtype=float).reshape(len(rows), width)
     bad = np.argwhere(~np.isfinite(values))
     if bad.size:
@@ -159,14 +165,60 @@ def _from_csv(source: str, text: str, joints: tuple[str, ...]) -> dict[str, Any]
     return arrays
 
 
+def _npz_members(source: str, archive: zipfile.ZipFile) -> None:
+    """Check an .npz's members from the zip directory and .npy headers, decompressing none.
+
+    Every member must be one of :data:`ARRAYS`, the sizes the zip directory declares must
+    sum to at most MAX_DATA_FILE_BYTES (a zip bomb is refused before it expands; a member
+    that expands past its declared size fails its CRC when read), and each .npy header must
+    declare real numbers (no pickled objects, no complex or text) whose shape fits the
+    member's declared size (a header claiming a huge shape is refused before numpy
+    allocates it).
+    """
+    infos = archive.infolist()
+    total = sum(i.file_size for i in infos)
+    if total > MAX_DATA_FILE_BYTES:
+        raise _fail(
+            source, f"its arrays would decompress to {total} bytes; at most {MAX_DATA_FILE_BYTES}"
+        )
+    for info in infos:
+        key = info.filename.removesuffix(".npy")
+        if key not in ARRAYS:
+            allowed = ", ".join(ARRAYS)
+            raise _fail(source, f"array '{clip(key)}' is not one of {allowed}", key)
+        with archive.open(info) as member:
+            version = np.lib.format.read_magic(member)
+            if version not in ((1, 0), (2, 0)):
+                raise _fail(source, f"array '{key}': .npy format version {version}; 1.0 or 2.0")
+            read = (
+                np.lib.format.read_array_header_1_0
+                if version == (1, 0)
+                else np.lib.format.read_array_header_2_0
+            )
+            shape, _, dtype = read(member)
+        if dtype.hasobject:
+            raise _fail(
+                source, f"array '{key}' holds Python objects (a pickle); numbers are required", key
+            )
+        if dtype.kind not in "fiu":
+            raise _fail(source, f"array '{key}' has dtype {dtype}; real numbers are required", key)
+        size = math.prod(int(d) for d in shape) * dtype.itemsize
+        if size > info.file_size:
+            raise _fail(
+                source,
+                f"array '{key}' declares shape {tuple(shape)} ({size} bytes); its member "
+                f"holds {info.file_size}",
+                key,
+            )
+
+
 def _from_npz(source: str, raw: bytes, joints: tuple[str, ...]) -> dict[str, Any]:
     try:
         with zipfile.ZipFile(io.BytesIO(raw)) as archive:
-            if sum(i.file_size for i in archive.infolist()) > MAX_DATA_FILE_BYTES:
-                raise _fail(source, f"its arrays exceed {MAX_DATA_FILE_BYTES} bytes")
+            _npz_members(source, archive)
         with np.load(io.BytesIO(raw), allow_pickle=False) as npz:
-            arrays = {k: np.asarray(npz[k]) for k in ("t", "q", "qd", "qdd", "tau") if k in npz}
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
+            arrays = {k: np.asarray(npz[k]) for k in ARRAYS if k in npz}
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError, NotImplementedError) as exc:
         if isinstance(exc, DataError):
             raise
         raise _fail(source, f"not a readable .npz ({clip(str(exc))})") from None
@@ -204,6 +256,9 @@ def read_data(path: str | Path, joints: tuple[str, ...] | list[str]) -> Data:
     if source.lower().endswith(".npz"):
         arrays = _from_npz(source, raw, joints)
     else:
+        if b"\x00" in raw:
+            at = raw.index(b"\x00")
+            raise _fail(source, f"a binary file (a NUL at byte {at}); CSV text is required")
         try:
             text = raw.decode("utf-8-sig")
         except UnicodeDecodeError as exc:

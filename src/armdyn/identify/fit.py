@@ -14,6 +14,12 @@ parameter π with each body physically consistent; its base parameters are β = 
 σ² (Y_bᵀ Y_b)⁻¹: the spread an unconstrained fit would have there), its NRMSE that of π.
 For ols and wls, π is the standard vector nearest the robot's own π0 (Euclidean) that has
 the fitted base parameters: π0 + K⁺ (β − K π0), so K π = β and Y π = Y_b β.
+
+The tall regressor is decomposed once, joint by joint, into small R-factors
+(:mod:`armdyn.identify.factors`); β, σ², σ_β, the wls weights, the condition number and
+the consistent fit's data term all come from those. A condition number above
+:data:`ILL_CONDITIONED` (or a singular base regressor) is reported with the
+:data:`WORST` worst-determined parameters, ranked by ``Identification.inflation``.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from armdyn.errors import ConfigurationError
 from armdyn.identify.base import base_parameters
 from armdyn.identify.consistent import consistent_fit
 from armdyn.identify.data import Data, DataError, read_data
+from armdyn.identify.factors import condition_number, deviations, factors, nrmse, squares, stacked
 from armdyn.identify.filtering import prepare, uniform
 from armdyn.identify.parameters import friction_kinds, standard_parameters
 from armdyn.identify.regressor import regressor
@@ -89,6 +96,11 @@ class Identification:
         nominal: π0, the robot's own standard parameters; not in the JSON.
         model_robot: The Robot the fit used (joints the data leaves out locked).
         series: The torques along the data, measured and predicted (:class:`Series`).
+        inflation: Per base parameter, how badly the data determines it, whatever its
+            value and the noise: |y_k| sqrt((Y_wᵀ Y_w)⁻¹_kk), 1 for a column orthogonal to
+            the others, the larger the nearer it is to their span, inf where the data
+            does not determine it at all (a standard-deviation inflation factor); not in
+            the JSON.
     """
 
     robot_name: str
@@ -104,6 +116,7 @@ class Identification:
     nominal: np.ndarray
     model_robot: Robot
     series: Series
+    inflation: tuple[float, ...] = ()
 
     @property
     def robot(self) -> Robot:
@@ -118,11 +131,16 @@ class Identification:
         return self.condition is None or self.condition > ILL_CONDITIONED
 
     def worst(self, count: int = WORST) -> list[str]:
-        """Return the names of the ``count`` base parameters with the largest σ %."""
-        key = [
-            (-(b["std_percent"] if b["std_percent"] is not None else np.inf), k)
-            for k, b in enumerate(self.base)
-        ]
+        """Return the names of the ``count`` worst-determined base parameters.
+
+        Ranked by :attr:`inflation` (not by σ %, which is large for any parameter whose
+        value is near 0, however well determined); by σ % where that is not known.
+        """
+        if len(self.inflation) == len(self.base):
+            badness = list(self.inflation)
+        else:
+            badness = [b["std_percent"] for b in self.base]
+        key = [(-(x if x is not None else np.inf), k) for k, x in enumerate(badness)]
         return [self.base[k]["name"] for _, k in sorted(key)[:count]]
 
     def as_dict(self) -> dict[str, Any]:
@@ -148,36 +166,6 @@ def _rows(robot: Robot, data: Data, friction, armature: bool, cutoff) -> tuple:
     Y = motion.filter(Y.reshape(motion.q.shape[0], robot.n, -1))
     t = data.t if motion.sos is None else uniform(data.t, data.t[:, None])[1][:, 0]
     return t[motion.keep], Y[motion.keep], motion.tau[motion.keep]
-
-
-def _reduced(Y: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Return (R, c), |Y x − b|² = |R x − c|² + const: the R-factor of [Y b], for tall Y."""
-    p = Y.shape[1]
-    if Y.shape[0] <= p:
-        return Y, b
-    R = np.linalg.qr(np.column_stack([Y, b]), mode="r")
-    return R[:p, :p], R[:p, p]
-
-
-def _condition(s: np.ndarray) -> float | None:
-    return float(s[0] / s[-1]) if s.size and s[-1] > 0 and np.isfinite(s[0] / s[-1]) else None
-
-
-def _deviations(R: np.ndarray, rows: int, variance: float) -> np.ndarray:
-    """Return σ_β, sqrt of diag(σ² (Y_wᵀ Y_w)⁻¹) from Y_w's R-factor: inf in its null space."""
-    _, s, Vt = np.linalg.svd(R, full_matrices=False)
-    determined = s > s[0] * max(rows, R.shape[1]) * np.finfo(float).eps
-    V = Vt[determined].T / s[determined]
-    std = np.sqrt(variance * np.sum(V**2, axis=1))
-    null = Vt[~determined]
-    std[np.any(np.abs(null) > 1e-8, axis=0)] = np.inf
-    return std
-
-
-def nrmse(predicted: np.ndarray, measured: np.ndarray) -> list[float]:
-    """Return per joint RMS(predicted − measured) / std(measured) of (count, n) arrays."""
-    rms = np.sqrt(np.mean((predicted - measured) ** 2, axis=0))
-    return [float(x) for x in rms / np.maximum(np.std(measured, axis=0), 1e-300)]
 
 
 def identify(
@@ -257,32 +245,41 @@ def identify(
             f"parameters need more than {r}",
             value=count,
         )
-    Ys, b = Y.reshape(count * n, -1), tau.reshape(-1)
+    F = factors(Y, tau)  # the one pass over the tall regressor
     nominal = standard_parameters(robot, friction, armature)
-    weights = np.ones(count * n)
+    weights = np.ones(n)
+    independent = list(base.independent)
     say(f"fitting {r} base parameters ({method}) to {count * n} equations")
-    if method == "consistent":  # one pass over the rows: Y_b's R-factor follows from Y's
-        R, c = _reduced(Ys, b)
-        Rb = Rw = _reduced(base.columns(R), c)[0]
-        torque = float(np.sqrt(np.mean(b**2)))
+    if method == "consistent":
+        R, c = stacked(F, list(range(nominal.size)), weights)
+        Rb = Rw = stacked(F, independent, weights)[0]
+        torque = float(np.sqrt(np.mean(tau**2)))
         bodies = robot.model.njoints - 1
-        values = consistent_fit(R, c, nominal, base.standard, bodies, count, torque)
+        floor = float(np.sqrt(np.sum(squares(F, np.linalg.lstsq(R, c, rcond=None)[0]))))
+        values = consistent_fit(R, c, nominal, base.standard, bodies, count, torque, floor)
         beta = base.values(values)
     else:
-        Yb = base.columns(Ys)
-        Rb, cb = _reduced(Yb, b)
+        Rb, cb = stacked(F, independent, weights)
         Rw = Rb
         beta = np.linalg.lstsq(Rb, cb, rcond=None)[0]
         if method == "wls":
-            residual = (b - Yb @ beta).reshape(count, n)
-            sigma = np.sqrt(np.maximum(np.sum(residual**2, axis=0) / max(count - 1, 1), 1e-300))
-            weights = np.tile(1.0 / sigma, count)
-            Rw, cw = _reduced(Yb * weights[:, None], b * weights)
+            pick = np.zeros(nominal.size)
+            pick[independent] = beta
+            sigma = np.sqrt(np.maximum(squares(F, pick) / max(count - 1, 1), 1e-300))
+            weights = 1.0 / sigma
+            Rw, cw = stacked(F, independent, weights)
             beta = np.linalg.lstsq(Rw, cw, rcond=None)[0]
         K = base.matrix
-        values = nominal + np.linalg.pinv(K) @ (beta - K @ nominal)
-    variance = float(np.sum((weights * (b - Ys @ values)) ** 2)) / (count * n - r)
-    std = _deviations(Rw, count * n, variance)
+        # K⁺ = Kᵀ (K Kᵀ)⁻¹, K having full row rank (the identity on the independent columns)
+        values = nominal + K.T @ np.linalg.solve(K @ K.T, beta - K @ nominal)
+    variance = float(np.sum(weights**2 * squares(F, values))) / (count * n - r)
+    unit, singular = deviations(Rw, count * n)
+    std = np.where(np.isinf(unit), np.inf, np.sqrt(variance) * unit)
+    with np.errstate(invalid="ignore"):  # 0 · inf: a column of zeros, not determined
+        inflation = np.linalg.norm(Rw, axis=0) * unit
+    inflation[~np.isfinite(inflation)] = np.inf
+    if Rw is not Rb:
+        singular = np.linalg.svd(Rb, compute_uv=False)
     entries = [
         {
             "name": name,
@@ -305,7 +302,7 @@ def identify(
         locked=list(data.locked),
         parameters=list(base.standard),
         base=entries,
-        condition=_condition(np.linalg.svd(Rb, compute_uv=False)),
+        condition=condition_number(singular),
         nrmse_fit=nrmse(fitted[held], measured[held]),
         nrmse_nominal=nrmse(own[held], measured[held]),
         method=method,
@@ -313,4 +310,5 @@ def identify(
         nominal=nominal,
         model_robot=robot,
         series=Series(shown, measured, fitted, own, start),
+        inflation=tuple(float(x) for x in inflation),
     )

@@ -232,12 +232,13 @@ def operational_space(
             q = as_samples("q", q, model.nq)
     else:
         q = as_samples("q", q, model.nq)
-    qd = np.zeros_like(q) if qd is None else as_samples("qd", qd, model.nv)
-    if qd.shape != q.shape:
+    velocities = q.shape[:-1] + (model.nv,)  # nv: a floating base's nq is nv + 1
+    qd = np.zeros(velocities) if qd is None else as_samples("qd", qd, model.nv)
+    if qd.shape != velocities:
         raise ConfigurationError(
-            f"qd has shape {qd.shape}; q has shape {q.shape}, and qd must have the same",
+            f"qd has shape {qd.shape}; q has shape {q.shape}, and qd must have {velocities}",
             value=qd.shape,
-            allowed=q.shape,
+            allowed=velocities,
         )
     if q.shape[0] == 0:
         raise ConfigurationError(
