@@ -204,3 +204,29 @@ def test_an_unphysical_fit_is_not_written_as_urdf(motion_csv, tmp_path):
     assert err.startswith("armdyn: error: ") and "\n" not in err, f"ols -o .urdf: {err}"
     assert "body " in err and "--method consistent" in err, f"ols -o .urdf: {err}"
     assert list(tmp_path.iterdir()) == [], "ols -o .urdf: nothing written"
+
+
+def test_lock_numbers_the_data_after_the_locked_joints(tmp_path):
+    locked = armdyn.load("erd:ur5", lock={"elbow_joint": 1.0})
+    path = write_motion(perturbed(locked.model), tmp_path / "locked.csv")
+    out = run_armdyn("identify", "erd:ur5", "--lock", "elbow_joint=1.0", path, "--json")
+    assert out.returncode == 0, f"--lock: {out.stderr}"
+    assert max(json.loads(out.stdout)["nrmse_fit"]) <= 1e-6, "--lock: 5 joints fit exactly"
+    unlocked = run_armdyn("identify", "erd:ur5", path, "--quiet")
+    assert "locked at 0 (not in DATA): wrist_3_joint" in unlocked.stdout, (
+        "without --lock, q1…q5 are the first five joints and the sixth is said to be locked"
+    )
+
+
+def test_a_model_worse_than_the_mean_is_warned_about(tmp_path):
+    path = write_motion(armdyn.load("erd:ur5").model, tmp_path / "motion.csv")
+    table = np.loadtxt(path, delimiter=",", skiprows=1)
+    table[:, -6:] = np.random.default_rng(9).normal(size=(table.shape[0], 6))  # τ: noise
+    header = path.read_text(encoding="utf-8").splitlines()[0]
+    np.savetxt(path, table, delimiter=",", header=header, comments="", fmt="%.17g")
+    out = run_armdyn("identify", "erd:ur5", path, "--validate", "0.3", "--quiet")
+    assert out.returncode == 0, out.stderr
+    assert "NRMSE on held-out data" in out.stdout, "held-out data named"
+    assert "warning: NRMSE above 1 on τ" in out.stdout, (
+        "noise for τ: the fit is worse than the mean"
+    )
