@@ -255,13 +255,11 @@ def test_talos_legs_keeps_the_joints_example_robot_data_keeps(base):
     _close(form.M, want, f"talos_legs {base}: M")
 
 
-def test_view_places_a_floating_base_and_explore_asks_for_a_fixed_one(tmp_path):
+def test_view_places_a_floating_base(tmp_path):
     q = ",".join(["0", "0", "0.3", "0", "0", "0.6", "0.8"] + ["0.2"] * 12)
     page = tmp_path / "solo.html"
     out = run_armdyn("view", "erd:solo12", "--html", str(page), "--q", q)
     assert out.returncode == 0 and page.is_file(), f"view floating: {out.stderr[-500:]}"
-    refused = run_armdyn("explore", "erd:solo12", "--html", str(tmp_path / "e.html"))
-    assert_refused(refused, "floating base", "--base fixed", case="explore floating")
 
 
 def test_default_check_samples_fit_the_work_budget():

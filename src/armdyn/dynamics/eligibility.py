@@ -49,7 +49,7 @@ def floating_reason(robot: Any) -> str | None:
         return None
     return (
         "it has a floating base (a free-flyer root joint); the closed form, the commands "
-        "built on it (derive, check --solution, export, explore), identify and excite are "
+        "built on it (derive, check --solution, export), identify and excite are "
         "for fixed bases: --base fixed (base='fixed') welds it to the world"
     )
 

@@ -27,6 +27,8 @@ from importlib import resources
 from importlib.util import find_spec
 from pathlib import Path
 
+import numpy as np
+
 from armdyn.codegen.js import OPSPACE_JS, closed_form_js
 from armdyn.dynamics.simulate import default_pose
 from armdyn.files import atomic_write_text
@@ -113,10 +115,12 @@ class Explorer:
         *,
         allow_outside_meshes: bool = False,
         progress: Callable[[str], None] | None = None,
+        q0: object | None = None,
     ) -> None:
         """Derive the closed form and build the scene; refuse robots explore cannot show.
 
-        ``progress`` is called with a message at each step of a long derivation.
+        ``progress`` is called with a message at each step of a long derivation; ``q0``
+        is the sliders' start (default :func:`armdyn.dynamics.simulate.default_pose`).
         """
         from armdyn.symbolic.derivation import derive  # imports sympy (~1 s), only for derivations
 
@@ -126,13 +130,12 @@ class Explorer:
         if progress is not None:
             progress("printing the closed form as JavaScript")
         self.code = closed_form_js(self.robot, progress)
-        self.scene = make_scene(
-            self.robot, default_pose(self.robot), allow_outside_meshes=allow_outside_meshes
-        )
+        self.q0 = default_pose(self.robot) if q0 is None else np.asarray(q0, dtype=float)
+        self.scene = make_scene(self.robot, self.q0, allow_outside_meshes=allow_outside_meshes)
 
     def html(self, live: bool = False) -> str:
         """Return the page (``live``: its scene from the meshcat server it is served by)."""
-        data = page_data(self.robot, self.scene, self.derivation, self.code, live)
+        data = page_data(self.robot, self.scene, self.derivation, self.code, live, self.q0)
         parts = {
             "DATA": script_json(data),
             "MESHCAT": meshcat_js(),

@@ -173,15 +173,21 @@ def scene_commands(scene: object) -> list[str]:
 
 
 def page_data(
-    robot: Robot, scene: object, derivation: object, code: object, live: bool = False
+    robot: Robot,
+    scene: object,
+    derivation: object,
+    code: object,
+    live: bool = False,
+    q0: object | None = None,
 ) -> dict:
-    """Return everything the page needs, as JSON-able data."""
+    """Return everything the page needs, as JSON-able data (``q0``: the sliders' start)."""
     model = robot.model
     lo, hi = joint_ranges(robot)
     vmax = np.array(model.velocityLimit, dtype=float)
     vmax = np.where(np.isfinite(vmax) & (vmax > 0) & (vmax < 1e6), vmax, np.pi)
     motions = joint_motions(robot)
-    q0, cases = default_pose(robot), self_test_cases(robot)
+    q0 = default_pose(robot) if q0 is None else np.asarray(q0, dtype=float)
+    cases = self_test_cases(robot)
     g_scale = max(gravity_scale(robot, q) for q in [q0, *(case["q"] for case in cases)])
     return {
         "robot": robot.name,
