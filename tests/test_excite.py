@@ -24,6 +24,7 @@ from armdyn.errors import ConfigurationError
 from armdyn.identify.base import MissingDependencyError, base_parameters
 from armdyn.identify.excite import excite
 from armdyn.identify.fit import identify
+from armdyn.identify.fourier_series import FourierSeries, soft_log_condition
 from tests.helpers import assert_refused, run_armdyn
 
 pytest.importorskip("scipy")
@@ -31,10 +32,16 @@ pytest.importorskip("scipy")
 excite_module = importlib.import_module("armdyn.identify.excite")
 
 FRICTION = ("viscous", "coulomb", "offset")
+FINGERS = ("panda_finger_joint1", "panda_finger_joint2")  # locked: the 7-joint arm
 CASES = {  # robot: excite's arguments (fewer harmonics and a shorter period keep it fast)
     "three_link": (None, ["--harmonics", "3", "--period", "5"]),
     "ur5": ("erd:ur5", ["--harmonics", "3", "--period", "5"]),
+    "panda": (
+        "erd:panda",
+        ["--harmonics", "3", "--period", "5", "--lock", FINGERS[0], "--lock", FINGERS[1]],
+    ),
 }
+BUDGET = {"three_link": 2, "ur5": 2, "panda": 4}  # the optimiser's budget divided by this
 _CONDITION = re.compile(r"condition number of the base regressor: (\S+) .*: (\S+)\)")
 
 
@@ -43,13 +50,15 @@ def written(request, tmp_path_factory):
     """Run ``armdyn excite`` for a case; return (case, robot, result, table, header)."""
     robot, options = CASES[request.param]
     path = tmp_path_factory.mktemp("excite") / f"{request.param}.csv"
-    with pytest.MonkeyPatch.context() as patch:  # half the optimiser's budget: faster
-        patch.setattr(excite_module, "GRADIENTS", excite_module.GRADIENTS // 2)
+    with pytest.MonkeyPatch.context() as patch:  # part of the optimiser's budget: faster
+        budget = excite_module.GRADIENTS // BUDGET[request.param]
+        patch.setattr(excite_module, "GRADIENTS", budget)
         result = run_armdyn("excite", *([robot] if robot else []), *options, "-o", str(path))
     assert result.returncode == 0, f"{request.param}: exit {result.returncode}: {result.stderr}"
     header = path.read_text().splitlines()[0].split(",")
     table = np.loadtxt(path, delimiter=",", skiprows=1)
-    return request.param, armdyn.load(robot), result, table, header
+    lock = {name: None for name in FINGERS} if request.param == "panda" else None
+    return request.param, armdyn.load(robot, lock=lock), result, table, header
 
 
 def case_path(result) -> str:
@@ -183,19 +192,78 @@ def test_python_deterministic_and_seeded(monkeypatch):
     assert np.abs(b @ np.arange(1, 3)).max() < 1e-12, "Σ k b_k != 0 (q̈(0))"
 
 
-def test_extreme_eigenvalues_match_lapack():
-    """The objective's power iteration gives numpy's extreme eigenpairs of a Gram matrix."""
+def test_soft_log_condition_bounds_and_weights():
+    """The smooth objective bounds ½ log(λ_max / λ_min) within log(m) / p; weights = ∂f/∂log λ."""
     rng = np.random.default_rng(5)
     for case in range(5):
-        Y = rng.standard_normal((300, 40)) * np.logspace(0, 3, 40)
-        G = Y.T @ Y
-        values, vectors = excite_module._extremes(G)
-        expected, basis = np.linalg.eigh(G)
-        close = np.abs(values - expected[[0, -1]]) / expected[[0, -1]]
-        assert close.max() < 1e-10, f"case {case}: eigenvalues {values} vs {expected[[0, -1]]}"
-        alignment = np.abs(np.sum(vectors * basis[:, [0, -1]], axis=0))
-        assert alignment.min() > 1 - 1e-8, f"case {case}: eigenvectors {alignment}"
-    assert excite_module._extremes(np.zeros((3, 3))) is None, "singular: None"
+        values = np.exp(rng.uniform(-3, 6, 40))
+        for p in (1.0, 10.0, 40.0):
+            f, weights = soft_log_condition(values, p)
+            exact = 0.5 * np.log(values.max() / values.min())
+            assert exact <= f <= exact + np.log(values.size) / p, f"case {case} p {p}: {f}"
+            z, h = np.log(values), 1e-6
+            numeric = [
+                (
+                    soft_log_condition(np.exp(z + h * e), p)[0]
+                    - soft_log_condition(np.exp(z - h * e), p)[0]
+                )
+                / (2 * h)
+                for e in np.eye(z.size)
+            ]
+            err = np.abs(np.array(numeric) - weights).max()
+            assert err < 1e-7, f"case {case} p {p}: weights vs differences {err:.2e}"
+
+
+def test_objective_gradient_matches_differences(monkeypatch):
+    """The optimiser's gradient (chain rule, eigenvalue perturbation) equals central
+    differences of its objective, on the UR5 with friction at a random point."""
+    import scipy.optimize
+
+    captured = {}
+
+    def capture(fun, x0, **_):
+        captured["fun"], captured["x0"] = fun, x0
+        raise excite_module._Spent
+
+    monkeypatch.setattr(scipy.optimize, "minimize", capture)
+    excite("erd:ur5", harmonics=3, period=5.0, rate=20.0, restarts=1)
+    fun, x0 = captured["fun"], captured["x0"]
+    rng = np.random.default_rng(3)
+    x = x0 + 0.3 * rng.standard_normal(x0.size)
+    _, gradient = fun(x)
+    h, picked = 1e-5, rng.choice(x.size, 8, replace=False)  # shape and offset variables
+    picked[-1] = x.size - 1
+    directions = np.eye(x.size)[picked]
+    numeric = np.array([(fun(x + h * e)[0] - fun(x - h * e)[0]) / (2 * h) for e in directions])
+    err = np.abs(gradient[picked] - numeric).max() / np.abs(numeric).max()
+    assert err < 1e-4, f"coordinates {picked}: gradient vs differences, relative {err:.2e}"
+
+
+@pytest.mark.parametrize("u", [-30.0, -1.0, 0.0, 0.7, 30.0])
+def test_offsets_keep_the_limits(u):
+    """Any offset variable u keeps each joint within its range less the margins and its
+    velocity budget (the Panda's limits read from Pinocchio here); u = 0 centres the motion,
+    and a large |u| takes it to the edge of the range where it has room."""
+    model = armdyn.load("erd:panda", lock={name: None for name in FINGERS}).model
+    series = FourierSeries(model, 4, 5.0)
+    rng = np.random.default_rng(2)
+    x = np.concatenate([rng.standard_normal(series.size), np.full(model.nv, u)])
+    t = np.linspace(0.0, 5.0, 20001)
+    a, b, offset = series.scaled(x, series.basis(t))
+    dq, qd, qdd = series.evaluate(a, b, t)
+    q = dq + offset
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    margin = 0.05 * (upper - lower)
+    assert np.all(q >= lower + margin - 1e-12), f"u {u}: below the range"
+    assert np.all(q <= upper - margin + 1e-12), f"u {u}: above the range"
+    assert np.all(np.abs(qd) <= 0.9 * model.velocityLimit + 1e-12), f"u {u}: too fast"
+    assert np.abs(qd[0]).max() < 1e-12 and np.abs(qdd[0]).max() < 1e-12, f"u {u}: not at rest"
+    middle = (q.max(axis=0) + q.min(axis=0)) / 2
+    room = (upper - lower) / 2 - margin - (q.max(axis=0) - q.min(axis=0)) / 2
+    expected = (upper + lower) / 2 + room * np.tanh(u)
+    assert np.allclose(middle, expected, rtol=0, atol=1e-9), f"u {u}: motion at {middle}"
+    full = np.isclose(np.abs(qd).max(axis=0), 0.9 * model.velocityLimit, rtol=1e-9) | (room < 1e-9)
+    assert np.all(full), f"u {u}: a joint neither at its velocity budget nor filling its range"
 
 
 @pytest.mark.parametrize(

@@ -10,15 +10,16 @@ from armdyn.errors import ConfigurationError
 HELP = "write an exciting trajectory for identification (a Fourier series) as DATA CSV"
 EXAMPLES = """\
 A periodic finite Fourier series per joint (Swevers), at rest in the same pose at its
-start and end, within the URDF's position and velocity limits (with a margin), optimised
-for the condition number of the base regressor (the friction and armature columns as
-given). Prints its condition number and that of a random Fourier trajectory with the same
-harmonics and budgets. The CSV has columns t, q1…, qd1…, qdd1…; add measured tau1… to
-identify from it.
+start and end, within the URDF's position and velocity limits (with a margin), its shape
+and each joint's offset optimised for the condition number of the base regressor (the
+friction and armature columns as given). Prints its condition number and that of a
+random Fourier trajectory with the same harmonics and budgets, centred in the range. The
+CSV has columns t, q1…, qd1…, qdd1…; add measured tau1… to identify from it.
 
 examples:
   armdyn excite -o three_link.csv
   armdyn excite erd:ur5 --harmonics 5 --period 10 --rate 200 -o ur5_excite.csv
+  armdyn excite erd:panda --lock panda_finger_joint1 --lock panda_finger_joint2 -o panda.csv
 """
 
 

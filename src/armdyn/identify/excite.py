@@ -1,34 +1,30 @@
 """Exciting trajectories: a periodic Fourier series that makes the base regressor well conditioned.
 
 Swevers' finite Fourier series (Swevers, Ganseman, Tükel, De Schutter, Van Brussel,
-*Optimal robot excitation and identification*, 1997), per joint i, ω = 2π / period:
+*Optimal robot excitation and identification*, 1997), K harmonics per joint, at rest in
+the same pose at t = 0 and t = period (:mod:`armdyn.identify.fourier_series`).
 
-    q_i(t) = q0_i + Σ_k (a_ik / (ω k)) sin(ω k t) − (b_ik / (ω k)) cos(ω k t),  k = 1…K
-    q̇_i(t) = Σ_k a_ik cos(ω k t) + b_ik sin(ω k t)
-    q̈_i(t) = Σ_k ω k (b_ik cos(ω k t) − a_ik sin(ω k t))
-
-- At rest at t = 0 (and so at t = period, the same pose): Σ_k a_ik = 0 (q̇ = 0) and
-  Σ_k k b_ik = 0 (q̈ = 0). The coefficients are a = N_a α, b = N_b β with N_a, N_b
-  orthonormal bases of those null spaces, so the optimiser is free in (α, β): K − 1 each
-  per joint (K ≥ 2 is needed for any motion).
-- Within the limits: the position range is the URDF's limits (±π where one is infinite)
-  shrunk by :data:`POSITION_MARGIN` of its width at each side, the velocity budget
-  (1 − :data:`VELOCITY_MARGIN`) × the velocity limit (:data:`DEFAULT_VELOCITY` where the
-  limit is not finite and positive). Each joint's coefficients are scaled by the largest
-  factor that keeps it within both on a dense grid (:data:`DENSE` samples per period
-  while optimising; :data:`FINE` and the output's own samples for the output), and q0
-  centres its motion in the range. The output is checked against the limits themselves.
-- The objective: log cond of the base regressor (friction columns as enabled) stacked at
-  :data:`COARSE` samples of the period (midpoints), minimised with L-BFGS-B from
-  :data:`RESTARTS` starting points drawn from the seed. Its gradient: forward differences
-  of the Rayleigh quotients at the extreme eigenvectors of YᵀY (found by power iteration,
-  not LAPACK's threaded eigen-solvers, slow on a loaded machine). At most
-  :data:`GRADIENTS` gradients in all restarts (the time is bounded: about 120 · 2 (K − 1) n
-  evaluations of the objective); the best is kept (or the baseline, should it be better
-  on the output grid). Deterministic for a given seed.
-- The random baseline: the first starting point (α, β standard normal from the seed),
-  scaled in the same way (each joint to its position range or velocity budget,
-  whichever it reaches first). ``baseline`` is its condition number on the output grid.
+- Within the limits: the URDF's position range (±π where infinite) less 5 % of its width
+  at each side, and 90 % of its velocity limit (of 2 rad/s where none). Each joint's
+  coefficients are scaled by the largest factor that keeps it within both on a dense grid
+  (that of :class:`FourierSeries` while optimising, :data:`FINE` samples and the output's
+  for the output); its offset q0 is a variable that slides the motion within the room
+  left in its range. The output is checked against the limits themselves.
+- The objective: a smooth upper bound of log cond of the base regressor (friction columns
+  as enabled) at :data:`COARSE` samples (midpoints), from all the eigenvalues of YᵀY
+  (:func:`~armdyn.identify.fourier_series.soft_log_condition`, sharpness
+  :data:`SHARPNESS`); L-BFGS-B from :data:`RESTARTS` starting points drawn from the
+  seed, then (with two or more) on from the best point seen for :data:`POLISH` of the
+  budget (sharpness :data:`POLISH_SHARPNESS`). Its gradient: first-order eigenvalue
+  perturbation and the chain rule through each sample's q, q̇, q̈ (3 n + 1 regressors).
+  :data:`GRADIENTS` gradients in all per round; a second round (fresh starting points,
+  :data:`ROUNDS`) only when the first does not beat the baseline :data:`TARGET`×. The
+  point of lowest true log cond seen is kept (or the baseline, should it be better on
+  the output grid). Deterministic for a given seed.
+- The random baseline: the first starting point's shape (α, β standard normal from the
+  seed; same harmonics), each joint scaled in the same way (to its position range or its
+  velocity budget, whichever it reaches first) and centred in its range (u = 0).
+  ``baseline`` is its condition number on the output grid.
 
 Needs scipy (``pip install "armdyn[identify]"``).
 """
@@ -46,6 +42,7 @@ import numpy as np
 from armdyn.errors import ConfigurationError
 from armdyn.files import atomic_write_text, plural
 from armdyn.identify.base import INSTALL, MissingDependencyError, base_parameters
+from armdyn.identify.fourier_series import FourierSeries, soft_log_condition
 from armdyn.identify.parameters import friction_kinds
 from armdyn.identify.regressor import regressor
 from armdyn.robot.model import Robot, load
@@ -54,18 +51,19 @@ HARMONICS = (2, 20)  # allowed K
 MAX_PERIOD = 3600.0  # [s]
 MAX_RATE = 10_000.0  # [Hz]
 MAX_SAMPLES = 200_000  # rows of the output
-DEFAULT_VELOCITY = 2.0  # [rad/s or m/s] where the URDF gives no velocity limit
-POSITION_MARGIN = 0.05  # of the position range's width, at each side
-VELOCITY_MARGIN = 0.1  # of the velocity limit
 COARSE = 80  # samples per period of the objective (at least 16 K)
-DENSE = 200  # samples per period on which the optimiser keeps the limits (at least 40 K)
-FINE = 4000  # samples per period on which the output keeps them (and its own samples)
+FINE = 4000  # samples per period on which the output keeps the limits (and its own samples)
 BLOCK = 4  # samples per block of the objective's Gram matrix (COARSE's divisor)
 RESTARTS = 3
-ITERATIONS = 40  # L-BFGS-B iterations per restart, at most
-GRADIENTS = 120  # objective-and-gradient calls in all restarts (each 2 (K − 1) n + 1 values)
+ITERATIONS = 100  # L-BFGS-B iterations per restart, at most
+GRADIENTS = 150  # objective-and-gradient calls in all (each 3 n + 1 regressors)
+POLISH = 0.6  # of GRADIENTS: the last stage, on from the best point of the restarts
+SHARPNESS = 10.0  # p of the soft maximum and minimum of log λ (the restarts)
+POLISH_SHARPNESS = 5.0  # p in the polish (smoother: it measured better on the Panda)
 STEP = 1e-6  # forward-difference step of the gradient (relative)
-SQUARINGS = 12  # of the power iteration for the extreme eigenvalues (ratio^4096)
+SINGULAR = 0.5 * math.log(1e30)  # the objective where YᵀY is singular (no direction known)
+ROUNDS = 2  # of restarts and polish, a round more only while the baseline is not beaten
+TARGET = 2.0  # ... by this factor
 CHUNK = 10_000  # samples per block of the output's condition number
 
 
@@ -119,87 +117,6 @@ class Excitation:
 
 class _Spent(Exception):
     """The optimiser's budget of calls is spent (caught in :func:`excite`)."""
-
-
-def _null(row: np.ndarray) -> np.ndarray:
-    """Return an orthonormal basis (K, K − 1) of the vectors orthogonal to ``row``."""
-    _, _, Vt = np.linalg.svd(row[None, :])
-    return Vt[1:].T
-
-
-class _Series:
-    """The Fourier basis of one problem: limits, budgets, grids and the coefficient map."""
-
-    def __init__(self, model: Any, harmonics: int, period: float) -> None:
-        self.K, self.n = harmonics, model.nv
-        self.wk = 2 * math.pi / period * np.arange(1, harmonics + 1)  # ω k [rad/s]
-        self.Na = _null(np.ones(harmonics))
-        self.Nb = _null(np.arange(1.0, harmonics + 1))
-        lower, upper = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
-        bounded = np.isfinite(lower) & np.isfinite(upper) & (upper > lower)
-        self.lower = np.where(bounded, lower, -math.pi)
-        self.upper = np.where(bounded, upper, math.pi)
-        limit = np.array(model.velocityLimit, dtype=float)
-        self.velocity = np.where(np.isfinite(limit) & (limit > 0), limit, DEFAULT_VELOCITY)
-        self.half = (self.upper - self.lower) * (0.5 - POSITION_MARGIN)
-        self.budget = self.velocity * (1 - VELOCITY_MARGIN)
-        self.period = period
-        self.dense = self.grid(max(DENSE, 40 * harmonics))
-
-    def coefficients(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return the unscaled a, b (K, n) of the free parameters x (2 (K − 1) n,)."""
-        x = x.reshape(2, self.K - 1, self.n)
-        return self.Na @ x[0], self.Nb @ x[1]
-
-    def grid(self, count: int) -> tuple[np.ndarray, np.ndarray]:
-        """Return the :meth:`basis` at ``count`` uniform samples of the period."""
-        return self.basis(np.linspace(0.0, self.period, count, endpoint=False))
-
-    def basis(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return sin(ω k t) and cos(ω k t), each (len(t), K)."""
-        return np.sin(np.outer(t, self.wk)), np.cos(np.outer(t, self.wk))
-
-    def evaluate(self, a, b, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return q − q0, q̇, q̈ at times t (or their :meth:`basis`), each (len(t), n)."""
-        S, C = self.basis(t) if isinstance(t, np.ndarray) else t
-        w = self.wk[:, None]
-        return S @ (a / w) - C @ (b / w), C @ a + S @ b, C @ (b * w) - S @ (a * w)
-
-    def scaled(self, a, b, grid: tuple[np.ndarray, np.ndarray] | None = None):
-        """Return a, b scaled per joint to the budgets on ``grid``, and q0 centring the motion."""
-        q, qd, _ = self.evaluate(a, b, self.dense if grid is None else grid)
-        low, high = q.min(axis=0), q.max(axis=0)
-        excursion = np.maximum((high - low) / 2, 1e-300)
-        peak = np.maximum(np.abs(qd).max(axis=0), 1e-300)
-        s = np.minimum(self.half / excursion, self.budget / peak)
-        offset = (self.lower + self.upper) / 2 - s * (low + high) / 2
-        return a * s, b * s, offset
-
-
-def _dominant(A: np.ndarray) -> np.ndarray:
-    """Return the unit eigenvector of the largest eigenvalue of a symmetric PSD matrix.
-
-    By repeated squaring (A^(2^SQUARINGS), normalised): small products only, none of the
-    LAPACK eigen-solvers, whose threads are slow on a loaded machine.
-    """
-    for _ in range(SQUARINGS):
-        A = A @ A
-        A /= np.abs(A).max()
-    v = A[:, int(np.argmax(np.sum(A * A, axis=0)))]
-    return v / np.linalg.norm(v)
-
-
-def _extremes(G: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """Return ([λ_min, λ_max], [v_min, v_max]) of a Gram matrix; None when it is singular."""
-    try:
-        inverse = np.linalg.inv(np.linalg.cholesky(G))  # G⁻¹ = inverseᵀ inverse
-    except np.linalg.LinAlgError:
-        return None
-    ends = np.column_stack([_dominant(inverse.T @ inverse), _dominant(G / np.abs(G).max())])
-    values = np.einsum("ij,ik,kj->j", ends, G, ends)
-    if not values[0] > 0:
-        return None
-    return values, ends
 
 
 def _integer(name: str, value: Any, low: int, high: float = math.inf, why: str = "") -> None:
@@ -277,6 +194,7 @@ def excite(
     friction = friction_kinds(friction)
     _integer("restarts", restarts, 1)
     try:
+        from scipy.linalg import eigh
         from scipy.optimize import minimize
     except ImportError:
         raise MissingDependencyError(
@@ -285,63 +203,68 @@ def excite(
         ) from None
     robot = robot if isinstance(robot, Robot) else load(robot)
     base = base_parameters(robot, friction, armature)
-    series = _Series(robot.model, int(harmonics), float(period))
+    series = FourierSeries(robot.model, int(harmonics), float(period))
     # midpoints: at t = 0 q̇ is 0 only to rounding, and sign(q̇) of the Coulomb column jumps
     samples = max(COARSE, 16 * series.K)
     coarse = series.basis((np.arange(samples) + 0.5) * (period / samples))
     columns = list(base.independent)
 
-    def rows(x: np.ndarray) -> np.ndarray:
-        """Return the base regressor at the coarse samples of the scaled series of x."""
-        a, b, offset = series.scaled(*series.coefficients(x))
-        q, qd, qdd = series.evaluate(a, b, coarse)
-        return regressor(robot, q + offset, qd, qdd, friction, armature).Y[:, columns]
+    def rows(T: np.ndarray) -> np.ndarray:
+        """Return the base regressor at a trajectory T = (q, q̇, q̈), (3, samples, n)."""
+        return regressor(robot, T[0], T[1], T[2], friction, armature).Y[:, columns]
+
+    def times(Y: np.ndarray, V: np.ndarray) -> np.ndarray:
+        """Return Y V by blocks of BLOCK samples (small products: one OpenBLAS thread)."""
+        return np.matmul(Y.reshape(-1, BLOCK * series.n, Y.shape[1]), V).reshape(-1, V.shape[1])
 
     def with_gradient(x: np.ndarray) -> tuple[float, np.ndarray]:
-        """Return log cond and its gradient (forward differences of the extreme eigenvalues).
+        """Return the soft log cond and its gradient (first-order eigenvalue perturbation).
 
-        cond² = λ_max / λ_min of G = Yᵀ Y. The eigenvalues' derivatives are those of the
-        Rayleigh quotients |Y v|² at their eigenvectors v (first-order perturbation), so a
-        gradient takes one eigen-decomposition, not one per coordinate.
+        cond² = λ_max / λ_min of G = Yᵀ Y; ∂λ_i = 2 (Y v_i)ᵀ (∂Y v_i) at the eigenvectors
+        v_i. A sample's rows depend on that sample's q, q̇, q̈ only, so ∂Y comes by the
+        chain rule from 3 n forward differences of the regressor (each joint's q, q̇ or q̈
+        moved at every sample) and those of the trajectory in x (cheap): 3 n + 1
+        regressors per gradient, whatever K.
         """
-        if calls[0] >= share:
+        if calls[0] >= calls[1]:
             raise _Spent
         calls[0] += 1
-        Y = rows(x)
-        blocks = Y.reshape(-1, BLOCK * series.n, Y.shape[1])  # small products: no threads
-        found = _extremes(np.matmul(blocks.transpose(0, 2, 1), blocks).sum(axis=0))
-        if found is None:  # singular at x: no direction known
-            return 0.5 * math.log(1e30), np.zeros_like(x)
-        extreme, ends = found
-        h = STEP * max(1.0, float(np.abs(x).max()))
-        grad = np.empty_like(x)
-        for j in range(x.size):
-            step = x.copy()
-            step[j] += h
-            low, high = np.maximum(np.sum((rows(step) @ ends) ** 2, axis=0), 1e-300) / extreme
-            grad[j] = 0.5 * (math.log(high) - math.log(low)) / h
-        f = 0.5 * math.log(extreme[1] / extreme[0])
-        if f < best[0]:
-            best[:] = [f, x.copy()]
+        T = series.trajectory(x, coarse)
+        Y = rows(T)
+        B = Y.reshape(-1, BLOCK * series.n, Y.shape[1])
+        try:
+            G = np.matmul(B.transpose(0, 2, 1), B).sum(axis=0)
+            values, vectors = eigh(G, driver="ev", check_finite=False)  # QR: fast
+        except np.linalg.LinAlgError:
+            values = np.zeros(1)
+        if not values[0] > 0:  # singular at x: no direction known
+            return SINGULAR, np.zeros_like(x)
+        f, weights = soft_log_condition(values, calls[2])
+        YV = times(Y, vectors)
+        m, count = len(values), T.shape[1]
+        Q = np.empty((count, 3, series.n, m))  # per sample: (Y v)ᵀ ∂Y/∂(q, q̇, q̈)_i v
+        for c, i in np.ndindex(3, series.n):
+            h = STEP * max(1.0, float(np.abs(T[c, :, i]).max()))
+            moved = T.copy()
+            moved[c, :, i] += h
+            D = times((rows(moved) - Y) / h, vectors)
+            Q[:, c, i] = (YV * D).reshape(count, series.n, m).sum(axis=1)
+        dT = series.sensitivity(x, coarse, STEP * max(1.0, float(np.abs(x).max())))
+        pairs = count // 2  # two samples per product: small products again
+        left = dT.transpose(0, 2, 1, 3).reshape(x.size, pairs, 6 * series.n).transpose(1, 0, 2)
+        dvalues = 2 * np.matmul(left, Q.reshape(pairs, 6 * series.n, m)).sum(axis=0)
+        grad = (dvalues / values) @ weights
+        true = 0.5 * math.log(values[-1] / values[0])
+        if true < best[0]:
+            best[:] = [true, x.copy()]
         return f, grad
 
-    options = {"maxiter": ITERATIONS, "maxfun": GRADIENTS}
-    rng = np.random.default_rng(seed)
-    size = 2 * (series.K - 1) * series.n
-    starts = [rng.standard_normal(size) for _ in range(restarts)]
-    best: list[Any] = [math.inf, starts[0]]  # the lowest objective seen, at its x
-    share = max(5, GRADIENTS // restarts)  # calls per restart; its line searches included
-    for x0 in starts:
-        calls = [0]
-        with contextlib.suppress(_Spent):
-            minimize(with_gradient, x0, jac=True, method="L-BFGS-B", options=options)
-    best_x = best[1]
     t = np.linspace(0.0, period, intervals + 1)
     grid = series.basis(t)
     check = tuple(map(np.vstack, zip(series.grid(FINE), grid)))
 
     def sampled(x: np.ndarray):
-        a, b, offset = series.scaled(*series.coefficients(x), check)
+        a, b, offset = series.scaled(x, check)
         q, qd, qdd = series.evaluate(a, b, grid)
         q = q + offset
         qd[0], qdd[0] = 0.0, 0.0  # exactly at rest (the series gives ~1e-16)
@@ -349,13 +272,28 @@ def excite(
         cond = _condition(robot, base, q, qd, qdd, friction, armature)
         return q, qd, qdd, cond, np.stack([a.T, b.T]), offset
 
+    options = {"maxiter": ITERATIONS, "maxfun": GRADIENTS}
+    rng = np.random.default_rng(seed)
+    draw = lambda: np.concatenate([rng.standard_normal(series.size), np.zeros(series.n)])  # noqa: E731
+    starts = [draw() for _ in range(restarts)]  # centred: u = 0
     random = sampled(starts[0])
-    found = sampled(best_x)  # kept unless the random one is better on the output grid
+    best: list[Any] = [math.inf, starts[0]]  # the lowest true log cond seen, at its x
+    polish = round(POLISH * GRADIENTS) if restarts > 1 else 0
+    share = max(5, (GRADIENTS - polish) // restarts)  # per restart, line searches included
+    for round_ in range(ROUNDS):
+        starts = [draw() for _ in range(restarts)] if round_ else starts
+        for x0, budget in [(x, share) for x in starts] + [(None, polish)] * bool(polish):
+            calls = [0, budget, SHARPNESS if x0 is not None else POLISH_SHARPNESS]
+            with contextlib.suppress(_Spent):
+                x0 = best[1] if x0 is None else x0  # the polish: on from the best point seen
+                minimize(with_gradient, x0, jac=True, method="L-BFGS-B", options=options)
+        found = sampled(best[1])  # kept unless the random one is better on the output grid
+        if TARGET * found[3] <= random[3]:
+            break
     q, qd, qdd, cond, coefficients, offset = min(found, random, key=lambda r: r[3])
-    baseline = random[3]
     tolerance = 1e-9 * np.maximum(1.0, np.abs(series.upper - series.lower))
     if np.any(q < series.lower - tolerance) or np.any(q > series.upper + tolerance):
         raise ArithmeticError("excite: the trajectory left the position limits")
     if np.any(np.abs(qd) > series.velocity * (1 + 1e-9)):
         raise ArithmeticError("excite: the trajectory exceeded the velocity limits")
-    return Excitation(t, q, qd, qdd, cond, baseline, coefficients, offset, float(period))
+    return Excitation(t, q, qd, qdd, cond, random[3], coefficients, offset, float(period))
