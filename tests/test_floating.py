@@ -280,3 +280,14 @@ def test_default_check_of_a_large_robot_runs():
     assert out.returncode == 0, out.stdout[-1000:]
     data = json.loads(out.stdout)
     assert data["samples"]["random"] == 81, data["samples"]
+
+
+@pytest.mark.parametrize("verb", ["operational_space", "regressor"])
+def test_python_verbs_refuse_a_bad_quaternion_in_one_configuration(verb):
+    robot = armdyn.load("erd:solo12")
+    q = np.zeros(robot.model.nq)
+    q[6] = 2.0  # quaternion (0, 0, 0, 2)
+    v = np.zeros(robot.n)
+    args = (robot, q) if verb == "operational_space" else (robot, q, v, v)
+    with pytest.raises(armdyn.ArmdynError, match=r"quaternion.*\(0, 0, 0, 2\)"):
+        getattr(armdyn, verb)(*args)

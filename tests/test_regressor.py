@@ -214,7 +214,7 @@ def test_samples_of_the_wrong_shape_or_not_finite_are_refused(robots):
     cases = {
         "q too short": (
             ([0.0, 0.0], [0.0] * 3, [0.0] * 3),
-            "q has shape (2,); (3,) or (N, 3) is allowed",
+            "q has shape (2,); three_link has 3 joints, so (nq,) = (3,) or (N, 3) is allowed",
         ),
         "non-finite qd": (
             ([0.0] * 3, [0.0, np.nan, 0.0], [0.0] * 3),
@@ -227,7 +227,7 @@ def test_samples_of_the_wrong_shape_or_not_finite_are_refused(robots):
         ),
         "not numbers": (
             (["a", "b", "c"], [0.0] * 3, [0.0] * 3),
-            "q is not an array of numbers; (3,) or (N, 3) numbers are allowed",
+            "q ['a', 'b', 'c'] is not numeric; 3 numbers are allowed",
         ),
     }
     for case, (args, message) in cases.items():

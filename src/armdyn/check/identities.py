@@ -13,7 +13,6 @@ at the unit and pair velocities.
 from __future__ import annotations
 
 import math
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,7 +20,6 @@ import pinocchio as pin
 
 from armdyn.check.samples import Samples
 from armdyn.dynamics.form import christoffel_matrix, pair_index, velocity_torques
-from armdyn.dynamics.reference import PinocchioEngine
 from armdyn.robot.model import Robot
 
 EXACT_TOL = 1e-10  # relative, where the maths is exact
@@ -67,16 +65,10 @@ def check_row(
     return CheckRow(solver, term, max_abs, max_rel, tol, max_rel <= tol, note, scale)
 
 
-_UPPER_ONLY: weakref.WeakKeyDictionary[Robot, bool] = weakref.WeakKeyDictionary()
-
-
 def _crba(robot: Robot, q: np.ndarray) -> np.ndarray:
-    """Return M(q) from CRBA, mirrored where Pinocchio fills only the upper triangle."""
+    """Return M(q) from CRBA, its upper triangle mirrored (what Pinocchio always fills)."""
     M = pin.crba(robot.model, robot.data, q)
-    upper = _UPPER_ONLY.get(robot)
-    if upper is None:
-        upper = _UPPER_ONLY[robot] = PinocchioEngine(robot).mirror
-    return np.triu(M) + np.triu(M, 1).T if upper else M.copy()
+    return np.triu(M) + np.triu(M, 1).T
 
 
 def fd_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

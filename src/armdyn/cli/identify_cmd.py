@@ -160,11 +160,7 @@ def run(args: argparse.Namespace) -> int:
         for line in wrote if not args.quiet else ():
             print(f"armdyn: {line}", file=sys.stderr)
     else:
-        if result.locked:
-            from armdyn.robot.lock import lock_joints
-
-            robot = lock_joints(robot, dict.fromkeys(result.locked, 0.0))
-        print(_text(robot, result))
+        print(_text(result.model_robot, result))
         for line in wrote:
             print(line)
     return 0

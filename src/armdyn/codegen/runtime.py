@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ctypes
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -115,44 +116,60 @@ class Kernel:
         if workers <= 1 or body <= chunk:
             self._span(block, q, 0, body)
             return
-        taken, lock, stop = [0], threading.Lock(), threading.Event()
-        failures: list[BaseException] = []
+        taken, lock = [0], threading.Lock()
 
         def take() -> tuple[int, int] | None:
             with lock:
                 start = taken[0]
-                if start >= body or stop.is_set():
+                if start >= body:
                     return None
                 size = min(MOST_CHUNK, max(chunk, -(-(body - start) // (2 * workers))))
                 taken[0] = end = min(body, start + size - size % lanes)
                 return start, end
 
-        def work() -> None:
-            try:
-                while (span := take()) is not None:
-                    self._span(block, q, *span)
-            except BaseException as exc:  # noqa: BLE001 - handed to the caller below
-                failures.append(exc)
-                stop.set()
+        run_spans(take, lambda start, end: self._span(block, q, start, end), workers)
 
-        threads: list[threading.Thread] = []
+
+def run_spans(
+    take: Callable[[], tuple[int, int] | None],
+    work: Callable[[int, int], None],
+    workers: int,
+) -> None:
+    """Call ``work(start, end)`` for every span ``take`` hands out, on ``workers`` threads.
+
+    ``take`` must be thread-safe and return None when no span is left. An exception in a
+    thread or in the caller (Ctrl-C) stops the threads after the span in hand and is raised
+    once every thread has finished.
+    """
+    stop = threading.Event()
+    failures: list[BaseException] = []
+
+    def loop() -> None:
         try:
-            for _ in range(workers - 1):
-                threads.append(threading.Thread(target=work, daemon=True))
-                threads[-1].start()
-            work()
-        except BaseException as exc:  # noqa: BLE001 - Ctrl-C or a thread that did not start
+            while not stop.is_set() and (span := take()) is not None:
+                work(*span)
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller below
             failures.append(exc)
-        finally:
             stop.set()
-            for thread in threads:
-                while thread.is_alive():
-                    try:
-                        thread.join()
-                    except BaseException as exc:  # noqa: BLE001 - Ctrl-C: wait all the same
-                        failures.insert(0, exc)
-        if failures:
-            raise failures[0]
+
+    threads: list[threading.Thread] = []
+    try:
+        for _ in range(workers - 1):
+            threads.append(threading.Thread(target=loop, daemon=True))
+            threads[-1].start()
+        loop()
+    except BaseException as exc:  # noqa: BLE001 - Ctrl-C or a thread that did not start
+        failures.append(exc)
+    finally:
+        stop.set()
+        for thread in threads:
+            while thread.is_alive():
+                try:
+                    thread.join()
+                except BaseException as exc:  # noqa: BLE001 - Ctrl-C: wait all the same
+                    failures.insert(0, exc)
+    if failures:
+        raise failures[0]
 
 
 def load_library(

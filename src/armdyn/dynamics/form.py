@@ -198,14 +198,20 @@ def as_configuration(robot: Robot, q: object) -> np.ndarray:
     return arr
 
 
+def first_bad_quaternion(quat: np.ndarray) -> int | None:
+    """Return the index of the first row of ``quat`` (N, 4) not of norm 1, or None."""
+    off = np.abs(np.linalg.norm(quat, axis=1) - 1.0)
+    bad = np.flatnonzero(~(off <= QUATERNION_TOL))
+    return int(bad[0]) if bad.size else None
+
+
 def check_quaternion(q: np.ndarray) -> None:
     """Refuse a floating base's q (…, nq) whose quaternion q[3:7] is not of norm 1."""
     quat = np.asarray(q)[..., 3:7].reshape(-1, 4)
-    off = np.abs(np.linalg.norm(quat, axis=1) - 1.0)
-    bad = np.flatnonzero(~(off <= QUATERNION_TOL))
-    if bad.size:
-        row = quat[bad[0]]
-        where = f" (configuration {bad[0] + 1})" if np.ndim(q) == 2 else ""
+    bad = first_bad_quaternion(quat)
+    if bad is not None:
+        row = quat[bad]
+        where = f" (configuration {bad + 1})" if np.ndim(q) == 2 else ""
         raise ConfigurationError(
             f"the base's quaternion (x, y, z, w) = ({', '.join(f'{x:.9g}' for x in row)})"
             f"{where} has norm {np.linalg.norm(row):.9g}; a unit quaternion (norm 1 within "

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from armdyn.dynamics.form import QUATERNION_TOL
+from armdyn.dynamics.form import QUATERNION_TOL, first_bad_quaternion
 from armdyn.errors import InputFileError, near_names
 from armdyn.files import read_user_bytes, read_user_text
 from armdyn.robot.model import Robot
@@ -266,12 +266,11 @@ def read_trajectory(
 
 def _check_quaternions(quat: np.ndarray, source: str) -> None:
     """Refuse the first sample whose base quaternion (x, y, z, w) is not of norm 1."""
-    off = np.abs(np.linalg.norm(quat, axis=1) - 1.0)
-    bad = np.flatnonzero(~(off <= QUATERNION_TOL))
-    if bad.size:
-        row = quat[bad[0]]
+    bad = first_bad_quaternion(quat)
+    if bad is not None:
+        row = quat[bad]
         raise InputFileError(
-            f"{source}: sample {bad[0] + 1}: the base's quaternion (x, y, z, w) = "
+            f"{source}: sample {bad + 1}: the base's quaternion (x, y, z, w) = "
             f"({', '.join(f'{x:.9g}' for x in row)}) has norm {np.linalg.norm(row):.9g}; "
             f"a unit quaternion (norm 1 within {QUATERNION_TOL:g}) is required",
             value=tuple(float(x) for x in row),

@@ -24,6 +24,7 @@ the consistent fit's data term all come from those. A condition number above
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -118,7 +119,7 @@ class Identification:
     series: Series
     inflation: tuple[float, ...] = ()
 
-    @property
+    @functools.cached_property
     def robot(self) -> Robot:
         """The identified robot: ``model_robot`` with the inertias and drive of ``values``."""
         from armdyn.identify.physical import identified_robot

@@ -33,7 +33,7 @@ from armdyn.codegen.c import kernel_sources
 from armdyn.codegen.compiler import compile_flags, compile_library, compiler, vector_lanes
 from armdyn.codegen.evaluate import evaluate
 from armdyn.codegen.graph import Graph
-from armdyn.codegen.runtime import load_library
+from armdyn.codegen.runtime import load_library, run_spans
 from armdyn.dynamics.base import available_workers
 from armdyn.errors import NativeError
 from armdyn.identify.graph import kinematic_digest, regressor_graph, row_spans, why_not
@@ -131,29 +131,21 @@ class RegressorKernel:
         size = CHUNK if self.native else NUMPY_CHUNK
         if workers is None:
             workers = available_workers() if count >= THREADS_FROM and self.native else 1
-        taken, lock, failures = [0], threading.Lock(), []
+        taken, lock = [0], threading.Lock()
 
-        def work() -> None:
+        def take() -> tuple[int, int] | None:
+            with lock:
+                a = taken[0]
+                if a >= count:
+                    return None
+                taken[0] = b = min(count, a + size)
+                return a, b
+
+        def work(a: int, b: int) -> None:
             block = np.empty((width + self.outputs, size)) if self.native else None
-            try:
-                while not failures:
-                    with lock:
-                        a = taken[0]
-                        taken[0] = b = min(count, a + size)
-                    if a >= count:
-                        return
-                    self._chunk(Y, X, a, b, block)
-            except BaseException as exc:  # noqa: BLE001 - raised by the caller below
-                failures.append(exc)
+            self._chunk(Y, X, a, b, block)
 
-        threads = [threading.Thread(target=work, daemon=True) for _ in range(workers - 1)]
-        for thread in threads:
-            thread.start()
-        work()
-        for thread in threads:
-            thread.join()
-        if failures:
-            raise failures[0]
+        run_spans(take, work, workers)
 
 
 def _load_library(path: str, key: str, n: int, outputs: int, lanes: int) -> tuple[object, object]:

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from armdyn.dynamics.form import as_samples
+from armdyn.dynamics.form import as_configuration, as_samples
 from armdyn.errors import ConfigurationError
 from armdyn.identify.kernel import MIN_BATCH, kernel_for
 from armdyn.identify.parameters import (
@@ -91,10 +91,8 @@ def regressor(
     kinds = drive_kinds(friction, armature)
     robot = robot if isinstance(robot, Robot) else load(robot)
     model = robot.model
-    q, qd, qdd = (
-        as_samples(k, v, w)
-        for k, v, w in (("q", q, model.nq), ("qd", qd, model.nv), ("qdd", qdd, model.nv))
-    )
+    q = as_configuration(robot, q)  # a floating base's quaternion checked
+    qd, qdd = (as_samples(k, v, model.nv) for k, v in (("qd", qd), ("qdd", qdd)))
     if not q.shape[:-1] == qd.shape[:-1] == qdd.shape[:-1]:
         raise ConfigurationError(
             f"q, qd and qdd have shapes {q.shape}, {qd.shape}, {qdd.shape}; "

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from armdyn.dynamics.form import as_samples
+from armdyn.dynamics.form import as_configuration, as_samples
 from armdyn.errors import ArmdynError, ConfigurationError
 from armdyn.opspace.batch import batch_values
 from armdyn.opspace.frames import frame_id
@@ -229,9 +229,9 @@ def operational_space(
     if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (n,):
         q = q.copy()
         if not math.isfinite(sum(q.tolist())):
-            q = as_samples("q", q, model.nq)
+            q = as_configuration(robot, q)
     else:
-        q = as_samples("q", q, model.nq)
+        q = as_configuration(robot, q)  # a floating base's quaternion checked
     velocities = q.shape[:-1] + (model.nv,)  # nv: a floating base's nq is nv + 1
     qd = np.zeros(velocities) if qd is None else as_samples("qd", qd, model.nv)
     if qd.shape != velocities:
