@@ -22,13 +22,13 @@ from __future__ import annotations
 from typing import Any
 
 from armdyn.errors import ModelError
+from armdyn.robot.joints import ONE_AXIS, kind
 
 MAX_LINKS = 6  # arms with more links stay on Pinocchio
 MAX_TREE_REVOLUTE = 7  # URDF robots with more revolute joints stay on Pinocchio
 MAX_TREE_JOINTS = 9  # … and with more joints in all
 MAX_TILTED_FRAMES = 2  # URDF joint frames off the axes that "auto" still builds code for
 AXIS_TOL = 1e-9  # a frame is on the axes when its rotation's entries are this close to 0, ±1
-_ONE_AXIS = {"RX", "RY", "RZ", "PX", "PY", "PZ", "RevoluteUnaligned", "PrismaticUnaligned"}
 
 
 def eligible(robot: Any) -> bool:
@@ -75,14 +75,14 @@ def why_not(robot: Any) -> str | None:
             return None
         return f"{robot.n} links; closed forms are generated for at most {MAX_LINKS}"
     names = list(robot.model.names)[1:]
-    kinds = [joint.shortname().removeprefix("JointModel") for joint in robot.model.joints[1:]]
-    for name, kind in zip(names, kinds):
-        if kind not in _ONE_AXIS:
+    kinds = [kind(joint) for joint in robot.model.joints[1:]]
+    for name, joint_kind in zip(names, kinds):
+        if joint_kind not in ONE_AXIS:
             return (
-                f"joint '{name}' is {kind}; closed forms are generated for revolute and "
+                f"joint '{name}' is {joint_kind}; closed forms are generated for revolute and "
                 "prismatic joints only"
             )
-    revolute = sum(kind[0] == "R" for kind in kinds)
+    revolute = sum(k[0] == "R" for k in kinds)
     if len(kinds) > MAX_TREE_JOINTS or revolute > MAX_TREE_REVOLUTE:
         return (
             f"{len(kinds)} joints, {revolute} revolute; closed forms are generated for "

@@ -22,10 +22,9 @@ import numpy as np
 from armdyn import __version__
 from armdyn.codegen.graph import Graph, GraphBuilder
 from armdyn.memo import Memo
+from armdyn.robot.joints import joint_axis, kind
 from armdyn.robot.model import Robot
 
-_ONE_AXIS = {"RX", "RY", "RZ", "PX", "PY", "PZ", "RevoluteUnaligned", "PrismaticUnaligned"}
-_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 ROUND_OFF = 1e-15  # placement entries this close to 0 or ±1 are taken as 0 or ±1
 KEPT = 4  # regressor graphs kept in memory (by model digest)
 _GRAPHS = Memo(KEPT)
@@ -42,10 +41,9 @@ def why_not(robot: Robot) -> str | None:
     """
     model = robot.model
     for name, joint in zip(list(model.names)[1:], model.joints[1:]):
-        kind = joint.shortname().removeprefix("JointModel")
-        if kind not in _ONE_AXIS:
+        if joint_axis(joint) is None:
             return (
-                f"joint '{name}' is {kind}; the compiled regressor takes revolute and "
+                f"joint '{name}' is {kind(joint)}; the compiled regressor takes revolute and "
                 "prismatic joints only"
             )
     return None
@@ -114,13 +112,8 @@ class _Vectors:
 
 
 def _axis(joint) -> tuple[bool, np.ndarray]:
-    kind = joint.shortname().removeprefix("JointModel")
-    if kind[1:] in _AXES:
-        axis = np.array(_AXES[kind[1]])
-    else:
-        axis = np.asarray(joint.extract().axis, dtype=float)
-        axis = axis / np.linalg.norm(axis)
-    return kind[0] == "R", axis
+    revolute, axis, _ = joint_axis(joint)
+    return revolute, axis
 
 
 def _rotation(V: _Vectors, axis: np.ndarray, c: int, s: int) -> list[list[int]]:

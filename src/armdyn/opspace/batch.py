@@ -23,11 +23,11 @@ import pinocchio as pin
 
 from armdyn.dynamics.engines import explicit_form
 from armdyn.dynamics.form import velocity_torques
+from armdyn.robot.joints import joint_axis
 from armdyn.robot.model import Robot
 
 WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 CHUNK = 4096  # rows of a batch computed together
-_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
 __all__ = ["batch_values", "chain_kinematics", "joint_kind"]
 
@@ -38,17 +38,10 @@ def joint_kind(joint: pin.JointModel) -> tuple[str, np.ndarray, int | None] | No
     The axis is in the joint's frame; its index is 0, 1, 2 for the X, Y, Z joints and
     None for unaligned ones.
     """
-    name = joint.shortname()
-    if joint.nq != 1 or joint.nv != 1:
+    found = joint_axis(joint)
+    if found is None:
         return None
-    for kind, prefix in (("R", "JointModelR"), ("P", "JointModelP")):
-        tail = name[len(prefix) :]
-        if name.startswith(prefix) and tail in _AXES:
-            return kind, np.array(_AXES[tail]), "XYZ".index(tail)
-    if name in ("JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned"):
-        axis = np.array(joint.extract().axis, dtype=float)
-        return name[10], axis / np.linalg.norm(axis), None
-    return None
+    return ("R" if found[0] else "P"), found[1], found[2]
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

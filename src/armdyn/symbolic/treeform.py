@@ -28,6 +28,7 @@ from armdyn.dynamics.structure import zero_masks
 from armdyn.errors import ModelError
 from armdyn.memo import Memo
 from armdyn.robot.digest import model_digest
+from armdyn.robot.joints import joint_axis
 from armdyn.robot.model import Robot
 from armdyn.symbolic.trigpoly import (
     Space,
@@ -40,7 +41,6 @@ from armdyn.symbolic.trigpoly import (
     vec_add,
 )
 
-_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 ROUND_OFF = 1e-15  # absolute chop of kinematic intermediates (entries ≲ 1, lengths in m)
 CHOP = 1e-14  # relative round-off chopped from the explicit form's polynomials
 KEPT = 4  # robots whose explicit-form polynomials are kept in memory (by model digest)
@@ -51,22 +51,16 @@ def joint_axes(robot: Robot) -> tuple[list[bool], list[np.ndarray]]:
     """Return (revolute?, unit axis in the joint frame) of every joint, base to tip."""
     revolute, axes = [], []
     for joint, name in zip(robot.model.joints[1:], robot.model.names[1:]):
-        short = joint.shortname()
-        kind = short.removeprefix("JointModel")
-        if kind in ("RX", "RY", "RZ", "PX", "PY", "PZ"):
-            axis = np.array(_AXES[kind[1]])
-        elif kind in ("RevoluteUnaligned", "PrismaticUnaligned"):
-            axis = np.array(joint.extract().axis, dtype=float)
-            axis = axis / np.linalg.norm(axis)
-        else:
+        found = joint_axis(joint)
+        if found is None:
             raise ModelError(
-                f"{robot.source}: joint '{name}' is {short}; the symbolic "
+                f"{robot.source}: joint '{name}' is {joint.shortname()}; the symbolic "
                 "derivation supports revolute and prismatic joints",
                 value=name,
                 allowed="revolute, continuous, prismatic",
             )
-        revolute.append(kind[0] == "R")
-        axes.append(axis)
+        revolute.append(found[0])
+        axes.append(found[1])
     return revolute, axes
 
 
