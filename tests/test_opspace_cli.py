@@ -77,3 +77,11 @@ def test_bad_input_exits_2_with_one_line():
     for case, (extra, needle) in cases.items():
         res = run_armdyn("opspace", "erd:ur5", "--q", UR5_Q, *extra)
         assert_refused(res, needle, case=case)
+
+
+def test_a_task_the_frame_can_never_follow_is_named_not_damped():
+    out = run_armdyn("opspace", "urdf/three_link.toml", "--q", "0.1,0.2,0.3", "--task", "pose")
+    assert_refused(
+        out, "at most 3 of the task's 6 directions", "a task of at most 3 rows", case="pose"
+    )
+    assert "--damping" not in out.stderr, "damping would not help: the rank is 3 everywhere"

@@ -100,6 +100,24 @@ class _Plan:
 _LOCAL = threading.local()
 
 
+REACH_SAMPLES = 5  # random configurations at which the task Jacobian's rank is taken
+
+
+def _reachable_rows(robot: Robot, plan: _Plan) -> int:
+    """Return the largest rank of the task Jacobian at a few random configurations."""
+    model, data = robot.model, robot.model.createData()
+    rng = np.random.default_rng(0)
+    best = 0
+    for _ in range(REACH_SAMPLES):
+        q = pin.randomConfiguration(model, -np.pi * np.ones(model.nq), np.pi * np.ones(model.nq))
+        if robot.base == "floating":
+            q[3:7] = rng.normal(size=4)
+            q[3:7] /= np.linalg.norm(q[3:7])
+        J = pin.computeFrameJacobian(model, data, q, plan.fid, WORLD)[list(plan.rows)]
+        best = max(best, int(np.linalg.matrix_rank(J)))
+    return best
+
+
 def _plan(robot: Robot, frame: str | None, task: str | None) -> _Plan:
     """Return the kept :class:`_Plan` of (robot, frame, task), made on first use.
 
@@ -261,10 +279,17 @@ def operational_space(
             + (" …" if len(singular) > 20 else "")
             + f" of the batch ({len(singular)} of {q.shape[0]})"
         )
+        reach = _reachable_rows(robot, plan)
+        advice = (
+            "a damping λ > 0 (--damping λ, e.g. --damping 0.01) gives the damped inverse"
+            if reach >= len(plan.rows)
+            else f"the frame moves in at most {reach} of the task's {len(plan.rows)} "
+            "directions at any configuration (J has rank "
+            f"{reach}); a task of at most {reach} rows, or another frame, is needed"
+        )
         raise SingularTaskError(
             f"{robot.source}: J M⁻¹ Jᵀ of frame '{plan.name}', task {plan.task} "
-            f"({len(plan.rows)} rows, {model.nv} joints) is singular at {where}; "
-            "a damping λ > 0 (--damping λ, e.g. --damping 0.01) gives the damped inverse",
+            f"({len(plan.rows)} rows, {model.nv} joints) is singular at {where}; {advice}",
             value=singular,
         )
     return OperationalSpace(
