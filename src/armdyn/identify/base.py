@@ -30,6 +30,7 @@ R where others are regrouped into it (ZZ1R = ZZ1 + 0.64 M2 + …). Needs scipy
 
 from __future__ import annotations
 
+import importlib
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -56,26 +57,28 @@ class MissingDependencyError(ArmdynError):
     """An optional library that a computation needs is not installed."""
 
 
-def _qr():
+def require(module: str, needs: str) -> Any:
+    """Return the optional ``module``, or raise MissingDependencyError with the install hint.
+
+    ``needs`` begins the message: "base parameters need" gives "base parameters need scipy,
+    which is not installed; install it with pip install "armdyn[identify]"".
+    """
+    top = module.split(".")[0]
     try:
-        from scipy.linalg import qr, solve_triangular
+        return importlib.import_module(module)
     except ImportError:
         raise MissingDependencyError(
-            f"base parameters need scipy, which is not installed; install it with {INSTALL}",
-            value="scipy",
+            f"{needs} {top}, which is not installed; install it with {INSTALL}", value=top
         ) from None
-    return qr, solve_triangular
+
+
+def _qr():
+    linalg = require("scipy.linalg", "base parameters need")
+    return linalg.qr, linalg.solve_triangular
 
 
 def _lapack():
-    try:
-        from scipy.linalg.lapack import dtpqrt
-    except ImportError:
-        raise MissingDependencyError(
-            f"identification needs scipy, which is not installed; install it with {INSTALL}",
-            value="scipy",
-        ) from None
-    return dtpqrt
+    return require("scipy.linalg.lapack", "identification needs").dtpqrt
 
 
 def r_factor(*parts: np.ndarray) -> np.ndarray:

@@ -53,7 +53,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from armdyn.errors import ArmdynError
-from armdyn.identify.base import INSTALL, MissingDependencyError
+from armdyn.identify.base import require
 from armdyn.identify.parameters import INERTIAL
 
 EPSILON = 1e-12  # regularisation weight over the data term's mean curvature
@@ -197,13 +197,7 @@ def consistent_fit(
         MissingDependencyError: cvxpy is not installed.
         SolverError: The solver failed, or ended with a status other than optimal.
     """
-    try:
-        import cvxpy as cp
-    except ImportError:
-        raise MissingDependencyError(
-            f"the consistent method needs cvxpy, which is not installed; install it with {INSTALL}",
-            value="cvxpy",
-        ) from None
+    cp = require("cvxpy", "the consistent method needs")
     p = len(names)
     S = scales(R, nominal, bodies, samples, torque)
     A = R * S

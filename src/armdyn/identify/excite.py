@@ -41,7 +41,7 @@ import numpy as np
 
 from armdyn.errors import ConfigurationError
 from armdyn.files import atomic_write_text, plural
-from armdyn.identify.base import INSTALL, MissingDependencyError, base_parameters
+from armdyn.identify.base import base_parameters, require
 from armdyn.identify.fourier_series import FourierSeries, soft_log_condition
 from armdyn.identify.parameters import friction_kinds
 from armdyn.identify.regressor import regressor
@@ -193,14 +193,8 @@ def excite(
     intervals = check_arguments(harmonics, period, rate, seed)
     friction = friction_kinds(friction)
     _integer("restarts", restarts, 1)
-    try:
-        from scipy.linalg import eigh
-        from scipy.optimize import minimize
-    except ImportError:
-        raise MissingDependencyError(
-            f"excite needs scipy, which is not installed; install it with {INSTALL}",
-            value="scipy",
-        ) from None
+    eigh = require("scipy.linalg", "excite needs").eigh
+    minimize = require("scipy.optimize", "excite needs").minimize
     robot = robot if isinstance(robot, Robot) else load(robot)
     base = base_parameters(robot, friction, armature)
     series = FourierSeries(robot.model, int(harmonics), float(period))

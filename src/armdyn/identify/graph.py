@@ -15,13 +15,12 @@ structure).
 
 from __future__ import annotations
 
-import hashlib
-
 import numpy as np
 
 from armdyn import __version__
 from armdyn.codegen.graph import Graph, GraphBuilder
 from armdyn.memo import Memo
+from armdyn.robot.digest import model_digest
 from armdyn.robot.joints import joint_axis, kind
 from armdyn.robot.model import Robot
 
@@ -50,19 +49,12 @@ def why_not(robot: Robot) -> str | None:
 
 
 def kinematic_digest(robot: Robot, *extra: str) -> str:
-    """Return the hex SHA-256 of what the regressor depends on, and ``extra``.
+    """Return the digest of what the regressor depends on, and ``extra``.
 
-    Joint types, parents, axes and placements, and the gravity: not the inertias, so that
+    The model digest without the inertias (:func:`~armdyn.robot.digest.model_digest`):
     robots that differ in their parameters only (an identified one) share one kernel.
     """
-    model = robot.model
-    h = hashlib.sha256("\0".join(("armdyn regressor", __version__, *extra)).encode())
-    for k in range(1, model.njoints):
-        joint = model.joints[k]
-        h.update(f"\n{joint.shortname()} {model.parents[k]} {joint.idx_v}".encode())
-        h.update(_axis(joint)[1].tobytes() + model.jointPlacements[k].homogeneous.tobytes())
-    h.update(np.asarray(model.gravity.linear, dtype=float).tobytes())
-    return h.hexdigest()
+    return model_digest(robot, "armdyn regressor", __version__, *extra, inertias=False)
 
 
 def _snap(x: float) -> float:

@@ -12,8 +12,12 @@ import hashlib
 import numpy as np
 
 
-def model_digest(robot: object, *extra: str) -> str:
-    """Return the hex SHA-256 of ``robot``'s model numbers and gravity, and ``extra``."""
+def model_digest(robot: object, *extra: str, inertias: bool = True) -> str:
+    """Return the hex SHA-256 of ``robot``'s model numbers and gravity, and ``extra``.
+
+    ``inertias=False`` leaves out the bodies' inertias and the armature: the digest of the
+    kinematics and gravity alone (what the regressor depends on).
+    """
     model = robot.model
     h = hashlib.sha256("\0".join(("armdyn model", *extra)).encode("utf-8", "replace"))
     for k in range(1, model.njoints):
@@ -23,8 +27,10 @@ def model_digest(robot: object, *extra: str) -> str:
         if hasattr(inner, "axis"):
             h.update(np.asarray(inner.axis, dtype=float).tobytes())
         h.update(model.jointPlacements[k].homogeneous.tobytes())
-        inertia = model.inertias[k]
-        h.update(np.array([inertia.mass, *inertia.lever, *inertia.inertia.ravel()]).tobytes())
-    h.update(np.asarray(model.armature, dtype=float).tobytes())
+        if inertias:
+            inertia = model.inertias[k]
+            h.update(np.array([inertia.mass, *inertia.lever, *inertia.inertia.ravel()]).tobytes())
+    if inertias:
+        h.update(np.asarray(model.armature, dtype=float).tobytes())
     h.update(np.asarray(robot.gravity, dtype=float).tobytes())
     return h.hexdigest()
